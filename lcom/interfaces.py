@@ -1,0 +1,145 @@
+"""The interfaces every plugin implements: environments, detectors (h_L), planners.
+
+The core owns the POMDP (grid, fan region V, LCOM, belief); plugins supply the
+world (an :class:`Environment`), the language-conditioned observation mapper
+h_L (a :class:`Detector`) and the decision maker (a :class:`Planner`). Each
+plugin class is constructed from its Hydra config section (the keys other
+than ``name`` become keyword arguments), so constructors take plain values.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Optional, Sequence
+
+import numpy as np
+
+from lcom.camera import Camera
+from lcom.grid import GridMap, Pose
+
+if TYPE_CHECKING:  # pragma: no cover
+    from lcom.belief import Belief
+    from lcom.problem import SearchProblem
+
+Cell = tuple[int, int]
+
+
+# ----------------------------------------------------------------------- data
+@dataclass(frozen=True)
+class Task:
+    """One search episode's specification: where, what, from where.
+
+    ``target_cell`` is ground truth: the runner uses it to score Find and the
+    simulated/perfect sensors may read it; image detectors never see it.
+    """
+
+    task_id: str
+    grid: GridMap
+    start: Pose
+    target_cell: Cell
+    language: str
+    scene: Any = None  # environment-specific handle (scene description, file path, ...)
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What the robot's sensor returns at one Look from ``pose``.
+
+    Image environments fill rgb (H×W×3 uint8), depth (H×W float32 metres, z-depth)
+    and camera; ``segmentation`` (H×W int32 instance ids, −1 background) and
+    ``target_id`` are ground truth for training and debugging only.
+    ``target_cell`` is privileged ground truth for simulated sensors.
+    """
+
+    pose: Pose
+    rgb: Optional[np.ndarray] = None
+    depth: Optional[np.ndarray] = None
+    camera: Optional[Camera] = None
+    segmentation: Optional[np.ndarray] = None
+    target_id: Optional[int] = None
+    target_cell: Optional[Cell] = None
+
+
+@dataclass(frozen=True)
+class Detection:
+    """Output of h_L: z (a cell of V, or None for NULL) and the confidence c.
+
+    ``confidence`` is reported for every look, nulls included (DESIGN.md §6);
+    g_L decides how a null's confidence is used.
+    """
+
+    cell: Optional[Cell]
+    confidence: float
+    mask: Optional[np.ndarray] = None
+    info: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------- plugins
+class Environment(abc.ABC):
+    """A source of search tasks and the sensor that renders them.
+
+    The core moves the robot with the grid's deterministic T (Move: turn, then
+    step if free); an environment renders a :class:`Frame` for a pose. A real
+    robot overrides :meth:`move` to drive, and returns the pose it reached.
+    """
+
+    #: True if frames carry rgb/depth/camera (image detectors need them).
+    renders_images: bool = False
+
+    @abc.abstractmethod
+    def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+        """The task suite: ``n`` tasks (None = the whole suite), fixed by ``seed``."""
+
+    @abc.abstractmethod
+    def reset(self, task: Task) -> None:
+        """Prepare to render ``task``'s scene (load or build it)."""
+
+    @abc.abstractmethod
+    def observe(self, pose: Pose) -> Frame:
+        """Render the sensor at ``pose`` in the current task's scene."""
+
+    def move(self, task: Task, pose: Pose, direction: int) -> Pose:
+        """Execute Move(direction) from ``pose``; the default is the grid's T."""
+        return task.grid.move(pose, direction)
+
+    def close(self) -> None:
+        """Release renderer resources."""
+
+
+class Detector(abc.ABC):
+    """h_L: (image ω, language L) → (z, c). See DESIGN.md §6.
+
+    ``view`` is the fan region V of the pose the look was taken from (flat
+    cell indices); a detector's z must be a cell of V or None.
+    """
+
+    #: True if the detector needs rgb/depth frames.
+    needs_images: bool = True
+
+    def reset(self, task: Task, seed: int) -> None:
+        """Called at the start of each episode. Seed per-instance RNGs here."""
+
+    @abc.abstractmethod
+    def detect(self, frame: Frame, language: str, problem: "SearchProblem") -> Detection:
+        """Return the detection for ``language`` in ``frame``."""
+
+
+class Planner(abc.ABC):
+    """Chooses Move(dir) | Look | Find(x, y) from the belief.
+
+    Plans with the problem's fixed planning sensor model (static noise), as
+    the paper does; the LCOM is only used by the core's belief update.
+    """
+
+    def reset(self, problem: "SearchProblem", seed: int) -> None:
+        """Called at the start of each episode with a fresh per-episode seed."""
+        self.problem = problem
+
+    @abc.abstractmethod
+    def plan(self, belief: "Belief", pose: Pose) -> Any:
+        """Return the next action (an :mod:`lcom.actions` action)."""
+
+    def update(self, action: Any, detection: Optional[Detection], belief: "Belief", pose: Pose) -> None:
+        """Told what happened after executing ``action`` (for tree reuse)."""

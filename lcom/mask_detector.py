@@ -1,0 +1,66 @@
+"""Base class for detectors that segment the image: h_L = projection ∘ segmentation.
+
+A subclass implements :meth:`MaskDetector.segment` (image + language → mask and
+confidence); the base class turns the mask into z with :mod:`lcom.projection`,
+so every mask-producing detector, simulated or on a real robot, shares one
+projection.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lcom.interfaces import Detection, Detector, Frame
+from lcom.projection import mask_to_cell
+
+if TYPE_CHECKING:  # pragma: no cover
+    from lcom.problem import SearchProblem
+
+
+class FrameError(ValueError):
+    """A frame a detector cannot use (missing images, wrong size or dtype)."""
+
+
+def check_frame(frame: Frame) -> None:
+    """Raise FrameError unless ``frame`` carries matching rgb (uint8 H×W×3), depth (H×W) and camera."""
+    if frame.rgb is None or frame.depth is None or frame.camera is None:
+        raise FrameError(
+            "this detector needs RGB-D frames with a camera; use an environment that renders images "
+            "(env=household) or a detector that does not (detector=simulated)"
+        )
+    rgb, depth = np.asarray(frame.rgb), np.asarray(frame.depth)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
+    if depth.shape != rgb.shape[:2]:
+        raise FrameError(f"depth shape {depth.shape} does not match rgb {rgb.shape[:2]}")
+    k = frame.camera.intrinsics
+    if (k.height, k.width) != rgb.shape[:2]:
+        raise FrameError(f"camera intrinsics are {k.width}x{k.height} but the image is {rgb.shape[1]}x{rgb.shape[0]}")
+
+
+class MaskDetector(Detector):
+    """A detector that returns a per-pixel mask for the expression."""
+
+    needs_images = True
+
+    @abc.abstractmethod
+    def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
+        """Return (mask bool H×W, confidence). An all-False mask means "not seen".
+
+        The confidence must be reported for empty masks too (e.g. the maximum
+        raw score over the image).
+        """
+
+    def detect(self, frame: Frame, language: str, problem: "SearchProblem") -> Detection:
+        check_frame(frame)
+        if not language or not language.strip():
+            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
+        mask, confidence = self.segment(frame.rgb, frame.depth, language)
+        mask = np.asarray(mask, dtype=bool)
+        cell = None
+        if mask.any():
+            cell = mask_to_cell(mask, frame.depth, frame.camera, problem.grid, problem.view(frame.pose))
+        return Detection(cell, float(confidence), mask=mask)

@@ -1,0 +1,110 @@
+"""g_L: the detector's confidence c → the noise (σ, ε_TPR, ε_TNR) of one observation.
+
+DESIGN.md §5. The paper bins c at a threshold:
+
+* Hu-style segmenter: c ≥ 1    → (ε_TPR 0.7, σ 0.6), else (0.5, 1.0); ε_TNR fixed.
+* ViLD:               c ≥ 0.25 → (ε_TNR 0.1, σ 1.0), else (0.3, 2.0); ε_TPR fixed.
+
+Ablations (``noise=`` in Hydra): ``static`` (the detector's measured values,
+fixed), ``dynamic_sigma`` (σ from the bin), ``dynamic_eps`` (ε from the bin),
+``dynamic_both``. The values come from the detector's ``calibration`` config
+section, so every detector carries its own defaults.
+
+A null observation (empty mask) still has a confidence; ``null_policy`` says
+what g_L does with it: ``low_bin`` (the paper: a null falls into the
+low-confidence bin), ``reported`` (bin the reported confidence like any
+other) or ``static`` (use the static values).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Mapping, Optional
+
+MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both")
+NULL_POLICIES = ("low_bin", "reported", "static")
+
+
+class ConfidenceError(ValueError):
+    """A detector reported a confidence that is not a finite number."""
+
+
+@dataclass(frozen=True)
+class NoiseParams:
+    """Noise of one observation: σ (variance, cell units), ε_TPR, ε_TNR."""
+
+    sigma: float
+    tpr: float
+    tnr: float
+
+    def __post_init__(self) -> None:
+        if not (self.sigma > 0 and math.isfinite(self.sigma)):
+            raise ValueError(f"sigma must be a positive variance in cell units, got {self.sigma}")
+        for k in ("tpr", "tnr"):
+            v = getattr(self, k)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"{k} must be a probability in [0, 1], got {v}")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A detector's g_L values: static fallbacks plus two confidence bins."""
+
+    static: NoiseParams
+    threshold: float
+    high: Mapping[str, float] = field(default_factory=dict)  # keys among sigma/tpr/tnr
+    low: Mapping[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping) -> "Calibration":
+        try:
+            static = NoiseParams(**dict(cfg["static"]))
+            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})))
+        except KeyError as e:
+            raise ValueError(
+                f"detector calibration is missing {e.args[0]!r}; it needs static: {{sigma, tpr, tnr}}, "
+                "threshold, high: {...}, low: {...}"
+            ) from None
+        for b in (cal.high, cal.low):
+            extra = set(b) - {"sigma", "tpr", "tnr"}
+            if extra:
+                raise ValueError(f"calibration bins may set only sigma/tpr/tnr, got {sorted(extra)}")
+        return cal
+
+
+class NoiseModel:
+    """g_L(c) for one detector calibration and one ablation mode."""
+
+    def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = "low_bin"):
+        if mode not in MODES:
+            raise ValueError(f"unknown noise mode {mode!r}; choose one of {', '.join(MODES)}")
+        if null_policy not in NULL_POLICIES:
+            raise ValueError(f"unknown null_policy {null_policy!r}; choose one of {', '.join(NULL_POLICIES)}")
+        self.calibration, self.mode, self.null_policy = calibration, mode, null_policy
+
+    def __call__(self, confidence: float, is_null: bool = False) -> NoiseParams:
+        """Return (σ, ε_TPR, ε_TNR) for a look with confidence c."""
+        c = float(confidence)
+        if not math.isfinite(c):
+            raise ConfidenceError(
+                f"detector confidence must be a finite number, got {confidence!r}; fix the detector's scoring"
+            )
+        cal = self.calibration
+        if self.mode == "static" or (is_null and self.null_policy == "static"):
+            return cal.static
+        if is_null and self.null_policy == "low_bin":
+            b = cal.low
+        else:
+            b = cal.high if c >= cal.threshold else cal.low
+        keys = {"dynamic_sigma": ("sigma",), "dynamic_eps": ("tpr", "tnr"), "dynamic_both": ("sigma", "tpr", "tnr")}
+        return replace(cal.static, **{k: float(b[k]) for k in keys[self.mode] if k in b})
+
+    @property
+    def planning_params(self) -> NoiseParams:
+        """The fixed sensor model planners plan with (the static values)."""
+        return self.calibration.static
+
+
+def make_noise_model(calibration: Mapping, mode: str, null_policy: Optional[str] = None) -> NoiseModel:
+    return NoiseModel(Calibration.from_config(calibration), mode, null_policy or "low_bin")

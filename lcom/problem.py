@@ -1,0 +1,45 @@
+"""The search POMDP of DESIGN.md §2 as one object planners and detectors share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lcom.fan import FanParams, FanTable
+from lcom.grid import GridMap, Pose
+from lcom.noise import NoiseParams
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """R: Move −2, Look −1, Find +1000 at o_d, −1000 elsewhere (paper §IV-A)."""
+
+    move: float = -2.0
+    look: float = -1.0
+    find_success: float = 1000.0
+    find_failure: float = -1000.0
+
+
+@dataclass(eq=False)
+class SearchProblem:
+    """Map M, fan table V(·), the fixed planning sensor model, R and γ.
+
+    ``planning_noise`` is the static sensor model planners simulate with;
+    ``delta`` is the additive smoothing δ of the null event (DESIGN.md §4).
+    """
+
+    grid: GridMap
+    fan: FanTable
+    planning_noise: NoiseParams
+    rewards: Rewards = field(default_factory=Rewards)
+    discount: float = 0.9
+    delta: float = 1e-3
+
+    @classmethod
+    def build(cls, grid: GridMap, fan_params: FanParams, planning_noise: NoiseParams, **kw) -> "SearchProblem":
+        return cls(grid, FanTable(grid, fan_params), planning_noise, **kw)
+
+    def view(self, pose: Pose) -> np.ndarray:
+        """Flat cell indices of V(pose)."""
+        return self.fan.cells(pose)
