@@ -61,13 +61,20 @@ def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray,
     # Sample each segment densely (8 samples per cell of length) and keep the
     # distinct cells it passes through; the half-cell shift maps centres to
     # cell coordinates. The tiny nudge breaks exact-corner ties consistently.
-    n = int(math.ceil(2 * r * 8)) + 2
-    t = (np.arange(1, n) / n)[None, :]
-    px = np.floor(0.5 + dx[:, None] * t + 1e-7).astype(np.int64)
-    py = np.floor(0.5 + dy[:, None] * t + 1e-7).astype(np.int64)
-    is_end = ((px == dx[:, None]) & (py == dy[:, None])) | ((px == 0) & (py == 0))
-    px[is_end], py[is_end] = 0, 0
-    rays = np.stack([px, py], axis=2)  # [M, n-1, 2], duplicates are harmless for an any()
+    rays_list = []
+    for ox, oy in offsets:
+        n = int(math.ceil(math.hypot(ox, oy) * 8)) + 2
+        t = np.arange(1, n) / n
+        px = np.floor(0.5 + ox * t + 1e-7).astype(np.int64)
+        py = np.floor(0.5 + oy * t + 1e-7).astype(np.int64)
+        cells = {(a, b) for a, b in zip(px.tolist(), py.tolist())} - {(0, 0), (int(ox), int(oy))}
+        rays_list.append(sorted(cells))
+    length = max(1, max(len(c) for c in rays_list))
+    # Pad with (0, 0): the robot's own cell, never a wall for a robot on a free cell.
+    rays = np.zeros((len(rays_list), length, 2), dtype=np.int64)
+    for i, c in enumerate(rays_list):
+        if c:
+            rays[i, : len(c)] = c
     return offsets, angles, rays
 
 
@@ -90,7 +97,7 @@ class FanTable:
         sectors = [_sector_mask(angles, t, self.params.fov_deg) for t in range(4)]
         wall = grid.cells == WALL
         free_idx = np.flatnonzero(grid.free_mask)
-        per_pose: list[list[np.ndarray]] = [[None] * 4 for _ in range(free_idx.size)]  # type: ignore[list-item]
+        pose_parts, cell_parts = [], []
         for start in range(0, free_idx.size, chunk):
             idx = free_idx[start : start + chunk]
             x0, y0 = (idx % w)[:, None], (idx // w)[:, None]
@@ -102,26 +109,19 @@ class FanTable:
             ry = np.clip(y0[:, :, None] + rays[None, :, :, 1], 0, h - 1)
             # A ray cell outside the map cannot lie between two in-map centres,
             # so clipping only ever touches padding entries.
-            blocked = wall[ry, rx].any(axis=2)
-            visible = ok & ~blocked
+            visible = ok & ~wall[ry, rx].any(axis=2)
             flat_t = tyc * w + txc
-            for k in range(idx.size):
-                for t in range(4):
-                    sel = visible[k] & sectors[t]
-                    per_pose[start + k][t] = np.sort(flat_t[k, sel])
+            for t in range(4):
+                rows, cols = np.nonzero(visible & sectors[t][None, :])
+                pose_parts.append(idx[rows] * 4 + t)
+                cell_parts.append(flat_t[rows, cols])
+        poses = np.concatenate(pose_parts) if pose_parts else np.zeros(0, np.int64)
+        cells = np.concatenate(cell_parts) if cell_parts else np.zeros(0, np.int64)
+        order = np.lexsort((cells, poses))  # by pose, then cell: each V sorted ascending
         n_poses = grid.n_cells * 4
-        sizes = np.zeros(n_poses, dtype=np.int64)
-        for j, ci in enumerate(free_idx):
-            for t in range(4):
-                sizes[ci * 4 + t] = per_pose[j][t].size
         indptr = np.zeros(n_poses + 1, dtype=np.int64)
-        np.cumsum(sizes, out=indptr[1:])
-        indices = np.empty(indptr[-1], dtype=np.int32)
-        for j, ci in enumerate(free_idx):
-            for t in range(4):
-                p = ci * 4 + t
-                indices[indptr[p] : indptr[p + 1]] = per_pose[j][t]
-        self.indptr, self.indices = indptr, indices
+        np.cumsum(np.bincount(poses, minlength=n_poses), out=indptr[1:])
+        self.indptr, self.indices = indptr, cells[order].astype(np.int32)
         self.indptr.setflags(write=False)
         self.indices.setflags(write=False)
 

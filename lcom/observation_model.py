@@ -1,0 +1,112 @@
+"""The LCOM observation model p(z | o, r, c) of DESIGN.md §4, vectorised over o.
+
+Given a look from pose r whose confidence c gave g_L(c) = (σ, ε_TPR, ε_TNR),
+three exclusive events explain the observation z ∈ V(r) ∪ {NULL}:
+A true positive, B false positive, C null::
+
+    if o ∈ V:  (α, β, γ) = (ε_TPR, 0, 1 − ε_TPR)
+    else:      (α, β, γ) = (0, 1 − ε_TNR, ε_TNR)
+
+    p(z | A) = η'(o) · N(z | μ = o, Σ = σ·I₂)   for z ∈ V   (η' normalises over the cells of V)
+    p(z | B) = 1 / |V|                           for z ∈ V
+    p(z | C) = 1 − δ  for z = NULL,   δ / |V| for z ∈ V
+    p(z | o, r, c) = α p(z|A) + β p(z|B) + γ p(z|C)
+
+σ is a variance in cell units. Written out per case (what the code computes):
+
+    z = NULL, o ∈ V:  (1 − ε_TPR)(1 − δ)
+    z = NULL, o ∉ V:  ε_TNR (1 − δ)
+    z ∈ V,    o ∈ V:  ε_TPR · exp(−‖z−o‖²/2σ) / Σ_{z'∈V} exp(−‖z'−o‖²/2σ)  +  (1 − ε_TPR) δ/|V|
+    z ∈ V,    o ∉ V:  (1 − ε_TNR)/|V|  +  ε_TNR δ/|V|
+
+For every o the probabilities over z ∈ V ∪ {NULL} sum to one.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Optional
+
+import numpy as np
+
+from lcom.grid import Pose
+from lcom.noise import NoiseParams
+from lcom.problem import SearchProblem
+
+Cell = tuple[int, int]
+
+
+class ObservationError(ValueError):
+    """An observation z that the model cannot explain (e.g. outside V)."""
+
+
+class LCOM:
+    """p(z | o, r, c) for one search problem, with cached Gaussian normalisers."""
+
+    def __init__(self, problem: SearchProblem, cache_size: int = 4096):
+        self.problem = problem
+        self.delta = float(problem.delta)
+        w = problem.grid.width
+        idx = np.arange(problem.grid.n_cells)
+        self._xy = np.stack([idx % w, idx // w], axis=1).astype(np.float64)
+        self._cache: OrderedDict = OrderedDict()
+        self._cache_size = cache_size
+
+    def _gauss(self, pose: Pose, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+        """(V, G) with G[i, j] = N(V_i | μ = V_j, σ) / Σ_i' N(V_i' | V_j): column j is η'·N for o = V_j."""
+        key = (self.problem.fan.pose_index(pose), float(sigma))
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        view = self.problem.view(pose)
+        xy = self._xy[view]
+        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
+        g = np.exp(-d2 / (2.0 * sigma))
+        g /= g.sum(axis=0, keepdims=True)
+        self._cache[key] = (view, g)
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return view, g
+
+    def likelihood(self, pose: Pose, z: Optional[Cell], noise: NoiseParams) -> np.ndarray:
+        """p(z | o, r, c) for every cell o (flat array over the map; non-candidates included)."""
+        grid, d = self.problem.grid, self.delta
+        view = self.problem.view(pose)
+        nv = view.size
+        if z is None:
+            out = np.full(grid.n_cells, noise.tnr * (1.0 - d))
+            out[view] = (1.0 - noise.tpr) * (1.0 - d)
+            return out
+        zi = grid.flat(*z) if grid.in_bounds(*z) else -1
+        j = int(np.searchsorted(view, zi)) if nv else 0
+        if nv == 0 or j >= nv or view[j] != zi:
+            raise ObservationError(
+                f"observation z={tuple(z)} is not in the fan region V of pose {tuple(pose)} (|V|={nv}); "
+                "snap detections into V with lcom.projection.snap_to_view"
+            )
+        out = np.full(grid.n_cells, ((1.0 - noise.tnr) + noise.tnr * d) / nv)
+        _, g = self._gauss(pose, noise.sigma)
+        out[view] = noise.tpr * g[j, :] + (1.0 - noise.tpr) * d / nv
+        return out
+
+    def sample(self, pose: Pose, target: Cell, noise: NoiseParams, rng: np.random.Generator) -> Optional[Cell]:
+        """Draw z ~ p(· | o = target, r) (the simulated sensor)."""
+        grid, d = self.problem.grid, self.delta
+        view = self.problem.view(pose)
+        if view.size == 0:
+            return None
+        ti = grid.flat(*target)
+        j = int(np.searchsorted(view, ti))
+        in_view = j < view.size and view[j] == ti
+        u = rng.random()
+        if in_view and u < noise.tpr:  # event A: Gaussian around the target, restricted to V
+            _, g = self._gauss(pose, noise.sigma)
+            k = int(rng.choice(view.size, p=g[:, j]))
+            return grid.unflat(view[k])
+        if not in_view and u < 1.0 - noise.tnr:  # event B: uniform over V
+            return grid.unflat(view[int(rng.integers(view.size))])
+        # event C: null, or with probability δ a uniform cell of V
+        if rng.random() < d:
+            return grid.unflat(view[int(rng.integers(view.size))])
+        return None
