@@ -1,0 +1,1 @@
+"""Hydra configs of lcom (installed as the data package ``lcom_conf``)."""

@@ -1,0 +1,11 @@
+# Samples (z, c) from the LCOM itself; its true noise is this calibration
+# read with dynamic_both semantics, so noise=dynamic_both is the upper bound.
+name: simulated
+p_high: 0.5
+high_range: [1.0, 2.0]
+low_range: [0.0, 1.0]
+calibration:   # the Hu-style bins of the paper (DESIGN.md §5)
+  static: {sigma: 0.827, tpr: 0.6, tnr: 0.918}
+  threshold: 1.0
+  high: {sigma: 0.6, tpr: 0.7}
+  low: {sigma: 1.0, tpr: 0.5}

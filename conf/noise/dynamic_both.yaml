@@ -1,0 +1,2 @@
+mode: dynamic_both
+null_policy: low_bin

@@ -1,0 +1,2 @@
+mode: dynamic_eps
+null_policy: low_bin

@@ -1,0 +1,2 @@
+mode: dynamic_sigma
+null_policy: low_bin

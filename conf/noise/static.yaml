@@ -1,0 +1,2 @@
+mode: static
+null_policy: low_bin

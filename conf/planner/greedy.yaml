@@ -1,0 +1,3 @@
+name: greedy
+find_threshold: 0.5
+max_look_repeats: 3

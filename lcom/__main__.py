@@ -1,0 +1,50 @@
+"""``python -m lcom [overrides...]`` runs a batch; ``python -m lcom plugins`` lists plugins.
+
+Examples::
+
+    python -m lcom                                   # the embedded default
+    python -m lcom env=grid detector=simulated planner=greedy seed=3
+    python -m lcom -m noise=static,dynamic_both seed=0,1,2   # Hydra multirun ablation
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def _hydra_main() -> None:
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    from lcom.app import run
+    from lcom.config import config_dir, register_schema
+
+    register_schema()
+
+    @hydra.main(version_base="1.3", config_path=config_dir(), config_name="config")
+    def _main(cfg) -> None:
+        run(cfg, output_dir=cfg.get("output_dir") or HydraConfig.get().runtime.output_dir)
+
+    _main()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["plugins"]:
+        from lcom.plugins import get_plugin_host
+
+        print(get_plugin_host().describe())
+        return 0
+    from lcom.app import ConfigError
+    from lcom.plugins import PluginError, PluginNotFoundError
+
+    try:
+        _hydra_main()
+    except (ConfigError, PluginError, PluginNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

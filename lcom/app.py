@@ -1,0 +1,187 @@
+"""``run(cfg)``: a batch of search episodes from one composed config.
+
+Each finished episode is appended to ``episodes.jsonl`` at once (a crash
+loses nothing); a rerun in the same output directory skips the episodes
+already there (``resume``). The summary goes to ``summary.csv`` and stdout.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import zlib
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from lcom.episode import Limits, run_episode
+from lcom.fan import FanParams, FanTable
+from lcom.metrics import format_table, summarise
+from lcom.navigation import geometric_lower_bound
+from lcom.noise import Calibration, NoiseModel, NoiseParams
+from lcom.observation_model import LCOM
+from lcom.plugins import PluginError, build, get_plugin_host
+from lcom.problem import Rewards, SearchProblem
+
+#: The perfect sensor's g_L, used for SPL's reference runs.
+PERFECT_NOISE = NoiseParams(sigma=0.05, tpr=1.0, tnr=1.0)
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot run, with what to change."""
+
+
+def _section(cfg: DictConfig, key: str) -> tuple[str, dict]:
+    sec = cfg.get(key)
+    if sec is None or "name" not in sec:
+        raise ConfigError(f"config has no {key}.name; choose one with {key}=<name> (see `python -m lcom plugins`)")
+    d = OmegaConf.to_container(sec, resolve=True)
+    assert isinstance(d, dict)
+    return str(d.pop("name")), d
+
+
+def episode_seed(seed: int, task_id: str, repeat: int) -> int:
+    """Seed of one episode: a function of the run seed, the task and the repeat only."""
+    return int(np.random.SeedSequence([seed, zlib.crc32(task_id.encode()), repeat]).generate_state(1)[0])
+
+
+def _read_done(path: Path) -> dict[tuple, dict]:
+    done: dict[tuple, dict] = {}
+    if not path.exists():
+        return done
+    with path.open(encoding="utf-8") as f:
+        for line in f:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by a crash: that episode is run again
+            done[(r["role"], r["task_id"], r["repeat"])] = r
+    return done
+
+
+def run(cfg: DictConfig, output_dir: Optional[str] = None) -> dict:
+    """Run the configured batch; returns the summary dict (also written to summary.csv)."""
+    host = get_plugin_host()
+    env_name, env_kw = _section(cfg, "env")
+    det_name, det_kw = _section(cfg, "detector")
+    plan_name, plan_kw = _section(cfg, "planner")
+    env_reg, det_reg, plan_reg = (
+        host.environments.get(env_name),
+        host.detectors.get(det_name),
+        host.planners.get(plan_name),
+    )
+    cal_cfg = det_kw.pop("calibration", None)
+    if cal_cfg is None:
+        raise ConfigError(
+            f"detector {det_name!r} has no calibration section; add calibration: {{static: {{sigma, tpr, tnr}}, "
+            "threshold, high, low}} to its config (measure it with python -m lcom.stats)"
+        )
+    calibration = Calibration.from_config(cal_cfg)
+    noise = NoiseModel(calibration, cfg.noise.mode, cfg.noise.null_policy)
+    limits = Limits(**OmegaConf.to_container(cfg.limits))
+    rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
+    fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
+
+    env = build(env_reg, env_kw)
+    detector = build(det_reg, det_kw)
+    if hasattr(detector, "set_calibration"):
+        detector.set_calibration(calibration)
+    if getattr(detector, "needs_images", False) and not getattr(env, "renders_images", False):
+        raise ConfigError(
+            f"detector {det_name!r} needs RGB-D images but env {env_name!r} renders none; "
+            "use env=household, or detector=simulated / detector=perfect"
+        )
+    planner = build(plan_reg, plan_kw)
+    perfect = build(host.detectors.get("perfect"), {}) if cfg.spl_reference else None
+    perfect_noise = NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")
+
+    out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
+    out.mkdir(parents=True, exist_ok=True)
+    jsonl = out / "episodes.jsonl"
+    done = _read_done(jsonl) if cfg.resume else {}
+    if not cfg.resume and jsonl.exists():
+        jsonl.unlink()
+
+    tasks = env.tasks(cfg.tasks, cfg.seed)
+    fans: dict[Any, FanTable] = {}
+    meta = {"env": env_name, "detector": det_name, "planner": plan_name, "noise": cfg.noise.mode}
+    progress = _progress(len(tasks) * cfg.repeats, quiet=cfg.quiet)
+    try:
+        with jsonl.open("a", encoding="utf-8") as f:
+            for repeat in range(cfg.repeats):
+                for task in tasks:
+                    fan = fans.get(task.grid)
+                    if fan is None:
+                        fan = fans[task.grid] = FanTable(task.grid, fan_params)
+                    seed = episode_seed(cfg.seed, task.task_id, repeat)
+                    roles = [("main", detector, noise, noise.planning_params)]
+                    if perfect is not None:
+                        roles.append(("perfect", perfect, perfect_noise, PERFECT_NOISE))
+                    for role, det, nm, plan_noise in roles:
+                        key = (role, task.task_id, repeat)
+                        if key in done:
+                            continue
+                        problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta)
+                        rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces)
+                        rec.update(meta, role=role, repeat=repeat,
+                                   lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))
+                        f.write(json.dumps(rec) + "\n")
+                        f.flush()
+                        os.fsync(f.fileno())
+                        done[key] = rec
+                    progress.update(1)
+    finally:
+        progress.close()
+        env.close()
+
+    main_recs = [r for (role, _, _), r in done.items() if role == "main"]
+    ref = {(t, rp): r for (role, t, rp), r in done.items() if role == "perfect"} if cfg.spl_reference else None
+    summary = summarise(main_recs, ref)
+    summary.update(meta, config=f"{det_name}/{plan_name}/{cfg.noise.mode}")
+    with (out / "summary.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(summary))
+        w.writeheader()
+        w.writerow(summary)
+    if not cfg.quiet:
+        print(format_table([summary]))
+        errs = [r for r in main_recs if r.get("error")]
+        for r in errs[:5]:
+            print(f"episode {r['task_id']} (repeat {r['repeat']}) failed: {r['error']}")
+        print(f"episodes: {jsonl}\nsummary:  {out / 'summary.csv'}")
+    return summary
+
+
+def _one(task, env, detector, planner, noise, problem, seed, limits, traces) -> dict:
+    """One episode as a record; a plugin's exception becomes a failed-episode record."""
+    try:
+        res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem))
+        return res.to_dict()
+    except (PluginError, ConfigError):
+        raise
+    except Exception as e:  # keep the other episodes: record this one as failed, with the reason
+        return {
+            "task_id": task.task_id, "seed": seed, "success": False, "actions": 0, "seconds": 0.0,
+            "end": "error", "error": f"{type(e).__name__}: {e}", "trace": [],
+        }
+
+
+class _NoProgress:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, quiet: bool):
+    if quiet:
+        return _NoProgress()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="episodes", unit="task", leave=False)

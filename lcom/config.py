@@ -1,0 +1,78 @@
+"""Structured configs (types and defaults) for ``python -m lcom``.
+
+The swappable parts (``env``, ``detector``, ``planner``) are open sections
+chosen from Hydra config groups by their ``name`` (a registry key, never a
+module path); every other key of a section becomes a constructor keyword of
+the plugin. A detector section may carry ``calibration`` (its g_L values),
+which the core reads and does not pass on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from omegaconf import MISSING
+
+
+@dataclass
+class FanConfig:
+    fov_deg: float = 90.0
+    min_range: float = 0.5  # metres
+    max_range: float = 4.0  # metres: room scale (DESIGN.md §6)
+
+
+@dataclass
+class LimitsConfig:
+    max_finds: int = 10
+    max_steps: int = 100
+    max_seconds: Optional[float] = None  # the paper's 300 s; off by default for determinism
+
+
+@dataclass
+class RewardsConfig:
+    move: float = -2.0
+    look: float = -1.0
+    find_success: float = 1000.0
+    find_failure: float = -1000.0
+
+
+@dataclass
+class NoiseConfig:
+    mode: str = "dynamic_both"  # static | dynamic_sigma | dynamic_eps | dynamic_both
+    null_policy: str = "low_bin"  # low_bin | reported | static
+
+
+@dataclass
+class LcomConfig:
+    env: Any = MISSING
+    detector: Any = MISSING
+    planner: Any = MISSING
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    seed: int = 0
+    tasks: Optional[int] = 6  # tasks taken from the environment's suite (null = all)
+    repeats: int = 1
+    fan: FanConfig = field(default_factory=FanConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    rewards: RewardsConfig = field(default_factory=RewardsConfig)
+    discount: float = 0.9
+    delta: float = 1e-3  # additive smoothing of the null event
+    spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
+    traces: bool = True  # keep per-step traces in episodes.jsonl
+    resume: bool = True  # skip episodes already in episodes.jsonl
+    quiet: bool = False
+    output_dir: Optional[str] = None  # default: Hydra's run directory
+
+
+def config_dir() -> str:
+    """Absolute path of the installed ``conf/`` directory (works editable and installed)."""
+    import importlib.resources
+
+    return str(Path(str(importlib.resources.files("lcom_conf"))).resolve())
+
+
+def register_schema() -> None:
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="lcom_schema", node=LcomConfig)

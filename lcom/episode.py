@@ -1,0 +1,146 @@
+"""The episode loop of DESIGN.md §1: plan → act → (look: h_L → g_L → Bayes) → repeat.
+
+One call of :func:`run_episode` is one search. It returns an
+:class:`EpisodeResult` with a per-step trace (pose, action, z, c, the noise
+g_L chose, belief entropy, reward) that is identical for identical seeds.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from lcom.actions import Find, Look, Move
+from lcom.belief import Belief
+from lcom.interfaces import Detector, Environment, Planner, Task
+from lcom.noise import NoiseModel
+from lcom.observation_model import LCOM
+from lcom.problem import SearchProblem
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Episode limits: the paper's 10 Finds (and 5 minutes), plus a step cap for determinism."""
+
+    max_finds: int = 10
+    max_steps: int = 100
+    max_seconds: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        if self.max_finds < 1 or self.max_steps < 1:
+            raise ValueError(f"limits need max_finds >= 1 and max_steps >= 1, got {self}")
+
+
+@dataclass
+class EpisodeResult:
+    """One result record (a JSONL line)."""
+
+    task_id: str
+    seed: int
+    success: bool
+    actions: int
+    moves: int = 0
+    looks: int = 0
+    finds: int = 0
+    reward: float = 0.0
+    discounted_return: float = 0.0
+    seconds: float = 0.0
+    end: str = ""  # found | max_finds | max_steps | max_seconds | error
+    error: Optional[str] = None
+    trace: list = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def episode_seeds(seed: int) -> tuple[int, int]:
+    """Independent (detector, planner) seeds from one episode seed."""
+    a, b = np.random.SeedSequence(seed).generate_state(2)
+    return int(a), int(b)
+
+
+def run_episode(
+    task: Task,
+    env: Environment,
+    detector: Detector,
+    planner: Planner,
+    noise: NoiseModel,
+    problem: SearchProblem,
+    seed: int,
+    limits: Limits = Limits(),
+    trace: bool = True,
+    lcom: Optional[LCOM] = None,
+) -> EpisodeResult:
+    """Run one search; exceptions from plugins propagate (the batch runner records them)."""
+    if not task.language or not task.language.strip():
+        raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
+    grid = problem.grid
+    pose = grid.check_pose(task.start)
+    lcom = lcom or LCOM(problem)
+    belief = Belief(grid)
+    if not belief.grid.candidate_mask[grid.flat(*task.target_cell)]:
+        raise ValueError(f"task {task.task_id}: target cell {task.target_cell} cannot hold an object (wall)")
+    d_seed, p_seed = episode_seeds(seed)
+    env.reset(task)
+    detector.reset(task, d_seed)
+    planner.reset(problem, p_seed)
+    r = problem.rewards
+    res = EpisodeResult(task.task_id, seed, False, 0)
+    t0 = time.perf_counter()
+    disc = 1.0
+    for step in range(limits.max_steps):
+        if limits.max_seconds is not None and time.perf_counter() - t0 > limits.max_seconds:
+            res.end = "max_seconds"
+            break
+        action = planner.plan(belief, pose)
+        det = None
+        rec: dict[str, Any] = {"t": step, "pose": list(pose), "action": str(action)}
+        if isinstance(action, Move):
+            pose = env.move(task, pose, action.direction)
+            reward = r.move
+            res.moves += 1
+        elif isinstance(action, Look):
+            frame = env.observe(pose)
+            det = detector.detect(frame, task.language, problem)
+            c = float(det.confidence)
+            params = noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
+            belief.update(lcom.likelihood(pose, det.cell, params))
+            reward = r.look
+            res.looks += 1
+            rec.update(z=list(det.cell) if det.cell is not None else None, c=c,
+                       sigma=params.sigma, tpr=params.tpr, tnr=params.tnr)
+        elif isinstance(action, Find):
+            res.finds += 1
+            if action.cell == tuple(task.target_cell):
+                reward = r.find_success
+                res.success = True
+            else:
+                reward = r.find_failure
+                belief.zero(action.cell)
+        else:
+            raise TypeError(f"planner returned {action!r}; expected lcom.actions Move, Look or Find")
+        res.actions += 1
+        res.reward += reward
+        res.discounted_return += disc * reward
+        disc *= problem.discount
+        if trace:
+            rec.update(reward=reward, entropy=round(belief.entropy(), 6))
+            res.trace.append(rec)
+        if res.success:
+            res.end = "found"
+            break
+        if res.finds >= limits.max_finds:
+            res.end = "max_finds"
+            break
+        planner.update(action, det, belief, pose)
+    else:
+        res.end = "max_steps"
+    res.seconds = time.perf_counter() - t0
+    if not math.isfinite(res.reward):  # pragma: no cover - defensive
+        raise ValueError("non-finite reward")
+    return res

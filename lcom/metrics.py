@@ -1,0 +1,106 @@
+"""Metrics of paper §V (DESIGN.md §7).
+
+* completion rate: mean of S_i;
+* SPL = (1/N) Σ S_i · l_i / max(p_i, l_i), p_i the actions taken and l_i the
+  actions the same planner took with a perfect sensor on the same task and
+  seed (the paper's definition: ``spl``), or the geometric lower bound
+  (fewest Moves to a pose that sees the target + Look + Find: ``spl_geo``);
+* mean actions and mean seconds per search.
+
+Each is reported as mean ± standard error: across repeats when there are
+several (each repeat's mean is one sample), else across episodes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from typing import Iterable, Mapping, Optional, Sequence
+
+
+def spl_terms(success: Sequence[bool], taken: Sequence[float], shortest: Sequence[float]) -> list[float]:
+    """Per-episode S_i · l_i / max(p_i, l_i); an episode with unknown l_i (≤ 0 or NaN) scores 0 if failed.
+
+    A successful episode whose reference is unknown cannot be scored: that is an error.
+    """
+    out = []
+    for s, p, lb in zip(success, taken, shortest, strict=True):
+        if not s:
+            out.append(0.0)
+            continue
+        if lb is None or not lb > 0:
+            raise ValueError(f"SPL needs a positive shortest-path length for each success, got {lb}")
+        out.append(float(lb) / max(float(p), float(lb)))
+    return out
+
+
+def mean_se(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error (sample std / √n; 0 for n = 1)."""
+    n = len(values)
+    if n == 0:
+        return (math.nan, math.nan)
+    m = sum(values) / n
+    if n == 1:
+        return (m, 0.0)
+    var = sum((v - m) ** 2 for v in values) / (n - 1)
+    return (m, math.sqrt(var / n))
+
+
+def summarise(records: Iterable[Mapping], reference: Optional[Mapping[tuple, Mapping]] = None) -> dict:
+    """Aggregate episode records (dicts with success, actions, seconds, repeat, task_id, lower_bound).
+
+    ``reference`` maps (task_id, repeat) → the perfect-sensor record of the same planner.
+    """
+    records = [r for r in records]
+    by_repeat: dict[int, list[Mapping]] = defaultdict(list)
+    for r in records:
+        by_repeat[int(r.get("repeat", 0))].append(r)
+
+    def per_episode(rs: list[Mapping]) -> dict[str, list[float]]:
+        out: dict[str, list[float]] = {"completion": [], "actions": [], "seconds": [], "spl_geo": [], "spl": []}
+        for r in rs:
+            s = bool(r["success"])
+            out["completion"].append(float(s))
+            out["actions"].append(float(r["actions"]))
+            out["seconds"].append(float(r["seconds"]))
+            out["spl_geo"].append(spl_terms([s], [r["actions"]], [r.get("lower_bound", -1)])[0])
+            if reference is not None:
+                ref = reference.get((r["task_id"], int(r.get("repeat", 0))))
+                lb = ref["actions"] if ref is not None and ref.get("success") else None
+                out["spl"].append(spl_terms([s], [r["actions"]], [lb])[0] if lb else math.nan)
+        return out
+
+    keys = ["completion", "spl", "spl_geo", "actions", "seconds"]
+    summary: dict = {"episodes": len(records), "repeats": len(by_repeat), "errors": sum(1 for r in records if r.get("error"))}
+    if len(by_repeat) > 1:
+        per_rep = {k: [] for k in keys}
+        for rs in by_repeat.values():
+            pe = per_episode(rs)
+            for k in keys:
+                vals = [v for v in pe[k] if not math.isnan(v)]
+                if vals:
+                    per_rep[k].append(sum(vals) / len(vals))
+        for k in keys:
+            summary[k], summary[k + "_se"] = mean_se(per_rep[k])
+    else:
+        pe = per_episode(records)
+        for k in keys:
+            summary[k], summary[k + "_se"] = mean_se([v for v in pe[k] if not math.isnan(v)])
+    return summary
+
+
+def format_table(rows: Sequence[Mapping]) -> str:
+    """A plain-text results table (one row per configuration)."""
+    cols = ["config", "episodes", "completion", "spl", "spl_geo", "actions", "seconds"]
+    lines = ["  ".join(f"{c:>14}" for c in cols)]
+    for row in rows:
+        cells = []
+        for c in cols:
+            v = row.get(c, "")
+            if c in ("completion", "spl", "spl_geo", "actions", "seconds") and isinstance(v, float):
+                se = row.get(c + "_se", 0.0)
+                cells.append(f"{v:.3f}±{se:.3f}" if not math.isnan(v) else "n/a")
+            else:
+                cells.append(str(v))
+        lines.append("  ".join(f"{x:>14}" for x in cells))
+    return "\n".join(lines)

@@ -1,0 +1,95 @@
+"""Simulated and perfect sensors: detections drawn from the POMDP's own model.
+
+``detector=simulated`` samples z from the LCOM of DESIGN.md §4 given the true
+target cell, with noise that depends on a confidence c drawn per look: with
+probability ``p_high`` the look is "good" (c above the calibration's
+threshold, the high bin's noise), else "poor" (c below it, the low bin's
+noise). c therefore carries information about accuracy exactly as g_L
+assumes, so belief updates with ``noise=dynamic_both`` match the generative
+model (the upper bound of DESIGN.md §5), while ``noise=static`` does not.
+
+``detector=perfect`` reports the target's cell whenever it is in V and NULL
+otherwise (used for SPL's l_i).
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from lcom import hookimpl
+from lcom.interfaces import Detection, Detector, Frame, Task
+from lcom.noise import Calibration, NoiseModel
+from lcom.observation_model import LCOM
+
+
+class SimulatedDetector(Detector):
+    """Samples (z, c) from the model; needs only the privileged target cell."""
+
+    needs_images = False
+
+    def __init__(
+        self,
+        p_high: float = 0.5,
+        high_range: Sequence[float] = (1.0, 2.0),
+        low_range: Sequence[float] = (0.0, 1.0),
+    ):
+        if not 0.0 <= p_high <= 1.0:
+            raise ValueError(f"p_high must be a probability, got {p_high}")
+        self.p_high = float(p_high)
+        self.high_range, self.low_range = tuple(high_range), tuple(low_range)
+        self._true_noise: Optional[NoiseModel] = None
+        self._rng = np.random.default_rng(0)
+        self._lcom: Optional[LCOM] = None
+
+    def set_calibration(self, calibration: Calibration) -> None:
+        """The runner passes the detector's own ``calibration`` config section here.
+
+        The sensor's true noise is that calibration read with dynamic_both semantics.
+        """
+        self._true_noise = NoiseModel(calibration, "dynamic_both", "reported")
+        lo, hi = self.low_range, self.high_range
+        if not (lo[1] <= calibration.threshold <= hi[0]):
+            raise ValueError(
+                f"confidence ranges low={lo} high={hi} must straddle the calibration threshold {calibration.threshold}"
+            )
+
+    def reset(self, task: Task, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+        self._lcom = None
+
+    def detect(self, frame: Frame, language: str, problem) -> Detection:
+        if frame.target_cell is None:
+            raise ValueError("the simulated sensor needs the true target cell in the frame (Frame.target_cell)")
+        if self._true_noise is None:
+            raise ValueError("the simulated sensor has no calibration; set detector.calibration in the config")
+        if self._lcom is None or self._lcom.problem is not problem:
+            self._lcom = LCOM(problem)
+        good = self._rng.random() < self.p_high
+        lo, hi = self.high_range if good else self.low_range
+        c = float(self._rng.uniform(lo, hi))
+        noise = self._true_noise(c)
+        z = self._lcom.sample(frame.pose, frame.target_cell, noise, self._rng)
+        return Detection(z, c, info={"true_sigma": noise.sigma, "true_tpr": noise.tpr, "true_tnr": noise.tnr})
+
+
+class PerfectDetector(Detector):
+    """z = the target's cell if it is in V, else NULL; confidence 1."""
+
+    needs_images = False
+
+    def __init__(self):
+        pass
+
+    def detect(self, frame: Frame, language: str, problem) -> Detection:
+        if frame.target_cell is None:
+            raise ValueError("the perfect sensor needs the true target cell in the frame (Frame.target_cell)")
+        seen = problem.fan.contains(frame.pose, frame.target_cell)
+        return Detection(tuple(frame.target_cell) if seen else None, 1.0)
+
+
+@hookimpl
+def lcom_register_detectors(register):
+    register("simulated", SimulatedDetector, description="samples (z, c) from the LCOM model given the true cell")
+    register("perfect", PerfectDetector, description="noise-free: the target's cell whenever it is in V")

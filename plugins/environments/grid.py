@@ -1,0 +1,102 @@
+"""``env=grid``: search tasks on occupancy grids, with no images.
+
+Maps come from text files (``maps: [path, ...]``, the format of
+:mod:`lcom.grid`) or from a seeded generator of rooms: border walls, an
+interior wall with a doorway, and furniture blocks. Frames carry only the
+pose and the privileged target cell, so it pairs with ``detector=simulated``
+or ``detector=perfect``: the core runs end to end without a renderer.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from lcom import hookimpl
+from lcom.fan import FanParams, FanTable
+from lcom.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
+from lcom.interfaces import Environment, Frame, Task
+from lcom.navigation import bfs, poses_seeing
+
+_OBJECTS = ("red mug", "green mug", "blue bowl", "yellow banana", "black remote", "white vase")
+
+
+def generate_room(width: int, height: int, rng: np.random.Generator, furniture: int = 4) -> GridMap:
+    """A walled room with an optional interior wall (with a doorway) and furniture blocks."""
+    if width < 6 or height < 6:
+        raise MapError(f"generated rooms need at least 6x6 cells, got {width}x{height}")
+    c = np.full((height, width), FREE, dtype=np.int8)
+    c[0, :] = c[-1, :] = c[:, 0] = c[:, -1] = WALL
+    if width >= 10 and rng.random() < 0.7:  # split the room: occlusion matters
+        x = int(rng.integers(width // 3, 2 * width // 3))
+        c[1:-1, x] = WALL
+        door = int(rng.integers(1, height - 3))
+        c[door : door + 2, x] = FREE
+    for _ in range(furniture):
+        fw, fh = int(rng.integers(1, 4)), int(rng.integers(1, 3))
+        x0, y0 = int(rng.integers(1, width - fw - 1)), int(rng.integers(1, height - fh - 1))
+        block = c[y0 : y0 + fh, x0 : x0 + fw]
+        block[block == FREE] = FURNITURE
+    return GridMap(c)
+
+
+class GridEnvironment(Environment):
+    """Tasks on grids; rendering returns pose + privileged target only."""
+
+    renders_images = False
+
+    def __init__(
+        self,
+        maps: Optional[Sequence[str]] = None,
+        width: int = 16,
+        height: int = 16,
+        n_tasks: int = 30,
+        furniture: int = 4,
+        fan: Optional[dict] = None,
+    ):
+        self.map_files = list(maps or [])
+        self.width, self.height, self.n_tasks, self.furniture = int(width), int(height), int(n_tasks), int(furniture)
+        self.fan_params = FanParams(**(fan or {}))
+        self._task: Optional[Task] = None
+        for path in self.map_files:
+            GridMap.from_file(path)  # fail at construction, naming the file
+
+    def _maps(self, rng: np.random.Generator, k: int) -> list[GridMap]:
+        if self.map_files:
+            return [GridMap.from_file(self.map_files[i % len(self.map_files)]) for i in range(k)]
+        return [generate_room(self.width, self.height, rng, self.furniture) for _ in range(k)]
+
+    def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+        n = self.n_tasks if n is None else int(n)
+        rng = np.random.default_rng([seed, 7001])
+        out = []
+        for i, grid in enumerate(self._maps(rng, n)):
+            fan = FanTable(grid, self.fan_params)
+            free = np.argwhere(grid.cells == FREE)
+            for _ in range(100):
+                y, x = free[int(rng.integers(len(free)))]
+                start = Pose(int(x), int(y), int(rng.integers(4)))
+                dist, _ = bfs(grid, start)
+                cand = [c for c in np.flatnonzero(grid.candidate_mask) if c != grid.flat(x, y)]
+                target = grid.unflat(int(cand[int(rng.integers(len(cand)))]))
+                seen = poses_seeing(fan, target)
+                if seen.size and (dist[seen] >= 0).any():
+                    break
+            else:
+                raise MapError(f"map {i} has no target cell that a reachable pose can see")
+            out.append(Task(f"grid-{seed}-{i:03d}", grid, start, target, str(_OBJECTS[i % len(_OBJECTS)])))
+        return out
+
+    def reset(self, task: Task) -> None:
+        self._task = task
+
+    def observe(self, pose: Pose) -> Frame:
+        if self._task is None:
+            raise RuntimeError("call reset(task) before observe()")
+        return Frame(pose=pose, target_cell=self._task.target_cell)
+
+
+@hookimpl
+def lcom_register_environments(register):
+    register("grid", GridEnvironment, description="occupancy-grid tasks without images (files or seeded rooms)")

@@ -1,0 +1,73 @@
+"""``planner=greedy``: one-step lookahead toward high-belief views.
+
+At each step:
+
+1. If the MAP cell's probability reaches ``find_threshold``, Find it.
+2. Otherwise score every reachable pose p by the expected gain of looking
+   there, minus the cost of getting there::
+
+       U(p) = b(V(p)) · ε_TPR · R_find  +  R_move · d(r, p)
+
+   where b(V(p)) is the belief mass inside p's fan region and d the fewest
+   Moves from the current pose (R_move < 0). If the best pose is the current
+   one, Look; else take the first Move of a shortest path to it.
+
+Deterministic given the belief (ties: lowest pose index), so it needs no seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lcom import hookimpl
+from lcom.actions import LOOK, Find, Move
+from lcom.interfaces import Planner
+from lcom.navigation import bfs
+
+
+class GreedyPlanner(Planner):
+    def __init__(self, find_threshold: float = 0.5, max_look_repeats: int = 3):
+        if not 0.0 < find_threshold <= 1.0:
+            raise ValueError(f"find_threshold must be in (0, 1], got {find_threshold}")
+        if max_look_repeats < 1:
+            raise ValueError(f"max_look_repeats must be >= 1, got {max_look_repeats}")
+        self.find_threshold = float(find_threshold)
+        self.max_look_repeats = int(max_look_repeats)
+
+    def reset(self, problem, seed: int) -> None:
+        self.problem = problem
+        self._looks_here = 0
+        self._last_pose = None
+
+    def plan(self, belief, pose):
+        p = belief.probs
+        best_cell = int(np.argmax(p))
+        if p[best_cell] >= self.find_threshold:
+            x, y = belief.grid.unflat(best_cell)
+            return Find(x, y)
+        fan = self.problem.fan
+        cs = np.concatenate([[0.0], np.cumsum(p[fan.indices])])
+        mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
+        dist, first = bfs(belief.grid, pose)
+        r = self.problem.rewards
+        gain = mass * self.problem.planning_noise.tpr * r.find_success + r.move * dist
+        gain[dist < 0] = -np.inf
+        here = fan.pose_index(pose)
+        if self._last_pose == pose and self._looks_here >= self.max_look_repeats:
+            gain[here] = -np.inf  # repeated identical views add little: go elsewhere
+        target = int(np.argmax(gain))
+        if target == here or first[target] < 0:
+            return LOOK
+        return Move(int(first[target]))
+
+    def update(self, action, detection, belief, pose) -> None:
+        if action == LOOK:
+            self._looks_here = self._looks_here + 1 if self._last_pose == pose else 1
+        else:
+            self._looks_here = 0
+        self._last_pose = pose
+
+
+@hookimpl
+def lcom_register_planners(register):
+    register("greedy", GreedyPlanner, description="one-step lookahead: walk to the best view, look, find the MAP cell")
