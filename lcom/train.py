@@ -18,7 +18,6 @@ from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
-CONFIG_PATH = "pkg://lcom_conf"
 
 
 class NotTrainableError(ValueError):
@@ -72,7 +71,9 @@ def run(cfg: DictConfig, out_dir: str | None = None) -> str:
 def main() -> None:
     import hydra
 
-    hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="train")(run)()
+    from lcom.config import config_dir
+
+    hydra.main(version_base="1.3", config_path=config_dir(), config_name="train")(run)()
 
 
 if __name__ == "__main__":

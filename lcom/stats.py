@@ -1,0 +1,300 @@
+"""``python -m lcom.stats detector=<name>``: a mask detector's statistics on held-out scenes.
+
+For every sample of a dataset split (``lcom.detection_data`` format) the
+detector segments the expression; the core's projection turns the mask into
+a world point and a grid cell, compared with the target's cell:
+
+* a **hit** is a detection on a positive sample within ``hit_radius`` cells
+  (Euclidean, cell units) of the target's cell;  TPR = hits / positives;
+* TNR = empty masks / negatives (the target is absent);
+* σ = the hits' per-axis variance of the cell error, mean((Δx² + Δy²) / 2):
+  the LCOM's Σ = σ·I₂ (DESIGN.md §4), in cell units;
+* the confidences of hits, misses (positives: null or wrong place), false
+  positives and true negatives: a table and a histogram plot.
+
+From these it suggests the detector's ``calibration:`` section: the static
+values, and the g_L threshold that best splits the looks into a
+more- and a less-reliable bin (the threshold with the highest mutual
+information between "high bin" and "the observation is correct"), with each
+bin's σ/TPR/TNR. Works for any :class:`lcom.mask_detector.MaskDetector`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Iterable, Optional
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from lcom.projection import mask_to_point
+
+log = logging.getLogger(__name__)
+
+OUTCOMES = ("hit", "miss", "false_positive", "true_negative")
+
+
+@dataclass
+class Record:
+    """One sample's outcome."""
+
+    index: int
+    positive: bool
+    detected: bool
+    hit: bool
+    confidence: float
+    dx: float  # cell error (detected − target), NaN when not detected
+    dy: float
+    pixels: int
+    ms: float
+
+    @property
+    def outcome(self) -> str:
+        if self.positive:
+            return "hit" if self.hit else "miss"
+        return "false_positive" if self.detected else "true_negative"
+
+    @property
+    def correct(self) -> bool:
+        return self.hit if self.positive else not self.detected
+
+
+def evaluate(detector, samples: Iterable, resolution: float = 0.25, hit_radius: float = 1.5,
+             progress: bool = True) -> list[Record]:
+    """Run ``detector.segment`` on every sample and score it (see the module docstring)."""
+    from tqdm import tqdm
+
+    records = []
+    for s in tqdm(samples, desc="stats", disable=not progress, mininterval=5):
+        t = time.perf_counter()
+        mask, c = detector.segment(s.rgb, s.depth, s.expression)
+        ms = (time.perf_counter() - t) * 1000
+        mask = np.asarray(mask, dtype=bool)
+        p = mask_to_point(mask, s.depth, s.camera) if mask.any() else None
+        dx = dy = math.nan
+        if p is not None:
+            dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
+            dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
+        detected = p is not None
+        hit = bool(s.positive and detected and math.hypot(dx, dy) <= hit_radius)
+        records.append(Record(s.index, bool(s.positive), detected, hit, float(c), float(dx), float(dy),
+                              int(mask.sum()), ms))
+    return records
+
+
+def _sigma(recs: list[Record]) -> float:
+    err = [(r.dx**2 + r.dy**2) / 2 for r in recs if r.hit]
+    return float(np.mean(err)) if err else math.nan
+
+
+def _rates(recs: list[Record]) -> dict:
+    pos = [r for r in recs if r.positive]
+    neg = [r for r in recs if not r.positive]
+    return {
+        "tpr": sum(r.hit for r in pos) / len(pos) if pos else math.nan,
+        "tnr": sum(not r.detected for r in neg) / len(neg) if neg else math.nan,
+        "sigma": _sigma(recs),
+        "n_pos": len(pos),
+        "n_neg": len(neg),
+    }
+
+
+def summarize(records: list[Record]) -> dict:
+    """TPR, TNR, σ and the supporting counts and confidence summaries."""
+    out = _rates(records)
+    pos = [r for r in records if r.positive]
+    det = [r for r in pos if r.detected]
+    out["detection_rate_pos"] = len(det) / len(pos) if pos else math.nan
+    out["wrong_place_rate_pos"] = sum(not r.hit for r in det) / len(pos) if pos else math.nan
+    all_err = [(r.dx**2 + r.dy**2) / 2 for r in det]
+    out["sigma_all_detections"] = float(np.mean(all_err)) if all_err else math.nan
+    out["ms_per_frame"] = float(np.median([r.ms for r in records])) if records else math.nan
+    conf = {}
+    for o in OUTCOMES:
+        c = np.array([r.confidence for r in records if r.outcome == o])
+        conf[o] = {"n": int(c.size)}
+        if c.size:
+            conf[o].update(mean=float(c.mean()), std=float(c.std()), p10=float(np.percentile(c, 10)),
+                           median=float(np.median(c)), p90=float(np.percentile(c, 90)))
+    out["confidence"] = conf
+    return out
+
+
+def _entropy(p: float) -> float:
+    return 0.0 if p <= 0 or p >= 1 else -(p * math.log2(p) + (1 - p) * math.log2(1 - p))
+
+
+def _in_high(r: Record, t: float, null_policy: str) -> bool:
+    if null_policy == "low_bin" and not r.detected:
+        return False
+    return r.confidence >= t
+
+
+def suggest_calibration(records: list[Record], null_policy: str = "reported", min_fraction: float = 0.1,
+                        sigma_floor: float = 0.05) -> dict:
+    """A ``calibration:`` section: static values, the best two-bin threshold, each bin's values.
+
+    ``null_policy`` as in :mod:`lcom.noise`: ``reported`` bins nulls by their
+    reported confidence, ``low_bin`` puts every null in the low bin.
+    """
+
+    def clean(d: dict, fallback: dict) -> dict:
+        o = {}
+        for k in ("sigma", "tpr", "tnr"):
+            v = d[k]
+            o[k] = round(float(fallback[k] if not math.isfinite(v) else v), 3)
+        o["sigma"] = max(o["sigma"], sigma_floor)
+        return o
+
+    overall = _rates(records)
+    static = clean(overall, {"sigma": 1.0, "tpr": 0.5, "tnr": 0.5})
+    conf = np.array([r.confidence for r in records])
+    correct = np.array([r.correct for r in records])
+    h0 = _entropy(correct.mean()) if len(correct) else 0.0
+    best = None
+    for t in np.unique(np.round(np.quantile(conf, np.linspace(0.05, 0.95, 37)), 3)) if len(conf) else []:
+        high = np.array([_in_high(r, t, null_policy) for r in records])
+        frac = high.mean()
+        if frac < min_fraction or frac > 1 - min_fraction:
+            continue
+        h = frac * _entropy(correct[high].mean()) + (1 - frac) * _entropy(correct[~high].mean())
+        gain = h0 - h
+        if best is None or gain > best[1]:
+            best = (float(t), gain)
+    if best is None:
+        return {"static": static, "threshold": float(np.median(conf)) if len(conf) else 0.0,
+                "high": dict(static), "low": dict(static), "information_gain_bits": 0.0, "null_policy": null_policy}
+    t = best[0]
+    hi = [r for r in records if _in_high(r, t, null_policy)]
+    lo = [r for r in records if not _in_high(r, t, null_policy)]
+    return {
+        "static": static,
+        "threshold": round(t, 3),
+        "high": clean(_rates(hi), static),
+        "low": clean(_rates(lo), static),
+        "information_gain_bits": round(best[1], 4),
+        "null_policy": null_policy,
+        "high_fraction": round(len(hi) / len(records), 3),
+    }
+
+
+def table(summary: dict, calibration: dict, title: str = "") -> str:
+    """A Markdown table of the summary and the suggested calibration."""
+    f = lambda v: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else (  # noqa: E731
+        f"{v:.3f}" if isinstance(v, float) else str(v))
+    rows = [f"## {title}" if title else "", "", "| metric | value |", "|---|---|"]
+    for k in ("n_pos", "n_neg", "tpr", "tnr", "sigma", "detection_rate_pos", "wrong_place_rate_pos",
+              "sigma_all_detections", "ms_per_frame"):
+        rows.append(f"| {k} | {f(summary[k])} |")
+    rows += ["", "| outcome | n | mean c | std | p10 | median | p90 |", "|---|---|---|---|---|---|---|"]
+    for o, c in summary["confidence"].items():
+        rows.append(f"| {o} | {c['n']} | " + " | ".join(f(c.get(k)) for k in ("mean", "std", "p10", "median", "p90")) + " |")
+    rows += ["", f"suggested calibration (null_policy={calibration['null_policy']}):", "", "```yaml",
+             "calibration:",
+             f"  static: {json.dumps(calibration['static'])}",
+             f"  threshold: {calibration['threshold']}",
+             f"  high: {json.dumps(calibration['high'])}",
+             f"  low: {json.dumps(calibration['low'])}", "```"]
+    return "\n".join(rows).lstrip() + "\n"
+
+
+def plot(records: list[Record], path: str, title: str = "", threshold: Optional[float] = None) -> None:
+    """Histograms of the confidence of each outcome (and the threshold), saved to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
+    conf = np.array([r.confidence for r in records]) if records else np.zeros(1)
+    bins = np.linspace(conf.min(), conf.max() + 1e-6, 40)
+    for ax, group, names in ((axes[0], "positives (target visible)", ("hit", "miss")),
+                             (axes[1], "negatives (target absent)", ("true_negative", "false_positive"))):
+        for o in names:
+            c = [r.confidence for r in records if r.outcome == o]
+            ax.hist(c, bins=bins, alpha=0.6, label=f"{o} ({len(c)})")
+        if threshold is not None:
+            ax.axvline(threshold, color="k", ls="--", lw=1, label=f"threshold {threshold:g}")
+        ax.set_title(group)
+        ax.set_xlabel("confidence c")
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("looks")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def build_detector(det_cfg):
+    """The detector of a ``detector:`` config section (name and calibration removed)."""
+    from lcom.mask_detector import MaskDetector
+    from lcom.plugins import build, get_plugin_host
+
+    d = OmegaConf.to_container(det_cfg, resolve=True) if isinstance(det_cfg, DictConfig) else dict(det_cfg)
+    name = d.pop("name")
+    d.pop("calibration", None)
+    det = build(get_plugin_host().detectors.get(name), d)
+    if not isinstance(det, MaskDetector):
+        raise TypeError(f"lcom.stats needs a mask detector (a lcom.mask_detector.MaskDetector); {name!r} is not")
+    return det
+
+
+def run(cfg: DictConfig, out_dir: Optional[str] = None, detector=None) -> dict:
+    """Evaluate, write stats.json / stats.md / calibration.yaml / confidence.png into ``out_dir``."""
+    from lcom.detection_data import iter_samples, manifest
+
+    if out_dir is None:
+        if cfg.get("out"):
+            out_dir = cfg.out
+        else:
+            from hydra.core.hydra_config import HydraConfig
+
+            out_dir = HydraConfig.get().runtime.output_dir
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = cfg.data
+    try:
+        from hydra.utils import to_absolute_path
+
+        data = to_absolute_path(str(data))
+    except Exception:
+        data = os.path.abspath(str(data))
+    res = cfg.get("resolution") or manifest(data).get("resolution") or 0.25
+    detector = detector or build_detector(cfg.detector)
+    name = cfg.detector.name
+    records = evaluate(detector, iter_samples(data, cfg.split, cfg.get("limit")), float(res),
+                       float(cfg.hit_radius), progress=bool(cfg.get("progress", True)))
+    summary = summarize(records)
+    cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
+    title = f"{name} on {os.path.basename(data.rstrip('/'))}/{cfg.split}"
+    result = {"detector": OmegaConf.to_container(cfg.detector, resolve=True), "data": data, "split": cfg.split,
+              "resolution": float(res), "hit_radius": float(cfg.hit_radius), "summary": summary,
+              "calibration": cal}
+    (out / "stats.json").write_text(json.dumps(result, indent=1))
+    (out / "records.jsonl").write_text("".join(json.dumps(asdict(r)) + "\n" for r in records))
+    (out / "stats.md").write_text(table(summary, cal, title))
+    (out / "calibration.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
+        {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low")}})))
+    plot(records, str(out / "confidence.png"), title, cal["threshold"])
+    print(table(summary, cal, title))
+    print(f"wrote {out}/stats.json, stats.md, calibration.yaml, confidence.png")
+    return result
+
+
+def main() -> None:
+    import hydra
+
+    from lcom.config import config_dir
+
+    hydra.main(version_base="1.3", config_path=config_dir(), config_name="stats")(run)()
+
+
+if __name__ == "__main__":
+    main()

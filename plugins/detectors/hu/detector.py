@@ -1,0 +1,143 @@
+"""``detector=hu``: the Hu-style segmenter as an lcom detector (h_L).
+
+segment(rgb, language) → per-pixel raw scores s (logits) → mask = {s > threshold},
+kept to its strongest connected component (so that the centroid the core
+projects is one object's, not the midpoint of two blobs) and dropped if it
+has fewer than ``min_pixels`` pixels. The confidence is the paper's: the
+mean raw score over the mask; for an empty mask, the maximum raw score over
+the image (DESIGN.md §6), so a near miss reads differently from a clear null.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Optional
+
+import numpy as np
+
+from lcom.mask_detector import FrameError, MaskDetector
+
+log = logging.getLogger(__name__)
+
+
+class HuDetector(MaskDetector):
+    """Referring-expression segmentation (Hu et al. 2016, scaled down) + the core's projection.
+
+    Args:
+        checkpoint: a checkpoint path, a shipped name (``hu_negatives``,
+            ``hu_no_negatives``) or None for the shipped default.
+        threshold: raw-score threshold of the mask (0 = probability ½).
+        min_pixels: masks smaller than this are treated as empty.
+        largest_component: keep only the connected component with the
+            highest total score.
+        num_threads: torch CPU threads (None leaves torch's setting).
+        device: torch device for inference.
+    """
+
+    def __init__(
+        self,
+        checkpoint: Optional[str] = None,
+        threshold: float = 0.0,
+        min_pixels: int = 2,
+        largest_component: bool = True,
+        num_threads: Optional[int] = None,
+        device: str = "cpu",
+    ):
+        from . import checkpoint as ckpt_mod
+
+        import torch
+
+        if num_threads:
+            torch.set_num_threads(int(num_threads))
+        self.path = ckpt_mod.resolve(checkpoint)
+        self.model, self.vocab, self.image_size, self.meta = ckpt_mod.load(self.path)
+        self.device = torch.device(device)
+        self.model.to(self.device)
+        self.threshold = float(threshold)
+        self.min_pixels = max(1, int(min_pixels))
+        self.largest_component = bool(largest_component)
+        self._warned: set[str] = set()
+
+    def __repr__(self) -> str:
+        return f"HuDetector(checkpoint={os.fspath(self.path)!r}, threshold={self.threshold})"
+
+    # ---------------------------------------------------------------- scoring
+    def _check_rgb(self, rgb: np.ndarray) -> np.ndarray:
+        rgb = np.asarray(rgb)
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise FrameError(f"rgb must be an HxWx3 image, got shape {rgb.shape}")
+        if rgb.dtype != np.uint8:
+            raise FrameError(f"rgb must be uint8 (0..255), got {rgb.dtype}; convert with (img*255).astype(np.uint8)")
+        h, w = rgb.shape[:2]
+        th, tw = self.image_size
+        if (h, w) != (th, tw) and abs(w / h - tw / th) > 0.02:
+            raise FrameError(
+                f"the Hu checkpoint was trained on {tw}x{th} images; a {w}x{h} image has a different aspect "
+                "ratio (resize or crop it to the training camera's, or train on your camera's images)"
+            )
+        return rgb
+
+    def tokens(self, language: str) -> list[int]:
+        """Token ids of ``language``; unknown words become <unk> (logged once each)."""
+        if not isinstance(language, str) or not language.strip():
+            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
+        for w in self.vocab.unknown_words(language):
+            if w not in self._warned:
+                self._warned.add(w)
+                log.warning("hu detector: word %r is not in the vocabulary; it is read as <unk>", w)
+        return self.vocab.encode(language)
+
+    def scores(self, rgb: np.ndarray, language: str) -> np.ndarray:
+        """Raw per-pixel scores (float32 H×W, logits) of ``language`` in ``rgb``."""
+        import torch
+        import torch.nn.functional as F
+
+        from .model import images_to_tensor, pad_tokens
+
+        rgb = self._check_rgb(rgb)
+        ids = self.tokens(language)
+        h, w = rgb.shape[:2]
+        th, tw = self.image_size
+        img = rgb
+        if (h, w) != (th, tw):  # same aspect ratio: run at the training scale
+            import cv2
+
+            img = cv2.resize(rgb, (tw, th), interpolation=cv2.INTER_AREA)
+        tok, lengths = pad_tokens([ids])
+        with torch.inference_mode():
+            s = self.model(images_to_tensor(img[None]).to(self.device), tok.to(self.device), lengths)
+            if (h, w) != (th, tw):
+                s = F.interpolate(s[:, None], size=(h, w), mode="bilinear", align_corners=False)[:, 0]
+        return s[0].float().cpu().numpy()
+
+    def mask_from_scores(self, s: np.ndarray) -> tuple[np.ndarray, float]:
+        """(mask, confidence) from raw scores: threshold, strongest component, min size."""
+        mask = s > self.threshold
+        if mask.any() and self.largest_component:
+            import cv2
+
+            n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+            if n > 2:
+                totals = np.bincount(labels.ravel(), weights=np.maximum(s, 0).ravel(), minlength=n)
+                totals[0] = -np.inf
+                mask = labels == int(np.argmax(totals))
+        if mask.sum() < self.min_pixels:
+            mask = np.zeros_like(mask)
+        confidence = float(s[mask].mean()) if mask.any() else float(s.max())
+        return mask, confidence
+
+    def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
+        """Mask of ``language``'s object in ``rgb`` and the confidence (mean raw score over the mask)."""
+        s = self.scores(rgb, language)
+        if depth is not None and np.asarray(depth).shape != s.shape:
+            raise FrameError(f"depth shape {np.asarray(depth).shape} does not match rgb {s.shape}")
+        return self.mask_from_scores(s)
+
+    # ---------------------------------------------------------------- training
+    @staticmethod
+    def train_from_config(cfg, out_dir: str) -> str:
+        """``python -m lcom.train detector=hu``: train and return the checkpoint path."""
+        from .train import train
+
+        return train(cfg, out_dir)
