@@ -1,0 +1,364 @@
+"""Detector-training dataset from household scenes: (RGB, depth, expression, mask) samples.
+
+Command::
+
+    python -m lcom_plugins.environments.household.dataset --out DIR --scenes N \\
+        --samples-per-scene K --seed S [--width 320 --height 240 --hfov 90 \\
+        --camera-height 1.1 --pitch 20 --room-size 16 --val-frac 0.1 --test-frac 0.1 \\
+        --negative-frac 0.5 --shard-size 128 --min-pixels 12]
+
+Scenes are generated from ``derive_seed("dataset", S, i)`` (never a task-suite
+scene) and split **by scene** into train / val / test. Robot poses are grid
+poses (cell centres, headings N/E/S/W) as the search uses, with the camera of
+:func:`lcom.camera.robot_camera_pose`; positives are spread over distance bins
+(0.5–1.5, 1.5–2.5, 2.5–3.5, 3.5–5 m) so detection difficulty varies.
+
+Layout of ``DIR``::
+
+    manifest.json            # parameters, splits (scene seeds, shard files, counts), vocabulary
+    scenes/<seed>.json       # every scene (lcom-household-scene JSON; rebuilds the pixels)
+    train-0000.npz ...       # np.savez_compressed shards, split by scene
+    val-0000.npz ...
+    test-0000.npz ...
+
+Each shard holds, for its N samples (H×W the image size):
+
+=================  ==================  ===================================================
+key                dtype, shape        meaning
+=================  ==================  ===================================================
+rgb                uint8 [N,H,W,3]     colour image
+depth              float16 [N,H,W]     metric z-depth (m), 0 where nothing was hit
+mask               bool [N,H,W]        the named object's visible pixels; all False for a negative
+positive           bool [N]            the expression's object is visible (≥ min-pixels pixels)
+expression         unicode [N]         the referring expression (unique in its scene)
+category, colour   unicode [N]         the named object's category and colour words
+K                  float32 [N,3,3]     intrinsics (OpenCV)
+T_world_cam        float32 [N,4,4]     extrinsics, camera → world (OpenCV camera axes)
+target_xyz         float32 [N,3]       the named object's base centre (world, m); NaN if absent
+segmentation       int16 [N,H,W]       instance ids: object i, furniture 1000+j, −1 background
+objects            unicode [N]         JSON per sample: list of visible objects
+                                       {"id", "category", "colour", "size", "expression"
+                                       (its own unique expression from this pose, or null),
+                                       "pixels"}
+negative_kind      unicode [N]         "" (positive), "hidden" (object in scene, not in view)
+                                       or "absent" (no object in the scene matches)
+target_id          int16 [N]           index of the named object in its scene, −1 if absent
+target_pixels      int32 [N]           visible pixel count of the named object
+distance           float32 [N]         horizontal camera-to-object distance (m), NaN if absent
+pose               int16 [N,3]         robot pose (x, y, θ)
+scene_seed         int64 [N]           the scene (scenes/<seed>.json)
+=================  ==================  ===================================================
+
+A negative is a sample whose expression's object is not visible from the pose:
+either an object of the scene that is out of view ("hidden", zero pixels) or an
+attribute set that no object in the scene has ("absent", often a near miss of a
+visible object: same category in another colour, or same colour in another
+category).
+
+Load with :func:`iter_samples` (one dict per sample) or :func:`load_split`
+(concatenated arrays).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import sys
+from typing import Iterator, Optional, Sequence
+
+import numpy as np
+
+from lcom.camera import robot_camera_pose
+from lcom.grid import FREE, Direction, Pose
+
+from . import language
+from . import objects as lib
+from .scene import ROOM_TYPES, Scene, generate_scene
+from .suites import derive_seed
+
+FORMAT = "lcom-household-dataset"
+VERSION = 1
+DIST_BINS = ((0.5, 1.5), (1.5, 2.5), (2.5, 3.5), (3.5, 5.0))
+SPLITS = ("train", "val", "test")
+
+
+def split_scenes(n: int, seed: int, val_frac: float, test_frac: float) -> dict[str, list[int]]:
+    """Scene indices per split (each split gets at least one scene when n ≥ 3 and its fraction > 0)."""
+    idx = list(range(n))
+    random.Random(derive_seed("split", seed)).shuffle(idx)
+    n_val = max(1 if n >= 3 and val_frac > 0 else 0, int(round(n * val_frac)))
+    n_test = max(1 if n >= 3 and test_frac > 0 else 0, int(round(n * test_frac)))
+    return {"val": sorted(idx[:n_val]), "test": sorted(idx[n_val:n_val + n_test]),
+            "train": sorted(idx[n_val + n_test:])}
+
+
+def _bearing_dist(pose: Pose, xy, res: float) -> tuple[float, float]:
+    cx, cy = (pose.x + 0.5) * res, (pose.y + 0.5) * res
+    dx, dy = xy[0] - cx, xy[1] - cy
+    b = math.degrees(math.atan2(dy, dx) - Direction(pose.theta).yaw)
+    return (b + 180.0) % 360.0 - 180.0, math.hypot(dx, dy)
+
+
+class SceneSampler:
+    """Draws positive and negative samples from one scene with a loaded renderer."""
+
+    def __init__(self, scene: Scene, renderer, rng: random.Random, camera_height: float, pitch_deg: float,
+                 min_pixels: int):
+        self.scene, self.r, self.rng = scene, renderer, rng
+        self.h, self.pitch, self.min_pixels = camera_height, pitch_deg, min_pixels
+        grid = scene.gridmap
+        occupied = {tuple(o.cell) for o in scene.objects}
+        self.poses = [Pose(int(x), int(y), t) for y, x in np.argwhere(grid.cells == FREE)
+                      if (int(x), int(y)) not in occupied for t in range(4)]
+        self.hfov = renderer.hfov_deg
+
+    def _render(self, pose: Pose):
+        T = robot_camera_pose(pose, self.scene.gridmap, self.h, self.pitch)
+        rgb, depth, seg = self.r.render(T)
+        return T, rgb, depth, seg
+
+    def _objects_json(self, seg: np.ndarray, pose: Pose) -> tuple[str, dict[int, int]]:
+        ids, counts = np.unique(seg[(seg >= 0) & (seg < 1000)], return_counts=True)
+        pix = {int(i): int(c) for i, c in zip(ids, counts)}
+        out = []
+        for i, c in pix.items():
+            o = self.scene.objects[i]
+            out.append({"id": i, "category": o.category, "colour": o.colour, "size": o.size,
+                        "expression": language.refer(self.scene, i, pose, random.Random(i)), "pixels": c})
+        return json.dumps(out), pix
+
+    def _record(self, pose, T, rgb, depth, seg, expr, cat, colour, target_id, kind):
+        objs, pix = self._objects_json(seg, pose)
+        res = self.scene.resolution
+        if target_id >= 0:
+            o = self.scene.objects[target_id]
+            xyz = np.array(o.pos, dtype=np.float32)
+            dist = _bearing_dist(pose, o.pos, res)[1]
+            mask = seg == target_id if kind == "" else np.zeros(seg.shape, dtype=bool)
+        else:
+            xyz = np.full(3, np.nan, dtype=np.float32)
+            dist = float("nan")
+            mask = np.zeros(seg.shape, dtype=bool)
+        return {
+            "rgb": rgb, "depth": depth.astype(np.float16), "mask": mask, "positive": kind == "",
+            "expression": expr, "category": cat, "colour": colour,
+            "K": self.r.intrinsics.K.astype(np.float32), "T_world_cam": T.astype(np.float32),
+            "target_xyz": xyz, "segmentation": seg.astype(np.int16), "objects": objs, "negative_kind": kind,
+            "target_id": target_id, "target_pixels": pix.get(target_id, 0) if kind == "" else 0,
+            "distance": dist, "pose": np.array(pose, dtype=np.int16), "scene_seed": self.scene.seed,
+        }
+
+    def positive(self, tries: int = 30) -> Optional[dict]:
+        """The target visible with ≥ min_pixels pixels, from a pose in a random distance bin."""
+        res = self.scene.resolution
+        for _ in range(tries):
+            lo, hi = self.rng.choice(DIST_BINS)
+            i = self.rng.randrange(len(self.scene.objects))
+            o = self.scene.objects[i]
+            cand = []
+            for p in self.poses:
+                b, d = _bearing_dist(p, o.pos, res)
+                if lo <= d < hi and abs(b) < self.hfov / 2 - 5:
+                    cand.append(p)
+            if not cand:
+                continue
+            pose = self.rng.choice(cand)
+            T, rgb, depth, seg = self._render(pose)
+            n = int((seg == i).sum())
+            if n < self.min_pixels:
+                continue
+            expr = language.refer(self.scene, i, pose, self.rng)
+            if expr is None:
+                continue
+            return self._record(pose, T, rgb, depth, seg, expr, o.category, o.colour, i, "")
+        return None
+
+    def negative(self, tries: int = 30) -> Optional[dict]:
+        """An expression whose object is not visible: a hidden scene object, or an absent one."""
+        for _ in range(tries):
+            pose = self.rng.choice(self.poses)
+            T, rgb, depth, seg = self._render(pose)
+            visible = set(np.unique(seg[(seg >= 0) & (seg < 1000)]).tolist())
+            if self.rng.random() < 0.5:
+                hidden = [i for i in range(len(self.scene.objects)) if i not in visible]
+                if not hidden:
+                    continue
+                i = self.rng.choice(hidden)
+                expr = language.refer(self.scene, i, pose, self.rng)
+                if expr is None:
+                    continue
+                o = self.scene.objects[i]
+                return self._record(pose, T, rgb, depth, seg, expr, o.category, o.colour, i, "hidden")
+            near = self.scene.objects[self.rng.choice(sorted(visible))] if visible else None
+            spec = language.absent_spec(self.scene, self.rng, near)
+            expr = language.phrase(spec, self.rng.choice(language.TEMPLATES))
+            return self._record(pose, T, rgb, depth, seg, expr, spec["category"], spec["colour"], -1, "absent")
+        return None
+
+
+_STR_KEYS = ("expression", "category", "colour", "objects", "negative_kind")
+
+
+def _stack(samples: list[dict]) -> dict[str, np.ndarray]:
+    out = {}
+    for k in samples[0]:
+        vals = [s[k] for s in samples]
+        if k in _STR_KEYS:
+            out[k] = np.array(vals, dtype=np.str_)
+        elif k == "target_id":
+            out[k] = np.array(vals, dtype=np.int16)
+        elif k == "target_pixels":
+            out[k] = np.array(vals, dtype=np.int32)
+        elif k == "distance":
+            out[k] = np.array(vals, dtype=np.float32)
+        elif k == "scene_seed":
+            out[k] = np.array(vals, dtype=np.int64)
+        elif k == "positive":
+            out[k] = np.array(vals, dtype=bool)
+        else:
+            out[k] = np.stack(vals)
+    return out
+
+
+def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: int = 320, height: int = 240,
+          hfov_deg: float = 90.0, camera_height: float = 1.1, pitch_deg: float = 20.0, room_size: int = 16,
+          val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
+          min_pixels: int = 12, progress: bool = True, command: Optional[Sequence[str]] = None) -> dict:
+    """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``)."""
+    from tqdm import tqdm
+
+    from .render import SceneRenderer
+
+    if scenes < 1 or samples_per_scene < 1:
+        raise ValueError("need at least one scene and one sample per scene")
+    os.makedirs(os.path.join(out, "scenes"), exist_ok=True)
+    split_of = {}
+    for split, idx in split_scenes(scenes, seed, val_frac, test_frac).items():
+        for i in idx:
+            split_of[i] = split
+    renderer = SceneRenderer(width, height, hfov_deg)
+    types = list(ROOM_TYPES)
+    buffers: dict[str, list[dict]] = {s: [] for s in SPLITS}
+    info = {s: {"scenes": [], "shards": [], "samples": 0, "positives": 0} for s in SPLITS}
+
+    def flush(split: str) -> None:
+        buf = buffers[split]
+        if not buf:
+            return
+        name = f"{split}-{len(info[split]['shards']):04d}.npz"
+        np.savez_compressed(os.path.join(out, name), **_stack(buf))
+        info[split]["shards"].append(name)
+        info[split]["samples"] += len(buf)
+        info[split]["positives"] += int(sum(s["positive"] for s in buf))
+        buffers[split] = []
+
+    bar = tqdm(total=scenes * samples_per_scene, desc="household dataset", unit="sample", disable=not progress)
+    for i in range(scenes):
+        sseed = derive_seed("dataset", seed, i)
+        scene = generate_scene(sseed, room_size, room_size, room_type=types[i % 4] if room_size <= 22 else None,
+                               name=f"dataset-{seed}-{i:04d}")
+        scene.save(os.path.join(out, "scenes", f"{sseed}.json"))
+        split = split_of[i]
+        info[split]["scenes"].append(sseed)
+        renderer.load(scene)
+        rng = random.Random(derive_seed("samples", seed, i))
+        sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels)
+        for _ in range(samples_per_scene):
+            want_neg = rng.random() < negative_frac
+            s = sampler.negative() if want_neg else sampler.positive()
+            if s is None:
+                s = sampler.positive() if want_neg else sampler.negative()
+            if s is not None:
+                buffers[split].append(s)
+                if len(buffers[split]) >= shard_size:
+                    flush(split)
+            bar.update(1)
+    bar.close()
+    for s in SPLITS:
+        flush(s)
+    renderer.close()
+    manifest = {
+        "format": FORMAT, "version": VERSION, "seed": seed, "scenes": scenes,
+        "samples_per_scene": samples_per_scene, "width": width, "height": height, "hfov_deg": hfov_deg,
+        "camera_height": camera_height, "pitch_deg": pitch_deg, "room_size": room_size,
+        "negative_frac": negative_frac, "min_pixels": min_pixels, "distance_bins": DIST_BINS,
+        "splits": info, "vocabulary": list(language.VOCABULARY), "categories": sorted(lib.CATEGORIES),
+        "colours": list(lib.COLOURS), "command": list(command) if command else None,
+    }
+    with open(os.path.join(out, "manifest.json"), "w", encoding="utf-8") as f:
+        json.dump(manifest, f, indent=1)
+    return manifest
+
+
+# ---------------------------------------------------------------- loading
+def _manifest(root: str) -> dict:
+    path = os.path.join(root, "manifest.json")
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path} not found: build the dataset with "
+                                "`python -m lcom_plugins.environments.household.dataset --out {root} ...`")
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def shard_paths(root: str, split: str) -> list[str]:
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; valid: {', '.join(SPLITS)}")
+    return [os.path.join(root, s) for s in _manifest(root)["splits"][split]["shards"]]
+
+
+def iter_samples(root: str, split: str, keys: Optional[Sequence[str]] = None) -> Iterator[dict]:
+    """Yield one dict per sample of ``split`` (``keys``: only these arrays; ``objects`` stays a JSON string)."""
+    for path in shard_paths(root, split):
+        with np.load(path) as z:
+            names = list(keys) if keys is not None else list(z.files)
+            arrays = {k: z[k] for k in names}
+        n = len(next(iter(arrays.values())))
+        for j in range(n):
+            yield {k: (v[j].item() if v.ndim == 1 and v.dtype.kind in "U" else v[j]) for k, v in arrays.items()}
+
+
+def load_split(root: str, split: str, keys: Optional[Sequence[str]] = None) -> dict[str, np.ndarray]:
+    """All shards of ``split`` concatenated: key → array with N rows."""
+    parts: dict[str, list[np.ndarray]] = {}
+    for path in shard_paths(root, split):
+        with np.load(path) as z:
+            for k in (keys if keys is not None else z.files):
+                parts.setdefault(k, []).append(z[k])
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lcom_plugins.environments.household.dataset",
+                                description="Build a detector-training dataset from household scenes.")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--scenes", type=int, default=40)
+    p.add_argument("--samples-per-scene", type=int, default=40)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--width", type=int, default=320)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--hfov", type=float, default=90.0, help="horizontal field of view, degrees")
+    p.add_argument("--camera-height", type=float, default=1.1)
+    p.add_argument("--pitch", type=float, default=20.0, help="camera pitch down, degrees")
+    p.add_argument("--room-size", type=int, default=16, help="room side in cells (0.25 m)")
+    p.add_argument("--val-frac", type=float, default=0.1)
+    p.add_argument("--test-frac", type=float, default=0.1)
+    p.add_argument("--negative-frac", type=float, default=0.5)
+    p.add_argument("--shard-size", type=int, default=128)
+    p.add_argument("--min-pixels", type=int, default=12, help="fewest visible target pixels for a positive")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    m = build(a.out, a.scenes, a.samples_per_scene, a.seed, a.width, a.height, a.hfov, a.camera_height, a.pitch,
+              a.room_size, a.val_frac, a.test_frac, a.negative_frac, a.shard_size, a.min_pixels,
+              progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv])
+    for s in SPLITS:
+        d = m["splits"][s]
+        print(f"{s}: {len(d['scenes'])} scenes, {d['samples']} samples ({d['positives']} positive), "
+              f"{len(d['shards'])} shards")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

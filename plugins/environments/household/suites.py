@@ -1,0 +1,136 @@
+"""Task suites fixed by seed: ``paper``, ``large``, ``big`` (and ``smoke`` for quick checks).
+
+A suite is a list of scenes, each with a few targets; a :class:`lcom.interfaces.Task`
+per (scene, target) carries the grid, a start pose on a free cell, the target's
+cell, the referring expression (unique in the scene, with viewpoint relations
+relative to the start pose) and the :class:`~.scene.Scene` itself.
+
+Scene seeds are derived from ``(suite, seed, index)`` by hashing, so suites and
+the dataset builder's training scenes (namespace ``dataset``) never share a
+scene, and ``tasks(n, seed)`` returns the first ``n`` tasks of the same list.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import random
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from lcom.grid import FREE, Pose
+from lcom.interfaces import Task
+
+from . import language
+from .scene import ROOM_TYPES, Scene, generate_scene
+
+
+@dataclass(frozen=True)
+class SuiteSpec:
+    """``scenes`` scenes of ``size``×``size`` cells with ``targets`` targets each."""
+
+    scenes: int
+    targets: int
+    size: int
+    description: str
+
+
+SUITES: dict[str, SuiteSpec] = {
+    "paper": SuiteSpec(15, 2, 16, "15 rooms (4x4 m, 16x16 cells) x 2 targets = 30 tasks, as the paper"),
+    "large": SuiteSpec(100, 3, 16, "100 rooms x 3 targets = 300 tasks"),
+    "big": SuiteSpec(10, 2, 64, "10 houses of 16x16 m (64x64 cells, several rooms) x 2 targets"),
+    "smoke": SuiteSpec(2, 1, 12, "2 small rooms x 1 target, for quick checks"),
+}
+
+
+class UnknownSuiteError(ValueError):
+    pass
+
+
+def suite_spec(name: str) -> SuiteSpec:
+    try:
+        return SUITES[name]
+    except KeyError:
+        raise UnknownSuiteError(f"unknown task suite {name!r}; valid suites: {', '.join(SUITES)}") from None
+
+
+def derive_seed(*parts) -> int:
+    """A stable 31-bit seed from any hashable parts (Python's hash() is salted per process)."""
+    h = hashlib.sha256(":".join(str(p) for p in parts).encode()).digest()
+    return int.from_bytes(h[:4], "little") & 0x7FFFFFFF
+
+
+def _distractor_score(scene: Scene, i: int) -> int:
+    o = scene.objects[i]
+    return sum((p.category == o.category) + (p.colour == o.colour) for j, p in enumerate(scene.objects) if j != i)
+
+
+def pick_start(scene: Scene, target: int, rng: random.Random, min_dist: float = 1.5) -> Pose:
+    """A start pose on a free cell with no object, at least ``min_dist`` metres from the target if possible."""
+    cells = scene.gridmap.cells
+    occupied = {tuple(o.cell) for o in scene.objects}
+    free = [(int(x), int(y)) for y, x in np.argwhere(cells == FREE) if (int(x), int(y)) not in occupied]
+    tx, ty = scene.objects[target].pos[:2]
+    res = scene.resolution
+    far = [c for c in free if ((c[0] + 0.5) * res - tx) ** 2 + ((c[1] + 0.5) * res - ty) ** 2 >= min_dist ** 2]
+    x, y = rng.choice(far or free)
+    return Pose(x, y, rng.randrange(4))
+
+
+def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None) -> list[Task]:
+    """``k`` tasks in ``scene``: targets with distractors first, each with a unique expression.
+
+    With ``fan`` (a :class:`lcom.fan.FanParams`), targets must lie in the fan
+    region V of at least one pose reachable from the start.
+    """
+    order = list(range(len(scene.objects)))
+    rng.shuffle(order)
+    order.sort(key=lambda i: -min(_distractor_score(scene, i), 2))
+    grid = scene.gridmap
+    table = None
+    if fan is not None:
+        from lcom.fan import FanTable
+
+        table = FanTable(grid, fan)
+    out: list[Task] = []
+    for i in order:
+        if len(out) >= k:
+            break
+        start = pick_start(scene, i, rng)
+        cell = tuple(scene.objects[i].cell)
+        if table is not None:
+            from lcom.navigation import bfs, poses_seeing
+
+            dist, _ = bfs(grid, start)
+            seen = poses_seeing(table, cell)
+            if not (seen.size and (dist[seen] >= 0).any()):
+                continue
+        expr = language.refer(scene, i, pose=start, rng=rng)
+        if expr is None:
+            continue
+        o = scene.objects[i]
+        out.append(Task(
+            task_id=f"{prefix}-t{len(out)}", grid=grid, start=start, target_cell=(int(cell[0]), int(cell[1])),
+            language=expr, scene=scene,
+            info={"target_index": i, "category": o.category, "colour": o.colour, "size": o.size,
+                  "support": scene.support_noun(o), "room_type": scene.rooms[o.room].type, "scene_seed": scene.seed},
+        ))
+    return out
+
+
+def build_suite(name: str, seed: int = 0, n: Optional[int] = None, fan=None) -> list[Task]:
+    """The first ``n`` tasks (None: all) of suite ``name`` fixed by ``seed``."""
+    spec = suite_spec(name)
+    types = list(ROOM_TYPES)
+    out: list[Task] = []
+    for s in range(spec.scenes):
+        if n is not None and len(out) >= n:
+            break
+        sseed = derive_seed("suite", name, seed, s)
+        # the paper's four room categories in turn (one type per house in `big`)
+        room_type = types[s % 4] if spec.size <= 22 else None
+        scene = generate_scene(sseed, spec.size, spec.size, room_type=room_type, name=f"{name}-{seed}-{s:03d}")
+        rng = random.Random(derive_seed("targets", name, seed, s))
+        out.extend(scene_tasks(scene, spec.targets, rng, f"household-{name}-{seed}-{s:03d}", fan=fan))
+    return out if n is None else out[:n]
