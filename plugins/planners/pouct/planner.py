@@ -1,0 +1,183 @@
+"""``planner=pouct``: PO-UCT (pomdp_py) on the search POMDP with lean models.
+
+The paper's planner (DESIGN.md §8): PO-UCT, depth 3, exploration constant
+10000, γ = 0.9. It plans with the problem's fixed fan-sensor model (static
+noise) and samples root states from the core's exact belief, which the core
+updates with the LCOM after every real look — so it works unchanged with
+every detector and every g_L variant.
+
+Budget: ``num_sims`` simulations per step (reproducible) and/or
+``planning_time`` seconds per step (whichever ends first; time budgets are
+not reproducible). Tree reuse: after each real step the tree is pruned to
+the child of the executed action and the real observation (pomdp_py's
+``POUCT.update``); when that child was never simulated, or the robot did not
+reach the pose the model predicted, the next plan starts a fresh tree.
+
+Seeding: ``reset(problem, seed)`` seeds Python's global ``random`` (pomdp_py
+draws from it) and gives the observation model, the belief sampler and the
+rollout policy their own ``random.Random`` streams derived from ``seed``.
+
+``import pomdp_py`` happens in :meth:`PouctPlanner.reset`, not at import time.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from typing import Any, Optional
+
+from lcom.interfaces import Planner
+
+from .tables import tables_for
+
+ROLLOUTS = ("heuristic", "random")
+
+
+class PouctPlanner(Planner):
+    """PO-UCT over Moves, Look and a pruned set of Find(X, Y) (see :mod:`.policy`)."""
+
+    def __init__(
+        self,
+        max_depth: int = 3,
+        exploration_const: float = 10000.0,
+        num_sims: Optional[int] = 2000,
+        planning_time: Optional[float] = None,
+        discount: Optional[float] = None,
+        find_top_k: int = 3,
+        rollout: str = "heuristic",
+        rollout_epsilon: float = 0.2,
+        view_fraction: float = 0.8,
+        num_visits_init: int = 0,
+        value_init: float = 0.0,
+        tree_reuse: bool = True,
+    ):
+        if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
+            raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
+        if num_sims is None and planning_time is None:
+            raise ValueError("the planner needs a budget: set num_sims (reproducible) or planning_time (seconds)")
+        if num_sims is not None and (isinstance(num_sims, bool) or not isinstance(num_sims, int) or num_sims < 1):
+            raise ValueError(f"num_sims must be a positive integer or null, got {num_sims!r}")
+        if planning_time is not None and not (float(planning_time) > 0 and math.isfinite(float(planning_time))):
+            raise ValueError(f"planning_time must be a positive number of seconds or null, got {planning_time!r}")
+        if not (float(exploration_const) >= 0 and math.isfinite(float(exploration_const))):
+            raise ValueError(f"exploration_const must be a finite number >= 0, got {exploration_const!r}")
+        if discount is not None and not 0.0 < float(discount) <= 1.0:
+            raise ValueError(f"discount must be in (0, 1] or null (take the problem's), got {discount!r}")
+        if isinstance(find_top_k, bool) or not isinstance(find_top_k, int) or find_top_k < 1:
+            raise ValueError(f"find_top_k must be an integer >= 1, got {find_top_k!r}")
+        if rollout not in ROLLOUTS:
+            raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
+        if not 0.0 <= float(rollout_epsilon) <= 1.0:
+            raise ValueError(f"rollout_epsilon must be a probability in [0, 1], got {rollout_epsilon!r}")
+        if not 0.0 < float(view_fraction) <= 1.0:
+            raise ValueError(f"view_fraction must be in (0, 1], got {view_fraction!r}")
+        if isinstance(num_visits_init, bool) or not isinstance(num_visits_init, int) or num_visits_init < 0:
+            raise ValueError(f"num_visits_init must be an integer >= 0, got {num_visits_init!r}")
+        self.max_depth = max_depth
+        self.exploration_const = float(exploration_const)
+        self.num_sims = num_sims
+        self.planning_time = None if planning_time is None else float(planning_time)
+        self.discount = None if discount is None else float(discount)
+        self.find_top_k = find_top_k
+        self.rollout = rollout
+        self.rollout_epsilon = float(rollout_epsilon)
+        self.view_fraction = float(view_fraction)
+        self.num_visits_init = num_visits_init
+        self.value_init = float(value_init)
+        self.tree_reuse = bool(tree_reuse)
+        self.problem = None
+        self.last_num_sims = 0
+        self.tree_reused = False  # whether the last plan() started from a reused tree
+
+    # ------------------------------------------------------------ lifecycle
+    def reset(self, problem, seed: int) -> None:
+        import pomdp_py
+
+        from .actions import ActionSpace
+        from .belief import RootBelief
+        from .observation import FanObservationModel, ObservationSpace
+        from .policy import SearchPolicyModel
+        from .reward import SearchRewardModel
+        from .search import LeanPOUCT
+        from .transition import SearchTransitionModel
+
+        self.problem = problem
+        random.seed(seed)  # pomdp_py draws from the global stream
+        master = random.Random(seed)
+        rngs = [random.Random(master.getrandbits(64)) for _ in range(3)]
+        t = self._tables = tables_for(problem)
+        self._actions = ActionSpace(t.width)
+        self._obs = ObservationSpace(t.n_cells)
+        T = SearchTransitionModel(t)
+        O = FanObservationModel(t, self._obs, rngs[0])
+        R = SearchRewardModel(problem.rewards)
+        self._policy = SearchPolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction)
+        self._root = RootBelief(rngs[2])
+        self._agent = pomdp_py.Agent(self._root, self._policy, T, O, R)
+        self._agent.add_attr("tree", None)
+        gamma = problem.discount if self.discount is None else self.discount
+        self._pouct = LeanPOUCT(
+            transition=T,
+            observation=O,
+            reward=R,
+            policy=self._policy,
+            max_depth=self.max_depth,
+            discount_factor=float(gamma),
+            planning_time=-1.0 if self.planning_time is None else self.planning_time,
+            num_sims=-1 if self.num_sims is None else self.num_sims,
+            exploration_const=self.exploration_const,
+            num_visits_init=self.num_visits_init,
+            value_init=self.value_init,
+        )
+        self._expected_pose: Optional[int] = None
+        self.last_num_sims = 0
+        self.tree_reused = False
+
+    def plan(self, belief, pose):
+        if self.problem is None:
+            raise RuntimeError("PouctPlanner.plan() called before reset(problem, seed)")
+        from pomdp_py.algorithms.po_uct import QNode
+
+        t, agent = self._tables, self._agent
+        p = t.pose_index(self.problem.grid.check_pose(pose))
+        if self._expected_pose is not None and p != self._expected_pose:
+            agent.tree = None  # the robot is not where the model said: the subtree is about another pose
+        probs = belief.probs
+        self._root.set(probs, p)
+        width = t.width
+        finds = [y * width + x for x, y in belief.top_k(self.find_top_k)]
+        self._policy.set_root(probs, finds, len(agent.history))
+        tree = agent.tree
+        self.tree_reused = tree is not None
+        if tree is not None:  # a reused root lacks Finds for cells that became likely since
+            for a in self._policy.get_all_actions(None, agent.history):
+                if a not in tree:
+                    tree[a] = QNode(self.num_visits_init, self.value_init)
+        action = self._pouct.plan(agent)
+        self.last_num_sims = self._pouct.last_num_sims
+        self._expected_pose = p
+        return action.core
+
+    def update(self, action: Any, detection, belief, pose) -> None:
+        if self.problem is None:
+            raise RuntimeError("PouctPlanner.update() called before reset(problem, seed)")
+        from .actions import LOOK, MOVE
+
+        t, agent = self._tables, self._agent
+        a = self._actions.from_core(action)
+        if a.kind == MOVE:
+            obs = self._obs.none
+        elif a.kind == LOOK:
+            cell = None if detection is None else detection.cell
+            obs = self._obs.of_detection(None if cell is None else int(cell[1]) * t.width + int(cell[0]))
+        else:
+            obs = self._obs.not_found  # the runner only continues after a failed Find
+        prev = self._expected_pose
+        if prev is not None and a.kind == MOVE:
+            self._expected_pose = t.next_pose[prev * 4 + a.arg]
+        agent.update_history(a, obs)
+        reached = t.pose_index(pose) == self._expected_pose
+        if self.tree_reuse and agent.tree is not None and reached:
+            self._pouct.update(agent, a, obs)  # prune to the observed child, or None if never simulated
+        else:
+            agent.tree = None
