@@ -88,15 +88,16 @@ def run(cfg: DictConfig, output_dir: Optional[str] = None) -> dict:
     rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
     fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
 
-    env = build(env_reg, env_kw)
-    detector = build(det_reg, det_kw)
-    if hasattr(detector, "set_calibration"):
-        detector.set_calibration(calibration)
-    if getattr(detector, "needs_images", False) and not getattr(env, "renders_images", False):
+    # Checked on the classes, before building anything heavy (weights, renderers).
+    if getattr(det_reg.factory, "needs_images", False) and not getattr(env_reg.factory, "renders_images", False):
         raise ConfigError(
             f"detector {det_name!r} needs RGB-D images but env {env_name!r} renders none; "
             "use env=household, or detector=simulated / detector=perfect"
         )
+    env = build(env_reg, env_kw)
+    detector = build(det_reg, det_kw)
+    if hasattr(detector, "set_calibration"):
+        detector.set_calibration(calibration)
     planner = build(plan_reg, plan_kw)
     perfect = build(host.detectors.get("perfect"), {}) if cfg.spl_reference else None
     perfect_noise = NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")

@@ -72,7 +72,32 @@ def config_dir() -> str:
     return str(Path(str(importlib.resources.files("lcom_conf"))).resolve())
 
 
-def register_schema() -> None:
+GROUPS = {"detector": "detector", "planner": "planner", "environment": "env"}
+
+
+def register_schema(host=None) -> None:
+    """Store the schema, and the default configs of plugins that ship no YAML, in Hydra's ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(name="lcom_schema", node=LcomConfig)
+    cs = ConfigStore.instance()
+    cs.store(name="lcom_schema", node=LcomConfig)
+    if host is None:
+        from lcom.plugins import get_plugin_host
+
+        host = get_plugin_host()
+    root = Path(config_dir())
+    for kind, group in GROUPS.items():
+        for reg in host.registry(kind):
+            if (root / group / f"{reg.name}.yaml").exists():
+                continue  # the YAML file is the default for built-ins
+            cs.store(group=group, name=reg.name, node={"name": reg.name, **(reg.config or {})})
+
+
+def compose(overrides: list[str] | None = None):
+    """The config ``python -m lcom <overrides>`` would run (for tests, notebooks, scripts)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    register_schema()
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=list(overrides or []))

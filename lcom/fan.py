@@ -17,6 +17,7 @@ stored as CSR arrays: ``cells(pose)`` is a slice, no per-look geometry.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -42,13 +43,14 @@ class FanParams:
             )
 
 
+@functools.lru_cache(maxsize=16)  # depends only on geometry: shared by every map
 def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All cell offsets within range, their distance, and the cells each ray crosses.
 
     Returns ``offsets`` [M, 2] (dx, dy in cells), ``angles`` [M] and ``rays``
-    [M, L, 2]: the intermediate cells of the segment from (0, 0) to the offset
-    (endpoints excluded), padded with (0, 0) which is never a wall for a robot
-    that stands on a free cell.
+    [M, L, 2]: the cells strictly between the centres that the segment from
+    (0, 0) to the offset passes through, padded with (0, 0), which is never a
+    wall for a robot that stands on a free cell.
     """
     r = int(math.ceil(params.max_range / resolution))
     dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="xy")
@@ -58,17 +60,24 @@ def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray,
     dx, dy = dx[keep], dy[keep]
     offsets = np.stack([dx, dy], axis=1)
     angles = np.arctan2(dy, dx)
-    # Sample each segment densely (8 samples per cell of length) and keep the
-    # distinct cells it passes through; the half-cell shift maps centres to
-    # cell coordinates. The tiny nudge breaks exact-corner ties consistently.
+    # The exact cells a ray crosses: those whose open square the segment
+    # from (0, 0) to the offset enters (touching a corner does not count).
+    # In cell-centre coordinates cell (cx, cy) is the square |x−cx|<½, |y−cy|<½.
     rays_list = []
-    for ox, oy in offsets:
-        n = int(math.ceil(math.hypot(ox, oy) * 8)) + 2
-        t = np.arange(1, n) / n
-        px = np.floor(0.5 + ox * t + 1e-7).astype(np.int64)
-        py = np.floor(0.5 + oy * t + 1e-7).astype(np.int64)
-        cells = {(a, b) for a, b in zip(px.tolist(), py.tolist())} - {(0, 0), (int(ox), int(oy))}
-        rays_list.append(sorted(cells))
+    for ox, oy in offsets.tolist():
+        xs = np.arange(min(0, ox), max(0, ox) + 1)
+        ys = np.arange(min(0, oy), max(0, oy) + 1)
+        cx, cy = (a.ravel() for a in np.meshgrid(xs, ys))
+        lo, hi = np.zeros(cx.size), np.ones(cx.size)
+        for c, o in ((cx, ox), (cy, oy)):
+            if o == 0:
+                inside = np.abs(c) < 0.5
+                hi = np.where(inside, hi, -1.0)
+            else:
+                t1, t2 = (c - 0.5) / o, (c + 0.5) / o
+                lo, hi = np.maximum(lo, np.minimum(t1, t2)), np.minimum(hi, np.maximum(t1, t2))
+        crossed = (hi - lo > 1e-12) & ~((cx == 0) & (cy == 0)) & ~((cx == ox) & (cy == oy))
+        rays_list.append(list(zip(cx[crossed].tolist(), cy[crossed].tolist())))
     length = max(1, max(len(c) for c in rays_list))
     # Pad with (0, 0): the robot's own cell, never a wall for a robot on a free cell.
     rays = np.zeros((len(rays_list), length, 2), dtype=np.int64)

@@ -12,9 +12,13 @@ Each hook receives a ``register`` callback; call it once per component::
     def lcom_register_detectors(register):
         register("mydet", MyDetector)
 
-``register(name, factory, description="")``: ``name`` is what a user writes
-on the command line (``detector=mydet``); ``factory`` is a class (or callable)
-that takes the keys of the component's config section as keyword arguments.
+``register(name, factory, description="", config=None)``: ``name`` is what a
+user writes on the command line (``detector=mydet``); ``factory`` is a class
+(or callable) that takes the keys of the component's config section as
+keyword arguments; ``config`` is the default section (a dict) for a plugin
+that ships no YAML file — lcom adds it to Hydra's config group, so
+``detector=mydet`` works once the plugin is installed. A detector's config
+should carry ``calibration`` (its g_L values, see :mod:`lcom.noise`).
 Registering a name twice is an error that names both sources.
 """
 

@@ -61,8 +61,9 @@ def summarise(records: Iterable[Mapping], reference: Optional[Mapping[tuple, Map
         for r in rs:
             s = bool(r["success"])
             out["completion"].append(float(s))
-            out["actions"].append(float(r["actions"]))
-            out["seconds"].append(float(r["seconds"]))
+            # an episode that crashed counts as a failure, but has no meaningful length
+            out["actions"].append(math.nan if r.get("error") else float(r["actions"]))
+            out["seconds"].append(math.nan if r.get("error") else float(r["seconds"]))
             out["spl_geo"].append(spl_terms([s], [r["actions"]], [r.get("lower_bound", -1)])[0])
             if reference is not None:
                 ref = reference.get((r["task_id"], int(r.get("repeat", 0))))

@@ -43,6 +43,7 @@ class Registration:
     factory: Callable[..., Any]
     description: str
     source: str  # plugin name and, for entry points, the distribution
+    config: Optional[dict] = None  # default config section, for plugins that ship no YAML
 
 
 class Registry:
@@ -52,7 +53,9 @@ class Registry:
         self.kind = kind
         self._items: dict[str, Registration] = {}
 
-    def register(self, name: str, factory: Callable[..., Any], description: str = "", *, source: str) -> None:
+    def register(
+        self, name: str, factory: Callable[..., Any], description: str = "", config: Optional[dict] = None, *, source: str
+    ) -> None:
         if not isinstance(name, str) or not name.isidentifier():
             raise PluginError(f"{source}: {self.kind} name {name!r} must be an identifier (letters, digits, _)")
         if not callable(factory):
@@ -62,7 +65,9 @@ class Registry:
                 f"{self.kind} {name!r} is registered twice: by {self._items[name].source} and by {source}; "
                 "uninstall one of them or rename its component"
             )
-        self._items[name] = Registration(self.kind, name, factory, description, source)
+        if config is not None and not isinstance(config, dict):
+            raise PluginError(f"{source}: {self.kind} {name!r} config must be a dict, got {type(config).__name__}")
+        self._items[name] = Registration(self.kind, name, factory, description, source, config)
 
     def get(self, name: str) -> Registration:
         try:
@@ -134,8 +139,8 @@ class PluginHost:
             for impl in hook.get_hookimpls():
                 src = self.sources.get(impl.plugin_name, impl.plugin_name)
 
-                def register(name, factory, description="", _src=src, _reg=registry):
-                    _reg.register(name, factory, description, source=_src)
+                def register(name, factory, description="", config=None, _src=src, _reg=registry):
+                    _reg.register(name, factory, description, config, source=_src)
 
                 impl.function(register=register)
 

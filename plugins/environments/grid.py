@@ -62,16 +62,18 @@ class GridEnvironment(Environment):
         for path in self.map_files:
             GridMap.from_file(path)  # fail at construction, naming the file
 
-    def _maps(self, rng: np.random.Generator, k: int) -> list[GridMap]:
+    def _map(self, i: int, rng: np.random.Generator) -> GridMap:
         if self.map_files:
-            return [GridMap.from_file(self.map_files[i % len(self.map_files)]) for i in range(k)]
-        return [generate_room(self.width, self.height, rng, self.furniture) for _ in range(k)]
+            return GridMap.from_file(self.map_files[i % len(self.map_files)])
+        return generate_room(self.width, self.height, rng, self.furniture)
 
     def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+        """The first ``n`` tasks of the suite fixed by ``seed`` (a prefix: task i depends only on seed and i)."""
         n = self.n_tasks if n is None else int(n)
-        rng = np.random.default_rng([seed, 7001])
         out = []
-        for i, grid in enumerate(self._maps(rng, n)):
+        for i in range(n):
+            rng = np.random.default_rng([seed, 7001, i])
+            grid = self._map(i, rng)
             fan = FanTable(grid, self.fan_params)
             free = np.argwhere(grid.cells == FREE)
             for _ in range(100):

@@ -1,0 +1,60 @@
+"""An example third-party detector plugin for lcom.
+
+``detector=range_oracle`` sees the target with a probability that falls
+linearly with distance (certain at the camera, ``p_far`` at max range), and
+reports that probability as its confidence. Misses come out as NULL, so a
+low confidence really does mean "could have missed it": g_L's bins matter.
+
+It needs the privileged target cell, so it runs with ``env=grid``; a real
+detector would subclass :class:`lcom.mask_detector.MaskDetector` instead and
+implement ``segment(rgb, depth, language)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lcom import hookimpl
+from lcom.interfaces import Detection, Detector
+
+
+class RangeOracle(Detector):
+    needs_images = False
+
+    def __init__(self, p_far: float = 0.3):
+        if not 0.0 <= p_far <= 1.0:
+            raise ValueError(f"p_far must be a probability, got {p_far}")
+        self.p_far = p_far
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, task, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)  # per-instance RNG: same seed, same episode
+
+    def detect(self, frame, language, problem):
+        if not problem.fan.contains(frame.pose, frame.target_cell):
+            return Detection(None, 0.0)
+        dx, dy = frame.target_cell[0] - frame.pose.x, frame.target_cell[1] - frame.pose.y
+        frac = math.hypot(dx, dy) * problem.grid.resolution / problem.fan.params.max_range
+        p_see = 1.0 - (1.0 - self.p_far) * min(frac, 1.0)
+        seen = self._rng.random() < p_see
+        return Detection(tuple(frame.target_cell) if seen else None, float(p_see))
+
+
+@hookimpl
+def lcom_register_detectors(register):
+    register(
+        "range_oracle",
+        RangeOracle,
+        description="example plugin: sees the target with probability falling with range",
+        config={
+            "p_far": 0.3,
+            "calibration": {
+                "static": {"sigma": 0.3, "tpr": 0.65, "tnr": 0.99},
+                "threshold": 0.7,
+                "high": {"tpr": 0.85},
+                "low": {"tpr": 0.45},
+            },
+        },
+    )

@@ -1,0 +1,110 @@
+"""The Hydra app: composition, outputs, resume, and config errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from lcom.app import ConfigError, run
+from lcom.config import compose
+from lcom.plugins import PluginNotFoundError
+
+
+def small(*extra):
+    return compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "quiet=true", *extra])
+
+
+def test_run_writes_episodes_and_summary(tmp_path):
+    s = run(small("seed=3"), output_dir=str(tmp_path))
+    lines = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    assert {r["role"] for r in lines} == {"main", "perfect"} and len(lines) == 4
+    assert (tmp_path / "summary.csv").read_text().startswith("episodes,")
+    assert s["episodes"] == 2 and 0.0 <= s["completion"] <= 1.0
+    perfect = [r for r in lines if r["role"] == "perfect"]
+    assert all(r["success"] for r in perfect)  # the perfect sensor always finds
+    assert all(r["actions"] >= r["lower_bound"] > 0 for r in perfect)
+
+
+def test_resume_skips_finished_episodes_and_same_seed_same_results(tmp_path):
+    run(small("seed=1"), output_dir=str(tmp_path))
+    first = (tmp_path / "episodes.jsonl").read_text()
+    run(small("seed=1", "tasks=3"), output_dir=str(tmp_path))
+    lines = (tmp_path / "episodes.jsonl").read_text().splitlines()
+    assert (tmp_path / "episodes.jsonl").read_text().startswith(first)
+    assert len(lines) == 6  # only the third task was added
+    other = tmp_path / "again"
+    run(small("seed=1", "tasks=3"), output_dir=str(other))
+    strip = lambda ls: [{k: v for k, v in json.loads(x).items() if k != "seconds"} for x in ls]  # noqa: E731
+    again = (other / "episodes.jsonl").read_text().splitlines()
+    key = lambda r: (r["role"], r["task_id"])  # noqa: E731
+    a = {key(r): r["trace"] for r in strip(lines)}
+    b = {key(r): r["trace"] for r in strip(again)}
+    assert a == b
+
+
+def test_detector_that_raises_becomes_a_failed_record(tmp_path, monkeypatch):
+    from lcom_plugins.detectors import simulated
+
+    calls = {"n": 0}
+    orig = simulated.SimulatedDetector.detect
+
+    def flaky(self, frame, language, problem):
+        calls["n"] += 1
+        if frame.target_cell is not None and calls["n"] == 1:
+            raise RuntimeError("camera unplugged")
+        return orig(self, frame, language, problem)
+
+    monkeypatch.setattr(simulated.SimulatedDetector, "detect", flaky)
+    s = run(small(), output_dir=str(tmp_path))
+    recs = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    main = [r for r in recs if r["role"] == "main"]
+    assert main[0]["error"] == "RuntimeError: camera unplugged" and not main[0]["success"]
+    assert main[1]["error"] is None  # the other episode still ran
+    assert s["errors"] == 1
+
+
+def test_unknown_plugin_lists_installed(tmp_path):
+    with pytest.raises(PluginNotFoundError, match="unknown planner 'nope'.*greedy"):
+        run(small("planner.name=nope"), output_dir=str(tmp_path))
+
+
+def test_image_detector_on_grid_env_is_a_config_error(tmp_path):
+    cfg = small()
+    from omegaconf import open_dict
+
+    from lcom.plugins import get_plugin_host
+
+    if "hu" not in get_plugin_host().detectors:
+        pytest.fail("the hu detector should be installed with lcom")
+    with open_dict(cfg):
+        cfg.detector = {"name": "hu", "calibration": cfg.detector.calibration}
+    with pytest.raises(ConfigError, match="needs RGB-D images"):
+        run(cfg, output_dir=str(tmp_path))
+
+
+def test_cli_runs_from_another_directory_and_lists_plugins(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
+         f"hydra.run.dir={tmp_path}/run"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "completion" in out.stdout and (tmp_path / "run" / "summary.csv").exists()
+    bad = subprocess.run([sys.executable, "-m", "lcom", "detector=nope"], cwd=tmp_path, capture_output=True, text=True)
+    assert bad.returncode != 0 and "detector" in bad.stderr and "nope" in bad.stderr
+    lst = subprocess.run([sys.executable, "-m", "lcom", "plugins"], capture_output=True, text=True, timeout=120)
+    assert lst.returncode == 0 and "greedy" in lst.stdout and "simulated" in lst.stdout
+
+
+def test_multirun_sweeps_noise_modes(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "-m", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
+         "noise=static,dynamic_both", "spl_reference=false", f"hydra.sweep.dir={tmp_path}/sweep"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    sums = sorted((tmp_path / "sweep").glob("*/summary.csv"))
+    assert len(sums) == 2
+    assert {s.read_text().splitlines()[1].split(",")[-1] for s in sums} == {
+        "simulated/greedy/static", "simulated/greedy/dynamic_both"}

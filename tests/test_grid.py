@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from lcom.grid import FREE, FURNITURE, WALL, Direction, GridMap, MapError, Pose
+
+MAP = """
+#####
+#..=#
+#.#.#
+#####
+"""
+
+
+def test_text_format_has_north_at_the_top():
+    g = GridMap.from_text(MAP)
+    assert (g.width, g.height) == (5, 4)
+    # first text line is the highest row y = 3
+    assert (g.cells[3] == WALL).all()
+    assert g.cells[2, 3] == FURNITURE  # '=' in the second text line, column 3
+    assert g.cells[1, 2] == WALL and g.cells[1, 1] == FREE
+    assert g.to_text() == MAP.strip()
+
+
+def test_candidates_are_free_and_furniture_cells():
+    g = GridMap.from_text(MAP)
+    cand = set(g.candidate_cells())
+    assert cand == {(1, 2), (2, 2), (3, 2), (1, 1), (3, 1)}
+
+
+def test_move_turns_then_steps_only_into_free_cells():
+    g = GridMap.from_text(MAP)
+    p = Pose(1, 1, Direction.E)
+    assert g.move(p, Direction.N) == Pose(1, 2, Direction.N)
+    assert g.move(p, Direction.E) == Pose(1, 1, Direction.E)  # (2,1) is a wall: only turn
+    assert g.move(Pose(2, 2, 0), Direction.E) == Pose(2, 2, Direction.E)  # furniture blocks
+
+
+@pytest.mark.parametrize(
+    "text,msg",
+    [("###\n###", "no free cell"), ("#.x\n...", "unknown map character 'x'"), ("..\n...", "different lengths")],
+)
+def test_bad_maps_get_clear_errors(text, msg):
+    with pytest.raises(MapError, match=msg):
+        GridMap.from_text(text)
+
+
+def test_start_pose_on_a_wall_is_refused():
+    g = GridMap.from_text(MAP)
+    with pytest.raises(MapError, match="stands on a wall"):
+        g.check_pose(Pose(0, 0, 0))
+    with pytest.raises(MapError, match="furniture"):
+        g.check_pose(Pose(3, 2, 0))
+    with pytest.raises(MapError, match="outside"):
+        g.check_pose(Pose(9, 9, 0))
+
+
+def test_world_cell_round_trip():
+    g = GridMap(np.zeros((4, 6), dtype=np.int8), resolution=0.25)
+    for x, y in [(0, 0), (5, 3), (2, 1)]:
+        assert g.world_to_cell(*g.cell_center(x, y)) == (x, y)
