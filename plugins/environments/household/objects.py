@@ -19,7 +19,7 @@ Public names used by the language generator and the detectors:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 # Colour words → RGB in [0, 1]. Kept perceptually distinct under the simulator's
 # lighting so that a colour word is answerable from pixels.
@@ -66,8 +66,9 @@ class Category:
     """A household object category.
 
     ``supports``: which surfaces it may rest on (``floor`` or furniture kinds).
-    ``colours``: the colour words it comes in. ``radius``: half the largest
-    footprint extent at scale 1 (used to keep it inside its cell).
+    ``colours``: the colour words it comes in. ``radius``: the radius of a
+    vertical cylinder about the origin that holds every part at scale 1
+    (derived from the parts; used to keep objects clear of walls and each other).
     """
 
     name: str
@@ -108,8 +109,8 @@ _LIST: list[Category] = [
              _VIVID, _TABLE_TOPS, 0.07, 0.11, ("kitchen", "living_room", "bedroom")),
     Category("cup", (_cyl(0.035, 0.13), _cyl(0.04, 0.01, 0.13)),
              _VIVID, _TABLE_TOPS, 0.045, 0.14, ("kitchen", "living_room", "bedroom", "bathroom")),
-    Category("bowl", (Part("ellipsoid", (0.09, 0.09, 0.05), (0, 0, 0.02)), _cyl(0.04, 0.02)),
-             _VIVID, _TABLE_TOPS, 0.09, 0.07, ("kitchen", "living_room")),
+    Category("bowl", (Part("ellipsoid", (0.09, 0.09, 0.045), (0, 0, 0.055)), _cyl(0.045, 0.015)),
+             _VIVID, _TABLE_TOPS, 0.09, 0.10, ("kitchen", "living_room")),
     Category("apple", (Part("sphere", (0.05,), (0, 0, 0.05)), _cyl(0.006, 0.03, 0.095, _BROWN)),
              ("red", "green", "yellow"), _TABLE_TOPS, 0.05, 0.12, ("kitchen", "living_room")),
     Category("banana", (Part("capsule", (0.022, 0.07), (0, 0, 0.022), None, (0, 90, 15)),
@@ -160,6 +161,29 @@ _LIST: list[Category] = [
     Category("box", (_box(0.22, 0.22, 0.2),),
              ("brown", "white", "red", "blue", "green"), ("floor",) + _TABLE_TOPS, 0.16, 0.2),
 ]
+
+def _footprint(parts: tuple[Part, ...]) -> float:
+    """Radius of a vertical cylinder around the origin that contains every part (scale 1)."""
+    r = 0.0
+    for p in parts:
+        off = (p.pos[0] ** 2 + p.pos[1] ** 2) ** 0.5
+        tilted = any(abs(e) > 1e-9 for e in p.euler[:2])
+        if p.type == "box":
+            ext = (p.size[0] ** 2 + p.size[1] ** 2 + (p.size[2] ** 2 if tilted else 0.0)) ** 0.5
+        elif p.type == "sphere":
+            ext = p.size[0]
+        elif p.type == "ellipsoid":
+            ext = max(p.size) if tilted else max(p.size[:2])
+        else:  # cylinder, capsule: (radius, half-length)
+            ext = (p.size[0] + p.size[1]) if tilted else p.size[0]
+            if p.type == "capsule" and tilted:
+                ext = p.size[0] + p.size[1]
+        r = max(r, off + ext)
+    return r
+
+
+# the footprint radius is derived from the parts, so placement can never let a part poke into a wall
+_LIST = [replace(c, radius=round(_footprint(c.parts), 4)) for c in _LIST]
 
 #: category name → :class:`Category` (the object library).
 CATEGORIES: dict[str, Category] = {c.name: c for c in _LIST}

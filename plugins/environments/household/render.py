@@ -185,7 +185,7 @@ def _furniture_geoms(f: Furniture, res: float) -> list[tuple[str, tuple, tuple, 
         g.append(("cylinder", (0.02, 0.1), (-W / 2 + 0.1, 0, h + 0.1), metal, (0, 0, 0)))
     elif f.kind == "toilet":
         box(0.36, 0.3, 0.3, 0, 0.05, 0, c)
-        g.append(("ellipsoid", (0.19, 0.24, 0.07), (0, 0.06, 0.36), c, (0, 0, 0)))
+        g.append(("ellipsoid", (0.17, 0.2, 0.07), (0, 0.02, 0.36), c, (0, 0, 0)))
         box(0.42, 0.18, 0.42, 0, -D / 2 + 0.1, 0.38, c)
     elif f.kind in ("fridge", "wardrobe"):
         box(W - 0.04, D - 0.04, h, 0, 0, 0, c)
