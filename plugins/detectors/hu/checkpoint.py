@@ -9,6 +9,7 @@ checkpoints add ``optimizer`` and ``progress``.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Optional, Union
@@ -41,6 +42,11 @@ def resolve(checkpoint: Optional[Union[str, os.PathLike]]) -> Path:
     return path
 
 
+def _primitive(obj):
+    """Plain dicts/lists/str/numbers only, so that ``weights_only=True`` can read it back."""
+    return json.loads(json.dumps(obj, default=str))
+
+
 def save(path: Union[str, os.PathLike], model, vocab, image_size, meta: dict, **extra) -> None:
     """Write ``model``'s weights with everything needed to rebuild it (atomic rename)."""
     import torch
@@ -51,8 +57,8 @@ def save(path: Union[str, os.PathLike], model, vocab, image_size, meta: dict, **
         "vocab": list(vocab.tokens),
         "image_size": [int(image_size[0]), int(image_size[1])],
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
-        "meta": dict(meta),
-        **extra,
+        "meta": _primitive(meta),
+        **{k: (v if k == "optimizer" else _primitive(v)) for k, v in extra.items()},
     }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

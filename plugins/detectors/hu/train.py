@@ -44,14 +44,22 @@ def _get(cfg, key, default=None):
     return default if v is None else v
 
 
-def extra_vocabulary() -> list[str]:
-    """The household simulator's documented word list, if it publishes one."""
+def extra_vocabulary(data_manifest: dict) -> list[str]:
+    """Words the model should know beyond the training expressions' own.
+
+    The dataset manifest's ``vocabulary`` (the household simulator lists every
+    word its expression generator can say) and, when installed, the simulator's
+    ``language.VOCABULARY``: a word seen only at test time then still has its
+    own (if untrained) embedding rather than <unk>.
+    """
+    words = list(data_manifest.get("vocabulary") or [])
     try:
         from lcom_plugins.environments.household import language as hl  # type: ignore
-    except Exception:
-        return []
-    words = getattr(hl, "VOCABULARY", None) or getattr(hl, "WORDS", None)
-    return list(words) if words else []
+
+        words += list(getattr(hl, "VOCABULARY", ()))
+    except Exception:  # the simulator is optional for training on other data
+        pass
+    return words
 
 
 def mirror_ids(ids: list[int], vocab) -> list[int]:
@@ -115,7 +123,7 @@ def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk:
     top = scores.flatten(1).topk(topk, dim=1).values.mean(1)
     image = F.binary_cross_entropy_with_logits(top, positive.float(), reduction="none")
     total = (pixel + image_weight * image).mean()
-    return total, {"pixel": float(pixel.mean()), "image": float(image.mean())}
+    return total, {"pixel": float(pixel.detach().mean()), "image": float(image.detach().mean())}
 
 
 def evaluate(model, data: dict, vocab, batch_size: int = 16, min_pixels: int = 2) -> dict:
@@ -203,7 +211,7 @@ def train(cfg, out_dir: str) -> str:
         model = HuSegmenter(HuConfig.from_dict(state["config"]))
         model.load_state_dict(state["state_dict"])
     else:
-        vocab = Vocabulary.build(train_data["expression"], extra_vocabulary())
+        vocab = Vocabulary.build(train_data["expression"], extra_vocabulary(manifest(data_dir)))
         mcfg = dict(_get(cfg, "model", {}))
         model = HuSegmenter(HuConfig(vocab_size=len(vocab), **mcfg))
     batches = Batches(train_data, vocab, int(_get(cfg, "batch_size", 16)), seed, bool(_get(cfg, "flip", True)))
@@ -257,7 +265,7 @@ def train(cfg, out_dir: str) -> str:
                 progress["global_step"] += 1
                 progress["seconds"] = time.perf_counter() - t0
                 bar.update(1)
-                bar.set_postfix(loss=f"{float(loss):.3f}", px=f"{parts['pixel']:.3f}", img=f"{parts['image']:.3f}")
+                bar.set_postfix(loss=f"{float(loss.detach()):.3f}", px=f"{parts['pixel']:.3f}", img=f"{parts['image']:.3f}")
                 if progress["global_step"] % every == 0:
                     save_last()
                 if max_seconds and progress["seconds"] > max_seconds:

@@ -1,0 +1,137 @@
+"""detector=hu: checkpoints, bad input, the mask → (mask, confidence) rule, the plugin."""
+
+import logging
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from lcom.mask_detector import FrameError  # noqa: E402
+from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
+from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
+from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter  # noqa: E402
+from lcom_plugins.detectors.hu.vocab import Vocabulary  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def tiny_ckpt(tmp_path_factory):
+    torch.manual_seed(0)
+    vocab = Vocabulary.build(["the red mug", "the blue bowl on your left"])
+    model = HuSegmenter(HuConfig(vocab_size=len(vocab), widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8))
+    path = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
+    ck.save(path, model, vocab, (24, 32), {"note": "test"})
+    return path
+
+
+@pytest.fixture
+def det(tiny_ckpt):
+    return HuDetector(checkpoint=str(tiny_ckpt))
+
+
+def _rgb(h=24, w=32):
+    return np.random.default_rng(0).integers(0, 255, (h, w, 3), dtype=np.uint8)
+
+
+def test_checkpoint_loads_with_weights_only(tiny_ckpt):
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    assert raw["format"] == ck.FORMAT and raw["vocab"][:2] == ["<pad>", "<unk>"]
+
+
+def test_missing_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(ck.CheckpointError, match="not found.*python -m lcom.train detector=hu"):
+        HuDetector(checkpoint=str(tmp_path / "nope.pt"))
+
+
+def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00garbage" * 100)
+    with pytest.raises(ck.CheckpointError, match="corrupt"):
+        HuDetector(checkpoint=str(bad))
+
+
+def test_truncated_checkpoint_is_a_clear_error(tiny_ckpt, tmp_path):
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(tiny_ckpt.read_bytes()[:2000])
+    with pytest.raises(ck.CheckpointError):
+        HuDetector(checkpoint=str(cut))
+
+
+def test_foreign_checkpoint_is_refused(tmp_path):
+    other = tmp_path / "other.pt"
+    torch.save({"state_dict": {}}, other)
+    with pytest.raises(ck.CheckpointError, match="not an lcom Hu checkpoint"):
+        HuDetector(checkpoint=str(other))
+
+
+def test_mismatched_weights_are_refused(tiny_ckpt, tmp_path):
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["config"]["fuse_dim"] = 16
+    p = tmp_path / "mismatch.pt"
+    torch.save(raw, p)
+    with pytest.raises(ck.CheckpointError, match="does not match the model"):
+        HuDetector(checkpoint=str(p))
+
+
+def test_wrong_dtype_and_shape_are_frame_errors(det):
+    with pytest.raises(FrameError, match="uint8"):
+        det.segment(_rgb().astype(np.float32), None, "the red mug")
+    with pytest.raises(FrameError, match="HxWx3"):
+        det.segment(_rgb()[..., 0], None, "the red mug")
+    with pytest.raises(FrameError, match="aspect ratio"):
+        det.segment(_rgb(24, 48), None, "the red mug")
+    with pytest.raises(FrameError, match="depth shape"):
+        det.segment(_rgb(), np.zeros((5, 5)), "the red mug")
+
+
+def test_same_aspect_other_size_is_resized(det):
+    mask, c = det.segment(_rgb(48, 64), np.ones((48, 64)), "the red mug")
+    assert mask.shape == (48, 64) and mask.dtype == bool and np.isfinite(c)
+
+
+def test_empty_expression_is_an_error(det):
+    with pytest.raises(ValueError, match="empty"):
+        det.segment(_rgb(), None, "   ")
+    with pytest.raises(ValueError, match="no words"):
+        det.segment(_rgb(), None, "?!")
+
+
+def test_unknown_words_are_graceful(det, caplog):
+    with caplog.at_level(logging.WARNING):
+        mask, c = det.segment(_rgb(), None, "the chartreuse teapot")
+    assert np.isfinite(c)
+    assert "chartreuse" in caplog.text and "<unk>" in caplog.text
+
+
+def test_confidence_is_mean_over_mask_or_max_when_empty(det):
+    s = np.full((24, 32), -3.0, np.float32)
+    s[2:4, 2:4] = 2.0  # blob A: 4 px, total 8
+    s[10:13, 10:13] = 1.5  # blob B: 9 px, total 13.5 → the strongest component
+    s[20, 20] = 5.0  # a single pixel: total 5
+    mask, c = det.mask_from_scores(s)
+    assert mask.sum() == 9 and mask[11, 11] and c == pytest.approx(1.5)
+    s2 = np.full((24, 32), -2.0, np.float32)
+    s2[5, 5] = -0.25
+    mask, c = det.mask_from_scores(s2)
+    assert not mask.any() and c == pytest.approx(-0.25)  # empty: the image's max raw score
+    s3 = np.full((24, 32), -2.0, np.float32)
+    s3[5, 5] = 3.0  # one pixel < min_pixels = 2 → NULL, confidence still reported
+    mask, c = det.mask_from_scores(s3)
+    assert not mask.any() and c == pytest.approx(3.0)
+
+
+def test_plugin_is_registered():
+    from lcom.plugins import get_plugin_host
+
+    reg = get_plugin_host().detectors.get("hu")
+    assert reg.factory is HuDetector
+    assert callable(reg.factory.train_from_config)
+
+
+def test_plugin_module_does_not_import_torch():
+    import subprocess
+    import sys
+
+    code = "import sys, lcom_plugins.detectors.hu; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
