@@ -12,7 +12,7 @@ import json
 import os
 import zlib
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -65,7 +65,7 @@ def _read_done(path: Path) -> dict[tuple, dict]:
     return done
 
 
-def run(cfg: DictConfig, output_dir: Optional[str] = None) -> dict:
+def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     """Run the configured batch; returns the summary dict (also written to summary.csv)."""
     host = get_plugin_host()
     env_name, env_kw = _section(cfg, "env")

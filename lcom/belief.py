@@ -10,7 +10,7 @@ b(X, Y) ← 0, renormalise. Non-candidate cells (walls) hold zero mass.
 
 from __future__ import annotations
 
-from typing import Optional
+import math
 
 import numpy as np
 
@@ -26,7 +26,7 @@ class BeliefError(ValueError):
 class Belief:
     """b(o) as a flat probability vector over the map's cells."""
 
-    def __init__(self, grid: GridMap, prior: Optional[np.ndarray] = None):
+    def __init__(self, grid: GridMap, prior: np.ndarray | None = None):
         self.grid = grid
         mask = grid.candidate_mask
         if prior is None:
@@ -40,19 +40,20 @@ class Belief:
         if s <= 0:
             raise BeliefError("the prior puts no mass on any cell that can hold the object")
         self._p = p / s
-        self._cdf: Optional[np.ndarray] = None
+        self._cdf: np.ndarray | None = None
 
     # ------------------------------------------------------------- updates
     def update(self, likelihood: np.ndarray) -> None:
         """Bayes' rule with a per-cell likelihood p(z | o)."""
-        post = self._p * likelihood
-        s = post.sum()
-        if not s > 0 or not np.isfinite(s):
+        post = np.multiply(self._p, likelihood)
+        s = float(post.sum())
+        if not (s > 0 and math.isfinite(s)):
             raise BeliefError(
                 "the observation has zero probability under every cell the belief allows; "
                 "check the detector's noise parameters (ε_TPR = 1 or ε_TNR = 1 forbid some observations)"
             )
-        self._p = post / s
+        post *= 1.0 / s
+        self._p = post
         self._cdf = None
 
     def zero(self, cell: Cell) -> None:
@@ -92,7 +93,7 @@ class Belief:
         idx = idx[np.argsort(-self._p[idx], kind="stable")]
         return [self.grid.unflat(i) for i in idx]
 
-    def sample(self, rng: np.random.Generator, size: Optional[int] = None):
+    def sample(self, rng: np.random.Generator, size: int | None = None):
         """Draw cells from b: O(log n) per draw via a cached CDF (rebuilt after each update)."""
         if self._cdf is None:
             self._cdf = np.cumsum(self._p)
@@ -109,7 +110,7 @@ class Belief:
             self._cdf = np.cumsum(self._p)
         return int(min(np.searchsorted(self._cdf, u * self._cdf[-1], side="right"), self._p.size - 1))
 
-    def copy(self) -> "Belief":
+    def copy(self) -> Belief:
         b = Belief.__new__(Belief)
         b.grid, b._p, b._cdf = self.grid, self._p.copy(), None
         return b

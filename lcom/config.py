@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from omegaconf import MISSING
 
@@ -27,7 +27,7 @@ class FanConfig:
 class LimitsConfig:
     max_finds: int = 10
     max_steps: int = 100
-    max_seconds: Optional[float] = None  # the paper's 300 s; off by default for determinism
+    max_seconds: float | None = None  # the paper's 300 s; off by default for determinism
 
 
 @dataclass
@@ -51,7 +51,7 @@ class LcomConfig:
     planner: Any = MISSING
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     seed: int = 0
-    tasks: Optional[int] = 6  # tasks taken from the environment's suite (null = all)
+    tasks: int | None = 6  # tasks taken from the environment's suite (null = all)
     repeats: int = 1
     fan: FanConfig = field(default_factory=FanConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
@@ -62,7 +62,7 @@ class LcomConfig:
     traces: bool = True  # keep per-step traces in episodes.jsonl
     resume: bool = True  # skip episodes already in episodes.jsonl
     quiet: bool = False
-    output_dir: Optional[str] = None  # default: Hydra's run directory
+    output_dir: str | None = None  # default: Hydra's run directory
 
 
 def config_dir() -> str:

@@ -27,7 +27,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Iterator
 
 import numpy as np
 
@@ -74,7 +74,7 @@ def manifest(root: str | os.PathLike) -> dict:
     return json.loads(p.read_text()) if p.is_file() else {}
 
 
-def load_split(root: str | os.PathLike, split: str, keys=REQUIRED, limit: Optional[int] = None) -> dict:
+def load_split(root: str | os.PathLike, split: str, keys=REQUIRED, limit: int | None = None) -> dict:
     """All shards of ``split`` concatenated into one dict of arrays (only ``keys``)."""
     parts: dict[str, list] = {k: [] for k in keys}
     n = 0
@@ -106,7 +106,7 @@ def camera_of(K: np.ndarray, T_world_cam: np.ndarray, height: int, width: int) -
                   np.asarray(T_world_cam, dtype=np.float64))
 
 
-def iter_samples(root: str | os.PathLike, split: str, limit: Optional[int] = None) -> Iterator[Sample]:
+def iter_samples(root: str | os.PathLike, split: str, limit: int | None = None) -> Iterator[Sample]:
     """Samples of ``split`` one at a time (one shard in memory at a time)."""
     i = 0
     for path in shard_paths(root, split):

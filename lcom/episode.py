@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +28,7 @@ class Limits:
 
     max_finds: int = 10
     max_steps: int = 100
-    max_seconds: Optional[float] = None
+    max_seconds: float | None = None
 
     def __post_init__(self) -> None:
         if self.max_finds < 1 or self.max_steps < 1:
@@ -50,7 +50,7 @@ class EpisodeResult:
     discounted_return: float = 0.0
     seconds: float = 0.0
     end: str = ""  # found | max_finds | max_steps | max_seconds | error
-    error: Optional[str] = None
+    error: str | None = None
     trace: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
 
@@ -74,7 +74,7 @@ def run_episode(
     seed: int,
     limits: Limits = Limits(),
     trace: bool = True,
-    lcom: Optional[LCOM] = None,
+    lcom: LCOM | None = None,
 ) -> EpisodeResult:
     """Run one search; exceptions from plugins propagate (the batch runner records them)."""
     if not task.language or not task.language.strip():

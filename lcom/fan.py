@@ -44,13 +44,12 @@ class FanParams:
 
 
 @functools.lru_cache(maxsize=16)  # depends only on geometry: shared by every map
-def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray, np.ndarray, tuple]:
     """All cell offsets within range, their distance, and the cells each ray crosses.
 
-    Returns ``offsets`` [M, 2] (dx, dy in cells), ``angles`` [M] and ``rays``
-    [M, L, 2]: the cells strictly between the centres that the segment from
-    (0, 0) to the offset passes through, padded with (0, 0), which is never a
-    wall for a robot that stands on a free cell.
+    Returns ``offsets`` [M, 2] (dx, dy in cells), ``angles`` [M] and ``rays``:
+    per offset, a [k, 2] array of the cells strictly between the two centres
+    that the segment from (0, 0) to the offset passes through.
     """
     r = int(math.ceil(params.max_range / resolution))
     dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="xy")
@@ -78,13 +77,7 @@ def _offsets_and_rays(params: FanParams, resolution: float) -> tuple[np.ndarray,
                 lo, hi = np.maximum(lo, np.minimum(t1, t2)), np.minimum(hi, np.maximum(t1, t2))
         crossed = (hi - lo > 1e-12) & ~((cx == 0) & (cy == 0)) & ~((cx == ox) & (cy == oy))
         rays_list.append(list(zip(cx[crossed].tolist(), cy[crossed].tolist())))
-    length = max(1, max(len(c) for c in rays_list))
-    # Pad with (0, 0): the robot's own cell, never a wall for a robot on a free cell.
-    rays = np.zeros((len(rays_list), length, 2), dtype=np.int64)
-    for i, c in enumerate(rays_list):
-        if c:
-            rays[i, : len(c)] = c
-    return offsets, angles, rays
+    return offsets, angles, tuple(np.array(c, dtype=np.int64).reshape(-1, 2) for c in rays_list)
 
 
 def _sector_mask(angles: np.ndarray, theta: int, fov_deg: float) -> np.ndarray:
@@ -98,34 +91,41 @@ class FanTable:
     Pose index: ``flat(x, y) * 4 + θ``. Poses on non-free cells have empty V.
     """
 
-    def __init__(self, grid: GridMap, params: FanParams | None = None, chunk: int = 256):
+    def __init__(self, grid: GridMap, params: FanParams | None = None):
         self.grid = grid
         self.params = params or FanParams()
         w, h = grid.width, grid.height
         offsets, angles, rays = _offsets_and_rays(self.params, grid.resolution)
         sectors = [_sector_mask(angles, t, self.params.fov_deg) for t in range(4)]
-        wall = grid.cells == WALL
-        free_idx = np.flatnonzero(grid.free_mask)
+        # Vectorised over robot positions: for a relative cell (dx, dy), the
+        # array "is the cell at (x+dx, y+dy) a wall" for every (x, y) is a
+        # slice of the wall grid padded by the range. A ray is blocked where
+        # any of its cells' slices is True.
+        R = int(np.abs(offsets).max()) if offsets.size else 0
+        wall_p = np.zeros((h + 2 * R, w + 2 * R), dtype=bool)
+        wall_p[R : R + h, R : R + w] = grid.cells == WALL
+        target_p = np.zeros_like(wall_p)  # in the map and not a wall: may be in V
+        target_p[R : R + h, R : R + w] = grid.cells != WALL
+
+        def shifted(a: np.ndarray, dx: int, dy: int) -> np.ndarray:
+            return a[R + dy : R + dy + h, R + dx : R + dx + w]
+
+        free = grid.cells == 0
+        visible = np.empty((len(offsets), h * w), dtype=bool)
+        for m, ((ox, oy), ray) in enumerate(zip(offsets.tolist(), rays)):
+            v = free & shifted(target_p, ox, oy)
+            for dx, dy in ray.tolist():
+                v &= ~shifted(wall_p, dx, dy)
+            visible[m] = v.ravel()
+        flat_offset = offsets[:, 1] * w + offsets[:, 0]
         pose_parts, cell_parts = [], []
-        for start in range(0, free_idx.size, chunk):
-            idx = free_idx[start : start + chunk]
-            x0, y0 = (idx % w)[:, None], (idx // w)[:, None]
-            tx, ty = x0 + offsets[None, :, 0], y0 + offsets[None, :, 1]
-            inside = (tx >= 0) & (tx < w) & (ty >= 0) & (ty < h)
-            txc, tyc = np.clip(tx, 0, w - 1), np.clip(ty, 0, h - 1)
-            ok = inside & ~wall[tyc, txc]
-            rx = np.clip(x0[:, :, None] + rays[None, :, :, 0], 0, w - 1)
-            ry = np.clip(y0[:, :, None] + rays[None, :, :, 1], 0, h - 1)
-            # A ray cell outside the map cannot lie between two in-map centres,
-            # so clipping only ever touches padding entries.
-            visible = ok & ~wall[ry, rx].any(axis=2)
-            flat_t = tyc * w + txc
-            for t in range(4):
-                rows, cols = np.nonzero(visible & sectors[t][None, :])
-                pose_parts.append(idx[rows] * 4 + t)
-                cell_parts.append(flat_t[rows, cols])
-        poses = np.concatenate(pose_parts) if pose_parts else np.zeros(0, np.int64)
-        cells = np.concatenate(cell_parts) if cell_parts else np.zeros(0, np.int64)
+        for t in range(4):
+            ms = np.flatnonzero(sectors[t])
+            rows, pos = np.nonzero(visible[ms])
+            pose_parts.append(pos * 4 + t)
+            cell_parts.append(pos + flat_offset[ms[rows]])
+        poses = np.concatenate(pose_parts)
+        cells = np.concatenate(cell_parts)
         order = np.lexsort((cells, poses))  # by pose, then cell: each V sorted ascending
         n_poses = grid.n_cells * 4
         indptr = np.zeros(n_poses + 1, dtype=np.int64)

@@ -96,7 +96,7 @@ class GridMap:
 
     # ---------------------------------------------------------------- building
     @classmethod
-    def from_text(cls, text: str, resolution: float = 0.25) -> "GridMap":
+    def from_text(cls, text: str, resolution: float = 0.25) -> GridMap:
         """Parse the text format (north at the top; ``.`` free, ``=`` furniture, ``#`` wall)."""
         lines = [ln.strip() for ln in text.strip("\n").splitlines() if ln.strip()]
         if not lines:
@@ -115,7 +115,7 @@ class GridMap:
         return cls(np.array(rows[::-1], dtype=np.int8), resolution)
 
     @classmethod
-    def from_file(cls, path: str, resolution: float = 0.25) -> "GridMap":
+    def from_file(cls, path: str, resolution: float = 0.25) -> GridMap:
         with open(path, encoding="utf-8") as f:
             return cls.from_text(f.read(), resolution)
 

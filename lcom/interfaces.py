@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -54,12 +54,12 @@ class Frame:
     """
 
     pose: Pose
-    rgb: Optional[np.ndarray] = None
-    depth: Optional[np.ndarray] = None
-    camera: Optional[Camera] = None
-    segmentation: Optional[np.ndarray] = None
-    target_id: Optional[int] = None
-    target_cell: Optional[Cell] = None
+    rgb: np.ndarray | None = None
+    depth: np.ndarray | None = None
+    camera: Camera | None = None
+    segmentation: np.ndarray | None = None
+    target_id: int | None = None
+    target_cell: Cell | None = None
 
 
 @dataclass(frozen=True)
@@ -70,9 +70,9 @@ class Detection:
     g_L decides how a null's confidence is used.
     """
 
-    cell: Optional[Cell]
+    cell: Cell | None
     confidence: float
-    mask: Optional[np.ndarray] = None
+    mask: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 
 
@@ -89,7 +89,7 @@ class Environment(abc.ABC):
     renders_images: bool = False
 
     @abc.abstractmethod
-    def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+    def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
         """The task suite: ``n`` tasks (None = the whole suite), fixed by ``seed``."""
 
     @abc.abstractmethod
@@ -122,7 +122,7 @@ class Detector(abc.ABC):
         """Called at the start of each episode. Seed per-instance RNGs here."""
 
     @abc.abstractmethod
-    def detect(self, frame: Frame, language: str, problem: "SearchProblem") -> Detection:
+    def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
         """Return the detection for ``language`` in ``frame``."""
 
 
@@ -133,13 +133,13 @@ class Planner(abc.ABC):
     the paper does; the LCOM is only used by the core's belief update.
     """
 
-    def reset(self, problem: "SearchProblem", seed: int) -> None:
+    def reset(self, problem: SearchProblem, seed: int) -> None:
         """Called at the start of each episode with a fresh per-episode seed."""
         self.problem = problem
 
     @abc.abstractmethod
-    def plan(self, belief: "Belief", pose: Pose) -> Any:
+    def plan(self, belief: Belief, pose: Pose) -> Any:
         """Return the next action (an :mod:`lcom.actions` action)."""
 
-    def update(self, action: Any, detection: Optional[Detection], belief: "Belief", pose: Pose) -> None:
+    def update(self, action: Any, detection: Detection | None, belief: Belief, pose: Pose) -> None:
         """Told what happened after executing ``action`` (for tree reuse)."""

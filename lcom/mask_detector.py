@@ -54,7 +54,7 @@ class MaskDetector(Detector):
         raw score over the image).
         """
 
-    def detect(self, frame: Frame, language: str, problem: "SearchProblem") -> Detection:
+    def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
         check_frame(frame)
         if not language or not language.strip():
             raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")

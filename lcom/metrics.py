@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from typing import Iterable, Mapping, Optional, Sequence
+from typing import Iterable, Mapping, Sequence
 
 
 def spl_terms(success: Sequence[bool], taken: Sequence[float], shortest: Sequence[float]) -> list[float]:
@@ -46,7 +46,7 @@ def mean_se(values: Sequence[float]) -> tuple[float, float]:
     return (m, math.sqrt(var / n))
 
 
-def summarise(records: Iterable[Mapping], reference: Optional[Mapping[tuple, Mapping]] = None) -> dict:
+def summarise(records: Iterable[Mapping], reference: Mapping[tuple, Mapping] | None = None) -> dict:
     """Aggregate episode records (dicts with success, actions, seconds, repeat, task_id, lower_bound).
 
     ``reference`` maps (task_id, repeat) → the perfect-sensor record of the same planner.

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Mapping, Optional
+from typing import Mapping
 
 MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both")
 NULL_POLICIES = ("low_bin", "reported", "static")
@@ -57,7 +57,7 @@ class Calibration:
     low: Mapping[str, float] = field(default_factory=dict)
 
     @classmethod
-    def from_config(cls, cfg: Mapping) -> "Calibration":
+    def from_config(cls, cfg: Mapping) -> Calibration:
         try:
             static = NoiseParams(**dict(cfg["static"]))
             cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})))
@@ -106,5 +106,5 @@ class NoiseModel:
         return self.calibration.static
 
 
-def make_noise_model(calibration: Mapping, mode: str, null_policy: Optional[str] = None) -> NoiseModel:
+def make_noise_model(calibration: Mapping, mode: str, null_policy: str | None = None) -> NoiseModel:
     return NoiseModel(Calibration.from_config(calibration), mode, null_policy or "low_bin")

@@ -25,7 +25,6 @@ For every o the probabilities over z ∈ V ∪ {NULL} sum to one.
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Optional
 
 import numpy as np
 
@@ -50,6 +49,7 @@ class LCOM:
         idx = np.arange(problem.grid.n_cells)
         self._xy = np.stack([idx % w, idx // w], axis=1).astype(np.float64)
         self._cache: OrderedDict = OrderedDict()
+        self._null_cache: dict = {}
         self._cache_size = cache_size
 
     def _gauss(self, pose: Pose, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -64,20 +64,34 @@ class LCOM:
         d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
         g = np.exp(-d2 / (2.0 * sigma))
         g /= g.sum(axis=0, keepdims=True)
-        self._cache[key] = (view, g)
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
+        self._remember(key, (view, g))
         return view, g
 
-    def likelihood(self, pose: Pose, z: Optional[Cell], noise: NoiseParams) -> np.ndarray:
-        """p(z | o, r, c) for every cell o (flat array over the map; non-candidates included)."""
+    def _remember(self, key, value) -> None:
+        self._cache[key] = value
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+
+    def likelihood(self, pose: Pose, z: Cell | None, noise: NoiseParams) -> np.ndarray:
+        """p(z | o, r, c) for every cell o (flat array over the map; non-candidates included).
+
+        The returned array may be cached and is read-only.
+        """
         grid, d = self.problem.grid, self.delta
+        if z is None:
+            # Nulls are the common look; their likelihood depends on (pose, ε) only: cache it.
+            key = (self.problem.fan.pose_index(pose), noise.tpr, noise.tnr)
+            out = self._null_cache.get(key)
+            if out is None:
+                out = np.full(grid.n_cells, noise.tnr * (1.0 - d))
+                out[self.problem.view(pose)] = (1.0 - noise.tpr) * (1.0 - d)
+                out.setflags(write=False)
+                if len(self._null_cache) >= self._cache_size:
+                    self._null_cache.clear()
+                self._null_cache[key] = out
+            return out
         view = self.problem.view(pose)
         nv = view.size
-        if z is None:
-            out = np.full(grid.n_cells, noise.tnr * (1.0 - d))
-            out[view] = (1.0 - noise.tpr) * (1.0 - d)
-            return out
         zi = grid.flat(*z) if grid.in_bounds(*z) else -1
         j = int(np.searchsorted(view, zi)) if nv else 0
         if nv == 0 or j >= nv or view[j] != zi:
@@ -90,7 +104,7 @@ class LCOM:
         out[view] = noise.tpr * g[j, :] + (1.0 - noise.tpr) * d / nv
         return out
 
-    def sample(self, pose: Pose, target: Cell, noise: NoiseParams, rng: np.random.Generator) -> Optional[Cell]:
+    def sample(self, pose: Pose, target: Cell, noise: NoiseParams, rng: np.random.Generator) -> Cell | None:
         """Draw z ~ p(· | o = target, r) (the simulated sensor)."""
         grid, d = self.problem.grid, self.delta
         view = self.problem.view(pose)

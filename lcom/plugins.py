@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib.metadata
 import os
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Optional
+from typing import Any, Callable, Iterable
 
 import pluggy
 
@@ -43,7 +43,7 @@ class Registration:
     factory: Callable[..., Any]
     description: str
     source: str  # plugin name and, for entry points, the distribution
-    config: Optional[dict] = None  # default config section, for plugins that ship no YAML
+    config: dict | None = None  # default config section, for plugins that ship no YAML
 
 
 class Registry:
@@ -54,7 +54,7 @@ class Registry:
         self._items: dict[str, Registration] = {}
 
     def register(
-        self, name: str, factory: Callable[..., Any], description: str = "", config: Optional[dict] = None, *, source: str
+        self, name: str, factory: Callable[..., Any], description: str = "", config: dict | None = None, *, source: str
     ) -> None:
         if not isinstance(name, str) or not name.isidentifier():
             raise PluginError(f"{source}: {self.kind} name {name!r} must be an identifier (letters, digits, _)")
@@ -93,7 +93,7 @@ class Registry:
 class PluginHost:
     """The PluginManager and the three registries built from it."""
 
-    def __init__(self, autoload: Optional[bool] = None, extra: Iterable[tuple[str, object]] = ()):
+    def __init__(self, autoload: bool | None = None, extra: Iterable[tuple[str, object]] = ()):
         self.pm = pluggy.PluginManager("lcom")
         self.pm.add_hookspecs(hookspecs)
         self.sources: dict[str, str] = {}
@@ -160,7 +160,7 @@ class PluginHost:
         return "\n".join(lines)
 
 
-_HOST: Optional[PluginHost] = None
+_HOST: PluginHost | None = None
 
 
 def get_plugin_host(reload: bool = False) -> PluginHost:

@@ -37,7 +37,7 @@ class SearchProblem:
     delta: float = 1e-3
 
     @classmethod
-    def build(cls, grid: GridMap, fan_params: FanParams, planning_noise: NoiseParams, **kw) -> "SearchProblem":
+    def build(cls, grid: GridMap, fan_params: FanParams, planning_noise: NoiseParams, **kw) -> SearchProblem:
         return cls(grid, FanTable(grid, fan_params), planning_noise, **kw)
 
     def view(self, pose: Pose) -> np.ndarray:

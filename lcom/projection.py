@@ -13,8 +13,6 @@ An empty mask, a mask with no valid depth, or an empty V give z = NULL (None).
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 from lcom.camera import Camera
@@ -23,7 +21,7 @@ from lcom.grid import GridMap
 Cell = tuple[int, int]
 
 
-def mask_to_point(mask: np.ndarray, depth: np.ndarray, camera: Camera) -> Optional[np.ndarray]:
+def mask_to_point(mask: np.ndarray, depth: np.ndarray, camera: Camera) -> np.ndarray | None:
     """World point (3,) of the mask's centroid at its mean depth; None if none can be formed."""
     mask = np.asarray(mask, dtype=bool)
     depth = np.asarray(depth)
@@ -39,7 +37,7 @@ def mask_to_point(mask: np.ndarray, depth: np.ndarray, camera: Camera) -> Option
     return camera.backproject(float(us.mean()), float(vs.mean()), float(depth[valid].mean()))
 
 
-def snap_to_view(cell: Cell, view: np.ndarray, grid: GridMap) -> Optional[Cell]:
+def snap_to_view(cell: Cell, view: np.ndarray, grid: GridMap) -> Cell | None:
     """``cell`` if it is in V (flat indices ``view``), else the nearest cell of V; None if V is empty."""
     if view.size == 0:
         return None
@@ -56,7 +54,7 @@ def snap_to_view(cell: Cell, view: np.ndarray, grid: GridMap) -> Optional[Cell]:
 
 def mask_to_cell(
     mask: np.ndarray, depth: np.ndarray, camera: Camera, grid: GridMap, view: np.ndarray
-) -> Optional[Cell]:
+) -> Cell | None:
     """The full h_L projection: mask → z ∈ V ∪ {NULL}."""
     p = mask_to_point(mask, depth, camera)
     if p is None:

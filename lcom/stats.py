@@ -28,7 +28,7 @@ import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Iterable, Optional
+from typing import Iterable
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -204,7 +204,7 @@ def table(summary: dict, calibration: dict, title: str = "") -> str:
     return "\n".join(rows).lstrip() + "\n"
 
 
-def plot(records: list[Record], path: str, title: str = "", threshold: Optional[float] = None) -> None:
+def plot(records: list[Record], path: str, title: str = "", threshold: float | None = None) -> None:
     """Histograms of the confidence of each outcome (and the threshold), saved to ``path``."""
     import matplotlib
 
@@ -246,7 +246,7 @@ def build_detector(det_cfg):
     return det
 
 
-def run(cfg: DictConfig, out_dir: Optional[str] = None, detector=None) -> dict:
+def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     """Evaluate, write stats.json / stats.md / calibration.yaml / confidence.png into ``out_dir``."""
     from lcom.detection_data import iter_samples, manifest
 

@@ -10,7 +10,6 @@ problem and raises :class:`ConformanceError` with what to fix.
 from __future__ import annotations
 
 import math
-from typing import Optional
 
 import numpy as np
 
@@ -44,7 +43,7 @@ def _fail(what: str) -> None:
     raise ConformanceError(what)
 
 
-def small_problem(grid: Optional[GridMap] = None, fan: Optional[FanParams] = None) -> SearchProblem:
+def small_problem(grid: GridMap | None = None, fan: FanParams | None = None) -> SearchProblem:
     """A 10×10 walled room with furniture and an interior wall (or ``grid``)."""
     grid = grid or GridMap.from_text(_ROOM)
     return SearchProblem(grid, FanTable(grid, fan or FanParams()), NoiseParams(0.827, 0.6, 0.9))
@@ -75,7 +74,7 @@ def check_environment(env: Environment, n: int = 2, seed: int = 0) -> list[Task]
 
 
 def check_detector(
-    detector: Detector, env: Optional[Environment] = None, looks: int = 6, seed: int = 0
+    detector: Detector, env: Environment | None = None, looks: int = 6, seed: int = 0
 ) -> list[Detection]:
     """Detections are well-formed (z ∈ V or None, finite confidence) and reproducible per seed."""
     if env is None:
@@ -110,7 +109,7 @@ def check_detector(
     return first
 
 
-def check_planner(planner: Planner, problem: Optional[SearchProblem] = None, seed: int = 0, steps: int = 30) -> None:
+def check_planner(planner: Planner, problem: SearchProblem | None = None, seed: int = 0, steps: int = 30) -> None:
     """Actions are valid and reproducible; a point-mass belief on a visible cell gets Found."""
     problem = problem or small_problem()
     grid = problem.grid

@@ -14,7 +14,7 @@ otherwise (used for SPL's l_i).
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -39,9 +39,9 @@ class SimulatedDetector(Detector):
             raise ValueError(f"p_high must be a probability, got {p_high}")
         self.p_high = float(p_high)
         self.high_range, self.low_range = tuple(high_range), tuple(low_range)
-        self._true_noise: Optional[NoiseModel] = None
+        self._true_noise: NoiseModel | None = None
         self._rng = np.random.default_rng(0)
-        self._lcom: Optional[LCOM] = None
+        self._lcom: LCOM | None = None
 
     def set_calibration(self, calibration: Calibration) -> None:
         """The runner passes the detector's own ``calibration`` config section here.

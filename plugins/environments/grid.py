@@ -9,7 +9,7 @@ or ``detector=perfect``: the core runs end to end without a renderer.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -48,17 +48,17 @@ class GridEnvironment(Environment):
 
     def __init__(
         self,
-        maps: Optional[Sequence[str]] = None,
+        maps: Sequence[str] | None = None,
         width: int = 16,
         height: int = 16,
         n_tasks: int = 30,
         furniture: int = 4,
-        fan: Optional[dict] = None,
+        fan: dict | None = None,
     ):
         self.map_files = list(maps or [])
         self.width, self.height, self.n_tasks, self.furniture = int(width), int(height), int(n_tasks), int(furniture)
         self.fan_params = FanParams(**(fan or {}))
-        self._task: Optional[Task] = None
+        self._task: Task | None = None
         for path in self.map_files:
             GridMap.from_file(path)  # fail at construction, naming the file
 
@@ -67,7 +67,7 @@ class GridEnvironment(Environment):
             return GridMap.from_file(self.map_files[i % len(self.map_files)])
         return generate_room(self.width, self.height, rng, self.furniture)
 
-    def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+    def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
         """The first ``n`` tasks of the suite fixed by ``seed`` (a prefix: task i depends only on seed and i)."""
         n = self.n_tasks if n is None else int(n)
         out = []
