@@ -38,6 +38,7 @@ from lcom.grid import Pose
 
 from . import language
 from .env import HouseholdEnv
+from .render import ZFAR
 
 ENV_ID = "lcom/HouseholdSearch-v0"
 MOVE_REWARD, LOOK_REWARD, FIND_REWARD = -2.0, -1.0, 1000.0
@@ -63,7 +64,7 @@ class HouseholdSearchEnv(gym.Env):
         charset = "".join(sorted(set("".join(language.VOCABULARY)) | {" "}))
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (H, W, 3), np.uint8),
-            "depth": spaces.Box(0.0, np.inf, (H, W), np.float32),
+            "depth": spaces.Box(0.0, ZFAR, (H, W), np.float32),
             "expression": spaces.Text(max_length=200, charset=charset),
             "pose": spaces.Box(np.array([0, 0, 0]), np.array([self.grid_w - 1, self.grid_h - 1, 3]), (3,), np.int64),
         })

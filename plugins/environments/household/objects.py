@@ -182,8 +182,25 @@ def _footprint(parts: tuple[Part, ...]) -> float:
     return r
 
 
-# the footprint radius is derived from the parts, so placement can never let a part poke into a wall
-_LIST = [replace(c, radius=round(_footprint(c.parts), 4)) for c in _LIST]
+def _top(parts: tuple[Part, ...]) -> float:
+    """Height of the highest point of any part (scale 1; conservative for tilted parts)."""
+    h = 0.0
+    for p in parts:
+        tilted = any(abs(e) > 1e-9 for e in p.euler[:2])
+        if p.type == "box":
+            ext = (sum(v * v for v in p.size)) ** 0.5 if tilted else p.size[2]
+        elif p.type == "sphere":
+            ext = p.size[0]
+        elif p.type == "ellipsoid":
+            ext = max(p.size) if tilted else p.size[2]
+        else:
+            ext = p.size[0] + p.size[1] if (tilted or p.type == "capsule") else p.size[1]
+        h = max(h, p.pos[2] + ext)
+    return h
+
+
+# radius and height are derived from the parts, so placement can never let a part poke into a wall
+_LIST = [replace(c, radius=round(_footprint(c.parts), 4), height=round(_top(c.parts), 4)) for c in _LIST]
 
 #: category name → :class:`Category` (the object library).
 CATEGORIES: dict[str, Category] = {c.name: c for c in _LIST}

@@ -59,8 +59,11 @@ def import_mujoco():
         import mujoco
     except RuntimeError as e:  # mujoco raises RuntimeError for an invalid MUJOCO_GL value
         raise RenderBackendError(f"{e}. " + _HELP.format(gl=os.environ.get("MUJOCO_GL"))) from None
-    except ImportError as e:
+    except ModuleNotFoundError as e:
         raise RenderBackendError(f"cannot import mujoco ({e}); `pip install mujoco`") from None
+    except Exception as e:  # noqa: BLE001 - a backend whose library is missing fails inside PyOpenGL
+        raise RenderBackendError(f"importing mujoco with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} failed "
+                                 f"({type(e).__name__}: {e}). " + _HELP.format(gl=os.environ.get("MUJOCO_GL"))) from None
     return mujoco
 
 
@@ -68,6 +71,12 @@ def make_gl_context(width: int, height: int):
     """Create and make current an offscreen GL context, or raise :class:`RenderBackendError`."""
     mujoco = import_mujoco()
     gl = os.environ.get("MUJOCO_GL")
+    backend = getattr(mujoco.GLContext, "__module__", "")
+    if backend.endswith("glfw") and not os.environ.get("DISPLAY"):
+        # mujoco picks its backend at import: it was imported before MUJOCO_GL was set
+        raise RenderBackendError(
+            "mujoco was imported with its windowed GLFW backend and there is no display; set MUJOCO_GL=egl "
+            "(or osmesa) in the environment before anything imports mujoco. " + _HELP.format(gl=gl))
     try:
         ctx = mujoco.GLContext(width, height)
         ctx.make_current()
@@ -214,7 +223,7 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     a('  <compiler angle="degree"/>')
     a('  <statistic extent="1" center="0 0 0"/>')
     a(f'  <visual><global offwidth="{width}" offheight="{height}"/>'
-      f'<quality shadowsize="0"/><map znear="{ZNEAR}" zfar="{ZFAR}"/>'
+      f'<quality shadowsize="0" offsamples="0"/><map znear="{ZNEAR}" zfar="{ZFAR}"/>'
       f'<headlight ambient="{_v((amb,) * 3)}" diffuse="0.45 0.45 0.45" specular="0 0 0"/></visual>')
     a('  <asset>')
     a('    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.82 0.9" rgb2="0.95 0.95 0.97" '
@@ -275,12 +284,12 @@ class SceneRenderer:
     """
 
     def __init__(self, width: int = 320, height: int = 240, hfov_deg: float = 90.0):
+        self._gl = self._con = None
         self.width, self.height, self.hfov_deg = int(width), int(height), float(hfov_deg)
         self.intrinsics = Intrinsics.from_fov(self.width, self.height, self.hfov_deg)
         self._mj = import_mujoco()
         self._gl = make_gl_context(self.width, self.height)
         self.model = None
-        self._con = None
         self.scene: Optional[Scene] = None
 
     def load(self, scene: Scene) -> None:
@@ -293,7 +302,11 @@ class SceneRenderer:
         self.model = mj.MjModel.from_xml_string(xml)
         self.data = mj.MjData(self.model)
         mj.mj_forward(self.model, self.data)
-        self._con = mj.MjrContext(self.model, mj.mjtFontScale.mjFONTSCALE_50)
+        try:
+            self._con = mj.MjrContext(self.model, mj.mjtFontScale.mjFONTSCALE_50)
+        except mj.FatalError as e:
+            raise RenderBackendError(f"MuJoCo could not make its GL context ({e}). "
+                                     + _HELP.format(gl=os.environ.get("MUJOCO_GL"))) from None
         mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
         self._con.readDepthMap = mj.mjtDepthMap.mjDEPTH_ZEROFAR
         self._scn = mj.MjvScene(self.model, maxgeom=self.model.ngeom + 16)
