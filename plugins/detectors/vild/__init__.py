@@ -1,0 +1,122 @@
+"""ViLD-style CLIP-scoring detector (``detector=vild``), after Gu et al. 2022 as used by Nguyen et al.
+
+h_L for an expression L and an RGB-D frame ω (DESIGN.md §6):
+
+    regions R = proposals(ω)                      (OpenCV; ``proposals.py``)
+    s(r, L)   = e_img(r) · e_txt(L)               (unit embeddings; ``backends.py``)
+    r*        = argmax_r s(r, L),   c = s(r*, L)
+    mask      = r*.mask  if threshold is None or c ≥ threshold  else ∅ (NULL)
+
+The base class projects the mask to z with the shared h_L projection. ViLD
+returns a region almost always (the paper's TNR 0.118): ``threshold: null``
+keeps that behaviour; a number makes low-scoring looks NULL. A look with no
+proposals at all is NULL with confidence −1 (the lowest possible score), so
+every look reports a confidence.
+
+Import this module freely: torch / open_clip / MiniLM load only when a
+detector is built.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from lcom import hookimpl
+from lcom.mask_detector import MaskDetector
+
+from .proposals import ProposalConfig, Region, propose
+
+#: Confidence of a look with no proposals: below every cosine score.
+NO_REGION_CONFIDENCE = -1.0
+
+
+def _threshold(value: Any) -> float | None:
+    if value is None or (isinstance(value, str) and value.strip().lower() in ("none", "null", "-inf", "")):
+        return None
+    t = float(value)
+    if math.isnan(t):
+        raise ValueError("threshold must be a number or null (always return the best region)")
+    return None if t == -math.inf else t
+
+
+class VildDetector(MaskDetector):
+    """Highest-scoring proposal for L, or NULL when its score is below ``threshold``.
+
+    Parameters (the keys of ``conf/detector/vild.yaml``): ``backend``
+    (``minilm`` | ``open_clip``), ``threshold`` (None = always return a region),
+    ``proposals`` (:class:`ProposalConfig` keys), ``weights`` (minilm region
+    encoder), ``model`` / ``pretrained`` / ``templates`` / ``crop_scales``
+    (open_clip), ``device``, ``num_threads`` (torch threads, 0 = torch's default).
+    ``calibration`` is g_L's section; the core reads it, the detector ignores it.
+    """
+
+    def __init__(
+        self,
+        backend: str = "minilm",
+        threshold: Any = None,
+        proposals: Mapping | None = None,
+        weights: str | None = None,
+        model: str = "ViT-B-32",
+        pretrained: str | None = None,
+        templates: Sequence[str] | None = None,
+        crop_scales: Sequence[float] = (1.0, 1.5),
+        device: str = "cpu",
+        num_threads: int = 0,
+        calibration: Mapping | None = None,
+    ):
+        from .backends import DEFAULT_TEMPLATES, make_backend
+
+        self.threshold = _threshold(threshold)
+        self.proposal_config = ProposalConfig.from_dict(dict(proposals) if proposals else None)
+        self.backend = make_backend(
+            str(backend),
+            weights=weights,
+            model=model,
+            pretrained=pretrained,
+            templates=tuple(templates) if templates else DEFAULT_TEMPLATES,
+            crop_scales=tuple(crop_scales),
+            device=device,
+            num_threads=num_threads,
+        )
+        self.calibration = calibration
+
+    def score_regions(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[list[Region], np.ndarray]:
+        """All proposals of the frame and their scores s(r, L) (for statistics and debugging)."""
+        regions = propose(rgb, depth, self.proposal_config)
+        return regions, self.backend.score(rgb, depth, regions, language)
+
+    def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
+        regions, scores = self.score_regions(rgb, depth, language)
+        empty = np.zeros(rgb.shape[:2], bool)
+        if not regions:
+            return empty, NO_REGION_CONFIDENCE
+        best = int(np.argmax(scores))
+        c = float(scores[best])
+        if self.threshold is not None and c < self.threshold:
+            return empty, c
+        return regions[best].mask.copy(), c
+
+    @staticmethod
+    def train_from_config(cfg, out_dir: str) -> str:
+        """``python -m lcom.train detector=vild``: train the offline region encoder; return the weights path."""
+        import os
+
+        from .train import run
+
+        out = str(out_dir)
+        if not out.endswith(".pt"):
+            out = os.path.join(out, "region_encoder_minilm.pt")
+        return run({k: v for k, v in dict(cfg).items() if k != "out"}, out)
+
+
+@hookimpl
+def lcom_register_detectors(register) -> None:
+    register(
+        "vild",
+        VildDetector,
+        description="ViLD-style: OpenCV region proposals scored by region·text embedding "
+        "(offline MiniLM + trained region encoder, or open_clip)",
+    )
