@@ -225,33 +225,25 @@ def test_unknown_category_and_room_type_list_valid_ones():
 
 
 # ---------------------------------------------------------------- language
-_SIDE = {v: k for k, v in language.SIDE_PHRASES.items()}
-_NOUNS = {c.noun: c.name for c in objects.CATEGORIES.values()}
+def test_parse_inverts_phrase():
+    rng = __import__("random").Random(5)
+    for _ in range(300):
+        cat = rng.choice(list(objects.CATEGORIES))
+        spec = {"category": cat}
+        if rng.random() < 0.6:
+            spec["colour"] = rng.choice(list(objects.COLOURS))
+        if rng.random() < 0.4:
+            spec["size"] = rng.choice(language.SIZE_WORDS)
+        if rng.random() < 0.5:
+            spec["support"] = rng.choice(["floor", "coffee table", "tv stand", "bed", "table"])
+        if rng.random() < 0.4:
+            spec["side"] = rng.choice(language.SIDES)
+        for t in language.TEMPLATES:
+            assert language.parse(language.phrase(spec, t)) == spec
 
 
 def parse_expression(expr: str) -> dict:
-    """An independent reading of an expression back into attributes (the inverse of the templates)."""
-    spec = {}
-    for phrase_, side in _SIDE.items():
-        if expr.endswith(" " + phrase_):
-            spec["side"] = side
-            expr = expr[: -len(phrase_) - 1]
-    m = re.search(r" on the ([a-z ]+)$", expr)
-    if m:
-        spec["support"] = m.group(1)
-        expr = expr[: m.start()]
-    words = expr.split()
-    for n in sorted(_NOUNS, key=len, reverse=True):
-        if expr.endswith(n):
-            spec["category"] = _NOUNS[n]
-            words = expr[: -len(n)].split()
-            break
-    for w in words:
-        if w in objects.COLOURS:
-            spec["colour"] = w
-        elif w in language.SIZE_WORDS:
-            spec["size"] = w
-    return spec
+    return language.parse(expr)
 
 
 def test_every_target_expression_is_unique_in_its_scene(paper_tasks):

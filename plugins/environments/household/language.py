@@ -16,7 +16,7 @@ phrases it with one of several :data:`TEMPLATES`.
 
 Vocabulary for detectors: :data:`VOCABULARY` (every word the generator can
 emit, sorted), also returned by :func:`all_words`. :func:`tokenize` splits an
-expression the same way.
+expression the same way; :func:`parse` reads an expression back into attributes.
 """
 
 from __future__ import annotations
@@ -159,6 +159,36 @@ def absent_spec(scene: Scene, rng: random.Random, near: Optional[ObjectInstance]
         if not any(matches(scene, o, spec) for o in scene.objects):
             return spec
     raise RuntimeError("could not find an absent attribute set")  # pragma: no cover
+
+
+def parse(expression: str) -> dict[str, Any]:
+    """Read an expression of :func:`phrase`'s form back into its attribute set (the inverse of the templates).
+
+    Unknown words are ignored; a missing category gives no ``category`` key.
+    """
+    spec: dict[str, Any] = {}
+    e = " ".join(tokenize(expression))
+    for side, p in SIDE_PHRASES.items():
+        if e.endswith(" " + p):
+            spec["side"] = side
+            e = e[: -len(p) - 1]
+            break
+    m = re.search(r" on the ([a-z ]+)$", e)
+    if m:
+        spec["support"] = m.group(1)
+        e = e[: m.start()]
+    nouns = {c.noun: c.name for c in lib.CATEGORIES.values()}
+    for n in sorted(nouns, key=len, reverse=True):
+        if e == n or e.endswith(" " + n):
+            spec["category"] = nouns[n]
+            e = e[: -len(n)]
+            break
+    for w in e.split():
+        if w in lib.COLOURS:
+            spec["colour"] = w
+        elif w in SIZE_WORDS:
+            spec["size"] = w
+    return spec
 
 
 def tokenize(expression: str) -> list[str]:
