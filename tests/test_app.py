@@ -108,3 +108,10 @@ def test_multirun_sweeps_noise_modes(tmp_path):
     assert len(sums) == 2
     assert {s.read_text().splitlines()[1].split(",")[-1] for s in sums} == {
         "simulated/greedy/static", "simulated/greedy/dynamic_both"}
+
+
+def test_experiment_configs_compose():
+    cfg = compose(["+experiment=noise_ablation"])
+    assert cfg.env.name == "grid" and cfg.detector.name == "simulated" and cfg.repeats == 3
+    cfg = compose(["+experiment=quick"])
+    assert cfg.tasks == 3

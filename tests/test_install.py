@@ -1,0 +1,39 @@
+"""A regular (non-editable) install finds conf/ and the built-in plugins from any directory."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_non_editable_install_runs_from_another_directory(tmp_path):
+    target = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+         "--target", str(target), str(ROOT)],
+        check=True, capture_output=True, timeout=600,
+    )
+    assert (target / "lcom_conf" / "config.yaml").exists()
+    assert (target / "lcom_conf" / "detector" / "simulated.yaml").exists()
+    env = dict(os.environ, PYTHONPATH=str(target))
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    probe = subprocess.run(
+        [sys.executable, "-c", "import lcom, lcom_conf, lcom_plugins; print(lcom.__file__, lcom_conf.__file__)"],
+        env=env, cwd=work, capture_output=True, text=True, check=True,
+    )
+    assert str(target) in probe.stdout.split()[0] and str(target) in probe.stdout.split()[1]
+    run = subprocess.run(
+        [sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
+         f"hydra.run.dir={work}/out"],
+        env=env, cwd=work, capture_output=True, text=True, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    rec = json.loads((work / "out" / "episodes.jsonl").read_text().splitlines()[0])
+    assert rec["env"] == "grid"
