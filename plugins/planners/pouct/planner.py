@@ -44,8 +44,10 @@ class PouctPlanner(Planner):
         planning_time: Optional[float] = None,
         discount: Optional[float] = None,
         find_top_k: int = 3,
+        find_min_prob: float = 0.3,
         rollout: str = "heuristic",
         rollout_epsilon: float = 0.2,
+        rollout_depth: int = 10,
         view_fraction: float = 0.8,
         num_visits_init: int = 0,
         value_init: float = 0.0,
@@ -65,10 +67,14 @@ class PouctPlanner(Planner):
             raise ValueError(f"discount must be in (0, 1] or null (take the problem's), got {discount!r}")
         if isinstance(find_top_k, bool) or not isinstance(find_top_k, int) or find_top_k < 1:
             raise ValueError(f"find_top_k must be an integer >= 1, got {find_top_k!r}")
+        if not 0.0 <= float(find_min_prob) <= 1.0:
+            raise ValueError(f"find_min_prob must be a probability in [0, 1], got {find_min_prob!r}")
         if rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
         if not 0.0 <= float(rollout_epsilon) <= 1.0:
             raise ValueError(f"rollout_epsilon must be a probability in [0, 1], got {rollout_epsilon!r}")
+        if isinstance(rollout_depth, bool) or not isinstance(rollout_depth, int) or rollout_depth < 0:
+            raise ValueError(f"rollout_depth must be an integer >= 0 (steps past max_depth), got {rollout_depth!r}")
         if not 0.0 < float(view_fraction) <= 1.0:
             raise ValueError(f"view_fraction must be in (0, 1], got {view_fraction!r}")
         if isinstance(num_visits_init, bool) or not isinstance(num_visits_init, int) or num_visits_init < 0:
@@ -79,8 +85,10 @@ class PouctPlanner(Planner):
         self.planning_time = None if planning_time is None else float(planning_time)
         self.discount = None if discount is None else float(discount)
         self.find_top_k = find_top_k
+        self.find_min_prob = float(find_min_prob)
         self.rollout = rollout
         self.rollout_epsilon = float(rollout_epsilon)
+        self.rollout_depth = rollout_depth
         self.view_fraction = float(view_fraction)
         self.num_visits_init = num_visits_init
         self.value_init = float(value_init)
@@ -123,6 +131,7 @@ class PouctPlanner(Planner):
             policy=self._policy,
             max_depth=self.max_depth,
             discount_factor=float(gamma),
+            rollout_depth=self.rollout_depth,
             planning_time=-1.0 if self.planning_time is None else self.planning_time,
             num_sims=-1 if self.num_sims is None else self.num_sims,
             exploration_const=self.exploration_const,
@@ -145,7 +154,7 @@ class PouctPlanner(Planner):
         probs = belief.probs
         self._root.set(probs, p)
         width = t.width
-        finds = [y * width + x for x, y in belief.top_k(self.find_top_k)]
+        finds = [y * width + x for x, y in belief.top_k(self.find_top_k) if probs[y * width + x] >= self.find_min_prob]
         self._policy.set_root(probs, finds, len(agent.history))
         tree = agent.tree
         self.tree_reused = tree is not None

@@ -5,15 +5,24 @@ candidate cell — hundreds of actions per tree node, almost all of them a
 sure −1000. The tree instead considers, at each node,
 
     Moves ∪ {Look} ∪ {Find(c) : c among the ``find_top_k`` most probable cells of
-    the root belief} ∪ {Find(z) : z a detection earlier in the simulated history},
+    the root belief, with b(c) ≥ ``find_min_prob``}
+        ∪ {Find(z) : z a detection earlier in the simulated history},
 
 so "look, see the object at z, Find(z)" stays plannable for any z while a
 node has at most 5 + k + depth actions. Cells outside that set have too
-little belief for a Find to pay (a Find at c is worth 2·b(c)·1000 − 1000).
+little belief for a Find to pay (a Find at c is worth 2·b(c)·1000 − 1000 in
+expectation), and with the paper's exploration constant every action of a
+node is tried about equally often, so each hopeless Find in the set would
+drag the node's value estimate towards −1000.
 
 **Rollout policy** (``rollout="heuristic"``, the default): with probability
-ε a uniformly random Move or Look; otherwise Find(z) right after a simulated
-detection z; Look when the pose sees a high-belief view; else the Move that
+ε a uniformly random Move or Look; otherwise, after a simulated detection,
+Find the most probable cell of a small rollout belief once it holds at least
+``find_threshold`` of the mass, else Look again. The rollout belief covers
+the root's 16 most probable cells and the first detected cell, and each
+later look multiplies it by the planning model's p(z | o, r) (Find(z) after
+one detection would hit the exact cell only ~1 time in 5 at σ ≈ 0.8). Without a detection:
+Look when the pose sees a high-belief view; else the Move that
 leads towards the nearest such view (a direction field from a reverse BFS
 over poses, computed once per plan). "High-belief views" are the poses whose
 fan region holds at least ``view_fraction`` of the best view's belief mass.
@@ -43,11 +52,13 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         rollout: str = "heuristic",
         epsilon: float = 0.2,
         view_fraction: float = 0.8,
+        find_threshold: float = 0.5,
     ):
         if rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
         self.t, self.actions, self.rng = tables, actions, rng
         self.rollout_kind, self.epsilon, self.view_fraction = rollout, float(epsilon), float(view_fraction)
+        self.find_threshold = float(find_threshold)
         self._explore = actions.moves + (actions.look,)
         self._base = self._explore
         self._base_cells: frozenset = frozenset()
@@ -55,6 +66,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._with_extra: dict[tuple, tuple] = {}
         self._dist: list[int] = []
         self._toward: list[int] = []
+        self._cands: list[tuple[int, int, int, float]] = []
+        self._probs = np.zeros(0)
 
     # ------------------------------------------------------------ per plan
     def set_root(self, probs: np.ndarray, find_cells: list[int], history_len: int) -> None:
@@ -66,6 +79,47 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._with_extra = {}
         if self.rollout_kind == "heuristic":
             self._direction_field(probs)
+            w = self.t.width
+            top = np.argsort(-probs, kind="stable")[:16]
+            self._cands = [(int(c), int(c) % w, int(c) // w, float(probs[c])) for c in top if probs[c] > 0]
+            self._probs = probs
+
+    def detection_update(self, post, p: int, z: int):
+        """One rollout look from pose ``p`` that returned z (a cell, or NULL = −1).
+
+        ``post`` is the rollout's belief over candidate cells: None before its
+        first detection, else (cells, weights). Candidates: the root's 16 most
+        probable cells and the first detected cell, weighted by the planning
+        model's exact p(z | o, r) (DESIGN.md §4 at the static noise). Returns
+        (post, the cell to Find once it holds ``find_threshold`` of the
+        candidates' mass, else −1: look again).
+        """
+        if post is None:
+            if z < 0:
+                return None, -1
+            cells = [c for c, *_ in self._cands]
+            wts = [b for *_, b in self._cands]
+            if z not in cells:
+                cells.append(z)
+                wts.append(max(float(self._probs[z]), 1e-12))
+        else:
+            cells, wts = post
+        t = self.t
+        pos = t.view_pos(p)
+        nv, d, tpr, tnr = len(pos), t.delta, t.tpr, t.tnr
+        if z < 0:
+            inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+            wts = [b * (inside if c in pos else outside) for c, b in zip(cells, wts)]
+        else:
+            k, fp, smooth = pos[z], ((1.0 - tnr) + tnr * d) / nv, (1.0 - tpr) * d / nv
+            new = []
+            for c, b in zip(cells, wts):
+                j = pos.get(c)
+                new.append(b * (fp if j is None else tpr * t.gauss_prob(p, j, k) + smooth))
+            wts = new
+        total = sum(wts)
+        best = max(range(len(wts)), key=wts.__getitem__)
+        return (cells, wts), (cells[best] if wts[best] >= self.find_threshold * total else -1)
 
     def _direction_field(self, probs: np.ndarray) -> None:
         fan, t = self.t.problem.fan, self.t
@@ -119,10 +173,14 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
     def rollout_action(self, state, last_z: int):
         """The heuristic rollout's action from ``state`` given the last observation's z."""
         if last_z >= 0:
-            return self.actions.find(last_z)
+            _, cell = self.detection_update(None, state.pose, last_z)
+            return self.actions.find(cell) if cell >= 0 else self.actions.look
+        return self.rollout_step(state.pose, last_z)
+
+    def rollout_step(self, p: int, last_z: int):
+        """The heuristic rollout's move-or-look at pose ``p`` (detections: see :meth:`detection_update`)."""
         if self.rng.random() < self.epsilon:
             return self._explore[int(self.rng.random() * 5)]
-        p = state.pose
         d = self._dist[p]
         if d == 0:
             return self.actions.look

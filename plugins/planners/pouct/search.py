@@ -1,55 +1,104 @@
-"""pomdp_py's POUCT with a rollout that does not grow the tree.
+"""pomdp_py's POUCT with a rollout that does not grow the tree and looks further ahead.
 
 pomdp_py 1.3.5's ``POUCT._rollout`` adds a tree node, expanded with every
-action, at each rollout step. POMCP (Silver & Veness 2010) adds one node per
-simulation — the leaf, which pomdp_py's ``_simulate`` already adds — and
-rolls out with the rollout policy alone. This subclass keeps pomdp_py's tree
-search, UCB1 and backups untouched and overrides only ``_rollout``: same
-depth bound and discounting, no node creation, and the models are called
-directly (``T``, ``R``, ``O`` of this package) instead of through
-``sample_generative_model``.
+action, at each rollout step, and stops at the tree's depth bound. POMCP
+(Silver & Veness 2010) adds one node per simulation — the leaf, which
+pomdp_py's ``_simulate`` already adds — and rolls out with the rollout
+policy alone, to the discount horizon. This subclass keeps pomdp_py's tree
+search, UCB1 and backups untouched and overrides only ``_rollout``:
+
+* no node creation;
+* the rollout runs ``rollout_depth`` steps past the tree's bound
+  (``max_depth``), or until a Find succeeds. With depth 3 alone, a target
+  five Moves away is beyond every simulated Look, all actions then look
+  alike, and the cheapest (Look) wins wherever the robot stands;
+* the heuristic rollout steps on plain ints — the same T (``next_pose``
+  table), R (this problem's rewards) and fan-sensor sampler
+  (``FanObservationModel.sample_look``) as the tree, without allocating
+  states.
+
+* a simulation that reaches the depth bound on an existing path is
+  evaluated by a rollout from there, instead of pomdp_py's 0: with
+  deterministic Moves the top of the tree fills up after a few hundred
+  simulations, and from then on pomdp_py would credit no path with anything
+  beyond 4 steps (``_simulate`` is overridden for that one check only and
+  hands every other call to pomdp_py's).
+
+``rollout_depth=0`` restores pomdp_py's horizon and its leaf values.
 """
 
 from __future__ import annotations
 
 import pomdp_py
 
+from .actions import LOOK, MOVE
+
 
 class LeanPOUCT(pomdp_py.POUCT):
-    def __init__(self, *, transition, observation, reward, policy, max_depth: int, discount_factor: float, **kw):
+    def __init__(
+        self, *, transition, observation, reward, policy, max_depth: int, discount_factor: float,
+        rollout_depth: int = 0, **kw,
+    ):
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
-        self._lean = (transition.sample, observation.sample, reward.sample, policy.rollout_action)
-        self._depth, self._gamma = int(max_depth), float(discount_factor)
-        self._policy = policy
+        self._T, self._O, self._R, self._policy = transition, observation, reward, policy
+        self._max_depth_ = int(max_depth)
+        self._horizon = int(max_depth) + int(rollout_depth)
+        self._gamma = float(discount_factor)
+
+    def _simulate(self, state, history, root, parent, observation, depth):
+        if depth > self._max_depth_ and self._horizon > depth:
+            return self._rollout(state, history, root, depth)
+        return pomdp_py.POUCT._simulate(self, state, history, root, parent, observation, depth)
 
     def _rollout(self, state, history, root, depth):
-        """Σ_k γ^k R(s_k, a_k) along the rollout policy, from ``depth`` up to ``max_depth``."""
+        """Σ_k γ^k R(s_k, a_k) along the rollout policy, from ``depth`` up to ``max_depth + rollout_depth``."""
         if self._policy.rollout_kind != "heuristic":
             return self._random_rollout(state, history, depth)
-        T, O, R, pick = self._lean
-        gamma, max_depth = self._gamma, self._depth
+        if state.found:
+            return 0.0
+        pick, look = self._policy.rollout_step, self._O.sample_look
+        detect, find, look_action = self._policy.detection_update, self._policy.actions.find, self._policy.actions.look
+        next_pose, R = self._T.next_pose, self._R
+        r_move, r_look, r_win, r_lose = R.move, R.look, R.success, R.failure
+        gamma, horizon = self._gamma, self._horizon
+        pose, target = state.pose, state.target
         last_z = history[-1][1].z if history else -2
+        post = None  # the rollout's belief over candidate cells, after its first detection
         total, disc = 0.0, 1.0
-        while depth < max_depth and not state.found:
-            a = pick(state, last_z)
-            nxt = T(state, a)
-            total += disc * R(state, a, nxt)
-            last_z = O(nxt, a).z
+        while depth < horizon:
+            if last_z >= 0 or (post is not None and last_z == -1):
+                post, cell = detect(post, pose, last_z)
+                a = find(cell) if cell >= 0 else look_action
+            else:
+                a = pick(pose, last_z)
+            kind = a.kind
+            if kind == MOVE:
+                pose = next_pose[pose * 4 + a.arg]
+                total += disc * r_move
+                last_z = -2
+            elif kind == LOOK:
+                total += disc * r_look
+                last_z = look(pose, target).z
+            elif a.arg == target:  # FIND at o_d: the episode ends
+                return total + disc * r_win
+            else:
+                total += disc * r_lose
+                last_z, post = -3, None
             disc *= gamma
             depth += 1
-            state = nxt
         return total
 
     def _random_rollout(self, state, history, depth):
-        T, O, R, _ = self._lean
-        policy, gamma, max_depth = self._policy, self._gamma, self._depth
+        T, O, R, policy = self._T, self._O, self._R, self._policy
+        gamma, horizon = self._gamma, self._horizon
         total, disc = 0.0, 1.0
-        while depth < max_depth and not state.found:
+        while depth < horizon and not state.found:
             a = policy.rollout(state, history)
-            nxt = T(state, a)
-            total += disc * R(state, a, nxt)
-            history = history + ((a, O(nxt, a)),)
+            nxt = T.sample(state, a)
+            total += disc * R.sample(state, a, nxt)
+            history = history + ((a, O.sample(nxt, a)),)
             disc *= gamma
             depth += 1
             state = nxt
         return total
+
