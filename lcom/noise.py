@@ -10,6 +10,12 @@ fixed), ``dynamic_sigma`` (σ from the bin), ``dynamic_eps`` (ε from the bin),
 ``dynamic_both``. The values come from the detector's ``calibration`` config
 section, so every detector carries its own defaults.
 
+Beyond the paper (its future work): ``calibrated`` reads σ, ε_TPR and ε_TNR
+off continuous curves over c, fitted on validation data by
+``python -m lcom.stats`` (``calibration.curve``: increasing ``confidence``
+knots with one value of each parameter per knot; linear interpolation,
+clamped at the ends).
+
 A null observation (empty mask) still has a confidence; ``null_policy`` says
 what g_L does with it: ``low_bin`` (the paper: a null falls into the
 low-confidence bin), ``reported`` (bin the reported confidence like any
@@ -20,9 +26,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Mapping
+from typing import Mapping, Sequence
 
-MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both")
+import numpy as np
+
+MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both", "calibrated")
 NULL_POLICIES = ("low_bin", "reported", "static")
 
 
@@ -55,12 +63,17 @@ class Calibration:
     threshold: float
     high: Mapping[str, float] = field(default_factory=dict)  # keys among sigma/tpr/tnr
     low: Mapping[str, float] = field(default_factory=dict)
+    curve: Mapping[str, Sequence[float]] | None = None  # confidence knots + sigma/tpr/tnr per knot
 
     @classmethod
     def from_config(cls, cfg: Mapping) -> Calibration:
         try:
             static = NoiseParams(**dict(cfg["static"]))
-            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})))
+            curve = cfg.get("curve")
+            if curve is not None:
+                curve = {k: [float(v) for v in vals] for k, vals in dict(curve).items()}
+                _check_curve(curve)
+            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})), curve)
         except KeyError as e:
             raise ValueError(
                 f"detector calibration is missing {e.args[0]!r}; it needs static: {{sigma, tpr, tnr}}, "
@@ -73,12 +86,29 @@ class Calibration:
         return cal
 
 
+def _check_curve(curve: Mapping[str, Sequence[float]]) -> None:
+    knots = curve.get("confidence")
+    if not knots or len(knots) < 2:
+        raise ValueError("calibration.curve needs at least two 'confidence' knots")
+    if any(b <= a for a, b in zip(knots, knots[1:])):
+        raise ValueError(f"calibration.curve confidence knots must increase strictly, got {list(knots)}")
+    for k in ("sigma", "tpr", "tnr"):
+        vals = curve.get(k)
+        if vals is None or len(vals) != len(knots):
+            raise ValueError(f"calibration.curve.{k} needs one value per confidence knot ({len(knots)})")
+
+
 class NoiseModel:
     """g_L(c) for one detector calibration and one ablation mode."""
 
     def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = "low_bin"):
         if mode not in MODES:
             raise ValueError(f"unknown noise mode {mode!r}; choose one of {', '.join(MODES)}")
+        if mode == "calibrated" and calibration.curve is None:
+            raise ValueError(
+                "noise=calibrated needs calibration.curve in the detector's config; "
+                "fit one on validation data with `python -m lcom.stats`"
+            )
         if null_policy not in NULL_POLICIES:
             raise ValueError(f"unknown null_policy {null_policy!r}; choose one of {', '.join(NULL_POLICIES)}")
         self.calibration, self.mode, self.null_policy = calibration, mode, null_policy
@@ -93,6 +123,11 @@ class NoiseModel:
         cal = self.calibration
         if self.mode == "static" or (is_null and self.null_policy == "static"):
             return cal.static
+        if self.mode == "calibrated":
+            curve = cal.curve
+            assert curve is not None
+            at = curve["confidence"][0] if (is_null and self.null_policy == "low_bin") else c
+            return NoiseParams(*(float(np.interp(at, curve["confidence"], curve[k])) for k in ("sigma", "tpr", "tnr")))
         if is_null and self.null_policy == "low_bin":
             b = cal.low
         else:

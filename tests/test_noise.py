@@ -53,3 +53,24 @@ def test_bad_config_names_the_problem():
         Calibration.from_config({"static": HU["static"]})
     with pytest.raises(ValueError, match="tpr must be a probability"):
         NoiseParams(1.0, 1.5, 0.5)
+
+
+CURVE = dict(HU, curve={"confidence": [0.0, 1.0, 2.0], "sigma": [2.0, 1.0, 0.5],
+                        "tpr": [0.4, 0.6, 0.9], "tnr": [0.5, 0.7, 0.9]})
+
+
+def test_calibrated_curve_interpolates_and_clamps():
+    g = nm(CURVE, "calibrated", "reported")
+    p = g(0.5)
+    assert (p.sigma, p.tpr, p.tnr) == (pytest.approx(1.5), pytest.approx(0.5), pytest.approx(0.6))
+    assert g(5.0) == NoiseParams(0.5, 0.9, 0.9)
+    assert g(-1.0) == NoiseParams(2.0, 0.4, 0.5)
+    assert nm(CURVE, "calibrated", "low_bin")(1.5, is_null=True) == NoiseParams(2.0, 0.4, 0.5)
+
+
+def test_calibrated_needs_a_valid_curve():
+    with pytest.raises(ValueError, match="needs calibration.curve"):
+        nm(HU, "calibrated")
+    bad = dict(HU, curve={"confidence": [1.0, 0.5], "sigma": [1, 1], "tpr": [0.5, 0.5], "tnr": [0.5, 0.5]})
+    with pytest.raises(ValueError, match="increase strictly"):
+        Calibration.from_config(bad)

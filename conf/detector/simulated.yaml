@@ -9,3 +9,9 @@ calibration:   # the Hu-style bins of the paper (DESIGN.md §5)
   threshold: 1.0
   high: {sigma: 0.6, tpr: 0.7}
   low: {sigma: 1.0, tpr: 0.5}
+  # noise=calibrated: the same two bins as a continuous curve (a step at c = 1)
+  curve:
+    confidence: [0.0, 0.999, 1.0, 2.0]
+    sigma: [1.0, 1.0, 0.6, 0.6]
+    tpr: [0.5, 0.5, 0.7, 0.7]
+    tnr: [0.918, 0.918, 0.918, 0.918]

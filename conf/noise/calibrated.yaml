@@ -1,0 +1,2 @@
+mode: calibrated
+null_policy: reported
