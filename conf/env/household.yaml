@@ -10,4 +10,5 @@ camera_height: 1.1      # metres
 pitch_deg: 20.0         # tilted down
 depth_noise: 0.0        # depth std = depth_noise * z (m)
 rgb_noise: 0.0          # pixel noise std (0..255)
+segmentation: true      # ground-truth instance masks in every frame (a second render pass)
 fan: ${fan}             # targets only where some reachable pose can see them

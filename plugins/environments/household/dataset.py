@@ -49,7 +49,8 @@ pose               int16 [N,3]         robot pose (x, y, θ)
 scene_seed         int64 [N]           the scene (scenes/<seed>.json)
 =================  ==================  ===================================================
 
-A negative is a sample whose expression's object is not visible from the pose:
+A negative is a sample whose expression's object is not visible from the pose
+(80 % of them from views that show other objects):
 either an object of the scene that is out of view ("hidden", zero pixels) or an
 attribute set that no object in the scene has ("absent", often a near miss of a
 visible object: same category in another colour, or same colour in another
@@ -67,7 +68,7 @@ import math
 import os
 import random
 import sys
-from typing import Iterator, Optional, Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -151,7 +152,7 @@ class SceneSampler:
             "distance": dist, "pose": np.array(pose, dtype=np.int16), "scene_seed": self.scene.seed,
         }
 
-    def positive(self, tries: int = 30) -> Optional[dict]:
+    def positive(self, tries: int = 30) -> dict | None:
         """The target visible with ≥ min_pixels pixels, from a pose in a random distance bin."""
         res = self.scene.resolution
         for _ in range(tries):
@@ -176,12 +177,18 @@ class SceneSampler:
             return self._record(pose, T, rgb, depth, seg, expr, o.category, o.colour, i, "")
         return None
 
-    def negative(self, tries: int = 30) -> Optional[dict]:
-        """An expression whose object is not visible: a hidden scene object, or an absent one."""
-        for _ in range(tries):
+    def negative(self, tries: int = 30) -> dict | None:
+        """An expression whose object is not visible: a hidden scene object, or an absent one.
+
+        80 % of negatives come from views that show at least one object."""
+        # mostly views that show some objects: a blank wall is too easy a negative
+        want_objects = self.rng.random() < 0.8
+        for k in range(tries):
             pose = self.rng.choice(self.poses)
             T, rgb, depth, seg = self._render(pose)
             visible = set(np.unique(seg[(seg >= 0) & (seg < 1000)]).tolist())
+            if want_objects and not visible and k < tries - 5:
+                continue
             if self.rng.random() < 0.5:
                 hidden = [i for i in range(len(self.scene.objects)) if i not in visible]
                 if not hidden:
@@ -226,7 +233,7 @@ def _stack(samples: list[dict]) -> dict[str, np.ndarray]:
 def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: int = 320, height: int = 240,
           hfov_deg: float = 90.0, camera_height: float = 1.1, pitch_deg: float = 20.0, room_size: int = 16,
           val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
-          min_pixels: int = 12, progress: bool = True, command: Optional[Sequence[str]] = None) -> dict:
+          min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None) -> dict:
     """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``)."""
     from tqdm import tqdm
 
@@ -309,7 +316,7 @@ def shard_paths(root: str, split: str) -> list[str]:
     return [os.path.join(root, s) for s in _manifest(root)["splits"][split]["shards"]]
 
 
-def iter_samples(root: str, split: str, keys: Optional[Sequence[str]] = None) -> Iterator[dict]:
+def iter_samples(root: str, split: str, keys: Sequence[str] | None = None) -> Iterator[dict]:
     """Yield one dict per sample of ``split`` (``keys``: only these arrays; ``objects`` stays a JSON string)."""
     for path in shard_paths(root, split):
         with np.load(path) as z:
@@ -320,7 +327,7 @@ def iter_samples(root: str, split: str, keys: Optional[Sequence[str]] = None) ->
             yield {k: (v[j].item() if v.ndim == 1 and v.dtype.kind in "U" else v[j]) for k, v in arrays.items()}
 
 
-def load_split(root: str, split: str, keys: Optional[Sequence[str]] = None) -> dict[str, np.ndarray]:
+def load_split(root: str, split: str, keys: Sequence[str] | None = None) -> dict[str, np.ndarray]:
     """All shards of ``split`` concatenated: key → array with N rows."""
     parts: dict[str, list[np.ndarray]] = {}
     for path in shard_paths(root, split):
@@ -330,7 +337,7 @@ def load_split(root: str, split: str, keys: Optional[Sequence[str]] = None) -> d
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom_plugins.environments.household.dataset",
                                 description="Build a detector-training dataset from household scenes.")
     p.add_argument("--out", required=True, help="output directory")

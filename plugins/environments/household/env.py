@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import random
-from typing import Any, Optional, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -30,16 +30,18 @@ class HouseholdEnv(Environment):
       (:func:`lcom.camera.robot_camera_pose`).
     * ``depth_noise``: Gaussian depth noise, std = ``depth_noise · z`` (m);
       ``rgb_noise``: Gaussian pixel noise std (0–255 units). Seeded per task.
+    * ``segmentation``: render the ground-truth instance masks (a second pass,
+      ~40 % of the frame time); image detectors do not need them.
     * ``fan``: the core's fan parameters; when given, targets are only those
       some reachable pose can see.
     """
 
     renders_images = True
 
-    def __init__(self, suite: str = "paper", scene_files: Optional[Sequence[str] | str] = None,
+    def __init__(self, suite: str = "paper", scene_files: Sequence[str] | str | None = None,
                  targets_per_scene: int = 2, width: int = 320, height: int = 240, hfov_deg: float = 90.0,
                  camera_height: float = 1.1, pitch_deg: float = 20.0, depth_noise: float = 0.0,
-                 rgb_noise: float = 0.0, fan: Optional[dict] = None):
+                 rgb_noise: float = 0.0, segmentation: bool = True, fan: dict | None = None):
         self.suite = suite
         suite_spec(suite)  # fail early, listing the valid suites
         if isinstance(scene_files, str):
@@ -50,20 +52,21 @@ class HouseholdEnv(Environment):
         self.width, self.height, self.hfov_deg = int(width), int(height), float(hfov_deg)
         self.camera_height, self.pitch_deg = float(camera_height), float(pitch_deg)
         self.depth_noise, self.rgb_noise = float(depth_noise), float(rgb_noise)
+        self.segmentation = bool(segmentation)
         self.fan_params = None
         if fan is not None:
             from lcom.fan import FanParams
 
             self.fan_params = fan if isinstance(fan, FanParams) else FanParams(**dict(fan))
         self._renderer = None
-        self._task: Optional[Task] = None
-        self._scene: Optional[Scene] = None
+        self._task: Task | None = None
+        self._scene: Scene | None = None
         self._rng = np.random.default_rng(0)
         for path in self.scene_files:  # fail at construction, naming the file and field
             Scene.load(path)
 
     # ---------------------------------------------------------------- tasks
-    def tasks(self, n: Optional[int], seed: int) -> Sequence[Task]:
+    def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
         if not self.scene_files:
             return build_suite(self.suite, seed, n, fan=self.fan_params)
         out: list[Task] = []
@@ -115,7 +118,7 @@ class HouseholdEnv(Environment):
             raise RuntimeError("call reset(task) before observe()")
         pose = Pose(int(pose[0]), int(pose[1]), int(pose[2]))
         cam = self.camera(pose)
-        rgb, depth, seg = self.renderer.render(cam.T_world_cam)
+        rgb, depth, seg = self.renderer.render(cam.T_world_cam, self.segmentation)
         if self.rgb_noise > 0:
             noisy = rgb.astype(np.float32) + self._rng.normal(0, self.rgb_noise, rgb.shape)
             rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)

@@ -28,7 +28,7 @@ Contract (the POMDP of DESIGN.md §2):
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -50,7 +50,7 @@ class HouseholdSearchEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, suite: str = "paper", suite_seed: int = 0, max_steps: int = 100, max_finds: int = 10,
-                 privileged: bool = False, render_mode: Optional[str] = None, **env_kwargs: Any):
+                 privileged: bool = False, render_mode: str | None = None, **env_kwargs: Any):
         self.household = HouseholdEnv(suite=suite, **env_kwargs)
         self._tasks = list(self.household.tasks(None, suite_seed))
         if not self._tasks:
@@ -86,7 +86,7 @@ class HouseholdSearchEnv(gym.Env):
             info["target_id"] = self._frame.target_id
         return info
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         i = (options or {}).get("task_index")
         if i is None:

@@ -25,7 +25,7 @@ import itertools
 import math
 import random
 import re
-from typing import Any, Optional, Sequence
+from typing import Any, Sequence
 
 from lcom.grid import Direction, Pose
 
@@ -71,7 +71,7 @@ def side_of(pose: Pose, obj_xy: Sequence[float], resolution: float = 0.25) -> st
     return "behind"
 
 
-def attributes_of(scene: Scene, obj: ObjectInstance, pose: Optional[Pose] = None) -> dict[str, Any]:
+def attributes_of(scene: Scene, obj: ObjectInstance, pose: Pose | None = None) -> dict[str, Any]:
     """All attribute values of an object (``side`` only when a pose is given)."""
     a = {"category": obj.category, "colour": obj.colour,
          "size": obj.size if obj.size in SIZE_WORDS else None, "support": scene.support_noun(obj)}
@@ -80,7 +80,7 @@ def attributes_of(scene: Scene, obj: ObjectInstance, pose: Optional[Pose] = None
     return a
 
 
-def matches(scene: Scene, obj: ObjectInstance, spec: dict[str, Any], pose: Optional[Pose] = None) -> bool:
+def matches(scene: Scene, obj: ObjectInstance, spec: dict[str, Any], pose: Pose | None = None) -> bool:
     """The semantics of an expression: does ``obj`` satisfy every attribute in ``spec``?
 
     A ``size`` constraint is met only by an object of exactly that size word;
@@ -102,7 +102,7 @@ def phrase(spec: dict[str, Any], template: str = "the {np}{rel}") -> str:
     return template.format(np=" ".join(words), rel=rel)
 
 
-def unique_specs(scene: Scene, index: int, pose: Optional[Pose] = None, max_attrs: int = 4) -> list[dict]:
+def unique_specs(scene: Scene, index: int, pose: Pose | None = None, max_attrs: int = 4) -> list[dict]:
     """Every attribute set (category + a subset of the others) that singles out ``scene.objects[index]``."""
     target = scene.objects[index]
     a = attributes_of(scene, target, pose)
@@ -117,8 +117,8 @@ def unique_specs(scene: Scene, index: int, pose: Optional[Pose] = None, max_attr
     return out
 
 
-def refer(scene: Scene, index: int, pose: Optional[Pose] = None, rng: Optional[random.Random] = None,
-          extra_prob: float = 0.25) -> Optional[str]:
+def refer(scene: Scene, index: int, pose: Pose | None = None, rng: random.Random | None = None,
+          extra_prob: float = 0.25) -> str | None:
     """A unique referring expression for ``scene.objects[index]``, or None if none exists.
 
     Uses a smallest unique attribute set, or with probability ``extra_prob`` one
@@ -136,7 +136,7 @@ def refer(scene: Scene, index: int, pose: Optional[Pose] = None, rng: Optional[r
     return phrase(pick, rng.choice(TEMPLATES))
 
 
-def absent_spec(scene: Scene, rng: random.Random, near: Optional[ObjectInstance] = None) -> dict:
+def absent_spec(scene: Scene, rng: random.Random, near: ObjectInstance | None = None) -> dict:
     """An attribute set that matches NO object in the scene (for negative examples).
 
     With ``near``, it is a near miss of that object (same category, another

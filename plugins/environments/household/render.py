@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Optional
 
 import numpy as np
 
@@ -290,7 +289,7 @@ class SceneRenderer:
         self._mj = import_mujoco()
         self._gl = make_gl_context(self.width, self.height)
         self.model = None
-        self.scene: Optional[Scene] = None
+        self.scene: Scene | None = None
 
     def load(self, scene: Scene) -> None:
         """Compile ``scene`` and prepare to render it."""
@@ -324,7 +323,7 @@ class SceneRenderer:
             elif name[:1] == "f" and name[1:].isdigit():
                 inst[b] = FURNITURE_ID_BASE + int(name[1:])
         self._geom_inst = inst[self.model.geom_bodyid]
-        self._seg_lut: Optional[np.ndarray] = None
+        self._seg_lut: np.ndarray | None = None
         self._rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
         self._segbuf = np.empty((self.height, self.width, 3), dtype=np.uint8)
         self._depth = np.empty((self.height, self.width), dtype=np.float32)
@@ -344,7 +343,7 @@ class SceneRenderer:
         return self._seg_lut
 
     def render(self, T_world_cam: np.ndarray, segmentation: bool = True
-               ) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """RGB (H×W×3 uint8), metric z-depth (H×W float32, 0 = no hit) and instance ids (H×W int32)."""
         if self.model is None:
             raise RuntimeError("SceneRenderer.render called before load(scene)")
@@ -399,7 +398,7 @@ class SceneRenderer:
         self.close()
 
 
-def overview_camera(scene: Scene, pitch_deg: float = 55.0) -> np.ndarray:
+def overview_camera(scene: Scene, pitch_deg: float = 62.0) -> np.ndarray:
     """A T_world_cam looking at the room from above its south wall (for pictures)."""
     res = scene.resolution
     cx, cy = scene.width * res / 2, scene.height * res / 2
@@ -409,5 +408,6 @@ def overview_camera(scene: Scene, pitch_deg: float = 55.0) -> np.ndarray:
     down = np.cross(forward, right)
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2] = right, down, forward
-    T[:3, 3] = (cx, cy - scene.height * res * 0.62, max(scene.height, scene.width) * res * 0.75 + 1.5)
+    side = max(scene.height, scene.width) * res
+    T[:3, 3] = (cx, cy - side * 0.36, side * 0.62 + 0.6)
     return T

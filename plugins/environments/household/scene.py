@@ -25,7 +25,7 @@ import math
 import random
 from collections import deque
 from dataclasses import asdict, dataclass, field
-from typing import Any, Optional, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -195,7 +195,7 @@ class Scene:
     name: str = ""
     format: str = FORMAT
     version: int = VERSION
-    _grid_cache: Optional[GridMap] = field(default=None, repr=False, compare=False)
+    _grid_cache: GridMap | None = field(default=None, repr=False, compare=False)
 
     # ---------------------------------------------------------------- views
     @property
@@ -220,7 +220,7 @@ class Scene:
         d.pop("_grid_cache", None)
         return d
 
-    def to_json(self, indent: Optional[int] = 1) -> str:
+    def to_json(self, indent: int | None = 1) -> str:
         return json.dumps(self.to_dict(), indent=indent)
 
     def save(self, path: str) -> None:
@@ -228,11 +228,11 @@ class Scene:
             f.write(self.to_json())
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Scene":
+    def from_dict(cls, d: dict) -> Scene:
         return validate_scene_dict(d)
 
     @classmethod
-    def from_json(cls, text: str) -> "Scene":
+    def from_json(cls, text: str) -> Scene:
         try:
             d = json.loads(text)
         except json.JSONDecodeError as e:
@@ -240,7 +240,7 @@ class Scene:
         return validate_scene_dict(d)
 
     @classmethod
-    def load(cls, path: str) -> "Scene":
+    def load(cls, path: str) -> Scene:
         with open(path, encoding="utf-8") as f:
             try:
                 return cls.from_json(f.read())
@@ -428,7 +428,7 @@ def _connected(free: np.ndarray) -> bool:
 
 
 def _place_furniture(kind: FurnitureKind, room: tuple[int, int, int, int], cells: np.ndarray,
-                     reserved: np.ndarray, rng: random.Random) -> Optional[tuple[int, int, int, int, int]]:
+                     reserved: np.ndarray, rng: random.Random) -> tuple[int, int, int, int, int] | None:
     """Find a footprint (x, y, w, h, facing) for ``kind`` in ``room`` keeping the free space connected."""
     x0, y0, x1, y1 = room
     a, b = kind.size
@@ -508,7 +508,7 @@ class _Placer:
             out.append("floor")
         return out
 
-    def place(self, room: int, cat_name: str, colour: str, size: str) -> Optional[ObjectInstance]:
+    def place(self, room: int, cat_name: str, colour: str, size: str) -> ObjectInstance | None:
         cat = lib.category(cat_name)
         sups = self.supports_in_room(room, cat)
         self.rng.shuffle(sups)
@@ -553,8 +553,8 @@ def _disc_inside_rect(px: float, py: float, r: float, f: Furniture, res: float) 
     return (f.x * res + r <= px <= (f.x + f.w) * res - r) and (f.y * res + r <= py <= (f.y + f.h) * res - r)
 
 
-def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: Optional[str] = None,
-                   objects_per_room: Optional[int] = None, name: str = "") -> Scene:
+def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str | None = None,
+                   objects_per_room: int | None = None, name: str = "") -> Scene:
     """Generate a scene from ``seed``.
 
     ``room_type``: one of :data:`ROOM_TYPES` for every room (None: drawn by seed).
@@ -649,7 +649,7 @@ def topdown_image(scene: Scene, px_per_cell: int = 16, objects: bool = True,
     H, W = scene.height, scene.width
     img = np.zeros((H * k, W * k, 3), dtype=np.float32)
     cells = scene.gridmap.cells
-    for i, r in enumerate(scene.rooms):
+    for r in scene.rooms:
         img[(H - 1 - r.y1) * k:(H - r.y0) * k, r.x0 * k:(r.x1 + 1) * k] = np.array(r.floor_rgb1) * 0.9 + 0.1
     walls = np.repeat(np.repeat(cells[::-1] == WALL, k, 0), k, 1)
     img[walls] = (0.2, 0.2, 0.22)

@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import random
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -119,7 +118,7 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None)
     return out
 
 
-def build_suite(name: str, seed: int = 0, n: Optional[int] = None, fan=None) -> list[Task]:
+def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None) -> list[Task]:
     """The first ``n`` tasks (None: all) of suite ``name`` fixed by ``seed``."""
     spec = suite_spec(name)
     types = list(ROOM_TYPES)
