@@ -185,13 +185,13 @@ def test_transition_table_is_the_grid_move(problem):
 
 def test_planning_observation_model_is_the_lcom_at_static_noise(problem):
     """probability() equals LCOM.likelihood at the planning noise; sampling follows it."""
+    import random
+
     from lcom.observation_model import LCOM
     from lcom_plugins.planners.pouct.actions import ActionSpace
     from lcom_plugins.planners.pouct.observation import FanObservationModel, ObservationSpace
     from lcom_plugins.planners.pouct.state import SearchState
     from lcom_plugins.planners.pouct.tables import SearchTables
-
-    import random
 
     grid, t = problem.grid, SearchTables(problem)
     space, look = ObservationSpace(grid.n_cells), ActionSpace(grid.width).look

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import bisect
 import random
-from typing import Optional
 
 import pomdp_py
 
@@ -55,7 +54,7 @@ class ObservationSpace:
         self.null, self.none = FanObservation(NULL), FanObservation(NONE)
         self.not_found, self.found = FanObservation(NOT_FOUND), FanObservation(FOUND)
 
-    def of_detection(self, flat: Optional[int]) -> FanObservation:
+    def of_detection(self, flat: int | None) -> FanObservation:
         return self.null if flat is None else self.cells[flat]
 
 

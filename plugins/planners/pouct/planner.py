@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import random
-from typing import Any, Optional
+from typing import Any
 
 from lcom.interfaces import Planner
 
@@ -40,9 +40,9 @@ class PouctPlanner(Planner):
         self,
         max_depth: int = 3,
         exploration_const: float = 10000.0,
-        num_sims: Optional[int] = 2000,
-        planning_time: Optional[float] = None,
-        discount: Optional[float] = None,
+        num_sims: int | None = 2000,
+        planning_time: float | None = None,
+        discount: float | None = None,
         find_top_k: int = 3,
         find_min_prob: float = 0.3,
         rollout: str = "heuristic",
@@ -117,16 +117,16 @@ class PouctPlanner(Planner):
         self._actions = ActionSpace(t.width)
         self._obs = ObservationSpace(t.n_cells)
         T = SearchTransitionModel(t)
-        O = FanObservationModel(t, self._obs, rngs[0])
+        Om = FanObservationModel(t, self._obs, rngs[0])
         R = SearchRewardModel(problem.rewards)
         self._policy = SearchPolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction)
         self._root = RootBelief(rngs[2])
-        self._agent = pomdp_py.Agent(self._root, self._policy, T, O, R)
+        self._agent = pomdp_py.Agent(self._root, self._policy, T, Om, R)
         self._agent.add_attr("tree", None)
         gamma = problem.discount if self.discount is None else self.discount
         self._pouct = LeanPOUCT(
             transition=T,
-            observation=O,
+            observation=Om,
             reward=R,
             policy=self._policy,
             max_depth=self.max_depth,
@@ -138,7 +138,7 @@ class PouctPlanner(Planner):
             num_visits_init=self.num_visits_init,
             value_init=self.value_init,
         )
-        self._expected_pose: Optional[int] = None
+        self._expected_pose: int | None = None
         self.last_num_sims = 0
         self.tree_reused = False
 

@@ -89,14 +89,14 @@ class LeanPOUCT(pomdp_py.POUCT):
         return total
 
     def _random_rollout(self, state, history, depth):
-        T, O, R, policy = self._T, self._O, self._R, self._policy
+        T, Om, R, policy = self._T, self._O, self._R, self._policy
         gamma, horizon = self._gamma, self._horizon
         total, disc = 0.0, 1.0
         while depth < horizon and not state.found:
             a = policy.rollout(state, history)
             nxt = T.sample(state, a)
             total += disc * R.sample(state, a, nxt)
-            history = history + ((a, O.sample(nxt, a)),)
+            history = history + ((a, Om.sample(nxt, a)),)
             disc *= gamma
             depth += 1
             state = nxt

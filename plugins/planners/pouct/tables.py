@@ -9,8 +9,6 @@ Pose index as in :class:`lcom.fan.FanTable`: ``flat(x, y) * 4 + θ``.
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 from lcom.problem import SearchProblem
@@ -42,7 +40,7 @@ class SearchTables:
         self._pos: dict[int, dict[int, int]] = {}
         self._cdf: dict[tuple[int, int], list[float]] = {}
         self.next_pose = self._build_next_pose(grid)
-        self._preds: Optional[list[list[tuple[int, int]]]] = None
+        self._preds: list[list[tuple[int, int]]] | None = None
 
     @staticmethod
     def _build_next_pose(grid) -> list[int]:

@@ -1,0 +1,155 @@
+"""Benchmark of planner=pouct (issue 6).
+
+1. Speed: simulations per second of planner=pouct and of a MOS-style
+   deepcopy baseline (benchmarks/mos_style_baseline.py) on the same problem,
+   in the same run, on 16×16 and 64×64 rooms. The machine is shared, so each
+   number is the best of ``--reps`` plans, both per CPU-second of this
+   process (steadier) and per wall-second; the ratio is what to read.
+2. Quality: env=grid tasks, detector=simulated, noise=dynamic_both; greedy
+   and pouct at 500 / 2,000 / 10,000 simulations per step on the same tasks
+   and seeds; completion and SPL (the reference is the same planner with the
+   perfect sensor, paper definition) ± standard error.
+
+    .venv/bin/python benchmarks/bench_pouct.py --tasks 10 --out benchmarks/results/pouct.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from mos_style_baseline import build_baseline  # noqa: E402
+
+from lcom.actions import LOOK, MOVES  # noqa: E402
+from lcom.app import PERFECT_NOISE, episode_seed  # noqa: E402
+from lcom.belief import Belief  # noqa: E402
+from lcom.episode import Limits, run_episode  # noqa: E402
+from lcom.fan import FanParams, FanTable  # noqa: E402
+from lcom.metrics import summarise  # noqa: E402
+from lcom.navigation import geometric_lower_bound  # noqa: E402
+from lcom.noise import Calibration, NoiseModel, NoiseParams  # noqa: E402
+from lcom.problem import SearchProblem  # noqa: E402
+from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector  # noqa: E402
+from lcom_plugins.environments.grid import GridEnvironment, generate_room  # noqa: E402
+from lcom_plugins.planners.greedy import GreedyPlanner  # noqa: E402
+from lcom_plugins.planners.pouct import PouctPlanner  # noqa: E402
+
+STATIC = NoiseParams(0.827, 0.6, 0.918)  # conf/detector/simulated.yaml's static calibration
+
+
+def _timed(fn):
+    c0, w0 = time.process_time(), time.perf_counter()
+    fn()
+    return time.process_time() - c0, time.perf_counter() - w0
+
+
+def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
+    grid = generate_room(size, size, np.random.default_rng(size), furniture=size // 4)
+    problem = SearchProblem(grid, FanTable(grid, FanParams()), STATIC)
+    belief = Belief(grid)
+    pose = next(iter(grid.free_poses()))
+    out: dict = {"map": f"{size}x{size}", "cells": grid.n_cells}
+
+    def ours(**kw):
+        best_c = best_w = 0.0
+        for r in range(reps):
+            pl = PouctPlanner(num_sims=sims, **kw)
+            pl.reset(problem, r)
+            c, w = _timed(lambda: pl.plan(belief, pose))
+            best_c, best_w = max(best_c, pl.last_num_sims / c), max(best_w, pl.last_num_sims / w)
+        return best_c, best_w
+
+    # The same root actions as pouct's: with a uniform belief no cell passes find_min_prob, so 4 Moves + Look.
+    root_actions = list(MOVES) + [LOOK]
+    best_c = best_w = 0.0
+    for r in range(reps):
+        planner, agent = build_baseline(problem, belief, pose, root_actions, base_sims, seed=r)
+        c, w = _timed(lambda: planner.plan(agent))
+        best_c, best_w = max(best_c, planner.last_num_sims / c), max(best_w, planner.last_num_sims / w)
+    out["baseline"] = {"cpu": best_c, "wall": best_w}
+    c, w = ours()
+    out["pouct"] = {"cpu": c, "wall": w}
+    c, w = ours(rollout_depth=0)
+    out["pouct_rollout_depth_0"] = {"cpu": c, "wall": w}
+    for k in ("pouct", "pouct_rollout_depth_0"):
+        out[k]["ratio_cpu"] = out[k]["cpu"] / out["baseline"]["cpu"]
+    return out
+
+
+def quality(n_tasks: int, budgets: list[int], seed: int = 0) -> list[dict]:
+    cal = Calibration(STATIC, 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5})
+    env = GridEnvironment(n_tasks=n_tasks)
+    det, perfect = SimulatedDetector(), PerfectDetector()
+    det.set_calibration(cal)
+    noise = NoiseModel(cal, "dynamic_both")
+    perfect_noise = NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")
+    tasks = env.tasks(n_tasks, seed)
+    fans = {}
+    configs = [("greedy", GreedyPlanner)] + [(f"pouct-{n}", lambda n=n: PouctPlanner(num_sims=n)) for n in budgets]
+    rows = []
+    for name, make in configs:
+        planner = make()
+        recs, ref = [], {}
+        t0 = time.perf_counter()
+        for task in tasks:
+            fan = fans.get(task.grid) or fans.setdefault(task.grid, FanTable(task.grid, env.fan_params))
+            s = episode_seed(seed, task.task_id, 0)
+            for role, d, nm, pn in (("main", det, noise, noise.planning_params), ("perfect", perfect, perfect_noise, PERFECT_NOISE)):
+                problem = SearchProblem(task.grid, fan, pn)
+                r = run_episode(task, env, d, planner, nm, problem, s, Limits(), trace=False).to_dict()
+                r["lower_bound"] = geometric_lower_bound(fan, task.start, task.target_cell)
+                r["repeat"] = 0
+                if role == "main":
+                    recs.append(r)
+                else:
+                    ref[(task.task_id, 0)] = r
+        summ = summarise(recs, ref)
+        summ.update(config=name, wall_s=time.perf_counter() - t0)
+        rows.append(summ)
+        print(f"  {name:>12}: completion {summ['completion']:.3f}±{summ['completion_se']:.3f}  "
+              f"SPL {summ['spl']:.3f}±{summ['spl_se']:.3f}  actions {summ['actions']:.1f}  "
+              f"({summ['wall_s']:.0f} s)", flush=True)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--tasks", type=int, default=10)
+    ap.add_argument("--budgets", type=int, nargs="+", default=[500, 2000, 10000])
+    ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--skip-quality", action="store_true")
+    ap.add_argument("--out", default="benchmarks/results/pouct.json")
+    args = ap.parse_args()
+    result: dict = {}
+    if not args.skip_speed:
+        result["speed"] = []
+        for size, base_sims in ((16, 300), (64, 100)):
+            row = speed(size, args.reps, sims=3000, base_sims=base_sims)
+            result["speed"].append(row)
+            print(f"{row['map']}: baseline {row['baseline']['cpu']:.0f} sims/cpu-s ({row['baseline']['wall']:.0f} wall); "
+                  f"pouct {row['pouct']['cpu']:.0f} ({row['pouct']['wall']:.0f} wall) = {row['pouct']['ratio_cpu']:.1f}x; "
+                  f"pouct rollout_depth=0 {row['pouct_rollout_depth_0']['cpu']:.0f} = "
+                  f"{row['pouct_rollout_depth_0']['ratio_cpu']:.1f}x", flush=True)
+    if not args.skip_quality:
+        print(f"quality on {args.tasks} env=grid 16x16 tasks (detector=simulated, noise=dynamic_both):", flush=True)
+        result["quality"] = quality(args.tasks, args.budgets)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        old = json.loads(out.read_text())
+        old.update(result)
+        result = old
+    out.write_text(json.dumps(result, indent=2, default=float))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
