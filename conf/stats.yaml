@@ -11,6 +11,7 @@ limit: null              # evaluate only the first N samples
 resolution: null         # grid cell size (m); null → the dataset manifest's, else 0.25
 hit_radius: 1.5          # a detection within this many cells of the target is a true positive
 null_policy: reported    # how suggested bins treat nulls: reported | low_bin (as noise.null_policy)
+curve_bins: 5            # knots of the fitted calibration.curve (noise=calibrated)
 progress: true
 out: null                # null → the Hydra run directory
 

@@ -13,10 +13,11 @@ a world point and a grid cell, compared with the target's cell:
   positives and true negatives: a table and a histogram plot.
 
 From these it suggests the detector's ``calibration:`` section: the static
-values, and the g_L threshold that best splits the looks into a
-more- and a less-reliable bin (the threshold with the highest mutual
-information between "high bin" and "the observation is correct"), with each
-bin's σ/TPR/TNR. Works for any :class:`lcom.mask_detector.MaskDetector`.
+values, the g_L threshold that best splits the looks into a more- and a
+less-reliable bin (the threshold with the highest mutual information between
+"high bin" and "the observation is correct"), each bin's σ/TPR/TNR, and a
+continuous ``curve`` for ``noise=calibrated`` (:func:`fit_curve`). Works for
+any :class:`lcom.mask_detector.MaskDetector`.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def evaluate(detector, samples: Iterable, resolution: float = 0.25, hit_radius: 
         mask = np.asarray(mask, dtype=bool)
         p = mask_to_point(mask, s.depth, s.camera) if mask.any() else None
         dx = dy = math.nan
-        if p is not None:
+        if p is not None and s.positive:  # a negative has no target (NaN position)
             dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
             dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
         detected = p is not None
@@ -184,6 +185,50 @@ def suggest_calibration(records: list[Record], null_policy: str = "reported", mi
     }
 
 
+def fit_curve(records: list[Record], n_bins: int = 5, prior: float = 4.0, sigma_floor: float = 0.05) -> dict:
+    """``calibration.curve`` for ``noise=calibrated``: σ, TPR, TNR at confidence knots.
+
+    The looks are split into up to ``n_bins`` bins at confidence quantiles
+    (equal confidences share a bin); a knot sits at each bin's median confidence, with the bin's rates shrunk
+    towards the overall ones by ``prior`` pseudo-looks (a bin with few
+    positives or negatives then stays near the static value instead of
+    jumping to 0 or 1).
+    """
+    overall = _rates(records)
+    conf = np.array([r.confidence for r in records])
+    # quantile edges; equal confidences always share a bin
+    edges = np.unique(np.quantile(conf, np.linspace(0, 1, n_bins + 1)[1:-1])) if len(conf) else []
+    which = np.searchsorted(edges, conf, side="right")
+    chunks = [np.flatnonzero(which == j) for j in range(len(edges) + 1)]
+    chunks = [c for c in chunks if len(c)]
+    if len(chunks) < 2:
+        raise ValueError("a calibration curve needs looks with at least two different confidences")
+    knots, sig, tpr, tnr = [], [], [], []
+
+    def shrunk(k: int, n: int, base: float) -> float:
+        base = base if math.isfinite(base) else 0.5
+        return (k + prior * base) / (n + prior) if n + prior > 0 else base
+
+    for c in chunks:
+        b = [records[i] for i in c]
+        k = float(np.median([r.confidence for r in b]))
+        if knots and k <= knots[-1]:
+            k = knots[-1] + 1e-3  # knots must increase strictly (ties in confidence)
+        pos = [r for r in b if r.positive]
+        neg = [r for r in b if not r.positive]
+        hits = [r for r in pos if r.hit]
+        t = shrunk(len(hits), len(pos), overall["tpr"])
+        n = shrunk(sum(not r.detected for r in neg), len(neg), overall["tnr"])
+        s0 = overall["sigma"] if math.isfinite(overall["sigma"]) else 1.0
+        err = sum((r.dx**2 + r.dy**2) / 2 for r in hits)
+        sg = (err + prior * s0) / (len(hits) + prior) if len(hits) + prior > 0 else s0
+        knots.append(round(k, 4))
+        sig.append(round(max(float(sg), sigma_floor), 4))
+        tpr.append(round(float(t), 4))
+        tnr.append(round(float(n), 4))
+    return {"confidence": knots, "sigma": sig, "tpr": tpr, "tnr": tnr}
+
+
 def table(summary: dict, calibration: dict, title: str = "") -> str:
     """A Markdown table of the summary and the suggested calibration."""
     f = lambda v: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else (  # noqa: E731
@@ -200,7 +245,10 @@ def table(summary: dict, calibration: dict, title: str = "") -> str:
              f"  static: {json.dumps(calibration['static'])}",
              f"  threshold: {calibration['threshold']}",
              f"  high: {json.dumps(calibration['high'])}",
-             f"  low: {json.dumps(calibration['low'])}", "```"]
+             f"  low: {json.dumps(calibration['low'])}"]
+    if calibration.get("curve"):
+        rows += ["  curve:"] + [f"    {k}: {json.dumps(v)}" for k, v in calibration["curve"].items()]
+    rows += ["```"]
     return "\n".join(rows).lstrip() + "\n"
 
 
@@ -273,6 +321,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
                        float(cfg.hit_radius), progress=bool(cfg.get("progress", True)))
     summary = summarize(records)
     cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
+    cal["curve"] = fit_curve(records, int(cfg.get("curve_bins", 5)))
     title = f"{name} on {os.path.basename(data.rstrip('/'))}/{cfg.split}"
     result = {"detector": OmegaConf.to_container(cfg.detector, resolve=True), "data": data, "split": cfg.split,
               "resolution": float(res), "hit_radius": float(cfg.hit_radius), "summary": summary,
@@ -281,7 +330,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     (out / "records.jsonl").write_text("".join(json.dumps(asdict(r)) + "\n" for r in records))
     (out / "stats.md").write_text(table(summary, cal, title))
     (out / "calibration.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
-        {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low")}})))
+        {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low", "curve")}})))
     plot(records, str(out / "confidence.png"), title, cal["threshold"])
     print(table(summary, cal, title))
     print(f"wrote {out}/stats.json, stats.md, calibration.yaml, confidence.png")

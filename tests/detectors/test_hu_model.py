@@ -108,3 +108,25 @@ def test_tiny_model_overfits_a_few_samples(one_thread):
     assert iou1 > 0.5 and iou1 > iou0 + 0.3
     # and the negatives (target absent) come out empty
     assert not pred[~pos].any()
+
+
+def test_split_fusion_equals_hu_tiling():
+    # W·[v̂; tile(t̂); xy; v̂⊙u] computed literally must equal the model's split form.
+    import torch.nn.functional as F
+
+    torch.manual_seed(0)
+    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8)).eval()
+    x = torch.rand(2, 3, 24, 32)
+    tok, lengths = pad_tokens([[2, 3], [4, 5, 6]])
+    with torch.no_grad():
+        v = F.normalize(m.encode_image(x), dim=1)
+        t = F.normalize(m.encode_text(tok, lengths), dim=1)
+        b, d, fh, fw = v.shape
+        tiled = torch.cat([v, t[:, :, None, None].expand(-1, -1, fh, fw),
+                           coordinate_channels(fh, fw).expand(b, -1, -1, -1),
+                           v * m.text_to_visual(t)[:, :, None, None]], 1)
+        wp = m.fuse_pixel.weight
+        w = torch.cat([wp[:, :d], m.fuse_text.weight[:, :, None, None], wp[:, d:]], 1)
+        s = m.score(F.relu(F.conv2d(tiled, w, m.fuse_pixel.bias)))
+        s = F.interpolate(s, size=(24, 32), mode="bilinear", align_corners=False)[:, 0]
+        torch.testing.assert_close(s, m(x, tok, lengths))

@@ -14,7 +14,10 @@ below 0, which is exactly the empty-mask NULL the detector must return.
 
 Seeded and resumable: the sample order of epoch e is a permutation drawn from
 (seed, e), the checkpoint ``last.pt`` stores model, optimizer and position,
-and a run restarted in the same folder continues where it stopped.
+and a run restarted in the same folder continues where it stopped. With
+``max_minutes`` > 0 the learning-rate schedule also follows wall time (so
+that a time-capped run ends annealed); that run is then reproducible only up
+to the machine's speed — set ``max_minutes: 0`` for bit-exact reruns.
 """
 
 from __future__ import annotations
@@ -161,10 +164,16 @@ def evaluate(model, data: dict, vocab, batch_size: int = 16, min_pixels: int = 2
     }
 
 
-def _lr(step: int, total: int, base: float, warmup: int) -> float:
+def _lr(step: int, total: int, base: float, warmup: int, time_fraction: float = 0.0) -> float:
+    """Linear warm-up, then cosine decay to 5 % of ``base``.
+
+    The decay follows the larger of the step fraction and ``time_fraction``
+    (elapsed / max_minutes), so a run cut by its time limit still ends with
+    an annealed learning rate instead of stopping at full speed.
+    """
     if step < warmup:
         return base * (step + 1) / warmup
-    t = min(1.0, (step - warmup) / max(1, total - warmup))
+    t = min(1.0, max((step - warmup) / max(1, total - warmup), time_fraction))
     return base * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * t)))
 
 
@@ -256,7 +265,8 @@ def train(cfg, out_dir: str) -> str:
             while progress["step"] < spe:
                 rgb, tok, lengths, mask, pos = batches.batch(e, progress["step"])
                 for g in opt.param_groups:
-                    g["lr"] = _lr(progress["global_step"], total, base_lr, warmup=min(100, total // 10 + 1))
+                    g["lr"] = _lr(progress["global_step"], total, base_lr, warmup=min(100, total // 10 + 1),
+                                  time_fraction=progress["seconds"] / max_seconds if max_seconds else 0.0)
                 loss, parts = loss_fn(model(rgb, tok, lengths), mask, pos, fg_w, img_w, topk)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()

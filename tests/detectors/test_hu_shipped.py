@@ -1,0 +1,130 @@
+"""The shipped weights on frames the household simulator renders from scenes it never trained on."""
+
+import math
+import random
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+household = pytest.importorskip("lcom_plugins.environments.household")
+
+from lcom.camera import Camera, robot_camera_pose  # noqa: E402
+from lcom.fan import FanParams, FanTable  # noqa: E402
+from lcom.grid import FREE, Direction, Pose  # noqa: E402
+from lcom.interfaces import Frame  # noqa: E402
+from lcom.noise import NoiseParams  # noqa: E402
+from lcom.problem import SearchProblem  # noqa: E402
+from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
+from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
+
+pytestmark = pytest.mark.render
+N_SCENES = 4
+
+
+def _renderer():
+    from lcom_plugins.environments.household.render import RenderBackendError, SceneRenderer
+
+    try:
+        return SceneRenderer(320, 240, 90.0)
+    except RenderBackendError as e:  # pragma: no cover - machines without GL
+        pytest.skip(str(e))
+
+
+def _plain_view(scene, renderer, i):
+    """The pose 1–2 m from object i, facing it, where it shows the most pixels (≥ 300)."""
+    o = scene.objects[i]
+    res = scene.resolution
+    occupied = {tuple(x.cell) for x in scene.objects}
+    best = None
+    for y, x in np.argwhere(scene.gridmap.cells == FREE):
+        if (int(x), int(y)) in occupied:
+            continue
+        dx, dy = o.pos[0] - (x + 0.5) * res, o.pos[1] - (y + 0.5) * res
+        if not 1.0 <= math.hypot(dx, dy) <= 2.0:
+            continue
+        for t in range(4):
+            bearing = (math.degrees(math.atan2(dy, dx) - Direction(t).yaw) + 180) % 360 - 180
+            if abs(bearing) < 25:
+                pose = Pose(int(x), int(y), t)
+                T = robot_camera_pose(pose, scene.gridmap, 1.1, 20.0)
+                rgb, depth, seg = renderer.render(T)
+                n = int((seg == i).sum())
+                if n >= 300 and (best is None or n > best[0]):
+                    best = (n, pose, T, rgb, depth)
+    return best
+
+
+@pytest.fixture(scope="module")
+def cases():
+    from lcom_plugins.environments.household import language
+    from lcom_plugins.environments.household.scene import generate_scene
+    from lcom_plugins.environments.household.suites import derive_seed
+
+    renderer = _renderer()
+    out = []
+    try:
+        for k in range(N_SCENES):
+            scene = generate_scene(derive_seed("hu-shipped-test", k), 16, 16,
+                                   room_type=("kitchen", "living_room", "bedroom", "bathroom")[k])
+            renderer.load(scene)
+            rng = random.Random(k)
+            for i in rng.sample(range(len(scene.objects)), len(scene.objects)):
+                view = _plain_view(scene, renderer, i)
+                if view is None:
+                    continue
+                _, pose, T, rgb, depth = view
+                expr = language.refer(scene, i, pose, random.Random(i))
+                absent = language.phrase(language.absent_spec(scene, rng), "the {np}{rel}")
+                if expr is None:
+                    continue
+                cam = Camera(renderer.intrinsics, T)
+                out.append((scene, pose, Frame(pose=pose, rgb=rgb, depth=depth, camera=cam),
+                            tuple(scene.objects[i].cell), expr, absent))
+                break
+    finally:
+        renderer.close()
+    assert len(out) == N_SCENES
+    return out
+
+
+@pytest.fixture(scope="module")
+def det():
+    return HuDetector()  # checkpoint=None → the shipped hu_negatives.pt
+
+
+def test_shipped_weights_exist_and_load_weights_only():
+    path = ck.resolve(None)
+    assert path.name == "hu_negatives.pt" and path.stat().st_size < 5_000_000
+    raw = torch.load(path, weights_only=True)
+    assert raw["meta"]["negatives"] is True and raw["image_size"] == [240, 320]
+
+
+def test_detects_a_plainly_visible_target(cases, det):
+    hits = 0
+    for scene, pose, frame, cell, expr, _ in cases:
+        problem = SearchProblem(scene.gridmap, FanTable(scene.gridmap, FanParams()), NoiseParams(1.0, 0.6, 0.9))
+        d = det.detect(frame, expr, problem)
+        hits += d.cell is not None and math.dist(d.cell, cell) <= 1.5
+    assert hits >= N_SCENES - 1, f"only {hits}/{N_SCENES} plainly visible targets found"
+
+
+def test_absent_object_gives_null(cases, det):
+    nulls = 0
+    for scene, pose, frame, cell, _, absent in cases:
+        problem = SearchProblem(scene.gridmap, FanTable(scene.gridmap, FanParams()), NoiseParams(1.0, 0.6, 0.9))
+        d = det.detect(frame, absent, problem)
+        assert np.isfinite(d.confidence)
+        nulls += d.cell is None
+    assert nulls >= N_SCENES - 1, f"only {nulls}/{N_SCENES} absent objects gave NULL"
+
+
+def test_passes_the_conformance_checker(det):
+    from lcom.testing import check_detector
+    from lcom_plugins.environments.household import HouseholdEnv
+
+    env = HouseholdEnv(suite="smoke")
+    try:
+        check_detector(det, env=env, looks=3)
+    finally:
+        env.close()

@@ -1,0 +1,129 @@
+"""lcom.stats: TPR / TNR / σ / calibration on a hand-built dataset with a detector of known behaviour."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lcom import stats
+from lcom.detection_data import iter_samples
+from lcom.mask_detector import MaskDetector
+from lcom_plugins.detectors.hu import synthetic
+
+
+class RedOnly(MaskDetector):
+    """Finds pure-red pixels whatever the expression says (colour-blind to the rest)."""
+
+    def segment(self, rgb, depth, language):
+        mask = np.all(rgb == synthetic.COLOURS["red"], axis=-1)
+        return mask, (2.0 if mask.any() else -1.0)
+
+
+def _write(root):
+    cam = synthetic.camera(64, 48)
+    rng = np.random.default_rng(0)
+
+    def obj(x, colour):
+        return {"xyz": np.array([x, 2.125, 0.5]), "colour": colour, "shape": "block", "radius_px": 3}
+
+    # (objects drawn, expression, positive, target_xyz)
+    cases = [
+        ([obj(2.125, "red")], "the red block", True, (2.125, 2.125)),  # hit, error 0
+        ([obj(2.375, "red")], "the red block", True, (2.125, 2.125)),  # hit, one cell east: Δx = +1
+        ([obj(2.125, "blue")], "the blue block", True, (2.125, 2.125)),  # miss (null)
+        ([obj(2.125, "red")], "the green block", False, (np.nan, np.nan)),  # false positive
+        ([obj(2.125, "green")], "the red block", False, (np.nan, np.nan)),  # true negative
+    ]
+    out = {k: [] for k in ("rgb", "depth", "mask", "positive", "expression", "K", "T_world_cam", "target_xyz")}
+    for objects, expr, pos, (tx, ty) in cases:
+        rgb, depth, masks = synthetic.render(cam, objects, rng)
+        out["rgb"].append(rgb)
+        out["depth"].append(depth.astype(np.float16))
+        out["mask"].append(masks[0] if pos else np.zeros_like(masks[0]))
+        out["positive"].append(pos)
+        out["expression"].append(expr)
+        out["K"].append(cam.intrinsics.K)
+        out["T_world_cam"].append(cam.T_world_cam)
+        out["target_xyz"].append([tx, ty, 0.5])
+    root.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(root / "test-0000.npz", **{k: np.array(v) for k, v in out.items()})
+    (root / "manifest.json").write_text(json.dumps({"resolution": 0.25}))
+    return root
+
+
+@pytest.fixture
+def data(tmp_path):
+    return _write(tmp_path / "hand")
+
+
+def test_rates_and_sigma_by_hand(data):
+    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    assert [r.outcome for r in recs] == ["hit", "hit", "miss", "false_positive", "true_negative"]
+    assert (recs[1].dx, recs[1].dy) == (1.0, 0.0)
+    s = stats.summarize(recs)
+    assert s["tpr"] == pytest.approx(2 / 3)
+    assert s["tnr"] == pytest.approx(1 / 2)
+    assert s["sigma"] == pytest.approx((0 + (1 + 0) / 2) / 2)  # mean over hits of (Δx² + Δy²)/2
+    assert s["confidence"]["hit"]["mean"] == 2.0 and s["confidence"]["miss"]["mean"] == -1.0
+
+
+def test_hit_radius_turns_a_far_detection_into_a_miss(data):
+    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 0.5, progress=False)
+    assert [r.outcome for r in recs][:2] == ["hit", "miss"]
+
+
+def test_calibration_splits_detections_from_nulls(data):
+    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    cal = stats.suggest_calibration(recs, "reported")
+    assert -1.0 < cal["threshold"] <= 2.0
+    assert cal["high"]["tpr"] == 1.0 and cal["high"]["tnr"] == 0.0 and cal["high"]["sigma"] == 0.25
+    assert cal["low"]["tpr"] == 0.0 and cal["low"]["tnr"] == 1.0
+    assert cal["static"] == {"sigma": 0.25, "tpr": pytest.approx(0.667, abs=1e-3), "tnr": 0.5}
+    from lcom.noise import Calibration
+
+    Calibration.from_config(cal)  # the suggestion is a valid calibration section
+
+
+def test_stats_app_writes_table_plot_and_calibration(tmp_path):
+    torch = pytest.importorskip("torch")
+    from hydra import compose, initialize_config_dir
+
+    from lcom.config import config_dir
+    from lcom_plugins.detectors.hu import checkpoint as ck
+    from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter
+    from lcom_plugins.detectors.hu.vocab import Vocabulary
+
+    data = synthetic.write_dataset(tmp_path / "syn", n_train=0, n_val=0, n_test=6)
+    vocab = Vocabulary.build(["the red ball"])
+    torch.manual_seed(0)
+    model = HuSegmenter(HuConfig(vocab_size=len(vocab), widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8))
+    ck.save(tmp_path / "tiny.pt", model, vocab, (48, 64), {})
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("stats", overrides=["detector=hu", f"detector.checkpoint={tmp_path / 'tiny.pt'}",
+                                          f"data={data}", "progress=false"])
+    out = tmp_path / "out"
+    result = stats.run(cfg, out_dir=str(out))
+    assert result["summary"]["n_pos"] + result["summary"]["n_neg"] == 6
+    for f in ("stats.json", "stats.md", "calibration.yaml", "confidence.png", "records.jsonl"):
+        assert (out / f).stat().st_size > 0
+    assert "| tpr |" in (out / "stats.md").read_text()
+
+
+def test_stats_refuses_a_detector_without_masks():
+    with pytest.raises(TypeError, match="mask detector"):
+        stats.build_detector({"name": "simulated"})
+
+
+def test_curve_is_a_valid_calibration_curve_and_tracks_the_bins(data):
+    from lcom.noise import Calibration, make_noise_model
+
+    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    cal = stats.suggest_calibration(recs)
+    cal["curve"] = stats.fit_curve(recs, n_bins=2, prior=0.0)
+    c = cal["curve"]
+    # bin 1: the two nulls (miss, TN) at c = −1; bin 2: the three detections (hit, hit, FP) at c = 2
+    assert c["confidence"] == [-1.0, 2.0]
+    assert c["tpr"] == [0.0, 1.0] and c["tnr"] == [1.0, 0.0] and c["sigma"][1] == 0.25
+    Calibration.from_config(cal)
+    g = make_noise_model(cal, "calibrated")
+    assert g(2.0).tpr == 1.0 and g(0.5).tpr == pytest.approx(0.5)
