@@ -60,7 +60,8 @@ def dataset_samples(data: str | os.PathLike, split: str = "train", limit: int | 
         )
     n = 0
     for f in files:
-        z = np.load(f, allow_pickle=False)
+        with np.load(f, allow_pickle=False) as zf:  # an npz member is decompressed at every access: once
+            z = {k: zf[k] for k in ("rgb", "depth", "segmentation", "objects")}
         seg = z["segmentation"]
         for i in range(len(seg)):
             objs = json.loads(str(z["objects"][i]))

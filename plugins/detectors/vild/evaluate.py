@@ -1,0 +1,149 @@
+"""Ranking and open-vocabulary evaluation of detector=vild on held-out scenes.
+
+    python -m lcom_plugins.detectors.vild.evaluate --data data/household --split test [--weights W] [--json OUT]
+
+For every positive sample (the target is visible) it scores all proposals
+and asks two questions, for the generator's own expression and for rewrites
+whose colour or category word lies *outside* the generator's vocabulary
+("crimson" for red, "sneaker" for shoe, ...):
+
+* **top-1**: does the highest-scoring region lie on the target (≥ half its
+  pixels on the target's mask)? (what h_L returns)
+* **object ranking**: does the target's best region outscore the best region
+  of every other visible object? Chance is 1 / (1 + distractor objects),
+  reported beside it; background regions are not distractors here.
+
+TPR / TNR / σ come from the generic ``python -m lcom.stats detector=vild``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+
+import numpy as np
+
+#: out-of-template words → the generator's word (checked against the generator's vocabulary at run time)
+COLOUR_SYNONYMS = {
+    "red": ["crimson", "scarlet"], "blue": ["navy", "azure"], "green": ["emerald"], "yellow": ["golden", "lemon"],
+    "orange": ["tangerine"], "purple": ["violet", "lavender"], "pink": ["rose"], "white": ["ivory", "snowy"],
+    "black": ["ebony", "jet"], "brown": ["chocolate", "tan"], "grey": ["gray", "silver"],
+}
+CATEGORY_SYNONYMS = {
+    "mug": ["teacup", "beaker"], "cup": ["glass", "tumbler"], "bowl": ["dish"], "apple": ["fruit"],
+    "banana": ["plantain"], "bottle": ["flask"], "book": ["novel"], "laptop": ["computer"], "vase": ["urn"],
+    "plant": ["houseplant", "flowerpot"], "pillow": ["cushion"], "towel": ["washcloth"], "soap": ["cleanser"],
+    "remote": ["controller"], "teddy_bear": ["stuffed animal", "plush toy"], "lamp": ["lantern"],
+    "ball": ["football"], "shoe": ["sneaker", "boot"], "clock": ["timepiece"], "box": ["carton", "crate"],
+}
+
+
+def rewrite(expression: str, category: str, colour: str, which: str, k: int = 0) -> str | None:
+    """``expression`` with its colour (``which='colour'``) or category noun replaced by synonym ``k``."""
+    e = expression
+    if which == "colour":
+        syn = COLOUR_SYNONYMS.get(colour, [])
+        pat = rf"\b{re.escape(colour)}\b"
+    else:
+        syn = CATEGORY_SYNONYMS.get(category, [])
+        pat = rf"\b{re.escape(category.replace('_', ' '))}\b"
+    if not syn or not re.search(pat, e):
+        return None
+    return re.sub(pat, syn[k % len(syn)], e, count=1)
+
+
+def _on(mask: np.ndarray, target: np.ndarray) -> bool:
+    a = int(mask.sum())
+    return a > 0 and int((mask & target).sum()) >= 0.5 * a
+
+
+def evaluate(detector, data: str, split: str = "test", limit: int | None = None, progress: bool = True) -> dict:
+    import glob
+    import os
+
+    from .proposals import propose
+
+    try:
+        from lcom_plugins.environments.household.language import VOCABULARY
+    except ImportError:  # pragma: no cover - evaluation without the simulator's vocabulary
+        VOCABULARY = ()
+    vocab = set(VOCABULARY)
+    for table in (COLOUR_SYNONYMS, CATEGORY_SYNONYMS):
+        for words in table.values():
+            for w in words:
+                if set(w.split()) <= vocab:
+                    raise AssertionError(f"synonym {w!r} is inside the generator's vocabulary")
+    conds = ("original", "colour", "category", "both")
+    res = {c: {"n": 0, "top1": 0, "rank": 0, "chance": 0.0} for c in conds}
+    files = sorted(glob.glob(os.path.join(data, f"{split}-*.npz")))
+    if not files:
+        raise FileNotFoundError(f"no {split}-*.npz shards under {data}")
+    n_seen, t0, ms = 0, time.time(), []
+    for f in files:
+        with np.load(f, allow_pickle=False) as zf:
+            z = {k: zf[k] for k in ("rgb", "depth", "mask", "positive", "expression", "category", "colour",
+                                    "segmentation", "target_id")}
+        for i in np.nonzero(z["positive"])[0]:
+            if limit is not None and n_seen >= limit:
+                break
+            n_seen += 1
+            rgb, depth = z["rgb"][i], z["depth"][i].astype(np.float32)
+            target, seg, tid = z["mask"][i], z["segmentation"][i], int(z["target_id"][i])
+            others = [int(k) for k in np.unique(seg) if 0 <= k < 1000 and k != tid and (seg == k).sum() >= 12]
+            t = time.perf_counter()
+            regions = propose(rgb, depth, detector.proposal_config)
+            if not regions:
+                continue
+            emb = detector.backend.encode_regions(rgb, depth, regions)
+            ms.append((time.perf_counter() - t) * 1000)
+            on_t = np.array([_on(r.mask, target) for r in regions])
+            owner = [np.array([_on(r.mask, seg == k) for r in regions]) for k in others]
+            expr, cat, col = str(z["expression"][i]), str(z["category"][i]), str(z["colour"][i])
+            variants = {"original": expr, "colour": rewrite(expr, cat, col, "colour", n_seen),
+                        "category": rewrite(expr, cat, col, "category", n_seen)}
+            both = variants["colour"] and rewrite(variants["colour"], cat, col, "category", n_seen)
+            variants["both"] = both or None
+            for c, e in variants.items():
+                if not e:
+                    continue
+                s = emb @ detector.backend.encode_text([e])[0]
+                r = res[c]
+                r["n"] += 1
+                r["top1"] += bool(on_t[int(np.argmax(s))])
+                best_t = s[on_t].max() if on_t.any() else -np.inf
+                best_o = max([s[o].max() for o in owner if o.any()], default=-np.inf)
+                r["rank"] += bool(best_t > best_o)
+                r["chance"] += 1.0 / (1 + sum(bool(o.any()) for o in owner))
+        if progress:
+            print(f"  {f}: {n_seen} positives, {time.time() - t0:.0f}s", flush=True)
+    out = {}
+    for c, r in res.items():
+        n = max(r["n"], 1)
+        out[c] = {"n": r["n"], "top1": r["top1"] / n, "object_rank": r["rank"] / n, "chance": r["chance"] / n}
+    out["ms_per_frame_median"] = float(np.median(ms)) if ms else float("nan")
+    return out
+
+
+def main(argv: list | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--split", default="test")
+    ap.add_argument("--weights", default=None)
+    ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--json", default=None, help="also write the results here")
+    a = ap.parse_args(argv)
+    from . import VildDetector
+
+    det = VildDetector(weights=a.weights)
+    out = evaluate(det, a.data, a.split, a.limit)
+    print(json.dumps(out, indent=1))
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(out, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,107 @@
+"""detector=vild with the shipped offline weights: picks the described object, NULL rules, conformance."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from lcom_plugins.detectors.vild import NO_REGION_CONFIDENCE, VildDetector  # noqa: E402
+from lcom_plugins.detectors.vild.backends import DEFAULT_WEIGHTS  # noqa: E402
+
+needs_weights = pytest.mark.skipif(not DEFAULT_WEIGHTS.is_file(), reason="shipped ViLD weights missing")
+
+
+@pytest.fixture(scope="module")
+def detector():
+    if not DEFAULT_WEIGHTS.is_file():
+        pytest.skip("shipped ViLD weights missing")
+    return VildDetector(num_threads=1)
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    pytest.importorskip("mujoco")
+    from vild_scenes import render_layouts
+
+    return render_layouts()
+
+
+@needs_weights
+@pytest.mark.render
+def test_shipped_weights_pick_the_described_object_among_distractors(detector, rendered):
+    from vild_scenes import noun
+
+    hits, n = 0, 0
+    for rgb, depth, seg, _, objs in rendered:
+        for i, (cat, colour, _, _, _) in enumerate(objs):
+            if (seg == i).sum() < 20:
+                continue
+            for expr in (f"the {colour} {noun(cat)}", f"find the {noun(cat)}"):
+                mask, c = detector.segment(rgb, depth, expr)
+                n += 1
+                # the picked region lies on the described object (a part of it counts: h_L projects its centroid)
+                hits += bool(mask.any() and (mask & (seg == i)).sum() >= 0.5 * mask.sum())
+    assert n >= 24
+    # 4 objects + floor/wall segments per frame: chance is well under 1/4.
+    assert hits / n >= 0.8, f"{hits}/{n}"
+
+
+@needs_weights
+def test_threshold_none_always_returns_a_region_and_a_number_can_return_null(detector):
+    from lcom_plugins.detectors.vild.synthetic import render
+
+    f = render(np.random.default_rng(7))
+    always = detector
+    m1, c1 = always.segment(f.rgb, f.depth, "the purple towel")  # absent: ViLD still returns a region
+    assert m1.any() and math.isfinite(c1) and -1.0 <= c1 <= 1.0
+    strict = VildDetector(threshold=c1 + 1e-3)
+    m2, c2 = strict.segment(f.rgb, f.depth, "the purple towel")
+    assert not m2.any() and c2 == pytest.approx(c1, abs=1e-5)  # NULL still reports its confidence
+    assert VildDetector(threshold="-inf").threshold is None
+    with pytest.raises(ValueError, match="threshold"):
+        VildDetector(threshold=float("nan"))
+
+
+@needs_weights
+def test_no_proposals_is_null_with_the_lowest_confidence(detector):
+    rgb = np.full((120, 160, 3), 200, np.uint8)
+    depth = np.full((120, 160), 2.0, np.float32)
+    mask, c = detector.segment(rgb, depth, "the red mug")
+    assert not mask.any() and c == NO_REGION_CONFIDENCE
+
+
+@needs_weights
+@pytest.mark.render
+def test_conformance_on_the_household_environment(detector):
+    pytest.importorskip("mujoco")
+    from lcom.testing import check_detector
+    from lcom_plugins.environments.household.env import HouseholdEnv
+
+    env = HouseholdEnv(suite="smoke")
+    try:
+        dets = check_detector(detector, env=env, looks=3)
+    finally:
+        env.close()
+    assert all(math.isfinite(d.confidence) for d in dets)
+
+
+def test_registered_as_vild():
+    from lcom.plugins import get_plugin_host
+
+    reg = get_plugin_host().detectors.get("vild")
+    assert reg.factory is VildDetector
+    assert callable(VildDetector.train_from_config)
+
+
+def test_plugin_import_is_light():
+    import subprocess
+    import sys
+
+    code = ("import sys; import lcom_plugins.detectors.vild; "
+            "bad = [m for m in ('torch', 'open_clip', 'sentence_transformers') if m in sys.modules]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)
