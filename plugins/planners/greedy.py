@@ -3,14 +3,20 @@
 At each step:
 
 1. If the MAP cell's probability reaches ``find_threshold``, Find it.
-2. Otherwise score every reachable pose p by the expected gain of looking
-   there, minus the cost of getting there::
+2. Otherwise score every reachable pose p by how fast looking there finds
+   belief mass (``utility: rate``, the default)::
+
+       U(p) = b(V(p)) / (d(r, p) + 1)
+
+   or by the expected gain minus the cost of getting there (``utility: gain``)::
 
        U(p) = b(V(p)) · ε_TPR · R_find  +  R_move · d(r, p)
 
    where b(V(p)) is the belief mass inside p's fan region and d the fewest
    Moves from the current pose (R_move < 0). If the best pose is the current
-   one, Look; else take the first Move of a shortest path to it.
+   one, Look; else take the first Move of a shortest path to it. ``gain``
+   walks across the room for a few percent more mass; ``rate`` prefers to
+   turn and look nearby (measured: benchmarks/bench_pouct.py, docs/results.md).
 
 Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 """
@@ -26,7 +32,10 @@ from lcom.navigation import bfs
 
 
 class GreedyPlanner(Planner):
-    def __init__(self, find_threshold: float = 0.5, max_look_repeats: int = 3):
+    def __init__(self, find_threshold: float = 0.5, max_look_repeats: int = 3, utility: str = "rate"):
+        if utility not in ("rate", "gain"):
+            raise ValueError(f"utility must be 'rate' or 'gain', got {utility!r}")
+        self.utility = utility
         if not 0.0 < find_threshold <= 1.0:
             raise ValueError(f"find_threshold must be in (0, 1], got {find_threshold}")
         if max_look_repeats < 1:
@@ -50,7 +59,10 @@ class GreedyPlanner(Planner):
         mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
         dist, first = bfs(belief.grid, pose)
         r = self.problem.rewards
-        gain = mass * self.problem.planning_noise.tpr * r.find_success + r.move * dist
+        if self.utility == "rate":
+            gain = mass / (dist + 1.0)
+        else:
+            gain = mass * self.problem.planning_noise.tpr * r.find_success + r.move * dist
         gain[dist < 0] = -np.inf
         here = fan.pose_index(pose)
         if self._last_pose == pose and self._looks_here >= self.max_look_repeats:
