@@ -57,8 +57,8 @@ def test_depth_is_metric_z_depth(renderer):
     rgb, depth, seg = renderer.render(T)
     k = renderer.intrinsics
     cam_x = 3.5 * 0.25
-    # the box's front face (0.22 m cube centred in cell 8) is perpendicular to the optical axis
-    face = (8.5 * 0.25 - 0.11) - cam_x
+    # the box's front face (0.18 m box centred in cell 8) is perpendicular to the optical axis
+    face = (8.5 * 0.25 - 0.09) - cam_x
     m = seg == 0
     assert m.sum() > 500
     assert np.median(depth[m]) == pytest.approx(face, abs=2e-3)
@@ -85,7 +85,7 @@ def test_fovy_matches_intrinsics(renderer):
     cam = Camera(renderer.intrinsics, T)
     _, _, seg = renderer.render(T)
     ys, xs = np.nonzero(seg == 0)
-    half, top = 0.11 * 1.25, 0.20 * 1.25  # the box category is 0.22 x 0.22 x 0.20 m at scale 1
+    half, top = 0.09 * 1.25, 0.17 * 1.25  # the box category is 0.18 x 0.18 x 0.17 m at scale 1
     assert lib.category("box").height * 1.25 == pytest.approx(top)
     cx, cy = 9.5 * 0.25, 8.5 * 0.25
     corners = np.array([[cx + dx, cy + dy, z] for dx in (-half, half) for dy in (-half, half) for z in (0, top)])
@@ -130,12 +130,16 @@ def test_masks_backproject_onto_their_objects_and_centroids_land_in_the_cell(ren
                 assert (r_xy <= o.radius + 0.01).all(), (o, r_xy.max())
                 height = lib.category(o.category).height * lib.SIZES[o.size]
                 assert (pts[:, 2] >= o.pos[2] - 0.01).all() and (pts[:, 2] <= o.pos[2] + height + 0.01).all()
-                if len(us) >= 40 and o.radius <= 0.1:
+                if len(us) >= 40:
                     p = cam.backproject(us.mean(), vs.mean(), float(depth[vs, us].mean()))
+                    hit = s.gridmap.world_to_cell(p[0], p[1]) == tuple(o.cell)
                     checked += 1
-                    landed += s.gridmap.world_to_cell(p[0], p[1]) == tuple(o.cell)
-    assert checked >= 30
-    assert landed == checked, f"{checked - landed} of {checked} centroids left their cell"
+                    landed += hit
+                    # objects smaller than a cell always land in it; bigger ones (a pillow spans
+                    # two cells) may, when seen from the side, have their visible centroid next door
+                    assert hit or o.radius > 0.1, (o, p)
+    assert checked >= 100
+    assert landed / checked >= 0.95, f"{checked - landed} of {checked} centroids left their cell"
 
 
 def test_same_seed_same_pixels_and_json_round_trip(tmp_path, renderer):

@@ -50,7 +50,7 @@ def test_library_has_enough_categories_with_colours_and_sizes():
         assert c.parts
     # the smallest category stays a few pixels wide at 4 m (320 px, 90 deg: f = 160 px)
     smallest = min(2 * c.radius * objects.SIZES["small"] for c in objects.CATEGORIES.values())
-    assert 160 * smallest / 4.0 >= 2.5
+    assert 160 * smallest / 4.0 >= 2.8
 
 
 @pytest.mark.parametrize("seed", SEEDS)

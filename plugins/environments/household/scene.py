@@ -532,8 +532,10 @@ class _Placer:
                     continue
                 for attempt in range(4):
                     j = max(0.0, 0.5 * res - 0.02) if attempt < 3 else 0.0
-                    px = (gx + 0.5) * res + self.rng.uniform(-j, j) * 0.5
-                    py = (gy + 0.5) * res + self.rng.uniform(-j, j) * 0.5
+                    # small jitter: the centre stays ≥ 9 cm inside its cell, so a detector's
+                    # mask centroid (a point on the visible surface) still falls in the cell
+                    px = (gx + 0.5) * res + self.rng.uniform(-j, j) * 0.3
+                    py = (gy + 0.5) * res + self.rng.uniform(-j, j) * 0.3
                     if not _disc_clear_of_walls(px, py, r, self.cells, res):
                         continue
                     if sup != "floor" and not _disc_inside_rect(px, py, 0.6 * r, self.furniture[sup], res):
