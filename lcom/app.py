@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from lcom.episode import Limits, run_episode
 from lcom.fan import FanParams, FanTable
+from lcom.interfaces import Environment, Frame
 from lcom.metrics import format_table, summarise
 from lcom.navigation import geometric_lower_bound
 from lcom.noise import Calibration, NoiseModel, NoiseParams
@@ -158,8 +159,33 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     return summary
 
 
+class _GroundTruthView(Environment):
+    """An environment seen by a detector that needs no images: frames carry only the truth.
+
+    Spares the renderer for the simulated and perfect sensors (e.g. SPL's
+    reference runs on env=household); moves still go through the real env.
+    """
+
+    def __init__(self, env: Environment):
+        self.env, self._task = env, None
+
+    def tasks(self, n, seed):
+        return self.env.tasks(n, seed)
+
+    def reset(self, task) -> None:
+        self._task = task
+
+    def observe(self, pose) -> Frame:
+        return Frame(pose=pose, target_cell=self._task.target_cell)
+
+    def move(self, task, pose, direction):
+        return self.env.move(task, pose, direction)
+
+
 def _one(task, env, detector, planner, noise, problem, seed, limits, traces) -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
+    if not getattr(detector, "needs_images", True):
+        env = _GroundTruthView(env)
     try:
         res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem))
         return res.to_dict()

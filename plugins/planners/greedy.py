@@ -60,7 +60,7 @@ class GreedyPlanner(Planner):
         dist, first = bfs(belief.grid, pose)
         r = self.problem.rewards
         if self.utility == "rate":
-            gain = mass / (dist + 1.0)
+            gain = mass / (np.maximum(dist, 0) + 1.0)  # unreachable poses are masked below
         else:
             gain = mass * self.problem.planning_noise.tpr * r.find_success + r.move * dist
         gain[dist < 0] = -np.inf
