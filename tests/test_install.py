@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,9 +15,14 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_non_editable_install_runs_from_another_directory(tmp_path):
     target = tmp_path / "site"
+    # Build from a copy: an in-tree build would leave an lcom.egg-info in the
+    # checkout whose entry points shadow the editable install's.
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv*", "data", "*.egg-info", "__pycache__",
+                                                             "outputs", "multirun", "build"))
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(ROOT)],
+         "--target", str(target), str(src)],
         check=True, capture_output=True, timeout=600,
     )
     assert (target / "lcom_conf" / "config.yaml").exists()
