@@ -1,7 +1,7 @@
 # detector=hu: the Hu-style referring-expression segmenter (plugins/detectors/hu).
 name: hu
 checkpoint: null          # null → shipped hu_negatives.pt; also hu_no_negatives, or a path
-threshold: 0.0            # raw-score (logit) threshold of the mask
+threshold: null           # raw-score (logit) mask threshold; null → the checkpoint's tuned one (meta.threshold)
 min_pixels: 2             # smaller masks are NULL
 largest_component: true   # project the strongest blob only
 num_threads: null

@@ -135,3 +135,30 @@ def test_plugin_module_does_not_import_torch():
     code = "import sys, lcom_plugins.detectors.hu; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_threshold_null_uses_the_checkpoints_tuned_value(tiny_ckpt, tmp_path):
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"]["threshold"] = 1.25
+    p = tmp_path / "tuned.pt"
+    torch.save(raw, p)
+    assert HuDetector(checkpoint=str(p)).threshold == 1.25
+    assert HuDetector(checkpoint=str(p), threshold=0.5).threshold == 0.5
+    assert HuDetector(checkpoint=str(tiny_ckpt)).threshold == 0.0
+
+
+def test_threshold_sweep_and_choice(tiny_ckpt, tmp_path):
+    from lcom.detection_data import iter_samples
+    from lcom_plugins.detectors.hu.synthetic import write_dataset
+    from lcom_plugins.detectors.hu.tune import choose, sweep
+
+    data = write_dataset(tmp_path / "syn", n_train=0, n_val=6, n_test=0)
+    det = HuDetector(checkpoint=str(tiny_ckpt))
+    det.image_size = (48, 64)  # the tiny checkpoint was saved for 24x32; same aspect ratio anyway
+    rows = sweep(det, iter_samples(data, "val"), [-100.0, 100.0])
+    assert rows[0]["tnr"] == 0.0 and rows[1]["tnr"] == 1.0 and rows[1]["tpr"] == 0.0  # all-on / all-off
+    assert det.threshold == 0.0  # restored
+    rows = [{"threshold": 0.0, "tpr": 0.9, "tnr": 0.7}, {"threshold": 1.0, "tpr": 0.7, "tnr": 0.91},
+            {"threshold": 2.0, "tpr": 0.5, "tnr": 0.97}]
+    assert choose(rows, 0.9)["threshold"] == 1.0
+    assert choose(rows, 0.99)["threshold"] == 2.0  # unreachable → the highest TNR

@@ -38,7 +38,7 @@ class HuDetector(MaskDetector):
     def __init__(
         self,
         checkpoint: Optional[str] = None,
-        threshold: float = 0.0,
+        threshold: Optional[float] = None,
         min_pixels: int = 2,
         largest_component: bool = True,
         num_threads: Optional[int] = None,
@@ -54,6 +54,8 @@ class HuDetector(MaskDetector):
         self.model, self.vocab, self.image_size, self.meta = ckpt_mod.load(self.path)
         self.device = torch.device(device)
         self.model.to(self.device)
+        if threshold is None:
+            threshold = self.meta.get("threshold", 0.0)
         self.threshold = float(threshold)
         self.min_pixels = max(1, int(min_pixels))
         self.largest_component = bool(largest_component)
