@@ -108,6 +108,8 @@ def _episode_actions(problem, seed, steps=6, **kw):
 def test_same_seed_same_actions(problem):
     assert _episode_actions(problem, 11) == _episode_actions(problem, 11)
     assert _episode_actions(problem, 11, rollout="random") == _episode_actions(problem, 11, rollout="random")
+    paper = dict(exploration_const=10000.0, leaf="rollout", prior_visits=0, tree_reuse=True)
+    assert _episode_actions(problem, 11, **paper) == _episode_actions(problem, 11, **paper)
 
 
 def test_conformance_checker_passes():
@@ -128,6 +130,11 @@ def test_conformance_checker_passes():
         (dict(find_top_k=0), "find_top_k"),
         (dict(rollout="smart"), "rollout"),
         (dict(rollout_epsilon=2.0), "rollout_epsilon"),
+        (dict(leaf="oracle"), "leaf"),
+        (dict(leaf_scale=0.0), "leaf_scale"),
+        (dict(prior_visits=-1), "prior_visits"),
+        (dict(prior_bonus=-5.0), "prior_bonus"),
+        (dict(max_look_repeats=0), "max_look_repeats"),
     ],
 )
 def test_bad_parameters_are_refused(kw, msg):
@@ -142,7 +149,7 @@ def test_plan_before_reset_is_an_error(problem):
 
 def test_tree_is_reused_after_a_simulated_step_and_dropped_after_a_surprise(problem):
     grid = problem.grid
-    planner = PouctPlanner(num_sims=400)
+    planner = PouctPlanner(num_sims=400, tree_reuse=True)
     planner.reset(problem, 0)
     belief, pose = Belief(grid), Pose(5, 5, 1)
     a = planner.plan(belief, pose)
@@ -232,7 +239,19 @@ def test_config_file_builds_the_planner():
     cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
     assert cfg.pop("name") == "pouct"
     planner = PouctPlanner(**cfg)
-    assert (planner.max_depth, planner.exploration_const, planner.num_sims) == (3, 10000.0, 2000)
+    assert (planner.max_depth, planner.exploration_const, planner.num_sims) == (3, 100.0, 2000)
+    assert (planner.leaf, planner.prior_visits, planner.tree_reuse) == ("value", 10, False)
+
+
+def test_paper_preset_builds_the_papers_planner():
+    from omegaconf import OmegaConf
+
+    root = Path(__file__).parents[2] / "conf"
+    cfg = OmegaConf.merge(OmegaConf.load(root / "planner" / "pouct.yaml"), OmegaConf.load(root / "experiment" / "paper_pouct.yaml").planner)
+    cfg = OmegaConf.to_container(cfg)
+    cfg.pop("name")
+    planner = PouctPlanner(**cfg)
+    assert (planner.max_depth, planner.exploration_const, planner.leaf, planner.prior_visits) == (3, 10000.0, "rollout", 0)
 
 
 def test_episode_with_simulated_sensor_succeeds():

@@ -31,6 +31,7 @@ from lcom.interfaces import Planner
 from .tables import tables_for
 
 ROLLOUTS = ("heuristic", "random")
+LEAVES = ("value", "rollout")
 
 
 class PouctPlanner(Planner):
@@ -39,7 +40,7 @@ class PouctPlanner(Planner):
     def __init__(
         self,
         max_depth: int = 3,
-        exploration_const: float = 10000.0,
+        exploration_const: float = 100.0,
         num_sims: int | None = 2000,
         planning_time: float | None = None,
         discount: float | None = None,
@@ -51,7 +52,12 @@ class PouctPlanner(Planner):
         view_fraction: float = 0.8,
         num_visits_init: int = 0,
         value_init: float = 0.0,
-        tree_reuse: bool = True,
+        tree_reuse: bool = False,
+        leaf: str = "value",
+        prior_visits: int = 10,
+        leaf_scale: float = 0.5,
+        prior_bonus: float = 0.0,
+        max_look_repeats: int = 3,
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -79,6 +85,21 @@ class PouctPlanner(Planner):
             raise ValueError(f"view_fraction must be in (0, 1], got {view_fraction!r}")
         if isinstance(num_visits_init, bool) or not isinstance(num_visits_init, int) or num_visits_init < 0:
             raise ValueError(f"num_visits_init must be an integer >= 0, got {num_visits_init!r}")
+        if leaf not in LEAVES:
+            raise ValueError(f"unknown leaf {leaf!r}; choose one of {', '.join(LEAVES)}")
+        if isinstance(prior_visits, bool) or not isinstance(prior_visits, int) or prior_visits < 0:
+            raise ValueError(f"prior_visits must be an integer >= 0 (0: no action prior), got {prior_visits!r}")
+        if not 0.0 < float(leaf_scale) <= 1.0:
+            raise ValueError(f"leaf_scale must be in (0, 1], got {leaf_scale!r}")
+        if not (float(prior_bonus) >= 0 and math.isfinite(float(prior_bonus))):
+            raise ValueError(f"prior_bonus must be a finite number >= 0, got {prior_bonus!r}")
+        if isinstance(max_look_repeats, bool) or not isinstance(max_look_repeats, int) or max_look_repeats < 1:
+            raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
+        self.prior_bonus = float(prior_bonus)
+        self.max_look_repeats = max_look_repeats
+        self.leaf = leaf
+        self.leaf_scale = float(leaf_scale)
+        self.prior_visits = prior_visits
         self.max_depth = max_depth
         self.exploration_const = float(exploration_const)
         self.num_sims = num_sims
@@ -104,7 +125,7 @@ class PouctPlanner(Planner):
         from .actions import ActionSpace
         from .belief import RootBelief
         from .observation import FanObservationModel, ObservationSpace
-        from .policy import SearchPolicyModel
+        from .policy import HeuristicPrior, SearchPolicyModel
         from .reward import SearchRewardModel
         from .search import LeanPOUCT
         from .transition import SearchTransitionModel
@@ -119,11 +140,15 @@ class PouctPlanner(Planner):
         T = SearchTransitionModel(t)
         Om = FanObservationModel(t, self._obs, rngs[0])
         R = SearchRewardModel(problem.rewards)
-        self._policy = SearchPolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction)
+        gamma = problem.discount if self.discount is None else self.discount
+        self._policy = SearchPolicyModel(
+            t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction,
+            rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale,
+        )
+        self._prior = HeuristicPrior(self._policy, self.prior_visits, self.prior_bonus) if self.prior_visits > 0 else None
         self._root = RootBelief(rngs[2])
         self._agent = pomdp_py.Agent(self._root, self._policy, T, Om, R)
         self._agent.add_attr("tree", None)
-        gamma = problem.discount if self.discount is None else self.discount
         self._pouct = LeanPOUCT(
             transition=T,
             observation=Om,
@@ -132,6 +157,8 @@ class PouctPlanner(Planner):
             max_depth=self.max_depth,
             discount_factor=float(gamma),
             rollout_depth=self.rollout_depth,
+            leaf=self.leaf,
+            action_prior=self._prior,
             planning_time=-1.0 if self.planning_time is None else self.planning_time,
             num_sims=-1 if self.num_sims is None else self.num_sims,
             exploration_const=self.exploration_const,
@@ -139,6 +166,7 @@ class PouctPlanner(Planner):
             value_init=self.value_init,
         )
         self._expected_pose: int | None = None
+        self._looks_here, self._last_pose = 0, None
         self.last_num_sims = 0
         self.tree_reused = False
 
@@ -155,13 +183,18 @@ class PouctPlanner(Planner):
         self._root.set(probs, p)
         width = t.width
         finds = [y * width + x for x, y in belief.top_k(self.find_top_k) if probs[y * width + x] >= self.find_min_prob]
-        self._policy.set_root(probs, finds, len(agent.history))
+        self._policy.set_root(probs, finds, len(agent.history), p)
+        if self._prior is not None and self.prior_bonus > 0:
+            skip = self._last_pose == p and self._looks_here >= self.max_look_repeats
+            self._policy.root_preferred = self._policy.rate_action(probs, pose, skip)
         tree = agent.tree
         self.tree_reused = tree is not None
         if tree is not None:  # a reused root lacks Finds for cells that became likely since
+            prior = {} if self._prior is None else dict(self._policy.prior_values(self._root.random(), agent.history))
             for a in self._policy.get_all_actions(None, agent.history):
                 if a not in tree:
-                    tree[a] = QNode(self.num_visits_init, self.value_init)
+                    q = prior.get(a)
+                    tree[a] = QNode(self.num_visits_init, self.value_init) if q is None else QNode(self.prior_visits, q)
         action = self._pouct.plan(agent)
         self.last_num_sims = self._pouct.last_num_sims
         self._expected_pose = p
@@ -181,6 +214,9 @@ class PouctPlanner(Planner):
             obs = self._obs.of_detection(None if cell is None else int(cell[1]) * t.width + int(cell[0]))
         else:
             obs = self._obs.not_found  # the runner only continues after a failed Find
+        q = t.pose_index(pose)
+        self._looks_here = self._looks_here + 1 if (a.kind == LOOK and self._last_pose == q) else int(a.kind == LOOK)
+        self._last_pose = q
         prev = self._expected_pose
         if prev is not None and a.kind == MOVE:
             self._expected_pose = t.next_pose[prev * 4 + a.arg]

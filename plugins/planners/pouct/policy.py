@@ -38,7 +38,7 @@ from collections import deque
 import numpy as np
 import pomdp_py
 
-from .actions import ActionSpace
+from .actions import LOOK, MOVE, ActionSpace
 from .planner import ROLLOUTS
 from .tables import SearchTables
 
@@ -53,16 +53,28 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         epsilon: float = 0.2,
         view_fraction: float = 0.8,
         find_threshold: float = 0.5,
+        rewards=None,
+        gamma: float = 0.9,
+        leaf_scale: float = 0.5,
     ):
         if rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
         self.t, self.actions, self.rng = tables, actions, rng
         self.rollout_kind, self.epsilon, self.view_fraction = rollout, float(epsilon), float(view_fraction)
         self.find_threshold = float(find_threshold)
+        self.gamma = float(gamma)
+        self.leaf_scale = float(leaf_scale)
+        r = rewards
+        self.r_move = -2.0 if r is None else float(r.move)
+        self.r_look = -1.0 if r is None else float(r.look)
+        self.r_find = 1000.0 if r is None else float(r.find_success)
+        self.r_fail = -1000.0 if r is None else float(r.find_failure)
         self._explore = actions.moves + (actions.look,)
         self._base = self._explore
         self._base_cells: frozenset = frozenset()
         self._root_len = 0
+        self._root_pose = 0
+        self.root_preferred = None  # the rate heuristic's action at the root (HeuristicPrior)
         self._with_extra: dict[tuple, tuple] = {}
         self._dist: list[int] = []
         self._toward: list[int] = []
@@ -70,19 +82,175 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._probs = np.zeros(0)
 
     # ------------------------------------------------------------ per plan
-    def set_root(self, probs: np.ndarray, find_cells: list[int], history_len: int) -> None:
-        """Fix the root's Find candidates and the rollout's direction field for one plan."""
+    def set_root(self, probs: np.ndarray, find_cells: list[int], history_len: int, pose: int = 0) -> None:
+        """Fix the root's Find candidates, value tables and the rollout's direction field for one plan."""
         a = self.actions
+        self._root_pose = pose
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
         self._root_len = history_len
         self._with_extra = {}
+        self._probs = probs
+        self._value_tables(probs)
         if self.rollout_kind == "heuristic":
             self._direction_field(probs)
             w = self.t.width
             top = np.argsort(-probs, kind="stable")[:16]
             self._cands = [(int(c), int(c) % w, int(c) // w, float(probs[c])) for c in top if probs[c] > 0]
-            self._probs = probs
+
+    # ------------------------------------------------------------ leaf value
+    def rate_action(self, probs: np.ndarray, pose, skip_here: bool = False):
+        """The greedy planner's rate heuristic at the root: argmax_q b(V(q)) / (d(r, q) + 1).
+
+        Look if the best view is the current pose, else the first Move of a
+        shortest path to it (``skip_here``: the current view has been looked
+        at ``max_look_repeats`` times in a row; go elsewhere).
+        """
+        from lcom.navigation import bfs
+
+        t = self.t
+        fan = t.problem.fan
+        cs = np.concatenate([[0.0], np.cumsum(probs[fan.indices])])
+        mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
+        dist, first = bfs(t.problem.grid, pose)
+        u = mass / (np.maximum(dist, 0) + 1.0)
+        u[dist < 0] = -np.inf
+        here = t.pose_index(pose)
+        if skip_here:
+            u[here] = -np.inf
+        q = int(np.argmax(u))
+        if q == here or first[q] < 0:
+            return self.actions.look
+        return self.actions.moves[int(first[q])]
+
+    def _value_tables(self, probs: np.ndarray) -> None:
+        """The belief-based value heuristic of one plan (see :meth:`leaf_value`).
+
+        m(q) = b(V(q)) for every pose q. Looking from q is worth
+        L(q) = R_look + γ · m(q) · ε_TPR · S, with S = γ R_look + γ² R_find the
+        value of a true detection (one confirming look, then Find). V solves
+        V(p) = max(L(p), max_d R_move + γ V(T(p, d))) on the deterministic pose
+        graph (value iteration, numpy, once per plan): the discounted value of
+        walking to the best view and looking there.
+        """
+        t = self.t
+        fan = t.problem.fan
+        g, rm, rl, rf = self.gamma, self.r_move, self.r_look, self.r_find
+        cs = np.concatenate([[0.0], np.cumsum(probs[fan.indices])])
+        mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
+        S = self.leaf_scale * (g * rl + g * g * rf)
+        L = rl + g * mass * t.tpr * S
+        nxt = t.next_pose_array
+        V = L.copy()
+        for _ in range(t.n_poses + 1):
+            nv = np.maximum(L, (rm + g * V[nxt]).max(axis=1))
+            if np.array_equal(nv, V):
+                break
+            V = nv
+        self._S = S
+        self._mass = mass.tolist()
+        self._V = V.tolist()
+        self._Vmove = (rm + g * V[nxt]).max(axis=1).tolist()
+        self._next = t.next_pose
+
+    def _view_mass(self, p: int, history) -> float:
+        """m(p) updated by the looks made from pose p since the root (binary event 'object in V(p)').
+
+        The poses along the simulated history are replayed from the root pose
+        with T, so a look from p counts also after walking away and back.
+        """
+        m = self._mass[p]
+        if history is None or len(history) <= self._root_len:
+            return m
+        tpr, fp, nxt = self.t.tpr, 1.0 - self.t.tnr, self._next
+        q = self._root_pose
+        for i in range(self._root_len, len(history)):
+            a, o = history[i]
+            kind = a.kind
+            if kind == MOVE:
+                q = nxt[q * 4 + a.arg]
+            elif kind == LOOK and q == p:
+                if o.z >= 0:
+                    num = m * tpr
+                    den = num + (1.0 - m) * fp
+                else:
+                    num = m * (1.0 - tpr)
+                    den = num + (1.0 - m) * (1.0 - fp)
+                if den > 0:
+                    m = num / den
+        return m
+
+    def leaf_value(self, state, history) -> float:
+        """Value estimate at a leaf: max(look here, walk on), from the root belief and the looks since the last Move."""
+        if state.found:
+            return 0.0
+        p = state.pose
+        look = self.r_look + self.gamma * self._view_mass(p, history) * self.t.tpr * self._S
+        walk = self._Vmove[p]
+        return look if look > walk else walk
+
+    def prior_values(self, state, history) -> list:
+        """(action, heuristic Q) for Moves, Look and the root's Finds at this node (for the ActionPrior)."""
+        p = state.pose
+        g, rm, V, nxt = self.gamma, self.r_move, self._V, self._next
+        out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
+        out.append((self.actions.look, self.r_look + g * self._view_mass(p, history) * self.t.tpr * self._S))
+        rf, rl_ = self.r_find, self.r_fail
+        probs = self._probs
+        acts = self.get_all_actions(state, history)
+        deeper = history is not None and len(history) > self._root_len
+        for a in acts[5:]:
+            b = self.find_prob(a.arg, history) if deeper else float(probs[a.arg])
+            out.append((a, b * rf + (1.0 - b) * rl_))
+        return out
+
+    def find_prob(self, c: int, history) -> float:
+        """b(c | simulated history since the root), exact on the cells of the views that detected something.
+
+        The looks since the root are replayed (poses by T). Cells inside the
+        first detecting view get the planning model's exact p(z | o, r) for
+        every look; the rest of the mass is lumped and given the likelihood of
+        an object outside each view (a false positive 1/|V| · (1 − ε_TNR), or
+        a null ε_TNR), which is exact for cells that no look saw.
+        """
+        t, probs, nxt = self.t, self._probs, self._next
+        looks = []
+        q = self._root_pose
+        for i in range(self._root_len, len(history)):
+            a, o = history[i]
+            if a.kind == MOVE:
+                q = nxt[q * 4 + a.arg]
+            elif a.kind == LOOK:
+                looks.append((q, o.z))
+            elif o.z == -3 and a.arg == c:  # NOT_FOUND at c
+                return 0.0
+        q0 = next((q for q, z in looks if z >= 0), None)
+        if q0 is None:
+            return float(probs[c])
+        cells = list(t.view(q0))
+        if c not in cells:
+            cells.append(c)
+        w = [float(probs[o]) for o in cells]
+        rest = max(1.0 - sum(w), 0.0)
+        tpr, tnr, d = t.tpr, t.tnr, t.delta
+        for q, z in looks:
+            pos = t.view_pos(q)
+            nv = len(pos)
+            if z >= 0:
+                k = pos.get(z)
+                fp = ((1.0 - tnr) + tnr * d) / nv
+                sm = (1.0 - tpr) * d / nv
+                for i, o in enumerate(cells):
+                    j = pos.get(o)
+                    w[i] *= fp if j is None else (tpr * t.gauss_prob(q, j, k) + sm if k is not None else sm)
+                rest *= fp
+            else:
+                inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+                for i, o in enumerate(cells):
+                    w[i] *= inside if o in pos else outside
+                rest *= outside
+        tot = sum(w) + rest
+        return w[cells.index(c)] / tot if tot > 0 else 0.0
 
     def detection_update(self, post, p: int, z: int):
         """One rollout look from pose ``p`` that returned z (a cell, or NULL = −1).
@@ -187,3 +355,27 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         if d < 0:
             return self._explore[int(self.rng.random() * 4)]
         return self.actions.moves[self._toward[p]]
+
+
+class HeuristicPrior(pomdp_py.ActionPrior):
+    """pomdp_py ActionPrior: every new node starts each Move, Look and root Find at its heuristic Q.
+
+    Q(Move d) = R_move + γ V(T(p, d)), Q(Look) = the look value with the
+    node's own looks folded in, Q(Find c) = b(c) R_find + (1 − b(c)) R_fail
+    (see :meth:`SearchPolicyModel.prior_values`), each worth ``visits``
+    pseudo-visits. The search then refines them with real simulations: an
+    action whose simulated returns beat the heuristic overtakes it after a
+    few dozen visits. Find(z) at a simulated detection gets no prior (UCB
+    tries it first).
+    """
+
+    def __init__(self, policy: SearchPolicyModel, visits: int, bonus: float = 0.0):
+        self.policy, self.visits, self.bonus = policy, int(visits), float(bonus)
+
+    def get_preferred_actions(self, state, history):
+        n, policy = self.visits, self.policy
+        out = [(a, n, q) for a, q in policy.prior_values(state, history)]
+        pref = policy.root_preferred
+        if pref is not None and (history is None or len(history) <= policy._root_len):
+            out = [(a, n, q + self.bonus if a is pref else q) for a, n, q in out]
+        return out

@@ -37,21 +37,32 @@ from .actions import LOOK, MOVE
 class LeanPOUCT(pomdp_py.POUCT):
     def __init__(
         self, *, transition, observation, reward, policy, max_depth: int, discount_factor: float,
-        rollout_depth: int = 0, **kw,
+        rollout_depth: int = 0, leaf: str = "rollout", **kw,
     ):
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
+        self._leaf_value = policy.leaf_value if leaf == "value" else None
         self._T, self._O, self._R, self._policy = transition, observation, reward, policy
         self._max_depth_ = int(max_depth)
         self._horizon = int(max_depth) + int(rollout_depth)
         self._gamma = float(discount_factor)
 
     def _simulate(self, state, history, root, parent, observation, depth):
-        if depth > self._max_depth_ and self._horizon > depth:
-            return self._rollout(state, history, root, depth)
+        if depth > self._max_depth_:
+            if self._leaf_value is not None:
+                return self._leaf_value(state, history)
+            if self._horizon > depth:
+                return self._rollout(state, history, root, depth)
         return pomdp_py.POUCT._simulate(self, state, history, root, parent, observation, depth)
 
     def _rollout(self, state, history, root, depth):
-        """Σ_k γ^k R(s_k, a_k) along the rollout policy, from ``depth`` up to ``max_depth + rollout_depth``."""
+        """Σ_k γ^k R(s_k, a_k) along the rollout policy, from ``depth`` up to ``max_depth + rollout_depth``.
+
+        With ``leaf="value"`` a new node is valued by the belief heuristic
+        instead (:meth:`SearchPolicyModel.leaf_value`): no sampling, so no
+        variance from the rollout.
+        """
+        if self._leaf_value is not None:
+            return self._leaf_value(state, history)
         if self._policy.rollout_kind != "heuristic":
             return self._random_rollout(state, history, depth)
         if state.found:

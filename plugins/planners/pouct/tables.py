@@ -40,6 +40,7 @@ class SearchTables:
         self._pos: dict[int, dict[int, int]] = {}
         self._cdf: dict[tuple[int, int], list[float]] = {}
         self.next_pose = self._build_next_pose(grid)
+        self.next_pose_array = np.asarray(self.next_pose, dtype=np.int64).reshape(-1, 4)
         self._preds: list[list[tuple[int, int]]] | None = None
 
     @staticmethod
