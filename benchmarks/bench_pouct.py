@@ -74,16 +74,24 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
         c, w = _timed(lambda: planner.plan(agent))
         best_c, best_w = max(best_c, planner.last_num_sims / c), max(best_w, planner.last_num_sims / w)
     out["baseline"] = {"cpu": best_c, "wall": best_w}
-    c, w = ours()
-    out["pouct"] = {"cpu": c, "wall": w}
-    c, w = ours(rollout_depth=0)
-    out["pouct_rollout_depth_0"] = {"cpu": c, "wall": w}
-    for k in ("pouct", "pouct_rollout_depth_0"):
-        out[k]["ratio_cpu"] = out[k]["cpu"] / out["baseline"]["cpu"]
+    for k, kw in SPEED_VARIANTS.items():
+        c, w = ours(**kw)
+        out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw}
     return out
 
 
-def quality(n_tasks: int, budgets: list[int], seed: int = 0) -> list[dict]:
+#: Speed variants: the defaults (belief-based leaf value + ActionPrior), the paper preset
+#: (conf/experiment/paper_pouct.yaml: heuristic rollouts 10 steps past the tree, c = 10000),
+#: and rollouts cut at the tree bound (pomdp_py's horizon, as the baseline).
+PAPER = dict(exploration_const=10000.0, leaf="rollout", prior_visits=0, tree_reuse=True)
+SPEED_VARIANTS = {
+    "pouct": {},
+    "pouct_paper": PAPER,
+    "pouct_paper_rollout_depth_0": dict(PAPER, rollout_depth=0),
+}
+
+
+def quality(n_tasks: int, budgets: list[int], seed: int = 0, paper_budgets: list[int] = ()) -> list[dict]:
     cal = Calibration(STATIC, 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5})
     env = GridEnvironment(n_tasks=n_tasks)
     det, perfect = SimulatedDetector(), PerfectDetector()
@@ -93,6 +101,7 @@ def quality(n_tasks: int, budgets: list[int], seed: int = 0) -> list[dict]:
     tasks = env.tasks(n_tasks, seed)
     fans = {}
     configs = [("greedy", GreedyPlanner)] + [(f"pouct-{n}", lambda n=n: PouctPlanner(num_sims=n)) for n in budgets]
+    configs += [(f"pouct-paper-{n}", lambda n=n: PouctPlanner(num_sims=n, **PAPER)) for n in paper_budgets]
     rows = []
     for name, make in configs:
         planner = make()
@@ -124,6 +133,8 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--tasks", type=int, default=10)
     ap.add_argument("--budgets", type=int, nargs="+", default=[500, 2000, 10000])
+    ap.add_argument("--paper-budgets", type=int, nargs="*", default=[], help="also run the paper preset at these budgets")
+    ap.add_argument("--key", default="quality", help="JSON key for the quality rows (e.g. quality_10000 for a run on fewer tasks)")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-quality", action="store_true")
     ap.add_argument("--out", default="benchmarks/results/pouct.json")
@@ -135,12 +146,13 @@ def main() -> None:
             row = speed(size, args.reps, sims=3000, base_sims=base_sims)
             result["speed"].append(row)
             print(f"{row['map']}: baseline {row['baseline']['cpu']:.0f} sims/cpu-s ({row['baseline']['wall']:.0f} wall); "
-                  f"pouct {row['pouct']['cpu']:.0f} ({row['pouct']['wall']:.0f} wall) = {row['pouct']['ratio_cpu']:.1f}x; "
-                  f"pouct rollout_depth=0 {row['pouct_rollout_depth_0']['cpu']:.0f} = "
-                  f"{row['pouct_rollout_depth_0']['ratio_cpu']:.1f}x", flush=True)
+                  + "; ".join(f"{k} {row[k]['cpu']:.0f} ({row[k]['wall']:.0f} wall) = {row[k]['ratio_cpu']:.1f}x"
+                              for k in SPEED_VARIANTS), flush=True)
     if not args.skip_quality:
         print(f"quality on {args.tasks} env=grid 16x16 tasks (detector=simulated, noise=dynamic_both):", flush=True)
-        result["quality"] = quality(args.tasks, args.budgets)
+        result[args.key] = quality(args.tasks, args.budgets, paper_budgets=args.paper_budgets)
+        result[args.key + "_setup"] = {"tasks": args.tasks, "env": "grid 16x16", "detector": "simulated",
+                                   "noise": "dynamic_both", "seed": 0, "max_steps": Limits().max_steps}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists():

@@ -254,22 +254,34 @@ def test_paper_preset_builds_the_papers_planner():
     assert (planner.max_depth, planner.exploration_const, planner.leaf, planner.prior_visits) == (3, 10000.0, "rollout", 0)
 
 
-def test_episode_with_simulated_sensor_succeeds():
-    """End to end through the core runner: env=grid, detector=simulated, a small budget."""
+def test_episodes_with_simulated_sensor_match_greedy():
+    """End to end through the core runner (env=grid 12×12, detector=simulated, dynamic noise), 5 tasks.
+
+    PO-UCT at a small budget completes at least as many searches as
+    planner=greedy on the same tasks and seeds, in at most 1.5× its actions
+    (measured: greedy 5/5 in 127 actions, pouct 5/5 in 140). Seeded, so deterministic.
+    """
     from lcom.episode import run_episode
     from lcom.noise import Calibration, NoiseModel
     from lcom_plugins.detectors.simulated import SimulatedDetector
     from lcom_plugins.environments.grid import GridEnvironment
+    from lcom_plugins.planners.greedy import GreedyPlanner
 
     cal = Calibration(NoiseParams(0.827, 0.6, 0.918), 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5})
-    env = GridEnvironment(width=12, height=12, n_tasks=3)
+    env = GridEnvironment(width=12, height=12, n_tasks=5)
     det = SimulatedDetector()
     det.set_calibration(cal)
     noise = NoiseModel(cal, "dynamic_both")
-    planner = PouctPlanner(num_sims=300)
-    wins = 0
-    for i, task in enumerate(env.tasks(3, seed=1)):
-        problem = SearchProblem(task.grid, FanTable(task.grid, env.fan_params), noise.planning_params)
-        res = run_episode(task, env, det, planner, noise, problem, seed=i, trace=False)
-        wins += res.success
-    assert wins >= 1
+    tasks = env.tasks(5, seed=1)
+    totals = {}
+    for name, planner in (("greedy", GreedyPlanner()), ("pouct", PouctPlanner(num_sims=200))):
+        wins = actions = 0
+        for i, task in enumerate(tasks):
+            problem = SearchProblem(task.grid, FanTable(task.grid, env.fan_params), noise.planning_params)
+            res = run_episode(task, env, det, planner, noise, problem, seed=i, trace=False)
+            wins += res.success
+            actions += res.actions
+        totals[name] = (wins, actions)
+    (gw, ga), (pw, pa) = totals["greedy"], totals["pouct"]
+    assert pw >= gw, f"pouct completed {pw}/5, greedy {gw}/5"
+    assert pa <= 1.5 * ga, f"pouct took {pa} actions, greedy {ga}"

@@ -86,6 +86,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         """Fix the root's Find candidates, value tables and the rollout's direction field for one plan."""
         a = self.actions
         self._root_pose = pose
+        self._post_cache: dict = {}
+        self._lik1: dict = {}
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
         self._root_len = history_len
@@ -224,33 +226,60 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                 looks.append((q, o.z))
             elif o.z == -3 and a.arg == c:  # NOT_FOUND at c
                 return 0.0
+        key = tuple(looks)
+        post = self._post_cache.get(key)
+        if post is None:
+            post = self._post_cache[key] = self._looks_posterior(looks)
+        if post is None:
+            return float(probs[c])
+        index, w, rest_lik, tot = post
+        i = index.get(c)
+        if i is not None:
+            return (w[i] if w is not None else float(probs[c]) * self._lik1[key][i]) / tot
+        return float(probs[c]) * rest_lik / tot  # a cell outside the first detecting view
+
+    def _looks_posterior(self, looks):
+        """(cell → index, unnormalised posterior weights over the first detecting view, the lumped
+        likelihood of cells outside it, the normaliser), or None if no look detected anything."""
+        t, probs = self.t, self._probs
         q0 = next((q for q, z in looks if z >= 0), None)
         if q0 is None:
-            return float(probs[c])
+            return None
+        tpr, tnr, d = t.tpr, t.tnr, t.delta
+        if len(looks) == 1:  # the common case, one detecting look: a dot product, weights on demand
+            q, z = looks[0]
+            pos = t.view_pos(q)
+            lik = t.det_lik(q, pos[z])
+            bv = probs[np.asarray(t.view(q))]
+            fp = ((1.0 - tnr) + tnr * d) / len(pos)
+            tot = float(np.dot(bv, lik)) + max(1.0 - float(bv.sum()), 0.0) * fp
+            if not tot > 0:
+                return None
+            self._lik1[tuple(looks)] = lik
+            return pos, None, fp, tot
         cells = list(t.view(q0))
-        if c not in cells:
-            cells.append(c)
         w = [float(probs[o]) for o in cells]
         rest = max(1.0 - sum(w), 0.0)
-        tpr, tnr, d = t.tpr, t.tnr, t.delta
+        rest_lik = 1.0
         for q, z in looks:
             pos = t.view_pos(q)
             nv = len(pos)
             if z >= 0:
-                k = pos.get(z)
                 fp = ((1.0 - tnr) + tnr * d) / nv
-                sm = (1.0 - tpr) * d / nv
+                lik = t.det_lik(q, pos[z])
                 for i, o in enumerate(cells):
                     j = pos.get(o)
-                    w[i] *= fp if j is None else (tpr * t.gauss_prob(q, j, k) + sm if k is not None else sm)
-                rest *= fp
+                    w[i] *= fp if j is None else lik[j]
+                rest_lik *= fp
             else:
                 inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
                 for i, o in enumerate(cells):
                     w[i] *= inside if o in pos else outside
-                rest *= outside
-        tot = sum(w) + rest
-        return w[cells.index(c)] / tot if tot > 0 else 0.0
+                rest_lik *= outside
+        tot = sum(w) + rest * rest_lik
+        if not tot > 0:
+            return None
+        return {o: i for i, o in enumerate(cells)}, w, rest_lik, tot
 
     def detection_update(self, post, p: int, z: int):
         """One rollout look from pose ``p`` that returned z (a cell, or NULL = −1).

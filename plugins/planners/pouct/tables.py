@@ -39,6 +39,7 @@ class SearchTables:
         self._views: dict[int, tuple[int, ...]] = {}
         self._pos: dict[int, dict[int, int]] = {}
         self._cdf: dict[tuple[int, int], list[float]] = {}
+        self._lik: dict[tuple[int, int], list[float]] = {}
         self.next_pose = self._build_next_pose(grid)
         self.next_pose_array = np.asarray(self.next_pose, dtype=np.int64).reshape(-1, 4)
         self._preds: list[list[tuple[int, int]]] | None = None
@@ -99,6 +100,25 @@ class SearchTables:
             cdf = c.tolist()
             self._cdf[key] = cdf
         return cdf
+
+    def det_lik(self, p: int, k: int) -> list[float]:
+        """p(z = V(p)[k] | o = V(p)[j], r = p) for every j (list over V(p)): ε_TPR η'N + (1 − ε_TPR) δ/|V|.
+
+        The LCOM likelihood of a detection at V[k] for each cell of V, at the
+        planning noise (cached per (p, k); used for the Find priors).
+        """
+        key = (p, k)
+        lik = self._lik.get(key)
+        if lik is None:
+            v = np.asarray(self.view(p))
+            xs, ys = v % self.width, v // self.width
+            g = np.exp(-((xs[:, None] - xs[None, :]) ** 2 + (ys[:, None] - ys[None, :]) ** 2) / (2.0 * self.sigma))
+            g /= g.sum(axis=1, keepdims=True)  # row j: p(z | A, o = V[j]) over z
+            sm = (1.0 - self.tpr) * self.delta / len(v)
+            for kk in range(len(v)):
+                self._lik[(p, kk)] = (self.tpr * g[:, kk] + sm).tolist()
+            lik = self._lik[key]
+        return lik
 
     def gauss_prob(self, p: int, j: int, k: int) -> float:
         """p(z = V[k] | A, o = V[j]) (for probability queries, not the hot path)."""
