@@ -8,9 +8,11 @@ max_minutes: 0            # > 0: stop (and save) after this much training time
 batch_size: 16
 lr: 0.002
 weight_decay: 0.0001
-fg_weight: 1.0            # weight of the target pixels' mean loss vs the background's
-image_loss_weight: 1.0    # weight of the image-level (top-k) "target present?" loss
-topk: 8
+pixel_loss: balanced      # balanced (target mean vs background mean) | weighted (pos_weight)
+fg_weight: 1.0            # weight of the target pixels (balanced: vs the background mean; weighted: pos_weight)
+image_loss_weight: 1.0    # weight of the top-k hard-negative / target terms
+topk: 8                   # pixels in the top-k terms
+margin_px: 4              # band around the target the hard-negative term ignores
 flip: true                # mirror images (and swap left/right in the expression)
 num_threads: 2
 resume: true              # continue from <out>/last.pt when it exists

@@ -102,7 +102,7 @@ def test_tiny_model_overfits_a_few_samples(one_thread):
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
     iou1, pred = iou()
     assert np.mean(losses[-10:]) < 0.3 * np.mean(losses[:5])
     assert iou1 > 0.5 and iou1 > iou0 + 0.3

@@ -2,14 +2,21 @@
 
 Loss (per image, averaged over the batch):
 
-    L = mean_{p ∉ mask} BCE(s_p, 0) + fg_weight · mean_{p ∈ mask} BCE(s_p, 1)
-        + image_loss_weight · BCE(top-k mean of s, positive)
+    L = pixel + image_loss_weight · [ BCE(top-k of s outside the target, 0)   hard negatives
+                              + BCE(top-k/2 of s inside the target, 1) ] (if the target is visible)
 
-The first two terms are Hu et al.'s pixelwise logistic loss, balanced
-between target and background pixels (a 4-px mug is 0.005 % of a frame).
-The image term scores the k highest pixels against "is the target in this
-image": a negative (target absent, all-False mask) pushes *every* pixel
-below 0, which is exactly the empty-mask NULL the detector must return.
+    pixel = mean_{p ∉ target} BCE(s_p, 0) + fg_weight · mean_{p ∈ target} BCE(s_p, 1)   ("balanced")
+          | mean_p BCE(s_p, m_p; pos_weight = fg_weight)                              ("weighted")
+
+Hu et al.'s pixelwise logistic loss, class-balanced by default.
+
+The pixelwise term alone, with the target a 0.01–1 % of a frame, either
+ignores small targets (no weighting) or bloats every mask (class-balanced
+weighting: a first run gave masks ~20× the target and a projected centroid
+off by several cells). The two top-k terms decide what matters for h_L: the
+strongest pixels away from the target (outside a ``margin_px`` band) must
+stay below 0 — on a negative (target absent) that is every pixel, i.e. the
+empty-mask NULL — and the strongest target pixels must rise above 0.
 ``negatives: false`` drops the negative samples — the paper's ablation.
 
 Seeded and resumable: the sample order of epoch e is a permutation drawn from
@@ -111,20 +118,42 @@ class Batches:
         return images_to_tensor(rgb), tok, lengths, torch.from_numpy(mask), torch.from_numpy(self.positive[idx])
 
 
-def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk: int):
-    """The loss of the module docstring; returns (total, dict of parts)."""
+def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk: int, margin_px: int = 4,
+            pixel_loss: str = "balanced"):
+    """The loss of the module docstring; returns (total, dict of parts).
+
+    ``scores`` [B, H, W] raw scores, ``mask`` [B, H, W] bool, ``positive`` [B] bool.
+    """
     import torch
     import torch.nn.functional as F
 
     m = mask.float()
-    bce = F.binary_cross_entropy_with_logits(scores, m, reduction="none").flatten(1)
-    m = m.flatten(1)
-    n_fg = m.sum(1)
-    bg = (bce * (1 - m)).sum(1) / (1 - m).sum(1).clamp(min=1)
-    fg = (bce * m).sum(1) / n_fg.clamp(min=1)
-    pixel = bg + fg_weight * fg * (n_fg > 0).float()
-    top = scores.flatten(1).topk(topk, dim=1).values.mean(1)
-    image = F.binary_cross_entropy_with_logits(top, positive.float(), reduction="none")
+    if pixel_loss == "balanced":
+        bce = F.binary_cross_entropy_with_logits(scores, m, reduction="none").flatten(1)
+        mf = m.flatten(1)
+        n_fg = mf.sum(1)
+        bg = (bce * (1 - mf)).sum(1) / (1 - mf).sum(1).clamp(min=1)
+        fg = (bce * mf).sum(1) / n_fg.clamp(min=1)
+        pixel = bg + fg_weight * fg * (n_fg > 0).float()
+    elif pixel_loss == "weighted":
+        pw = torch.tensor(float(fg_weight))
+        pixel = F.binary_cross_entropy_with_logits(scores, m, pos_weight=pw, reduction="none").flatten(1).mean(1)
+    else:
+        raise ValueError(f"pixel_loss must be 'balanced' or 'weighted', got {pixel_loss!r}")
+    # pixels farther than margin_px from the target: the bilinear upsampling of a
+    # stride-4 map cannot be sharper than that, so the band is not punished
+    near = F.max_pool2d(m[:, None], 2 * margin_px + 1, stride=1, padding=margin_px)[:, 0] > 0
+    neg_inf = torch.finfo(scores.dtype).min
+    flat = scores.flatten(1)
+    k_out = min(topk, flat.shape[1])
+    outside = flat.masked_fill(near.flatten(1), neg_inf).topk(k_out, dim=1).values.mean(1)
+    image = F.binary_cross_entropy_with_logits(outside, torch.zeros_like(outside), reduction="none")
+    has = m.flatten(1).sum(1) > 0
+    if bool(has.any()):
+        k_in = max(1, min(topk // 2, int(m.flatten(1).sum(1)[has].min())))
+        inside = flat[has].masked_fill(~mask.flatten(1)[has], neg_inf).topk(k_in, dim=1).values.mean(1)
+        image = image.clone()
+        image[has] = image[has] + F.binary_cross_entropy_with_logits(inside, torch.ones_like(inside), reduction="none")
     total = (pixel + image_weight * image).mean()
     return total, {"pixel": float(pixel.detach().mean()), "image": float(image.detach().mean())}
 
@@ -250,6 +279,7 @@ def train(cfg, out_dir: str) -> str:
     max_seconds = float(_get(cfg, "max_minutes", 0) or 0) * 60
     every = int(_get(cfg, "checkpoint_every", 100))
     fg_w, img_w, topk = float(_get(cfg, "fg_weight", 1.0)), float(_get(cfg, "image_loss_weight", 1.0)), int(_get(cfg, "topk", 8))
+    pixel_loss, margin = str(_get(cfg, "pixel_loss", "balanced")), int(_get(cfg, "margin_px", 4))
 
     def save_last():
         ck.save(last, model, vocab, image_size, meta, optimizer=opt.state_dict(), progress=progress)
@@ -267,7 +297,7 @@ def train(cfg, out_dir: str) -> str:
                 for g in opt.param_groups:
                     g["lr"] = _lr(progress["global_step"], total, base_lr, warmup=min(100, total // 10 + 1),
                                   time_fraction=progress["seconds"] / max_seconds if max_seconds else 0.0)
-                loss, parts = loss_fn(model(rgb, tok, lengths), mask, pos, fg_w, img_w, topk)
+                loss, parts = loss_fn(model(rgb, tok, lengths), mask, pos, fg_w, img_w, topk, margin, pixel_loss)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
