@@ -285,3 +285,38 @@ def test_episodes_with_simulated_sensor_match_greedy():
     (gw, ga), (pw, pa) = totals["greedy"], totals["pouct"]
     assert pw >= gw, f"pouct completed {pw}/5, greedy {gw}/5"
     assert pa <= 1.5 * ga, f"pouct took {pa} actions, greedy {ga}"
+
+
+def test_find_prior_is_the_exact_posterior_of_the_simulated_looks(problem):
+    """HeuristicPrior starts Find(c) at b(c | h) R_find + (1 − b) R_fail, with b(c | h) the
+    planning model's exact posterior: checked against the core Belief updated by the LCOM."""
+    from lcom.observation_model import LCOM
+
+    grid, lcom = problem.grid, LCOM(problem)
+    planner = PouctPlanner(num_sims=20)
+    planner.reset(problem, 0)
+    prior = np.random.default_rng(3).random(grid.n_cells)
+    root = Belief(grid, prior)
+    pose = Pose(5, 5, 1)
+    planner.plan(root, pose)
+    policy, obs, acts = planner._policy, planner._obs, planner._actions
+    view = problem.view(pose)
+    z1, z2 = int(view[len(view) // 2]), int(view[len(view) // 2 - 1])
+    exact = root.copy()
+    history = ()
+    for z in (z1, None, z2):  # detection, null, detection, all from the same pose
+        exact.update(lcom.likelihood(pose, None if z is None else grid.unflat(z), problem.planning_noise))
+        history = history + ((acts.look, obs.null if z is None else obs.cells[z]),)
+        for c in (z1, z2, grid.flat(2, 9), int(view[0])):
+            assert np.isclose(policy.find_prob(c, history), exact.probs[c], rtol=1e-6, atol=1e-12)
+    # a failed Find in the simulated history: that cell is known empty
+    assert policy.find_prob(z1, history + ((acts.find(z1), obs.not_found),)) == 0.0
+    exact.zero(grid.unflat(z1))
+    after = history + ((acts.find(z1), obs.not_found),)
+    assert np.isclose(policy.find_prob(z2, after), exact.probs[z2], rtol=1e-6)
+    # the prior hands those values to pomdp_py, with prior_visits pseudo-visits each
+    from lcom_plugins.planners.pouct.state import SearchState
+
+    prefs = {a: (n, v) for a, n, v in planner._prior.get_preferred_actions(SearchState(planner._tables.pose_index(pose), z1), history)}
+    n, v = prefs[acts.find(z2)]
+    assert n == planner.prior_visits and np.isclose(v, 1000 * (2 * policy.find_prob(z2, history) - 1), rtol=1e-5)

@@ -216,7 +216,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         a null ε_TNR), which is exact for cells that no look saw.
         """
         t, probs, nxt = self.t, self._probs, self._next
-        looks = []
+        looks, failed = [], []
         q = self._root_pose
         for i in range(self._root_len, len(history)):
             a, o = history[i]
@@ -224,8 +224,18 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                 q = nxt[q * 4 + a.arg]
             elif a.kind == LOOK:
                 looks.append((q, o.z))
-            elif o.z == -3 and a.arg == c:  # NOT_FOUND at c
-                return 0.0
+            elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (DESIGN.md §2)
+                if a.arg == c:
+                    return 0.0
+                failed.append(a.arg)
+        b = self._looks_prob(c, looks)
+        if failed:
+            gone = sum(self._looks_prob(f, looks) for f in set(failed))
+            b = b / (1.0 - gone) if gone < 1.0 else 0.0
+        return b
+
+    def _looks_prob(self, c: int, looks: list) -> float:
+        probs = self._probs
         key = tuple(looks)
         post = self._post_cache.get(key)
         if post is None:
