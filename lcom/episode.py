@@ -7,7 +7,6 @@ g_L chose, belief entropy, reward) that is identical for identical seeds.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -141,6 +140,4 @@ def run_episode(
     else:
         res.end = "max_steps"
     res.seconds = time.perf_counter() - t0
-    if not math.isfinite(res.reward):  # pragma: no cover - defensive
-        raise ValueError("non-finite reward")
     return res

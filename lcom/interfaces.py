@@ -111,8 +111,9 @@ class Environment(abc.ABC):
 class Detector(abc.ABC):
     """h_L: (image ω, language L) → (z, c). See DESIGN.md §6.
 
-    ``view`` is the fan region V of the pose the look was taken from (flat
-    cell indices); a detector's z must be a cell of V or None.
+    ``problem.view(frame.pose)`` is the fan region V of the pose the look was
+    taken from (flat cell indices); a detector's z must be a cell of V or
+    None. Image detectors subclass :class:`lcom.mask_detector.MaskDetector`.
     """
 
     #: True if the detector needs rgb/depth frames.
