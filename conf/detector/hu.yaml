@@ -3,7 +3,7 @@ name: hu
 checkpoint: null          # null → shipped hu_negatives.pt; also hu_no_negatives, or a path
 threshold: null           # raw-score (logit) mask threshold; null → the checkpoint's tuned one (meta.threshold)
 min_pixels: 2             # smaller masks are NULL
-largest_component: true   # project the strongest blob only
+component: total          # blob to project: total (highest total score) | peak | all
 num_threads: null
 device: cpu
 # g_L values (DESIGN.md §5), measured by `python -m lcom.stats detector=hu` on the

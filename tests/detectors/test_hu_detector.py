@@ -114,6 +114,13 @@ def test_confidence_is_mean_over_mask_or_max_when_empty(det):
     s2[5, 5] = -0.25
     mask, c = det.mask_from_scores(s2)
     assert not mask.any() and c == pytest.approx(-0.25)  # empty: the image's max raw score
+    det.component = "peak"  # the blob holding the highest score wins instead
+    mask, c = det.mask_from_scores(s)
+    assert not mask.any()  # the 5.0 peak is a single pixel < min_pixels → NULL
+    s[3, 3] = 6.0
+    mask, c = det.mask_from_scores(s)
+    assert mask.sum() == 4 and mask[2, 2]
+    det.component = "total"
     s3 = np.full((24, 32), -2.0, np.float32)
     s3[5, 5] = 3.0  # one pixel < min_pixels = 2 → NULL, confidence still reported
     mask, c = det.mask_from_scores(s3)

@@ -1,8 +1,8 @@
 """``detector=hu``: the Hu-style segmenter as an lcom detector (h_L).
 
 segment(rgb, language) → per-pixel raw scores s (logits) → mask = {s > threshold},
-kept to its strongest connected component (so that the centroid the core
-projects is one object's, not the midpoint of two blobs) and dropped if it
+kept to one connected component (so that the centroid the core projects is
+one object's, not the midpoint of two blobs) and dropped if it
 has fewer than ``min_pixels`` pixels. The confidence is the paper's: the
 mean raw score over the mask; for an empty mask, the maximum raw score over
 the image (DESIGN.md §6), so a near miss reads differently from a clear null.
@@ -29,8 +29,9 @@ class HuDetector(MaskDetector):
             ``hu_no_negatives``) or None for the shipped default.
         threshold: raw-score threshold of the mask (0 = probability ½).
         min_pixels: masks smaller than this are treated as empty.
-        largest_component: keep only the connected component with the
-            highest total score.
+        component: which connected component of the mask to keep: ``total``
+            (the highest total score), ``peak`` (the one holding the image's
+            highest score) or ``all`` (keep every component).
         num_threads: torch CPU threads (None leaves torch's setting).
         device: torch device for inference.
     """
@@ -40,7 +41,7 @@ class HuDetector(MaskDetector):
         checkpoint: Optional[str] = None,
         threshold: Optional[float] = None,
         min_pixels: int = 2,
-        largest_component: bool = True,
+        component: str = "total",
         num_threads: Optional[int] = None,
         device: str = "cpu",
     ):
@@ -58,7 +59,9 @@ class HuDetector(MaskDetector):
             threshold = self.meta.get("threshold", 0.0)
         self.threshold = float(threshold)
         self.min_pixels = max(1, int(min_pixels))
-        self.largest_component = bool(largest_component)
+        if component not in ("total", "peak", "all"):
+            raise ValueError(f"component must be 'total', 'peak' or 'all', got {component!r}")
+        self.component = component
         self._warned: set[str] = set()
 
     def __repr__(self) -> str:
@@ -116,14 +119,18 @@ class HuDetector(MaskDetector):
     def mask_from_scores(self, s: np.ndarray) -> tuple[np.ndarray, float]:
         """(mask, confidence) from raw scores: threshold, strongest component, min size."""
         mask = s > self.threshold
-        if mask.any() and self.largest_component:
+        if mask.any() and self.component != "all":
             import cv2
 
             n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
             if n > 2:
-                totals = np.bincount(labels.ravel(), weights=np.maximum(s, 0).ravel(), minlength=n)
-                totals[0] = -np.inf
-                mask = labels == int(np.argmax(totals))
+                if self.component == "peak":
+                    keep = int(labels.flat[int(np.argmax(np.where(mask, s, -np.inf)))])
+                else:
+                    totals = np.bincount(labels.ravel(), weights=np.maximum(s, 0).ravel(), minlength=n)
+                    totals[0] = -np.inf
+                    keep = int(np.argmax(totals))
+                mask = labels == keep
         if mask.sum() < self.min_pixels:
             mask = np.zeros_like(mask)
         confidence = float(s[mask].mean()) if mask.any() else float(s.max())
