@@ -12,13 +12,13 @@ pytest.importorskip("torch")
 from lcom_plugins.detectors.vild import NO_REGION_CONFIDENCE, VildDetector  # noqa: E402
 from lcom_plugins.detectors.vild.backends import DEFAULT_WEIGHTS  # noqa: E402
 
-needs_weights = pytest.mark.skipif(not DEFAULT_WEIGHTS.is_file(), reason="shipped ViLD weights missing")
+
+def test_the_weights_ship_with_the_package():
+    assert DEFAULT_WEIGHTS.is_file(), f"{DEFAULT_WEIGHTS} is missing: the package data lost the shipped weights"
 
 
 @pytest.fixture(scope="module")
 def detector():
-    if not DEFAULT_WEIGHTS.is_file():
-        pytest.skip("shipped ViLD weights missing")
     return VildDetector(num_threads=1)
 
 
@@ -30,7 +30,6 @@ def rendered():
     return render_layouts()
 
 
-@needs_weights
 @pytest.mark.render
 def test_shipped_weights_pick_the_described_object_among_distractors(detector, rendered):
     from vild_scenes import noun
@@ -50,7 +49,6 @@ def test_shipped_weights_pick_the_described_object_among_distractors(detector, r
     assert hits / n >= 0.8, f"{hits}/{n}"
 
 
-@needs_weights
 def test_threshold_none_always_returns_a_region_and_a_number_can_return_null(detector):
     from lcom_plugins.detectors.vild.synthetic import render
 
@@ -66,7 +64,6 @@ def test_threshold_none_always_returns_a_region_and_a_number_can_return_null(det
         VildDetector(threshold=float("nan"))
 
 
-@needs_weights
 def test_no_proposals_is_null_with_the_lowest_confidence(detector):
     rgb = np.full((120, 160, 3), 200, np.uint8)
     depth = np.full((120, 160), 2.0, np.float32)
@@ -74,7 +71,6 @@ def test_no_proposals_is_null_with_the_lowest_confidence(detector):
     assert not mask.any() and c == NO_REGION_CONFIDENCE
 
 
-@needs_weights
 @pytest.mark.render
 def test_conformance_on_the_household_environment(detector):
     pytest.importorskip("mujoco")

@@ -238,7 +238,19 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     K = len(specs)
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-4)
     steps = epochs * int(np.ceil(len(tr) / batch))
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps, pct_start=0.15)
+    done = 0
+
+    def set_lr() -> float:
+        # Warm-up then cosine decay over the run's progress: steps done, or time used when a time
+        # budget is set (whichever is further), so a run cut by max_minutes still ends annealed.
+        p = done / steps
+        if max_minutes:
+            p = max(p, (time.time() - t0) / (60 * max_minutes))
+        p = min(p, 1.0)
+        f = p / 0.1 if p < 0.1 else 0.5 * (1 + np.cos(np.pi * (p - 0.1) / 0.9))
+        for g in opt.param_groups:
+            g["lr"] = lr * max(f, 0.01)
+        return p
     X, G = torch.from_numpy(crops), torch.from_numpy(geos)
 
     def truth(rc, o):  # [B, K]: spec k is true for region b
@@ -271,6 +283,7 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
 
     hist = {"epoch_loss": [], "val_acc": []}
     t0 = time.time()
+    progress = 0.0
     for ep in range(epochs):
         model.train()
         tot, nb = 0.0, 0
@@ -283,13 +296,14 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
             x[flip] = x[flip].flip(-1)
             g[flip, 0] = -g[flip, 0]
             x[:, :3] = (x[:, :3] + 0.5) * torch.empty(len(b), 1, 1, 1).uniform_(0.8, 1.2) - 0.5
+            progress = set_lr()
             loss, _, _ = step_loss(model(x, g), b)
             opt.zero_grad()
             loss.backward()
             opt.step()
-            sched.step()
+            done += 1
             tot, nb = tot + loss.item(), nb + 1
-            if max_minutes and time.time() - t0 > 60 * max_minutes:
+            if progress >= 1.0:
                 break
         model.eval()
         with torch.inference_mode():
@@ -302,7 +316,7 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
         hist["val_acc"].append(acc)
         log(f"epoch {ep + 1}/{epochs}: loss {tot / max(nb, 1):.3f}, val top-caption acc {acc:.3f}, "
             f"{time.time() - t0:.0f}s", flush=True)
-        if max_minutes and time.time() - t0 > 60 * max_minutes:
+        if progress >= 1.0 and ep + 1 < epochs:
             log(f"stopping: max_minutes={max_minutes} reached")
             break
     hist["train_seconds"] = time.time() - t0
