@@ -21,5 +21,5 @@ def lcom_register_planners(register):
     register(
         "pouct",
         PouctPlanner,
-        description="PO-UCT (pomdp_py) with lean models, pruned Find(X,Y), heuristic rollouts, tree reuse",
+        description="PO-UCT (pomdp_py) with lean models, pruned Find(X,Y), belief-based leaf value, heuristic action prior",
     )

@@ -1,14 +1,25 @@
 """``planner=pouct``: PO-UCT (pomdp_py) on the search POMDP with lean models.
 
-The paper's planner (DESIGN.md §8): PO-UCT, depth 3, exploration constant
-10000, γ = 0.9. It plans with the problem's fixed fan-sensor model (static
-noise) and samples root states from the core's exact belief, which the core
-updates with the LCOM after every real look — so it works unchanged with
-every detector and every g_L variant.
+The paper's planner (DESIGN.md §8) keeps PO-UCT with depth 3 and γ = 0.9,
+and adds three defaults measured to make it search well (docs/pouct.md):
+
+* a belief-based leaf value (``leaf="value"``): no sampled rollouts;
+* a heuristic pomdp_py ``ActionPrior`` (``prior_visits=10``), which starts
+  every Move, Look and Find at its heuristic Q, the Finds at simulated
+  detections at their exact posterior;
+* exploration constant 100.
+
+The paper's settings (c = 10000, rollouts, no prior, tree reuse) are
+``conf/experiment/paper_pouct.yaml``. Planning uses the problem's fixed
+fan-sensor model (static noise). Root states are sampled from the core's
+exact belief, which the core updates with the LCOM after every real look,
+so it works unchanged with every detector and every g_L variant.
 
 Budget: ``num_sims`` simulations per step (reproducible) and/or
 ``planning_time`` seconds per step (whichever ends first; time budgets are
-not reproducible). Tree reuse: after each real step the tree is pruned to
+not reproducible). Tree reuse (off by default; the tree's statistics and
+priors were built under the static planning noise and the previous root
+belief): after each real step the tree is pruned to
 the child of the executed action and the real observation (pomdp_py's
 ``POUCT.update``); when that child was never simulated, or the robot did not
 reach the pose the model predicted, the next plan starts a fresh tree.

@@ -1,4 +1,11 @@
-"""The policy model: which actions the tree considers, and the rollout policy.
+"""The policy model: which actions the tree considers, the leaf value, the action prior, the rollout policy.
+
+**Leaf value and action prior** (the defaults): :meth:`SearchPolicyModel.leaf_value`
+values a leaf from the root belief without sampling, and :class:`HeuristicPrior`
+(a pomdp_py ``ActionPrior``) starts each new node's actions at heuristic Q
+values (:meth:`SearchPolicyModel.prior_values`), its Finds at the exact
+posterior of the simulated looks (:meth:`SearchPolicyModel.find_prob`). See
+docs/pouct.md, "How it searches".
 
 **Find(X, Y) kept tractable.** The paper's action space has a Find for every
 candidate cell — hundreds of actions per tree node, almost all of them a
@@ -15,7 +22,7 @@ expectation), and with the paper's exploration constant every action of a
 node is tried about equally often, so each hopeless Find in the set would
 drag the node's value estimate towards −1000.
 
-**Rollout policy** (``rollout="heuristic"``, the default): with probability
+**Rollout policy** (``leaf="rollout"`` only; ``rollout="heuristic"``): with probability
 ε a uniformly random Move or Look; otherwise, after a simulated detection,
 Find the most probable cell of a small rollout belief once it holds at least
 ``find_threshold`` of the mass, else Look again. The rollout belief covers
