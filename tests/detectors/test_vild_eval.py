@@ -24,3 +24,19 @@ def test_synonyms_are_outside_the_generators_vocabulary():
         for words in table.values():
             for w in words:
                 assert not set(w.split()) <= set(VOCABULARY), w
+
+
+def test_threshold_sweep_turns_low_scores_into_nulls():
+    from lcom.stats import Record
+    from lcom_plugins.detectors.vild.evaluate import at_threshold, youden_threshold
+
+    def rec(pos, hit, c, dx=0.0):
+        return Record(0, pos, True, hit, c, dx, 0.0, 10, 1.0)
+
+    recs = [rec(True, True, 0.5, 1.0), rec(True, True, 0.4), rec(True, False, 0.2),
+            rec(False, False, 0.3), rec(False, False, 0.1)]
+    always = at_threshold(recs, None)
+    assert (always["tpr"], always["tnr"]) == (2 / 3, 0.0)
+    m = at_threshold(recs, 0.35)
+    assert (m["tpr"], m["tnr"], m["sigma"]) == (2 / 3, 1.0, 0.25)  # hits' (dx²+dy²)/2 = (0.5 + 0) / 2
+    assert youden_threshold(recs) == 0.4

@@ -126,6 +126,37 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
     return out
 
 
+def records(detector, data: str, split: str, limit: int | None = None) -> list:
+    """``lcom.stats`` records of ``detector`` (run with ``threshold: null``) on a split."""
+    from lcom.detection_data import iter_samples, manifest
+    from lcom.stats import evaluate as stats_evaluate
+
+    res = manifest(data).get("resolution") or 0.25
+    exprs = sorted({s.expression for s in iter_samples(data, split, limit=limit)})
+    detector.backend.encode_text(exprs)  # one batch: far cheaper than one sentence per look
+    return stats_evaluate(detector, iter_samples(data, split, limit=limit), resolution=res, progress=False)
+
+
+def at_threshold(recs: list, t: float | None) -> dict:
+    """TPR / TNR / σ had the detector returned NULL below score ``t`` (records taken with threshold null)."""
+    import math
+
+    pos = [r for r in recs if r.positive]
+    neg = [r for r in recs if not r.positive]
+    keep = (lambda r: r.detected) if t is None else (lambda r: r.detected and r.confidence >= t)
+    hits = [r for r in pos if r.hit and keep(r)]
+    err = [(r.dx**2 + r.dy**2) / 2 for r in hits]
+    return {"threshold": t, "tpr": len(hits) / max(len(pos), 1), "tnr": sum(not keep(r) for r in neg) / max(len(neg), 1),
+            "sigma": float(np.mean(err)) if err else math.nan, "n_pos": len(pos), "n_neg": len(neg)}
+
+
+def youden_threshold(recs: list) -> float:
+    """The score threshold maximising TPR + TNR (Youden's J) over the records' confidences."""
+    cs = np.unique([r.confidence for r in recs if r.detected])
+    best = max(cs, key=lambda t: (lambda m: m["tpr"] + m["tnr"])(at_threshold(recs, float(t))))
+    return round(float(best), 3)
+
+
 def main(argv: list | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", required=True)
@@ -133,11 +164,19 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--weights", default=None)
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument("--thresholds", action="store_true",
+                    help="instead: fit a NULL threshold on val (Youden) and report TPR/TNR/σ on --split with and "
+                         "without it")
     a = ap.parse_args(argv)
     from . import VildDetector
 
     det = VildDetector(weights=a.weights)
-    out = evaluate(det, a.data, a.split, a.limit)
+    if a.thresholds:
+        t = youden_threshold(records(det, a.data, "val", a.limit))
+        test = records(det, a.data, a.split, a.limit)
+        out = {"always": at_threshold(test, None), "fitted_on_val": at_threshold(test, t)}
+    else:
+        out = evaluate(det, a.data, a.split, a.limit)
     print(json.dumps(out, indent=1))
     if a.json:
         with open(a.json, "w") as fh:

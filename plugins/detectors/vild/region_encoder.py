@@ -53,19 +53,22 @@ def region_inputs(
         cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
         X0, Y0 = int(round(cx - side / 2)), int(round(cy - side / 2))
         X1, Y1 = X0 + int(round(side)), Y0 + int(round(side))
-        pad = ((max(0, -Y0), max(0, Y1 - h)), (max(0, -X0), max(0, X1 - w)))
+        top, bottom, left, right = max(0, -Y0), max(0, Y1 - h), max(0, -X0), max(0, X1 - w)
         sx0, sy0, sx1, sy1 = max(X0, 0), max(Y0, 0), min(X1, w), min(Y1, h)
-        sub_rgb = np.pad(rgb[sy0:sy1, sx0:sx1], pad + ((0, 0),), mode="edge")
-        sub_m = np.pad(r.mask[sy0:sy1, sx0:sx1].astype(np.uint8), pad, mode="constant")
+        # = np.pad(mode="edge" / "constant"), ~10× faster
+        sub_rgb = cv2.copyMakeBorder(rgb[sy0:sy1, sx0:sx1], top, bottom, left, right, cv2.BORDER_REPLICATE)
+        sub_m = cv2.copyMakeBorder(r.mask[sy0:sy1, sx0:sx1].astype(np.uint8), top, bottom, left, right,
+                                   cv2.BORDER_CONSTANT, value=0)
         interp = cv2.INTER_AREA if sub_rgb.shape[0] > crop else cv2.INTER_LINEAR
         c_rgb = cv2.resize(sub_rgb, (crop, crop), interpolation=interp).astype(np.float32) / 255.0 - 0.5
         c_m = cv2.resize(sub_m.astype(np.float32), (crop, crop), interpolation=cv2.INTER_LINEAR)
         crops[i, :3] = c_rgb.transpose(2, 0, 1)
         crops[i, 3] = c_m
-        m = r.mask
-        mv = m & dvalid
-        zd = float(np.median(d[mv])) if mv.any() else 0.0
-        px = lab[m]
+        # per-region statistics inside the box only: full-image masks cost ~0.3 ms each
+        m = r.mask[y0:y1, x0:x1]
+        dz = d[y0:y1, x0:x1][m & dvalid[y0:y1, x0:x1]]
+        zd = float(np.median(dz)) if dz.size else 0.0
+        px = lab[y0:y1, x0:x1][m]
         geo[i] = (
             cx / w - 0.5,
             cy / h - 0.5,
