@@ -9,7 +9,7 @@ pretrained: null          # open_clip: local checkpoint path, a pretrained tag (
 templates: null           # open_clip: prompt templates with {} (null → ViLD-style ensemble)
 crop_scales: [1.0, 1.5]   # open_clip: crops per region, embeddings averaged
 device: cpu
-num_threads: 0            # torch threads (0 → torch's default)
+num_threads: 1            # torch threads (1: fastest on a shared 2-core box, measured; 0 → torch default)
 proposals:                # plugins/detectors/vild/proposals.py ProposalConfig
   color_edges: [10.0, 22.0]
   depth_edges: [0.03, 0.08]
@@ -17,11 +17,19 @@ proposals:                # plugins/detectors/vild/proposals.py ProposalConfig
   max_area: 0.25
   nms_iou: 0.8
   max_proposals: 64
-# g_L values (DESIGN.md §5): paper ViLD bins, c ≥ t → (ε_TNR 0.1, σ 1.0) else (0.3, 2.0),
-# with the threshold re-fitted to this detector's cosine scores by
-# `python -m lcom.stats detector=vild` (see plugins/detectors/vild/MODEL_CARD.md).
+# g_L values (DESIGN.md §5). The paper's ViLD bins are c ≥ 0.25 → (ε_TNR 0.1, σ 1.0) else
+# (0.3, 2.0) with ε_TPR fixed; re-fitted on the household *val* split by
+# `python -m lcom.stats detector=vild split=val` (plugins/detectors/vild/MODEL_CARD.md):
+# on our cosine scale the split is at 0.318, and what the score predicts is TPR and σ
+# (ε_TNR is ~0 in both bins: with threshold null a region is always returned).
+# tnr is floored at 0.02 so that a NULL look never has zero likelihood.
 calibration:
-  static: {sigma: 1.0, tpr: 0.9, tnr: 0.12}
-  threshold: 0.25
-  high: {sigma: 1.0, tnr: 0.1}
-  low: {sigma: 2.0, tnr: 0.3}
+  static: {sigma: 0.077, tpr: 0.792, tnr: 0.02}
+  threshold: 0.318
+  high: {sigma: 0.05, tpr: 0.893, tnr: 0.02}
+  low: {sigma: 0.194, tpr: 0.544, tnr: 0.023}
+  curve:   # noise=calibrated (val split, 5 quantile bins)
+    confidence: [0.1149, 0.2144, 0.2846, 0.3636, 0.4496]
+    sigma: [0.3297, 0.1291, 0.0968, 0.05, 0.0659]
+    tpr: [0.4744, 0.5064, 0.7613, 0.8151, 0.9372]
+    tnr: [0.02, 0.02, 0.02, 0.02, 0.02]

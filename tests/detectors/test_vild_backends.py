@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from lcom_plugins.detectors.vild.backends import EmbeddingBackend, normalize_expression
+from lcom_plugins.detectors.vild.backends import EmbeddingBackend, hide_triton, normalize_expression
 from lcom_plugins.detectors.vild.proposals import propose
 from lcom_plugins.detectors.vild.synthetic import render
 
@@ -18,7 +18,8 @@ TINY = {"embed_dim": 32, "vision_cfg": {"image_size": 32, "layers": 1, "width": 
 
 @pytest.fixture(scope="module")
 def tiny_config(tmp_path_factory):
-    pytest.importorskip("open_clip")
+    with hide_triton():  # an EGL-rendering test may have run in this process: see hide_triton
+        pytest.importorskip("open_clip")
     p = tmp_path_factory.mktemp("clip") / "lcom-tiny-clip.json"
     p.write_text(json.dumps(TINY))
     return str(p)
@@ -114,3 +115,14 @@ def test_text_cache_encodes_each_expression_once():
     np.testing.assert_allclose(e1, e2)
     np.testing.assert_allclose(np.linalg.norm(e1, axis=1), 1.0)
     assert normalize_expression("  Find the RED mug. ") == "find the red mug"
+
+
+def test_hide_triton_blocks_the_import_only_inside_the_block():
+    import sys
+
+    if "triton" in sys.modules:
+        pytest.skip("triton already imported in this process")
+    with hide_triton("cpu"):
+        with pytest.raises(ImportError):
+            import triton  # noqa: F401
+    assert "triton" not in sys.modules

@@ -101,3 +101,15 @@ def test_plugin_import_is_light():
             "bad = [m for m in ('torch', 'open_clip', 'sentence_transformers') if m in sys.modules]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_hydra_config_builds_the_detector_and_its_calibration():
+    from lcom.config import compose
+    from lcom.noise import Calibration
+    from lcom.stats import build_detector
+
+    cfg = compose(["detector=vild", "env=household", "detector.threshold=0.3"])
+    det = build_detector(cfg.detector)
+    assert isinstance(det, VildDetector) and det.threshold == 0.3
+    cal = Calibration.from_config(cfg.detector.calibration)
+    assert cal.high["tpr"] > cal.low["tpr"]  # a high score means a more reliable look (measured)

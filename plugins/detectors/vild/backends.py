@@ -22,8 +22,10 @@ Heavy imports (torch, open_clip, sentence-transformers) happen inside methods.
 from __future__ import annotations
 
 import abc
+import contextlib
 import functools
 import os
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -91,34 +93,42 @@ class EmbeddingBackend(abc.ABC):
         return self.encode_regions(rgb, depth, regions) @ self.encode_text([language])[0]
 
 
+@contextlib.contextmanager
+def hide_triton(device: str = "cpu"):
+    """Make ``import triton`` fail inside the block (CPU only; a no-op once triton is loaded).
+
+    transformers (BERT) and torchvision (imported by open_clip) pull in triton,
+    and loading triton's native library after a MuJoCo EGL context has
+    rendered segfaults the process (measured here). CPU work never needs
+    triton; torch then records "no triton", which is true for it.
+    """
+    hide = str(device) == "cpu" and "triton" not in sys.modules
+    if hide:
+        sys.modules["triton"] = None  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if hide and sys.modules.get("triton", 0) is None:
+            del sys.modules["triton"]
+
+
 # --------------------------------------------------------------------- MiniLM
 class _MiniLM:
     """all-MiniLM-L6-v2 as its sentence-transformers pipeline runs it: BERT → mean pooling → L2 norm.
 
     Run through ``transformers`` directly (the same numbers as
-    ``SentenceTransformer.encode(normalize_embeddings=True)``, measured): importing
-    ``sentence_transformers`` after a MuJoCo EGL context has rendered crashes
-    the process (triton's native library, see below), and a search renders
-    before it meets a new expression.
+    ``SentenceTransformer.encode(normalize_embeddings=True)``, measured):
+    ``sentence_transformers`` imports triton at import time, which crashes a
+    process that has rendered with EGL (:func:`hide_triton`), and a search
+    renders before it meets a new expression.
     """
 
     def __init__(self, path, device: str = "cpu", max_length: int = 256):
-        import sys
-
-        # transformers' BERT pulls in triton, and loading triton's native library after a MuJoCo EGL
-        # context has rendered segfaults (measured here). A CPU encoder never needs triton: hide it
-        # while the model loads (torch then records "no triton", which is true for CPU work).
-        hide = device == "cpu" and "triton" not in sys.modules
-        if hide:
-            sys.modules["triton"] = None  # type: ignore[assignment]  # makes `import triton` fail cleanly
-        try:
+        with hide_triton(device):
             from transformers import AutoModel, AutoTokenizer
 
             self.tokenizer = AutoTokenizer.from_pretrained(str(path))
             self.model = AutoModel.from_pretrained(str(path)).eval().to(device)
-        finally:
-            if hide and sys.modules.get("triton", 0) is None:
-                del sys.modules["triton"]
         self.device, self.max_length = device, max_length
 
     def encode(self, texts: Sequence[str], batch_size: int = 64) -> np.ndarray:
@@ -229,6 +239,10 @@ class OpenClipBackend(EmbeddingBackend):
         batch_size: int = 32,
     ):
         super().__init__()
+        with hide_triton(device):
+            self._init(model, pretrained, device, templates, crop_scales, batch_size)
+
+    def _init(self, model, pretrained, device, templates, crop_scales, batch_size) -> None:
         try:
             import open_clip
             import torch

@@ -109,13 +109,20 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
                 if not e:
                     continue
                 s = emb @ detector.backend.encode_text([e])[0]
-                r = res[c]
-                r["n"] += 1
-                r["top1"] += bool(on_t[int(np.argmax(s))])
                 best_t = s[on_t].max() if on_t.any() else -np.inf
                 best_o = max([s[o].max() for o in owner if o.any()], default=-np.inf)
-                r["rank"] += bool(best_t > best_o)
-                r["chance"] += 1.0 / (1 + sum(bool(o.any()) for o in owner))
+                top1, rank = bool(on_t[int(np.argmax(s))]), bool(best_t > best_o)
+                chance = 1.0 / (1 + sum(bool(o.any()) for o in owner))
+                keys = [c]
+                if c in ("colour", "category"):  # also per unseen word
+                    old = set(expr.split())
+                    keys.append(f"{c}:{' '.join(w for w in e.split() if w not in old)}")
+                for k in keys:
+                    r = res.setdefault(k, {"n": 0, "top1": 0, "rank": 0, "chance": 0.0})
+                    r["n"] += 1
+                    r["top1"] += top1
+                    r["rank"] += rank
+                    r["chance"] += chance
         if progress:
             print(f"  {f}: {n_seen} positives, {time.time() - t0:.0f}s", flush=True)
     out = {}
