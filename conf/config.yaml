@@ -1,12 +1,13 @@
-# python -m lcom: a small default batch of searches.
+# python -m lcom: a small default batch of searches on the embedded default:
+# MuJoCo household rooms, the shipped Hu-style segmenter, PO-UCT.
 defaults:
   - lcom_schema
-  - env: grid
-  - detector: simulated
-  - planner: greedy
+  - env: household
+  - detector: hu
+  - planner: pouct
   - noise: dynamic_both
   - _self_
 
 seed: 0
-tasks: 6
+tasks: 4
 repeats: 1

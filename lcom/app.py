@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from lcom.episode import Limits, run_episode
+from lcom.episode import Limits, repeats_informative, run_episode
 from lcom.fan import FanParams, FanTable
 from lcom.interfaces import Environment, Frame
 from lcom.metrics import format_table, summarise
@@ -112,6 +112,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
 
     tasks = env.tasks(cfg.tasks, cfg.seed)
     fans: dict[Any, FanTable] = {}
+    repeats_informative(detector, cfg.repeat_looks)  # validate before the first episode
     meta = {"env": env_name, "detector": det_name, "planner": plan_name, "noise": cfg.noise.mode}
     progress = _progress(len(tasks) * cfg.repeats, quiet=cfg.quiet)
     try:
@@ -129,7 +130,8 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
                         key = (role, task.task_id, repeat)
                         if key in done:
                             continue
-                        problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta)
+                        problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta,
+                                                repeats_informative(det, cfg.repeat_looks))
                         rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces)
                         rec.update(meta, role=role, repeat=repeat,
                                    lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))

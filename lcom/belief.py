@@ -6,6 +6,12 @@ The object is static, so T is the identity on o_d and a Look updates
 
 for every cell at once. A failed Find(X, Y) is perfect information:
 b(X, Y) ← 0, renormalise. Non-candidate cells (walls) hold zero mass.
+
+The belief also records the poses looked from (``looked``): with a
+deterministic detector in a static scene, a second look from the same pose
+returns the same observation and carries no new information (the paper's
+model would count it again, as if independent; see ``repeat_looks`` in
+:mod:`lcom.episode`). Planners read ``looked`` to avoid such views.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ class Belief:
             raise BeliefError("the prior puts no mass on any cell that can hold the object")
         self._p = p / s
         self._cdf: np.ndarray | None = None
+        self.looked: dict = {}  # Pose → number of looks taken from it
 
     # ------------------------------------------------------------- updates
     def update(self, likelihood: np.ndarray) -> None:
@@ -112,5 +119,5 @@ class Belief:
 
     def copy(self) -> Belief:
         b = Belief.__new__(Belief)
-        b.grid, b._p, b._cdf = self.grid, self._p.copy(), None
+        b.grid, b._p, b._cdf, b.looked = self.grid, self._p.copy(), None, dict(self.looked)
         return b

@@ -51,13 +51,16 @@ class LcomConfig:
     planner: Any = MISSING
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     seed: int = 0
-    tasks: int | None = 6  # tasks taken from the environment's suite (null = all)
+    tasks: int | None = 4  # tasks taken from the environment's suite (null = all)
     repeats: int = 1
     fan: FanConfig = field(default_factory=FanConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     rewards: RewardsConfig = field(default_factory=RewardsConfig)
     discount: float = 0.9
     delta: float = 1e-3  # additive smoothing of the null event
+    # A second look from the same pose: auto (independent only for simulated
+    # sensors), independent (the paper: update again), skip (no update).
+    repeat_looks: str = "auto"
     spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
     traces: bool = True  # keep per-step traces in episodes.jsonl
     resume: bool = True  # skip episodes already in episodes.jsonl

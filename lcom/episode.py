@@ -63,6 +63,20 @@ def episode_seeds(seed: int) -> tuple[int, int]:
     return int(a), int(b)
 
 
+REPEAT_POLICIES = ("auto", "independent", "skip")
+
+
+def repeats_informative(detector: Detector, policy: str) -> bool:
+    """Whether a second look from the same pose updates the belief.
+
+    ``independent``: always (the paper's model); ``skip``: never; ``auto``:
+    only for detectors that declare ``independent_repeats`` (simulated sensors).
+    """
+    if policy not in REPEAT_POLICIES:
+        raise ValueError(f"repeat_looks must be one of {', '.join(REPEAT_POLICIES)}, got {policy!r}")
+    return policy == "independent" or (policy == "auto" and bool(getattr(detector, "independent_repeats", False)))
+
+
 def run_episode(
     task: Task,
     env: Environment,
@@ -108,11 +122,14 @@ def run_episode(
             det = detector.detect(frame, task.language, problem)
             c = float(det.confidence)
             params = noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
-            belief.update(lcom.likelihood(pose, det.cell, params))
+            repeat = pose in belief.looked
+            if not repeat or problem.repeat_looks_informative:
+                belief.update(lcom.likelihood(pose, det.cell, params))
+            belief.looked[pose] = belief.looked.get(pose, 0) + 1
             reward = r.look
             res.looks += 1
             rec.update(z=list(det.cell) if det.cell is not None else None, c=c,
-                       sigma=params.sigma, tpr=params.tpr, tnr=params.tnr)
+                       sigma=params.sigma, tpr=params.tpr, tnr=params.tnr, repeat=repeat)
         elif isinstance(action, Find):
             res.finds += 1
             if action.cell == tuple(task.target_cell):

@@ -118,6 +118,10 @@ class Detector(abc.ABC):
 
     #: True if the detector needs rgb/depth frames.
     needs_images: bool = True
+    #: True if looking twice from one pose gives independent samples (a simulated
+    #: sensor); False for a deterministic detector in a static scene, whose
+    #: second look repeats the first (``repeat_looks: auto`` then skips it).
+    independent_repeats: bool = False
 
     def reset(self, task: Task, seed: int) -> None:
         """Called at the start of each episode. Seed per-instance RNGs here."""

@@ -27,6 +27,9 @@ class SearchProblem:
 
     ``planning_noise`` is the static sensor model planners simulate with;
     ``delta`` is the additive smoothing δ of the null event (DESIGN.md §4).
+    ``repeat_looks_informative`` is False when a second look from a pose in
+    ``belief.looked`` adds nothing (the belief update skips it): planners
+    should then value such a Look at its cost only.
     """
 
     grid: GridMap
@@ -35,6 +38,7 @@ class SearchProblem:
     rewards: Rewards = field(default_factory=Rewards)
     discount: float = 0.9
     delta: float = 1e-3
+    repeat_looks_informative: bool = True
 
     @classmethod
     def build(cls, grid: GridMap, fan_params: FanParams, planning_noise: NoiseParams, **kw) -> SearchProblem:

@@ -115,3 +115,22 @@ def test_experiment_configs_compose():
     assert cfg.env.name == "grid" and cfg.detector.name == "simulated" and cfg.repeats == 3
     cfg = compose(["+experiment=quick"])
     assert cfg.tasks == 3
+
+
+def test_default_is_the_embedded_household_hu_pouct():
+    cfg = compose([])
+    assert (cfg.env.name, cfg.detector.name, cfg.planner.name) == ("household", "hu", "pouct")
+
+
+@pytest.mark.slow
+def test_default_main_job_runs_end_to_end(tmp_path):
+    """The README's first command, on one task: rendering, the shipped Hu weights, PO-UCT."""
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "tasks=1", "planner.num_sims=300", f"hydra.run.dir={tmp_path}/run"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=900,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    recs = [json.loads(x) for x in (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()]
+    main = [r for r in recs if r["role"] == "main"]
+    assert main and main[0]["error"] is None and main[0]["detector"] == "hu"
+    assert any(s["action"] == "Look" for s in main[0]["trace"])

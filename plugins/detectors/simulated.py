@@ -28,6 +28,7 @@ class SimulatedDetector(Detector):
     """Samples (z, c) from the model; needs only the privileged target cell."""
 
     needs_images = False
+    independent_repeats = True  # every look is a fresh sample
 
     def __init__(
         self,

@@ -65,7 +65,11 @@ class GreedyPlanner(Planner):
             gain = mass * self.problem.planning_noise.tpr * r.find_success + r.move * dist
         gain[dist < 0] = -np.inf
         here = fan.pose_index(pose)
-        if self._last_pose == pose and self._looks_here >= self.max_look_repeats:
+        if not self.problem.repeat_looks_informative:
+            # a second look from a pose repeats the first: those views are spent
+            for p_ in belief.looked:
+                gain[fan.pose_index(p_)] = -np.inf
+        elif self._last_pose == pose and self._looks_here >= self.max_look_repeats:
             gain[here] = -np.inf  # repeated identical views add little: go elsewhere
         target = int(np.argmax(gain))
         if target == here or first[target] < 0:

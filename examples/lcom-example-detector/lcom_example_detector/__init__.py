@@ -22,6 +22,7 @@ from lcom.interfaces import Detection, Detector
 
 class RangeOracle(Detector):
     needs_images = False
+    independent_repeats = True  # each look draws afresh
 
     def __init__(self, p_far: float = 0.3):
         if not 0.0 <= p_far <= 1.0:
