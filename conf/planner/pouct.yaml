@@ -15,6 +15,7 @@ leaf_scale: 0.5           # leaf value of a true detection, as a share of γR_lo
 prior_visits: 10          # ActionPrior: each Move/Look/Find starts at its heuristic Q with this many pseudo-visits (0: off)
 prior_bonus: 0.0          # extra value for the rate heuristic's action at the root (0: none)
 max_look_repeats: 3       # prior_bonus only: looks in a row from one pose before the heuristic moves on
+prune_spent_looks: true   # deterministic detector (repeat_looks_informative false): no Look at a spent view in the tree
 rollout: heuristic        # leaf=rollout only: heuristic | random
 rollout_epsilon: 0.2      # heuristic rollout: probability of a random Move/Look
 rollout_depth: 10         # leaf=rollout only: rollout steps past max_depth

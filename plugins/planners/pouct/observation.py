@@ -14,6 +14,10 @@ compared by identity): ``z`` ≥ 0 a
 detection at flat cell z, or one of NULL (a Look saw nothing), NONE (the
 observation of a Move), NOT_FOUND / FOUND (the outcome of a Find; a failed
 Find is perfect information, DESIGN.md §2).
+
+A Look that repeats an earlier look from the same pose under a deterministic
+detector (a state flagged ``repeat`` by :mod:`.transition`) observes NONE:
+no information, as the core then skips the belief update.
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ class FanObservationModel(pomdp_py.ObservationModel):
     def sample(self, next_state, action, **kwargs):
         kind = action.kind
         if kind == LOOK:
-            if next_state.found:
+            if next_state.found or next_state.repeat:
                 return self.space.none
             return self.sample_look(next_state.pose, next_state.target)
         if kind == FIND:
@@ -95,7 +99,7 @@ class FanObservationModel(pomdp_py.ObservationModel):
     def probability(self, observation, next_state, action, **kwargs) -> float:
         """Pr(z | s', a), the closed form of DESIGN.md §4 at the planning noise."""
         z = observation.z
-        if action.kind != LOOK or next_state.found:
+        if action.kind != LOOK or next_state.found or next_state.repeat:
             return 1.0 if observation is self.sample(next_state, action) else 0.0
         t, p = self.t, next_state.pose
         view, pos = t.view(p), t.view_pos(p)

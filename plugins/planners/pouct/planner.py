@@ -28,6 +28,14 @@ Seeding: ``reset(problem, seed)`` seeds Python's global ``random`` (pomdp_py
 draws from it) and gives the observation model, the belief sampler and the
 rollout policy their own ``random.Random`` streams derived from ``seed``.
 
+Deterministic detectors: when ``problem.repeat_looks_informative`` is False
+the core skips the belief update of a Look from a pose in ``belief.looked``,
+and the planning model agrees: such a Look, or one from a pose looked from
+earlier in the simulated history, observes nothing and is valued at its cost
+alone (transition, observation, leaf value, action prior, rollout; see
+:mod:`.transition` and :mod:`.policy`). With a simulated sensor
+(``repeat_looks_informative`` True) the search is exactly as before.
+
 ``import pomdp_py`` happens in :meth:`PouctPlanner.reset`, not at import time.
 """
 
@@ -69,6 +77,7 @@ class PouctPlanner(Planner):
         leaf_scale: float = 0.5,
         prior_bonus: float = 0.0,
         max_look_repeats: int = 3,
+        prune_spent_looks: bool = True,
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -106,6 +115,7 @@ class PouctPlanner(Planner):
             raise ValueError(f"prior_bonus must be a finite number >= 0, got {prior_bonus!r}")
         if isinstance(max_look_repeats, bool) or not isinstance(max_look_repeats, int) or max_look_repeats < 1:
             raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
+        self.prune_spent_looks = bool(prune_spent_looks)
         self.prior_bonus = float(prior_bonus)
         self.max_look_repeats = max_look_repeats
         self.leaf = leaf
@@ -148,13 +158,15 @@ class PouctPlanner(Planner):
         t = self._tables = tables_for(problem)
         self._actions = ActionSpace(t.width)
         self._obs = ObservationSpace(t.n_cells)
-        T = SearchTransitionModel(t)
+        self._track = not getattr(problem, "repeat_looks_informative", True)
+        T = self._T = SearchTransitionModel(t, track_looks=self._track)
         Om = FanObservationModel(t, self._obs, rngs[0])
         R = SearchRewardModel(problem.rewards)
         gamma = problem.discount if self.discount is None else self.discount
         self._policy = SearchPolicyModel(
             t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction,
-            rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale,
+            rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale, track_looks=self._track,
+            prune_spent_looks=self.prune_spent_looks,
         )
         self._prior = HeuristicPrior(self._policy, self.prior_visits, self.prior_bonus) if self.prior_visits > 0 else None
         self._root = RootBelief(rngs[2])
@@ -194,7 +206,9 @@ class PouctPlanner(Planner):
         self._root.set(probs, p)
         width = t.width
         finds = [y * width + x for x, y in belief.top_k(self.find_top_k) if probs[y * width + x] >= self.find_min_prob]
-        self._policy.set_root(probs, finds, len(agent.history), p)
+        spent = frozenset(t.pose_index(q) for q in getattr(belief, "looked", ())) if self._track else frozenset()
+        self._T.root_spent = spent
+        self._policy.set_root(probs, finds, len(agent.history), p, spent)
         if self._prior is not None and self.prior_bonus > 0:
             skip = self._last_pose == p and self._looks_here >= self.max_look_repeats
             self._policy.root_preferred = self._policy.rate_action(probs, pose, skip)
@@ -220,6 +234,8 @@ class PouctPlanner(Planner):
         a = self._actions.from_core(action)
         if a.kind == MOVE:
             obs = self._obs.none
+        elif a.kind == LOOK and self._track and getattr(belief, "looked", {}).get(pose, 0) > 1:
+            obs = self._obs.none  # a repeated view: the core did not count it, nor does the model
         elif a.kind == LOOK:
             cell = None if detection is None else detection.cell
             obs = self._obs.of_detection(None if cell is None else int(cell[1]) * t.width + int(cell[0]))

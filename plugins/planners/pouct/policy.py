@@ -35,6 +35,24 @@ over poses, computed once per plan). "High-belief views" are the poses whose
 fan region holds at least ``view_fraction`` of the best view's belief mass.
 ``rollout="random"`` is pomdp_py's uniform random rollout over the node's
 actions, for comparison.
+
+**Deterministic detectors** (``track_looks``: the problem's
+``repeat_looks_informative`` is False). A Look from a spent pose — one in the
+real belief's ``looked`` (``set_root(spent=...)``) or looked from earlier in
+the simulated history (``state.looked``) — carries no information, so it is
+valued as its cost alone: its view is left out of the value tables (V walks
+to unspent views only), the leaf value at a spent pose is the walk on, the
+prior of such a Look is R_look + γ · (walk on), the rollout does not choose
+it (and gets nothing from one an ε step takes), and the rate heuristic
+(``prior_bonus``) skips spent views. Such a Look leads back to the same
+state at cost R_look, so it is worse than whatever follows it (unless every
+policy is worth less than looking forever, R_look / (1 − γ)); with
+``prune_spent_looks`` (the default) a tree node at a spent pose does not
+offer it at all, so that the noise of the simulated returns cannot make the
+root pick it. Once spent Looks are gone, a Move into a wall the robot already
+faces (the same state at cost R_move) became the planner's way to stall
+until the leaf (seen on env=household), so such no-op Moves are pruned too.
+With a simulated sensor nothing changes.
 """
 
 from __future__ import annotations
@@ -63,6 +81,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         rewards=None,
         gamma: float = 0.9,
         leaf_scale: float = 0.5,
+        track_looks: bool = False,
+        prune_spent_looks: bool = True,
     ):
         if rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
@@ -71,6 +91,10 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self.find_threshold = float(find_threshold)
         self.gamma = float(gamma)
         self.leaf_scale = float(leaf_scale)
+        self.track_looks = bool(track_looks)
+        self._spent: frozenset = frozenset()  # pose indices of the real belief's looked views (track_looks)
+        self._prune = self.track_looks and bool(prune_spent_looks)
+        self._no_look: dict[tuple, tuple] = {}
         r = rewards
         self.r_move = -2.0 if r is None else float(r.move)
         self.r_look = -1.0 if r is None else float(r.look)
@@ -89,16 +113,23 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._probs = np.zeros(0)
 
     # ------------------------------------------------------------ per plan
-    def set_root(self, probs: np.ndarray, find_cells: list[int], history_len: int, pose: int = 0) -> None:
-        """Fix the root's Find candidates, value tables and the rollout's direction field for one plan."""
+    def set_root(
+        self, probs: np.ndarray, find_cells: list[int], history_len: int, pose: int = 0, spent=frozenset()
+    ) -> None:
+        """Fix the root's Find candidates, value tables and the rollout's direction field for one plan.
+
+        ``spent``: pose indices already looked from (used only with ``track_looks``).
+        """
         a = self.actions
         self._root_pose = pose
+        self._spent = frozenset(spent) if self.track_looks else frozenset()
         self._post_cache: dict = {}
         self._lik1: dict = {}
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
         self._root_len = history_len
         self._with_extra = {}
+        self._no_look = {}
         self._probs = probs
         self._value_tables(probs)
         if self.rollout_kind == "heuristic":
@@ -127,6 +158,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         here = t.pose_index(pose)
         if skip_here:
             u[here] = -np.inf
+        for q in self._spent:  # deterministic detector: those views are spent
+            u[q] = -np.inf
         q = int(np.argmax(u))
         if q == here or first[q] < 0:
             return self.actions.look
@@ -149,6 +182,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
         S = self.leaf_scale * (g * rl + g * g * rf)
         L = rl + g * mass * t.tpr * S
+        if self._spent:  # a spent view gives nothing: V walks to the unspent ones
+            L[np.fromiter(self._spent, np.int64)] = -np.inf
         nxt = t.next_pose_array
         V = L.copy()
         for _ in range(t.n_poses + 1):
@@ -156,6 +191,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
             if np.array_equal(nv, V):
                 break
             V = nv
+        if self._spent and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
+            V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
         self._S = S
         self._mass = mass.tolist()
         self._V = V.tolist()
@@ -194,6 +231,12 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         if state.found:
             return 0.0
         p = state.pose
+        if self.track_looks:
+            walk = self._Vmove[p]
+            if p in self._spent or p in state.looked:
+                return walk  # a look here would repeat an earlier one: walk on
+            look = self.r_look + self.gamma * self._mass[p] * self.t.tpr * self._S
+            return look if look > walk else walk
         look = self.r_look + self.gamma * self._view_mass(p, history) * self.t.tpr * self._S
         walk = self._Vmove[p]
         return look if look > walk else walk
@@ -202,11 +245,22 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         """(action, heuristic Q) for Moves, Look and the root's Finds at this node (for the ActionPrior)."""
         p = state.pose
         g, rm, V, nxt = self.gamma, self.r_move, self._V, self._next
-        out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
-        out.append((self.actions.look, self.r_look + g * self._view_mass(p, history) * self.t.tpr * self._S))
+        if self._prune:  # no Move that leaves the pose as it is (same state, cost R_move)
+            out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves if nxt[p * 4 + m.arg] != p]
+        else:
+            out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
+        spent = self.track_looks and (p in self._spent or p in state.looked)
+        if spent and self._prune:
+            pass  # the node does not offer the Look (get_all_actions)
+        elif spent:
+            out.append((self.actions.look, self.r_look + g * self._Vmove[p]))  # pure cost, then walk on
+        elif self.track_looks:
+            out.append((self.actions.look, self.r_look + g * self._mass[p] * self.t.tpr * self._S))
+        else:
+            out.append((self.actions.look, self.r_look + g * self._view_mass(p, history) * self.t.tpr * self._S))
         rf, rl_ = self.r_find, self.r_fail
         probs = self._probs
-        acts = self.get_all_actions(state, history)
+        acts = self._actions_of(history)  # Moves, Look, then the Finds
         deeper = history is not None and len(history) > self._root_len
         for a in acts[5:]:
             b = self.find_prob(a.arg, history) if deeper else float(probs[a.arg])
@@ -230,6 +284,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
             if a.kind == MOVE:
                 q = nxt[q * 4 + a.arg]
             elif a.kind == LOOK:
+                if o.z == -2 and self.track_looks:
+                    continue  # a repeated look (NONE): no information
                 looks.append((q, o.z))
             elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (DESIGN.md §2)
                 if a.arg == c:
@@ -339,6 +395,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         fan, t = self.t.problem.fan, self.t
         cs = np.concatenate([[0.0], np.cumsum(probs[fan.indices])])
         mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
+        if self._spent:  # the rollout heads for unspent views only
+            mass[np.fromiter(self._spent, np.int64)] = 0.0
         best = float(mass.max())
         goals = np.flatnonzero(mass >= self.view_fraction * best) if best > 0 else np.zeros(0, np.int64)
         dist = [-1] * t.n_poses
@@ -359,7 +417,40 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
 
     # ------------------------------------------------------------ pomdp_py API
     def get_all_actions(self, state=None, history=None):
-        """A(h): Moves, Look, the root's Find candidates, Find at detections since the root."""
+        """A(h): Moves, Look, the root's Find candidates, Find at detections since the root.
+
+        With ``prune_spent_looks`` and a deterministic detector, no Look at a spent pose.
+        """
+        acts = self._actions_of(history)
+        if self._prune:
+            p, spent = self._node_spent(state, history)
+            key = (acts, p, spent)
+            out = self._no_look.get(key)
+            if out is None:
+                nxt = self._next
+                out = self._no_look[key] = tuple(
+                    a for a in acts
+                    if not (a.kind == LOOK and spent) and not (a.kind == MOVE and nxt[p * 4 + a.arg] == p)
+                )
+            return out
+        return acts
+
+    def _node_spent(self, state, history) -> tuple[int, bool]:
+        """(pose, whether a Look there repeats an earlier one), from the state or the history replayed."""
+        if state is not None:
+            return state.pose, state.pose in self._spent or state.pose in state.looked
+        q, looked = self._root_pose, set()
+        if history is not None:
+            nxt = self._next
+            for i in range(self._root_len, len(history)):
+                a = history[i][0]
+                if a.kind == MOVE:
+                    q = nxt[q * 4 + a.arg]
+                elif a.kind == LOOK:
+                    looked.add(q)
+        return q, q in self._spent or q in looked
+
+    def _actions_of(self, history):
         if history is None or len(history) <= self._root_len:
             return self._base
         extra = tuple(o.z for _, o in history[self._root_len :] if o.z >= 0 and o.z not in self._base_cells)
@@ -384,19 +475,30 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         last_z = history[-1][1].z if history else -2
         return self.rollout_action(state, last_z)
 
+    def is_spent(self, p: int, looked=()) -> bool:
+        """Whether a Look from pose ``p`` repeats an earlier one (never with a simulated sensor)."""
+        return self.track_looks and (p in self._spent or p in looked)
+
     def rollout_action(self, state, last_z: int):
         """The heuristic rollout's action from ``state`` given the last observation's z."""
+        spent = self.track_looks and self.is_spent(state.pose, state.looked)
         if last_z >= 0:
             _, cell = self.detection_update(None, state.pose, last_z)
-            return self.actions.find(cell) if cell >= 0 else self.actions.look
-        return self.rollout_step(state.pose, last_z)
+            if cell >= 0 or not spent:
+                return self.actions.find(cell) if cell >= 0 else self.actions.look
+        return self.rollout_step(state.pose, last_z, spent)
 
-    def rollout_step(self, p: int, last_z: int):
-        """The heuristic rollout's move-or-look at pose ``p`` (detections: see :meth:`detection_update`)."""
+    def rollout_step(self, p: int, last_z: int, spent: bool = False):
+        """The heuristic rollout's move-or-look at pose ``p`` (detections: see :meth:`detection_update`).
+
+        ``spent``: a Look from ``p`` would repeat an earlier one; Move instead.
+        """
         if self.rng.random() < self.epsilon:
             return self._explore[int(self.rng.random() * 5)]
         d = self._dist[p]
         if d == 0:
+            if spent:
+                return self._explore[int(self.rng.random() * 4)]
             return self.actions.look
         if d < 0:
             return self._explore[int(self.rng.random() * 4)]

@@ -25,6 +25,12 @@ search, UCB1 and backups untouched and overrides only ``_rollout``:
   hands every other call to pomdp_py's).
 
 ``rollout_depth=0`` restores pomdp_py's horizon and its leaf values.
+
+With a deterministic detector (the policy's ``track_looks``) the heuristic
+rollout keeps the set of poses looked from (the real belief's spent views,
+the tree path's ``state.looked``, its own looks): it does not choose a Look
+from a spent pose, and one taken by an ε step costs R_look and observes
+nothing.
 """
 
 from __future__ import annotations
@@ -76,12 +82,19 @@ class LeanPOUCT(pomdp_py.POUCT):
         last_z = history[-1][1].z if history else -2
         post = None  # the rollout's belief over candidate cells, after its first detection
         total, disc = 0.0, 1.0
+        track = self._policy.track_looks
+        spent = set(self._policy._spent) | set(state.looked) if track else None
         while depth < horizon:
             if last_z >= 0 or (post is not None and last_z == -1):
                 post, cell = detect(post, pose, last_z)
-                a = find(cell) if cell >= 0 else look_action
+                if cell >= 0:
+                    a = find(cell)
+                elif track and pose in spent:  # looking again here would repeat: move on
+                    a = pick(pose, last_z, True)
+                else:
+                    a = look_action
             else:
-                a = pick(pose, last_z)
+                a = pick(pose, last_z, True) if track and pose in spent else pick(pose, last_z)
             kind = a.kind
             if kind == MOVE:
                 pose = next_pose[pose * 4 + a.arg]
@@ -89,7 +102,14 @@ class LeanPOUCT(pomdp_py.POUCT):
                 last_z = -2
             elif kind == LOOK:
                 total += disc * r_look
-                last_z = look(pose, target).z
+                if track:
+                    if pose in spent:
+                        last_z = -2  # a repeated view: no information
+                    else:
+                        spent.add(pose)
+                        last_z = look(pose, target).z
+                else:
+                    last_z = look(pose, target).z
             elif a.arg == target:  # FIND at o_d: the episode ends
                 return total + disc * r_win
             else:
