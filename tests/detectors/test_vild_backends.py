@@ -118,11 +118,21 @@ def test_text_cache_encodes_each_expression_once():
 
 
 def test_hide_triton_blocks_the_import_only_inside_the_block():
+    # In a fresh interpreter: another test may already have imported triton here.
+    import subprocess
     import sys
 
-    if "triton" in sys.modules:
-        pytest.skip("triton already imported in this process")
-    with hide_triton("cpu"):
-        with pytest.raises(ImportError):
-            import triton  # noqa: F401
-    assert "triton" not in sys.modules
+    code = (
+        "import sys\n"
+        "from lcom_plugins.detectors.vild.backends import hide_triton\n"
+        "with hide_triton('cpu'):\n"
+        "    try:\n"
+        "        import triton\n"
+        "        raise SystemExit('triton imported inside hide_triton')\n"
+        "    except ImportError:\n"
+        "        pass\n"
+        "assert 'triton' not in sys.modules\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
