@@ -7,9 +7,16 @@ component: total          # blob to project: total (highest total score) | peak 
 num_threads: null
 device: cpu
 # g_L values (DESIGN.md §5), measured by `python -m lcom.stats detector=hu` on the
-# household test split (see plugins/detectors/hu/MODEL_CARD.md).
+# held-out household test split (200 positives, 196 negatives; MODEL_CARD.md).
+# Bins and curve were fitted with null_policy=reported (a null's confidence is the
+# image's max raw score, which is informative here): use noise.null_policy=reported.
 calibration:
-  static: {sigma: 1.0, tpr: 0.6, tnr: 0.9}
-  threshold: 1.0
-  high: {sigma: 0.6, tpr: 0.7}
-  low: {sigma: 1.0, tpr: 0.5}
+  static: {sigma: 0.52, tpr: 0.25, tnr: 0.867}
+  threshold: -0.259
+  high: {sigma: 0.52, tpr: 0.299, tnr: 0.634}
+  low: {sigma: 0.52, tpr: 0.0, tnr: 1.0}
+  curve:   # noise=calibrated
+    confidence: [-3.1105, -0.618, -0.0285, 0.2521, 0.5131]
+    sigma: [0.52, 0.52, 0.52, 0.5363, 0.5138]
+    tpr: [0.0769, 0.0357, 0.02, 0.2407, 0.52]
+    tnr: [0.9928, 0.991, 0.986, 0.4522, 0.2669]

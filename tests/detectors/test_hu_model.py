@@ -47,13 +47,22 @@ def test_coordinate_channels_by_hand():
     np.testing.assert_allclose(c[6:, 0, 0].numpy(), [0.25, 0.5])
 
 
-@pytest.mark.parametrize("fusion", ["concat", "concat_mul"])
-def test_scores_have_the_image_size_for_odd_sizes(fusion):
-    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8, fusion=fusion)).eval()
+@pytest.mark.parametrize("fusion,bow", [("concat", False), ("concat_mul", False), ("concat_mul", True)])
+def test_scores_have_the_image_size_for_odd_sizes(fusion, bow):
+    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8, fusion=fusion,
+                             text_bow=bow)).eval()
     tok, lengths = pad_tokens([[2, 3], [4, 5, 6]])
     with torch.no_grad():
         s = m(torch.rand(2, 3, 30, 50), tok, lengths)
     assert s.shape == (2, 30, 50)
+
+
+def test_bag_of_words_padding_does_not_change_the_text_vector():
+    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8, text_bow=True)).eval()
+    with torch.no_grad():
+        a = m.encode_text(*pad_tokens([[2, 3]]))
+        b = m.encode_text(*pad_tokens([[2, 3], [4, 5, 6, 7, 8]]))[:1]
+    torch.testing.assert_close(a, b)
 
 
 def test_the_text_changes_the_scores():

@@ -2,6 +2,8 @@
 
     image (3×H×W) ─► fully convolutional encoder ─► visual map v  (C_v × H/s × W/s, s = stride)
     expression    ─► word embeddings ─► LSTM ─► text vector t (C_t)
+                     (``text_bow``: t += W · mean word embedding, so that a word's
+                     meaning reaches t without the LSTM having to carry it)
     fused(p) = [ v̂(p) ; t̂ ; xy(p) ; v̂(p) ⊙ W t̂ ]      (̂ = L2-normalised, xy = 8 coordinate channels)
     score(p) = 1×1 conv ∘ ReLU ∘ 1×1 conv (fused(p))     raw per-pixel score (a logit)
     scores    = bilinear upsampling ×s to H×W
@@ -43,6 +45,7 @@ class HuConfig:
     visual_dim: int = 48
     fuse_dim: int = 64
     fusion: str = "concat_mul"
+    text_bow: bool = False  # add a projection of the mean word embedding to the LSTM state
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -95,6 +98,8 @@ class HuSegmenter(nn.Module):
         self.lat4, self.lat8, self.lat16 = nn.Conv2d(w4, d, 1), nn.Conv2d(w8, d, 1), nn.Conv2d(w16, d, 1)
         self.embed = nn.Embedding(cfg.vocab_size, cfg.embed_dim, padding_idx=0)
         self.lstm = nn.LSTM(cfg.embed_dim, cfg.text_dim, batch_first=True)
+        if cfg.text_bow:
+            self.bow = nn.Linear(cfg.embed_dim, cfg.text_dim)
         # The first 1×1 convolution over [v̂; t̂; xy; v̂⊙Wt̂] is split into its per-pixel
         # part (fuse_pixel) and the text part, which is the same at every pixel:
         # W·[v̂; t̂; …] = W_pix·[v̂; xy; …] + W_t·t̂, a per-image bias. Identical to
@@ -113,7 +118,10 @@ class HuSegmenter(nn.Module):
         emb = self.embed(tokens)
         packed = pack_padded_sequence(emb, lengths.cpu(), batch_first=True, enforce_sorted=False)
         _, (h, _) = self.lstm(packed)
-        return h[-1]
+        if not self.cfg.text_bow:
+            return h[-1]
+        mean = emb.sum(1) / lengths.clamp(min=1).to(emb.dtype)[:, None]  # padding embeds to 0
+        return h[-1] + self.bow(mean)
 
     def encode_image(self, rgb: torch.Tensor) -> torch.Tensor:
         """[B, 3, H, W] floats in [0, 1] → [B, visual_dim, ⌈H/4⌉, ⌈W/4⌉]."""

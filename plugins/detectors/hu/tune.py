@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     p.add_argument("--thresholds", default="-1,-0.5,0,0.5,1,1.5,2,2.5,3,3.5,4,5,6")
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--component", default="total", choices=("total", "peak", "all"))
     p.add_argument("--write", action="store_true", help="store the chosen threshold in the checkpoint")
     a = p.parse_args(argv)
 
@@ -81,7 +82,7 @@ def main(argv=None) -> int:
     from .detector import HuDetector
 
     torch.set_num_threads(a.threads)
-    det = HuDetector(checkpoint=a.checkpoint, threshold=0.0)
+    det = HuDetector(checkpoint=a.checkpoint, threshold=0.0, component=a.component)
     rows = sweep(det, iter_samples(a.data, a.split, a.limit), [float(x) for x in a.thresholds.split(",")])
     print(f"{'threshold':>9} {'TPR':>6} {'TNR':>6} {'sigma':>6}")
     for r in rows:
