@@ -115,7 +115,7 @@ def test_detects_a_plainly_visible_target(cases, det):
     # at least one of the plainly visible targets at the right cell, and that its confidence
     # separates the visible targets from absent objects in the same frames.
     hits, c_visible, c_absent = 0, [], []
-    for scene, pose, frame, cell, expr, absent in cases:
+    for scene, _pose, frame, cell, expr, absent in cases:
         d = det.detect(frame, expr, _problem(scene))
         hits += d.cell is not None and math.dist(d.cell, cell) <= 1.5
         c_visible.append(d.confidence)
@@ -126,7 +126,7 @@ def test_detects_a_plainly_visible_target(cases, det):
 
 def test_absent_object_gives_null(cases, det):
     nulls = 0
-    for scene, pose, frame, cell, _, absent in cases:
+    for scene, _pose, frame, _cell, _, absent in cases:
         d = det.detect(frame, absent, _problem(scene))
         assert np.isfinite(d.confidence)
         nulls += d.cell is None

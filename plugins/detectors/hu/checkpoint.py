@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Optional, Union
+from typing import Union
 
 FORMAT = "lcom-hu/1"
 SHIPPED_DIR = Path(__file__).resolve().parent
@@ -23,7 +23,7 @@ class CheckpointError(ValueError):
     """A checkpoint file that is missing, unreadable or not an lcom Hu checkpoint."""
 
 
-def resolve(checkpoint: Optional[Union[str, os.PathLike]]) -> Path:
+def resolve(checkpoint: Union[str, os.PathLike] | None) -> Path:
     """``None`` → the shipped default; a bare shipped name (``hu_no_negatives``) → that file; else a path."""
     if checkpoint is None or str(checkpoint).strip() in ("", "null", "None"):
         checkpoint = DEFAULT

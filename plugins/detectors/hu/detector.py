@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 import os
-from typing import Optional
 
 import numpy as np
 
@@ -38,16 +37,16 @@ class HuDetector(MaskDetector):
 
     def __init__(
         self,
-        checkpoint: Optional[str] = None,
-        threshold: Optional[float] = None,
+        checkpoint: str | None = None,
+        threshold: float | None = None,
         min_pixels: int = 2,
         component: str = "total",
-        num_threads: Optional[int] = None,
+        num_threads: int | None = None,
         device: str = "cpu",
     ):
-        from . import checkpoint as ckpt_mod
-
         import torch
+
+        from . import checkpoint as ckpt_mod
 
         if num_threads:
             torch.set_num_threads(int(num_threads))

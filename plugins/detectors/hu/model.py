@@ -53,7 +53,7 @@ class HuConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "HuConfig":
+    def from_dict(cls, d: dict) -> HuConfig:
         d = dict(d)
         d["widths"] = tuple(d.get("widths", cls.widths))
         return cls(**d)

@@ -34,7 +34,7 @@ class Vocabulary:
         self.index = {t: i for i, t in enumerate(tokens)}
 
     @classmethod
-    def build(cls, expressions: Iterable[str], extra_words: Iterable[str] = (), min_count: int = 1) -> "Vocabulary":
+    def build(cls, expressions: Iterable[str], extra_words: Iterable[str] = (), min_count: int = 1) -> Vocabulary:
         """Vocabulary of the words in ``expressions`` (seen ≥ ``min_count`` times) plus ``extra_words``."""
         counts = Counter(w for e in expressions for w in words(e))
         vocab = {w for w, n in counts.items() if n >= min_count}
