@@ -41,7 +41,7 @@ class RewardsConfig:
 @dataclass
 class NoiseConfig:
     mode: str = "dynamic_both"  # static | dynamic_sigma | dynamic_eps | dynamic_both
-    null_policy: str = "low_bin"  # low_bin | reported | static
+    null_policy: str = "reported"  # reported | low_bin (the paper) | static
 
 
 @dataclass
