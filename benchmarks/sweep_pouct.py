@@ -7,8 +7,11 @@ Each argument is LABEL:KWARGS, KWARGS being PouctPlanner keyword arguments
 tasks and episode seeds of benchmarks/bench_pouct.py. Used for the
 "Why these defaults" table of docs/pouct.md.
 """
-import sys, time
+import sys
+import time
+
 import numpy as np
+
 from lcom.app import episode_seed
 from lcom.episode import Limits, run_episode
 from lcom.fan import FanTable
@@ -18,16 +21,20 @@ from lcom_plugins.detectors.simulated import SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner
 from lcom_plugins.planners.pouct import PouctPlanner
+
 STATIC = NoiseParams(0.827, 0.6, 0.918)
 cal = Calibration(STATIC, 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5})
-n = int(sys.argv[1]); off = 0
-env = GridEnvironment(n_tasks=n); det = SimulatedDetector(); det.set_calibration(cal)
+n = int(sys.argv[1])
+env = GridEnvironment(n_tasks=n)
+det = SimulatedDetector()
+det.set_calibration(cal)
 noise = NoiseModel(cal, "dynamic_both")
 tasks = env.tasks(n, 0)
 for spec in sys.argv[2:]:
     label, kw = spec.split(":", 1)
     pl = GreedyPlanner() if kw == "greedy" else PouctPlanner(**eval(f"dict({kw})"))
-    t0 = time.perf_counter(); res = []
+    t0 = time.perf_counter()
+    res = []
     for task in tasks:
         fan = FanTable(task.grid, env.fan_params)
         r = run_episode(task, env, det, pl, noise, SearchProblem(task.grid, fan, noise.planning_params), episode_seed(0, task.task_id, 0), Limits(), trace=False)

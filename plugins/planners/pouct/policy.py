@@ -276,7 +276,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         an object outside each view (a false positive 1/|V| · (1 − ε_TNR), or
         a null ε_TNR), which is exact for cells that no look saw.
         """
-        t, probs, nxt = self.t, self._probs, self._next
+        nxt = self._next
         looks, failed = [], []
         q = self._root_pose
         for i in range(self._root_len, len(history)):
