@@ -41,6 +41,7 @@ alone (transition, observation, leaf value, action prior, rollout; see
 
 from __future__ import annotations
 
+import gc
 import math
 import random
 from typing import Any
@@ -220,7 +221,16 @@ class PouctPlanner(Planner):
                 if a not in tree:
                     q = prior.get(a)
                     tree[a] = QNode(self.num_visits_init, self.value_init) if q is None else QNode(self.prior_visits, q)
-        action = self._pouct.plan(agent)
+        # The search allocates thousands of tree nodes and no reference cycles
+        # that need collecting mid-plan; the cyclic GC's passes over the growing
+        # heap cost about a quarter of the plan time. Pause it for the search.
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            action = self._pouct.plan(agent)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
         self.last_num_sims = self._pouct.last_num_sims
         self._expected_pose = p
         return action.core

@@ -125,6 +125,9 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._spent = frozenset(spent) if self.track_looks else frozenset()
         self._post_cache: dict = {}
         self._lik1: dict = {}
+        self._factors: dict = {}
+        self._wcache: dict = {}
+        self._probs_list = probs.tolist()
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
         self._root_len = history_len
@@ -259,11 +262,11 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         else:
             out.append((self.actions.look, self.r_look + g * self._view_mass(p, history) * self.t.tpr * self._S))
         rf, rl_ = self.r_find, self.r_fail
-        probs = self._probs
+        probs = self._probs_list
         acts = self._actions_of(history)  # Moves, Look, then the Finds
         deeper = history is not None and len(history) > self._root_len
         for a in acts[5:]:
-            b = self.find_prob(a.arg, history) if deeper else float(probs[a.arg])
+            b = self.find_prob(a.arg, history) if deeper else probs[a.arg]
             out.append((a, b * rf + (1.0 - b) * rl_))
         return out
 
@@ -298,18 +301,18 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         return b
 
     def _looks_prob(self, c: int, looks: list) -> float:
-        probs = self._probs
         key = tuple(looks)
         post = self._post_cache.get(key)
         if post is None:
             post = self._post_cache[key] = self._looks_posterior(looks)
+        bc = self._probs_list[c]
         if post is None:
-            return float(probs[c])
+            return bc
         index, w, rest_lik, tot = post
         i = index.get(c)
         if i is not None:
-            return (w[i] if w is not None else float(probs[c]) * self._lik1[key][i]) / tot
-        return float(probs[c]) * rest_lik / tot  # a cell outside the first detecting view
+            return (w[i] if w is not None else bc * self._lik1[key][i]) / tot
+        return bc * rest_lik / tot  # a cell outside the first detecting view
 
     def _looks_posterior(self, looks):
         """(cell → index, unnormalised posterior weights over the first detecting view, the lumped
@@ -318,7 +321,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         q0 = next((q for q, z in looks if z >= 0), None)
         if q0 is None:
             return None
-        tpr, tnr, d = t.tpr, t.tnr, t.delta
+        tnr, d = t.tnr, t.delta
         if len(looks) == 1:  # the common case, one detecting look: a dot product, weights on demand
             q, z = looks[0]
             pos = t.view_pos(q)
@@ -330,29 +333,48 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                 return None
             self._lik1[tuple(looks)] = lik
             return pos, None, fp, tot
-        cells = list(t.view(q0))
-        w = [float(probs[o]) for o in cells]
-        rest = max(1.0 - sum(w), 0.0)
-        rest_lik = 1.0
-        for q, z in looks:
-            pos = t.view_pos(q)
-            nv = len(pos)
-            if z >= 0:
-                fp = ((1.0 - tnr) + tnr * d) / nv
-                lik = t.det_lik(q, pos[z])
-                for i, o in enumerate(cells):
-                    j = pos.get(o)
-                    w[i] *= fp if j is None else lik[j]
-                rest_lik *= fp
-            else:
-                inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
-                for i, o in enumerate(cells):
-                    w[i] *= inside if o in pos else outside
-                rest_lik *= outside
+        rest = max(1.0 - sum(self._weights(q0, ())[0]), 0.0)
+        w, rest_lik = self._weights(q0, tuple(looks))
         tot = sum(w) + rest * rest_lik
         if not tot > 0:
             return None
-        return {o: i for i, o in enumerate(cells)}, w, rest_lik, tot
+        return t.view_pos(q0), w, rest_lik, tot
+
+    def _weights(self, q0: int, looks: tuple):
+        """(b(o) · Π p(z | o, r) over V(q0), Π of the outside likelihoods) for a look sequence, built
+        from its cached prefix (the same products, in the same order, as multiplying look by look)."""
+        key = (q0, looks)
+        out = self._wcache.get(key)
+        if out is None:
+            if not looks:
+                pl = self._probs_list
+                out = ([pl[o] for o in self.t.view(q0)], 1.0)
+            else:
+                w, rest_lik = self._weights(q0, looks[:-1])
+                f, r = self._look_factors(q0, *looks[-1])
+                out = ([wi * fi for wi, fi in zip(w, f)], rest_lik * r)
+            self._wcache[key] = out
+        return out
+
+    def _look_factors(self, q0: int, q: int, z: int):
+        """(p(z | o, r = q) for each cell o of V(q0), the same for a cell outside every view), cached per plan."""
+        key = (q0, q, z)
+        out = self._factors.get(key)
+        if out is None:
+            t = self.t
+            tpr, tnr, d = t.tpr, t.tnr, t.delta
+            pos = t.view_pos(q)
+            cells = t.view(q0)
+            if z >= 0:
+                fp = ((1.0 - tnr) + tnr * d) / len(pos)
+                lik = t.det_lik(q, pos[z])
+                f = [fp if (j := pos.get(o)) is None else lik[j] for o in cells]
+                out = (f, fp)
+            else:
+                inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+                out = ([inside if o in pos else outside for o in cells], outside)
+            self._factors[key] = out
+        return out
 
     def detection_update(self, post, p: int, z: int):
         """One rollout look from pose ``p`` that returned z (a cell, or NULL = −1).
