@@ -27,8 +27,8 @@ def _renderer():
 
     try:
         return SceneRenderer(320, 240, 90.0)
-    except RenderBackendError as e:  # pragma: no cover - machines without GL
-        pytest.skip(str(e))
+    except RenderBackendError as e:  # a missing GL backend must not hide these checks
+        pytest.fail(f"no MuJoCo GL backend: {e}")
 
 
 def _plain_view(scene, renderer, i):
