@@ -134,3 +134,16 @@ def test_default_main_job_runs_end_to_end(tmp_path):
     main = [r for r in recs if r["role"] == "main"]
     assert main and main[0]["error"] is None and main[0]["detector"] == "hu"
     assert any(s["action"] == "Look" for s in main[0]["trace"])
+
+
+def test_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_joblib_launcher", reason="pip install -e '.[launchers]'")
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+         "env=grid", "detector=simulated", "planner=greedy", "tasks=1", "spl_reference=false", "seed=0,1",
+         f"hydra.sweep.dir={tmp_path}/sweep"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    recs = [json.loads(p.read_text().splitlines()[0]) for p in sorted((tmp_path / "sweep").glob("*/episodes.jsonl"))]
+    assert len(recs) == 2 and recs[0]["task_id"] != recs[1]["task_id"]  # seed 0 and seed 1 tasks
