@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from lcom.episode import Limits, repeats_informative, run_episode
 from lcom.fan import FanParams, FanTable
+from lcom.hints import hint_prior
 from lcom.interfaces import Environment, Frame
 from lcom.metrics import format_table, summarise
 from lcom.navigation import geometric_lower_bound
@@ -132,7 +133,10 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
                             continue
                         problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta,
                                                 repeats_informative(det, cfg.repeat_looks))
-                        rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces)
+                        hints = env.hints(task) if cfg.hint_confidence > 0 else []
+                        prior = hint_prior(task.grid, hints, cfg.hint_confidence) if hints else None
+                        rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior)
+                        rec["hints"] = [h.text for h in hints]
                         rec.update(meta, role=role, repeat=repeat,
                                    lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))
                         f.write(json.dumps(rec) + "\n")
@@ -183,13 +187,16 @@ class _GroundTruthView(Environment):
     def move(self, task, pose, direction):
         return self.env.move(task, pose, direction)
 
+    def hints(self, task):
+        return self.env.hints(task)
 
-def _one(task, env, detector, planner, noise, problem, seed, limits, traces) -> dict:
+
+def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None) -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
     if not getattr(detector, "needs_images", True):
         env = _GroundTruthView(env)
     try:
-        res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem))
+        res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior)
         return res.to_dict()
     except (PluginError, ConfigError):
         raise

@@ -61,6 +61,9 @@ class LcomConfig:
     # A second look from the same pose: auto (independent only for simulated
     # sensors), independent (the paper: update again), skip (no update).
     repeat_looks: str = "auto"
+    # Spatial-language hints from the environment ("it is in the kitchen") as
+    # the initial belief, trusted with this probability (0: ignore hints).
+    hint_confidence: float = 0.0
     spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
     traces: bool = True  # keep per-step traces in episodes.jsonl
     resume: bool = True  # skip episodes already in episodes.jsonl

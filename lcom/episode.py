@@ -88,14 +88,18 @@ def run_episode(
     limits: Limits = Limits(),
     trace: bool = True,
     lcom: LCOM | None = None,
+    prior: np.ndarray | None = None,
 ) -> EpisodeResult:
-    """Run one search; exceptions from plugins propagate (the batch runner records them)."""
+    """Run one search; exceptions from plugins propagate (the batch runner records them).
+
+    ``prior`` is the initial belief (e.g. from :func:`lcom.hints.hint_prior`); uniform if None.
+    """
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
     grid = problem.grid
     pose = grid.check_pose(task.start)
     lcom = lcom or LCOM(problem)
-    belief = Belief(grid)
+    belief = Belief(grid, prior)
     if not belief.grid.candidate_mask[grid.flat(*task.target_cell)]:
         raise ValueError(f"task {task.task_id}: target cell {task.target_cell} cannot hold an object (wall)")
     d_seed, p_seed = episode_seeds(seed)

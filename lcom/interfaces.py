@@ -104,6 +104,10 @@ class Environment(abc.ABC):
         """Execute Move(direction) from ``pose``; the default is the grid's T."""
         return task.grid.move(pose, direction)
 
+    def hints(self, task: Task) -> list:
+        """Spatial-language hints for ``task`` (:class:`lcom.hints.Hint`), e.g. "it is in the kitchen"."""
+        return []
+
     def close(self) -> None:
         """Release renderer resources."""
 

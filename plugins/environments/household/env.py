@@ -131,6 +131,19 @@ class HouseholdEnv(Environment):
         return Frame(pose=pose, rgb=rgb, depth=depth, camera=cam, segmentation=seg,
                      target_id=info.get("target_index"), target_cell=self._task.target_cell)
 
+    def hints(self, task: Task) -> list:
+        """"it is in the <room type>": every room of the target's room type (a house may have several)."""
+        from lcom.hints import Hint
+
+        scene = self._as_scene(task.scene)
+        room_type = (task.info or {}).get("room_type")
+        if room_type is None:
+            return []
+        w = scene.gridmap.width
+        cells = [y * w + x for r in scene.rooms if r.type == room_type
+                 for y in range(r.y0, r.y1 + 1) for x in range(r.x0, r.x1 + 1)]
+        return [Hint(f"it is in the {room_type}", tuple(cells))]
+
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
