@@ -96,7 +96,6 @@ def bench(n: int) -> None:
             pomdp_py.update_histogram_belief(hist, a, Z(z), OM(), TM(), static_transition=True)
 
         m._cache.clear()
-        m._null_cache.clear()
         t_ours, t_theirs = timeit(ours), timeit(theirs)
         print(f"{n}x{n} {label:<9}  lcom {t_ours * 1e3:8.4f} ms   pomdp_py {t_theirs * 1e3:8.3f} ms"
               f"   speed-up {t_theirs / t_ours:7.1f}x")

@@ -44,14 +44,3 @@ Action = Move | Look | Find
 MOVES = tuple(Move(int(d)) for d in Direction)
 LOOK = Look()
 
-
-def parse_action(text: str) -> Action:
-    """Inverse of ``str(action)`` (used to read traces back)."""
-    if text == "Look":
-        return LOOK
-    if text.startswith("Move(") and text.endswith(")"):
-        return Move(int(Direction[text[5:-1]]))
-    if text.startswith("Find(") and text.endswith(")"):
-        x, y = text[5:-1].split(",")
-        return Find(int(x), int(y))
-    raise ValueError(f"cannot parse action {text!r}; expected Move(N|E|S|W), Look or Find(x,y)")

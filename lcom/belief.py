@@ -111,12 +111,6 @@ class Belief:
             return self.grid.unflat(int(idx))
         return [self.grid.unflat(int(i)) for i in idx]
 
-    def sample_flat(self, u: float) -> int:
-        """The flat cell at quantile ``u`` ∈ [0, 1) (for planners with their own RNG)."""
-        if self._cdf is None:
-            self._cdf = np.cumsum(self._p)
-        return int(min(np.searchsorted(self._cdf, u * self._cdf[-1], side="right"), self._p.size - 1))
-
     def copy(self) -> Belief:
         b = Belief.__new__(Belief)
         b.grid, b._p, b._cdf, b.looked = self.grid, self._p.copy(), None, dict(self.looked)

@@ -147,12 +147,6 @@ class FanTable:
         p = self.pose_index(pose)
         return int(self.indptr[p + 1] - self.indptr[p])
 
-    def mask(self, pose: Pose) -> np.ndarray:
-        """Flat bool mask over all cells: True where the cell is in V(pose)."""
-        m = np.zeros(self.grid.n_cells, dtype=bool)
-        m[self.cells(pose)] = True
-        return m
-
     def contains(self, pose: Pose, cell: tuple[int, int]) -> bool:
         v = self.cells(pose)
         i = self.grid.flat(*cell)

@@ -49,7 +49,6 @@ class LCOM:
         idx = np.arange(problem.grid.n_cells)
         self._xy = np.stack([idx % w, idx // w], axis=1).astype(np.float64)
         self._cache: OrderedDict = OrderedDict()
-        self._null_cache: dict = {}
         self._cache_size = cache_size
 
     def _gauss(self, pose: Pose, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -80,15 +79,13 @@ class LCOM:
         grid, d = self.problem.grid, self.delta
         if z is None:
             # Nulls are the common look; their likelihood depends on (pose, ε) only: cache it.
-            key = (self.problem.fan.pose_index(pose), noise.tpr, noise.tnr)
-            out = self._null_cache.get(key)
+            key = ("null", self.problem.fan.pose_index(pose), noise.tpr, noise.tnr)
+            out = self._cache.get(key)
             if out is None:
                 out = np.full(grid.n_cells, noise.tnr * (1.0 - d))
                 out[self.problem.view(pose)] = (1.0 - noise.tpr) * (1.0 - d)
                 out.setflags(write=False)
-                if len(self._null_cache) >= self._cache_size:
-                    self._null_cache.clear()
-                self._null_cache[key] = out
+                self._remember(key, out)
             return out
         view = self.problem.view(pose)
         nv = view.size
