@@ -2,7 +2,10 @@
 
 1. Speed: simulations per second of planner=pouct and of a MOS-style
    deepcopy baseline (benchmarks/mos_style_baseline.py) on the same problem,
-   in the same run, on 16×16 and 64×64 rooms. The machine is shared, so each
+   in the same run, on 16×16 and 64×64 rooms; on 16×16 also two references
+   (benchmarks/pomdp_py_references.py): pomdp_py's MOS example itself, and
+   stock pomdp_py POUCT with do-nothing models — the fastest any model can
+   run through pomdp_py's own loop. The machine is shared, so each
    number is the best of ``--reps`` plans, both per CPU-second of this
    process (steadier) and per wall-second; the ratio is what to read.
 2. Quality: env=grid tasks, detector=simulated, noise=dynamic_both; greedy
@@ -25,6 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+import pomdp_py_references  # noqa: E402
 from mos_style_baseline import build_baseline  # noqa: E402
 
 from lcom.actions import LOOK, MOVES  # noqa: E402
@@ -80,12 +84,14 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     return out
 
 
-#: Speed variants: the defaults (belief-based leaf value + ActionPrior), the paper preset
+#: Speed variants: the defaults (belief-based leaf value + ActionPrior; our search loop), the same
+#: through pomdp_py's own POUCT loop (identical trees, tests/planners/test_pouct_search.py), the paper preset
 #: (conf/experiment/paper_pouct.yaml: heuristic rollouts 10 steps past the tree, c = 10000),
 #: and rollouts cut at the tree bound (pomdp_py's horizon, as the baseline).
 PAPER = dict(exploration_const=10000.0, leaf="rollout", prior_visits=0, tree_reuse=True)
 SPEED_VARIANTS = {
     "pouct": {},
+    "pouct_pomdp_py_loop": dict(search="pomdp_py"),  # the same search through pomdp_py's own loop
     "pouct_paper": PAPER,
     "pouct_paper_rollout_depth_0": dict(PAPER, rollout_depth=0),
 }
@@ -144,6 +150,14 @@ def main() -> None:
         result["speed"] = []
         for size, base_sims in ((16, 300), (64, 100)):
             row = speed(size, args.reps, sims=3000, base_sims=base_sims)
+            if size == 16:
+                row["mos_example"] = {"cpu": pomdp_py_references.mos_example(size, 300, args.reps)}
+                row["pomdp_py_floor"] = {"cpu": pomdp_py_references.floor(20000, args.reps)}
+                for k in ("mos_example", "pomdp_py_floor"):
+                    row[k]["ratio_cpu"] = row[k]["cpu"] / row["baseline"]["cpu"]
+                print(f"16x16 references: pomdp_py's MOS example {row['mos_example']['cpu']:.0f} sims/cpu-s; "
+                      f"stock POUCT with do-nothing models {row['pomdp_py_floor']['cpu']:.0f} "
+                      f"(= {row['pomdp_py_floor']['ratio_cpu']:.1f}x the baseline: the ceiling of pomdp_py's loop)")
             result["speed"].append(row)
             print(f"{row['map']}: baseline {row['baseline']['cpu']:.0f} sims/cpu-s ({row['baseline']['wall']:.0f} wall); "
                   + "; ".join(f"{k} {row[k]['cpu']:.0f} ({row[k]['wall']:.0f} wall) = {row[k]['ratio_cpu']:.1f}x"

@@ -51,6 +51,7 @@ from lcom.interfaces import Planner
 from .tables import tables_for
 
 ROLLOUTS = ("heuristic", "random")
+SEARCHES = ("fast", "pomdp_py")  # the search loop: ours over pomdp_py's tree, or pomdp_py's own (see .search)
 LEAVES = ("value", "rollout")
 
 
@@ -79,6 +80,7 @@ class PouctPlanner(Planner):
         prior_bonus: float = 0.0,
         max_look_repeats: int = 3,
         prune_spent_looks: bool = True,
+        search: str = "fast",
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -116,6 +118,9 @@ class PouctPlanner(Planner):
             raise ValueError(f"prior_bonus must be a finite number >= 0, got {prior_bonus!r}")
         if isinstance(max_look_repeats, bool) or not isinstance(max_look_repeats, int) or max_look_repeats < 1:
             raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
+        if search not in SEARCHES:
+            raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
+        self.search = search
         self.prune_spent_looks = bool(prune_spent_looks)
         self.prior_bonus = float(prior_bonus)
         self.max_look_repeats = max_look_repeats
@@ -182,6 +187,7 @@ class PouctPlanner(Planner):
             discount_factor=float(gamma),
             rollout_depth=self.rollout_depth,
             leaf=self.leaf,
+            search=self.search,
             action_prior=self._prior,
             planning_time=-1.0 if self.planning_time is None else self.planning_time,
             num_sims=-1 if self.num_sims is None else self.num_sims,

@@ -208,18 +208,19 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         The poses along the simulated history are replayed from the root pose
         with T, so a look from p counts also after walking away and back.
         """
-        m = self._mass[p]
         if history is None or len(history) <= self._root_len:
+            return self._mass[p]
+        return self._view_mass_from(p, self._replay_looks(history)[0])
+
+    def _view_mass_from(self, p: int, looks) -> float:
+        """:meth:`_view_mass` given the looks since the root as (pose, z) pairs."""
+        m = self._mass[p]
+        if not looks:
             return m
-        tpr, fp, nxt = self.t.tpr, 1.0 - self.t.tnr, self._next
-        q = self._root_pose
-        for i in range(self._root_len, len(history)):
-            a, o = history[i]
-            kind = a.kind
-            if kind == MOVE:
-                q = nxt[q * 4 + a.arg]
-            elif kind == LOOK and q == p:
-                if o.z >= 0:
+        tpr, fp = self.t.tpr, 1.0 - self.t.tnr
+        for q, z in looks:
+            if q == p:
+                if z >= 0:
                     num = m * tpr
                     den = num + (1.0 - m) * fp
                 else:
@@ -233,19 +234,32 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         """Value estimate at a leaf: max(look here, walk on), from the root belief and the looks since the last Move."""
         if state.found:
             return 0.0
+        if self.track_looks or history is None or len(history) <= self._root_len:
+            return self.leaf_value_from(state, ())
+        return self.leaf_value_from(state, self._replay_looks(history)[0])
+
+    def leaf_value_from(self, state, looks) -> float:
+        """:meth:`leaf_value` given the looks since the root as (pose, z) pairs."""
+        if state.found:
+            return 0.0
         p = state.pose
+        walk = self._Vmove[p]
         if self.track_looks:
-            walk = self._Vmove[p]
             if p in self._spent or p in state.looked:
                 return walk  # a look here would repeat an earlier one: walk on
             look = self.r_look + self.gamma * self._mass[p] * self.t.tpr * self._S
             return look if look > walk else walk
-        look = self.r_look + self.gamma * self._view_mass(p, history) * self.t.tpr * self._S
-        walk = self._Vmove[p]
+        look = self.r_look + self.gamma * self._view_mass_from(p, looks) * self.t.tpr * self._S
         return look if look > walk else walk
 
     def prior_values(self, state, history) -> list:
         """(action, heuristic Q) for Moves, Look and the root's Finds at this node (for the ActionPrior)."""
+        if history is None or len(history) <= self._root_len:
+            return self.prior_values_from(state, (), (), root=True)
+        return self.prior_values_from(state, *self._replay_looks(history))
+
+    def prior_values_from(self, state, looks, failed, root: bool = False) -> list:
+        """:meth:`prior_values` given the looks ((pose, z) pairs) and failed Finds since the root."""
         p = state.pose
         g, rm, V, nxt = self.gamma, self.r_move, self._V, self._next
         if self._prune:  # no Move that leaves the pose as it is (same state, cost R_move)
@@ -260,14 +274,20 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         elif self.track_looks:
             out.append((self.actions.look, self.r_look + g * self._mass[p] * self.t.tpr * self._S))
         else:
-            out.append((self.actions.look, self.r_look + g * self._view_mass(p, history) * self.t.tpr * self._S))
+            out.append((self.actions.look, self.r_look + g * self._view_mass_from(p, looks) * self.t.tpr * self._S))
         rf, rl_ = self.r_find, self.r_fail
-        probs = self._probs_list
-        acts = self._actions_of(history)  # Moves, Look, then the Finds
-        deeper = history is not None and len(history) > self._root_len
-        for a in acts[5:]:
-            b = self.find_prob(a.arg, history) if deeper else probs[a.arg]
-            out.append((a, b * rf + (1.0 - b) * rl_))
+        acts = self._base if root else self._actions_from(looks)  # Moves, Look, then the Finds
+        if len(acts) <= 5:
+            return out
+        if root:
+            probs = self._probs_list
+            for a in acts[5:]:
+                b = probs[a.arg]
+                out.append((a, b * rf + (1.0 - b) * rl_))
+        else:
+            for a in acts[5:]:
+                b = self._find_prob(a.arg, looks, failed)
+                out.append((a, b * rf + (1.0 - b) * rl_))
         return out
 
     def find_prob(self, c: int, history) -> float:
@@ -279,6 +299,19 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         an object outside each view (a false positive 1/|V| · (1 − ε_TNR), or
         a null ε_TNR), which is exact for cells that no look saw.
         """
+        return self._find_prob(c, *self._replay_looks(history))
+
+    def _find_prob(self, c: int, looks: list, failed: list) -> float:
+        if c in failed:
+            return 0.0
+        b = self._looks_prob(c, looks)
+        if failed:
+            gone = sum(self._looks_prob(f, looks) for f in set(failed))
+            b = b / (1.0 - gone) if gone < 1.0 else 0.0
+        return b
+
+    def _replay_looks(self, history) -> tuple[list, list]:
+        """([(pose, z)] of the informative looks since the root, [cells of failed Finds]), poses by T."""
         nxt = self._next
         looks, failed = [], []
         q = self._root_pose
@@ -291,14 +324,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                     continue  # a repeated look (NONE): no information
                 looks.append((q, o.z))
             elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (DESIGN.md §2)
-                if a.arg == c:
-                    return 0.0
                 failed.append(a.arg)
-        b = self._looks_prob(c, looks)
-        if failed:
-            gone = sum(self._looks_prob(f, looks) for f in set(failed))
-            b = b / (1.0 - gone) if gone < 1.0 else 0.0
-        return b
+        return looks, failed
 
     def _looks_prob(self, c: int, looks: list) -> float:
         key = tuple(looks)
@@ -311,48 +338,50 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         index, w, rest_lik, tot = post
         i = index.get(c)
         if i is not None:
-            return (w[i] if w is not None else bc * self._lik1[key][i]) / tot
+            return float(w[i] if w is not None else bc * self._lik1[key][i]) / tot
         return bc * rest_lik / tot  # a cell outside the first detecting view
 
     def _looks_posterior(self, looks):
         """(cell → index, unnormalised posterior weights over the first detecting view, the lumped
         likelihood of cells outside it, the normaliser), or None if no look detected anything."""
-        t, probs = self.t, self._probs
+        t = self.t
         q0 = next((q for q, z in looks if z >= 0), None)
         if q0 is None:
             return None
         tnr, d = t.tnr, t.delta
+        rest = max(1.0 - self._mass[q0], 0.0)  # b(outside V(q0)), from the per-plan view masses
         if len(looks) == 1:  # the common case, one detecting look: a dot product, weights on demand
             q, z = looks[0]
             pos = t.view_pos(q)
             lik = t.det_lik(q, pos[z])
-            bv = probs[np.asarray(t.view(q))]
+            pl = self._probs_list
             fp = ((1.0 - tnr) + tnr * d) / len(pos)
-            tot = float(np.dot(bv, lik)) + max(1.0 - float(bv.sum()), 0.0) * fp
+            tot = sum([pl[o] * li for o, li in zip(t.view(q), lik)]) + rest * fp
             if not tot > 0:
                 return None
             self._lik1[tuple(looks)] = lik
             return pos, None, fp, tot
-        rest = max(1.0 - sum(self._weights(q0, ())[0]), 0.0)
-        w, rest_lik = self._weights(q0, tuple(looks))
-        tot = sum(w) + rest * rest_lik
+        w, rest_lik, w_sum = self._weights(q0, tuple(looks))
+        tot = w_sum + rest * rest_lik
         if not tot > 0:
             return None
         return t.view_pos(q0), w, rest_lik, tot
 
     def _weights(self, q0: int, looks: tuple):
-        """(b(o) · Π p(z | o, r) over V(q0), Π of the outside likelihoods) for a look sequence, built
-        from its cached prefix (the same products, in the same order, as multiplying look by look)."""
+        """(b(o) · Π p(z | o, r) over V(q0), Π of the outside likelihoods, Σ of the weights) for a
+        look sequence, built from its cached prefix (the same products, in the same order, as
+        multiplying look by look)."""
         key = (q0, looks)
         out = self._wcache.get(key)
         if out is None:
             if not looks:
-                pl = self._probs_list
-                out = ([pl[o] for o in self.t.view(q0)], 1.0)
-            else:
-                w, rest_lik = self._weights(q0, looks[:-1])
+                w = self._probs[np.asarray(self.t.view(q0))]
+                out = (w, 1.0, float(w.sum()))
+            else:  # numpy: a view holds up to ~100 cells, where a list product costs ~5x more
+                w0, rest_lik, _ = self._weights(q0, looks[:-1])
                 f, r = self._look_factors(q0, *looks[-1])
-                out = ([wi * fi for wi, fi in zip(w, f)], rest_lik * r)
+                w = w0 * f
+                out = (w, rest_lik * r, float(w.sum()))
             self._wcache[key] = out
         return out
 
@@ -369,10 +398,10 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                 fp = ((1.0 - tnr) + tnr * d) / len(pos)
                 lik = t.det_lik(q, pos[z])
                 f = [fp if (j := pos.get(o)) is None else lik[j] for o in cells]
-                out = (f, fp)
+                out = (np.asarray(f), fp)
             else:
                 inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
-                out = ([inside if o in pos else outside for o in cells], outside)
+                out = (np.asarray([inside if o in pos else outside for o in cells]), outside)
             self._factors[key] = out
         return out
 
@@ -446,16 +475,27 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         acts = self._actions_of(history)
         if self._prune:
             p, spent = self._node_spent(state, history)
-            key = (acts, p, spent)
-            out = self._no_look.get(key)
-            if out is None:
-                nxt = self._next
-                out = self._no_look[key] = tuple(
-                    a for a in acts
-                    if not (a.kind == LOOK and spent) and not (a.kind == MOVE and nxt[p * 4 + a.arg] == p)
-                )
-            return out
+            return self._pruned(acts, p, spent)
         return acts
+
+    def actions_from(self, state, looks):
+        """:meth:`get_all_actions` at a node with ``state`` and the looks ((pose, z) pairs) since the root."""
+        acts = self._actions_from(looks)
+        if self._prune:
+            p = state.pose
+            return self._pruned(acts, p, p in self._spent or p in state.looked)
+        return acts
+
+    def _pruned(self, acts, p: int, spent: bool):
+        key = (acts, p, spent)
+        out = self._no_look.get(key)
+        if out is None:
+            nxt = self._next
+            out = self._no_look[key] = tuple(
+                a for a in acts
+                if not (a.kind == LOOK and spent) and not (a.kind == MOVE and nxt[p * 4 + a.arg] == p)
+            )
+        return out
 
     def _node_spent(self, state, history) -> tuple[int, bool]:
         """(pose, whether a Look there repeats an earlier one), from the state or the history replayed."""
@@ -475,7 +515,14 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
     def _actions_of(self, history):
         if history is None or len(history) <= self._root_len:
             return self._base
-        extra = tuple(o.z for _, o in history[self._root_len :] if o.z >= 0 and o.z not in self._base_cells)
+        return self._actions_from(tuple((None, o.z) for _, o in history[self._root_len :] if o.z >= 0))
+
+    def _actions_from(self, looks):
+        """The base actions plus Find at each detection (z ≥ 0) among ``looks``, in first-seen order."""
+        if not looks:
+            return self._base
+        base = self._base_cells
+        extra = tuple(z for _, z in looks if z >= 0 and z not in base)
         if not extra:
             return self._base
         acts = self._with_extra.get(extra)
@@ -549,3 +596,8 @@ class HeuristicPrior(pomdp_py.ActionPrior):
         if pref is not None and (history is None or len(history) <= policy._root_len):
             out = [(a, n, q + self.bonus if a is pref else q) for a, n, q in out]
         return out
+
+    def preferred_from(self, state, looks, failed):
+        """:meth:`get_preferred_actions` at a node below the root, given its looks and failed Finds."""
+        n = self.visits
+        return [(a, n, q) for a, q in self.policy.prior_values_from(state, looks, failed)]
