@@ -2,7 +2,8 @@
 name: hu
 checkpoint: null          # null → shipped hu_negatives.pt; also hu_no_negatives, or a path
 threshold: null           # raw-score (logit) mask threshold; null → the checkpoint's tuned one (meta.threshold)
-min_pixels: 2             # smaller masks are NULL
+min_pixels: null          # smaller masks are NULL; null → the checkpoint's tuned value (meta.min_pixels, else 2)
+min_confidence: null      # masks with a lower mean raw score are NULL; null → the checkpoint's (meta.min_confidence, else none)
 component: total          # blob to project: total (highest total score) | peak | all
 num_threads: null
 device: cpu

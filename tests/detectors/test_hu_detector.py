@@ -169,3 +169,55 @@ def test_threshold_sweep_and_choice(tiny_ckpt, tmp_path):
             {"threshold": 2.0, "tpr": 0.5, "tnr": 0.97}]
     assert choose(rows, 0.9)["threshold"] == 1.0
     assert choose(rows, 0.99)["threshold"] == 2.0  # unreachable → the highest TNR
+
+
+def test_min_confidence_and_min_pixels_make_weak_masks_null(tiny_ckpt, tmp_path):
+    s = np.full((24, 32), -3.0, np.float32)
+    s[10:13, 10:13] = 0.4  # a 9-pixel blob, mean raw score 0.4
+    det = HuDetector(checkpoint=str(tiny_ckpt), min_confidence=0.5)
+    mask, c = det.mask_from_scores(s)
+    assert not mask.any() and c == pytest.approx(0.4)  # below min_confidence: NULL, max score reported
+    det.min_confidence = 0.3
+    mask, c = det.mask_from_scores(s)
+    assert mask.sum() == 9 and c == pytest.approx(0.4)
+    det.min_pixels = 10
+    assert not det.mask_from_scores(s)[0].any()
+    # null settings read the checkpoint's tuned values
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"].update(min_pixels=7, min_confidence=0.25)
+    p = tmp_path / "tuned.pt"
+    torch.save(raw, p)
+    tuned = HuDetector(checkpoint=str(p))
+    assert (tuned.min_pixels, tuned.min_confidence) == (7, 0.25)
+    plain = HuDetector(checkpoint=str(tiny_ckpt))
+    assert plain.min_pixels == 2 and plain.min_confidence == -float("inf")
+
+
+def test_operating_point_sweep_matches_the_detector(tiny_ckpt, tmp_path):
+    """Each (τ, min_pixels, min_confidence) row equals running the detector set to that point."""
+    from lcom.detection_data import iter_samples
+    from lcom.projection import mask_to_point
+    from lcom_plugins.detectors.hu.synthetic import write_dataset
+    from lcom_plugins.detectors.hu.tune import choose, sweep
+
+    data = write_dataset(tmp_path / "syn", n_train=0, n_val=8, n_test=0)
+    det = HuDetector(checkpoint=str(tiny_ckpt))
+    det.image_size = (48, 64)
+    samples = list(iter_samples(data, "val"))
+    scores = [det.scores(s.rgb, s.expression) for s in samples]
+    lo, hi = float(min(x.min() for x in scores)), float(max(x.max() for x in scores))
+    taus = [lo + (hi - lo) * f for f in (0.3, 0.6)]
+    confs = [-np.inf, lo + (hi - lo) * 0.7]
+    rows = sweep(det, samples, taus, min_pixels=[1, 30], min_confidence=confs)
+    assert len(rows) == 8 and (det.threshold, det.min_pixels) == (0.0, 2)  # restored
+    assert len({r["tnr"] for r in rows}) > 1  # the filters change the outcome on these samples
+    for r in rows:
+        det.threshold, det.min_pixels, det.min_confidence = r["threshold"], r["min_pixels"], r["min_confidence"]
+        tn = [mask_to_point(det.mask_from_scores(sc)[0], s.depth, s.camera) is None
+              for sc, s in zip(scores, samples) if not s.positive]
+        assert r["tnr"] == pytest.approx(np.mean(tn))
+    det.threshold, det.min_pixels, det.min_confidence = 0.0, 2, -np.inf
+    rows = [{"threshold": 0.0, "min_pixels": 2, "min_confidence": 0.3, "tpr": 0.6, "tnr": 0.92},
+            {"threshold": 0.5, "min_pixels": 2, "min_confidence": -np.inf, "tpr": 0.5, "tnr": 0.95},
+            {"threshold": 0.0, "min_pixels": 2, "min_confidence": -np.inf, "tpr": 0.8, "tnr": 0.6}]
+    assert choose(rows, 0.9) == rows[0]  # the most positives among the points that reach the TNR

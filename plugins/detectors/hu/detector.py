@@ -11,6 +11,7 @@ the image (DESIGN.md §6), so a near miss reads differently from a clear null.
 from __future__ import annotations
 
 import logging
+import math
 import os
 
 import numpy as np
@@ -26,8 +27,13 @@ class HuDetector(MaskDetector):
     Args:
         checkpoint: a checkpoint path, a shipped name (``hu_negatives``,
             ``hu_no_negatives``) or None for the shipped default.
-        threshold: raw-score threshold of the mask (0 = probability ½).
-        min_pixels: masks smaller than this are treated as empty.
+        threshold: raw-score threshold of the mask (0 = probability ½);
+            None → the checkpoint's tuned one (``meta.threshold``, else 0).
+        min_pixels: masks smaller than this are treated as empty; None → the
+            checkpoint's tuned value (``meta.min_pixels``, else 2).
+        min_confidence: masks whose mean raw score (the confidence) is below
+            this are treated as empty; None → the checkpoint's tuned value
+            (``meta.min_confidence``, else none).
         component: which connected component of the mask to keep: ``total``
             (the highest total score), ``peak`` (the one holding the image's
             highest score) or ``all`` (keep every component).
@@ -39,7 +45,8 @@ class HuDetector(MaskDetector):
         self,
         checkpoint: str | None = None,
         threshold: float | None = None,
-        min_pixels: int = 2,
+        min_pixels: int | None = None,
+        min_confidence: float | None = None,
         component: str = "total",
         num_threads: int | None = None,
         device: str = "cpu",
@@ -57,7 +64,12 @@ class HuDetector(MaskDetector):
         if threshold is None:
             threshold = self.meta.get("threshold", 0.0)
         self.threshold = float(threshold)
+        if min_pixels is None:
+            min_pixels = self.meta.get("min_pixels", 2)
         self.min_pixels = max(1, int(min_pixels))
+        if min_confidence is None:
+            min_confidence = self.meta.get("min_confidence", -math.inf)
+        self.min_confidence = float(min_confidence)
         if component not in ("total", "peak", "all"):
             raise ValueError(f"component must be 'total', 'peak' or 'all', got {component!r}")
         self.component = component
@@ -132,8 +144,12 @@ class HuDetector(MaskDetector):
                 mask = labels == keep
         if mask.sum() < self.min_pixels:
             mask = np.zeros_like(mask)
-        confidence = float(s[mask].mean()) if mask.any() else float(s.max())
-        return mask, confidence
+        if mask.any():
+            confidence = float(s[mask].mean())
+            if confidence >= self.min_confidence:
+                return mask, confidence
+            mask = np.zeros_like(mask)
+        return mask, float(s.max())
 
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
         """Mask of ``language``'s object in ``rgb`` and the confidence (mean raw score over the mask)."""

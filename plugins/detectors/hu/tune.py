@@ -1,15 +1,20 @@
-"""Choose the Hu detector's mask threshold on validation scenes.
+"""Choose the Hu detector's operating point on validation scenes.
 
     python -m lcom_plugins.detectors.hu.tune --data data/household --split val \\
         --checkpoint runs/hu_negatives/model.pt [--target-tnr 0.9] [--write]
 
-The network's raw scores are computed once per sample; each candidate
-threshold τ then gives masks {s > τ} (strongest component, min size), whose
-TPR / TNR / σ are scored exactly as ``python -m lcom.stats`` does. The chosen
-τ is the lowest one whose TNR reaches ``--target-tnr`` (the most positives
-kept at that false-positive rate). ``--write`` stores it in the checkpoint's
-``meta.threshold``, which ``detector.threshold: null`` uses. Tune on ``val``,
-report on ``test``: the test split must not choose anything.
+The operating point is (τ, min_pixels, min_confidence): the mask is the
+strongest component of {s > τ}, and it is NULL when it has fewer than
+min_pixels pixels or its mean raw score (the detector's confidence) is below
+min_confidence. The network's raw scores are computed once per sample; every
+combination of the three lists is then scored exactly as
+``python -m lcom.stats`` does (TPR: projected cell within 1.5 cells of the
+target's; TNR: NULL on negatives). The chosen point has the highest TPR
+among those whose TNR reaches ``--target-tnr`` (ties: the lowest τ, then the
+smallest filters). ``--write`` stores it in the checkpoint's meta
+(``threshold``, ``min_pixels``, ``min_confidence``), which the detector's
+``null`` settings use. Tune on ``val``, report on ``test``: the test split
+must not choose anything.
 """
 
 from __future__ import annotations
@@ -21,43 +26,64 @@ import math
 import numpy as np
 
 
-def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float = 1.5) -> list[dict]:
-    """TPR / TNR / σ of ``det`` at each mask threshold (scores computed once per sample)."""
+def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float = 1.5,
+          min_pixels=(None,), min_confidence=(None,)) -> list[dict]:
+    """TPR / TNR / σ of ``det`` at each (threshold, min_pixels, min_confidence) (scores computed once per sample).
+
+    ``None`` in the filter lists means the detector's own setting.
+    """
     from lcom.projection import mask_to_point
 
     cached = [(det.scores(s.rgb, s.expression), s) for s in samples]
     rows = []
-    keep = det.threshold
+    keep = det.threshold, det.min_pixels, det.min_confidence
     try:
+        det.min_pixels, det.min_confidence = 1, -math.inf  # filters applied below, per combination
         for t in thresholds:
             det.threshold = float(t)
-            hits = pos = tn = neg = 0
-            err = []
+            # per sample: (positive, mask size, confidence, hit, squared error / 2) of the unfiltered mask
+            per = []
             for sc, s in cached:
-                mask, _ = det.mask_from_scores(sc)
-                p = mask_to_point(mask, s.depth, s.camera) if mask.any() else None
-                if s.positive:
-                    pos += 1
-                    if p is not None:
-                        dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
-                        dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
-                        if math.hypot(dx, dy) <= hit_radius:
-                            hits += 1
-                            err.append((dx * dx + dy * dy) / 2)
-                else:
-                    neg += 1
-                    tn += p is None
-            rows.append({"threshold": float(t), "tpr": hits / max(pos, 1), "tnr": tn / max(neg, 1),
-                         "sigma": float(np.mean(err)) if err else math.nan, "n_pos": pos, "n_neg": neg})
+                mask, conf = det.mask_from_scores(sc)
+                n = int(mask.sum())
+                p = mask_to_point(mask, s.depth, s.camera) if n else None
+                hit, e = False, 0.0
+                if s.positive and p is not None:
+                    dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
+                    dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
+                    hit, e = math.hypot(dx, dy) <= hit_radius, (dx * dx + dy * dy) / 2
+                per.append((bool(s.positive), n if p is not None else 0, conf, hit, e))
+            pos_mask = np.array([x[0] for x in per])
+            size = np.array([x[1] for x in per])
+            conf = np.array([x[2] for x in per])
+            hit = np.array([x[3] for x in per])
+            err = np.array([x[4] for x in per])
+            for mp in min_pixels:
+                mp_v = keep[1] if mp is None else int(mp)
+                for mc in min_confidence:
+                    mc_v = keep[2] if mc is None else float(mc)
+                    reported = (size >= max(1, mp_v)) & (conf >= mc_v)
+                    hits = reported & hit & pos_mask
+                    npos, nneg = int(pos_mask.sum()), int((~pos_mask).sum())
+                    rows.append({
+                        "threshold": float(t), "min_pixels": int(mp_v), "min_confidence": float(mc_v),
+                        "tpr": int(hits.sum()) / max(npos, 1),
+                        "tnr": int((~reported & ~pos_mask).sum()) / max(nneg, 1),
+                        "sigma": float(err[hits].mean()) if hits.any() else math.nan,
+                        "n_pos": npos, "n_neg": nneg,
+                    })
     finally:
-        det.threshold = keep
+        det.threshold, det.min_pixels, det.min_confidence = keep
     return rows
 
 
 def choose(rows: list[dict], target_tnr: float) -> dict:
-    """The lowest threshold reaching ``target_tnr`` (else the one with the highest TNR)."""
+    """The highest TPR among the rows reaching ``target_tnr`` (ties: lowest threshold, then the smallest
+    filters); else the row with the highest TNR."""
     ok = [r for r in rows if r["tnr"] >= target_tnr]
-    return min(ok, key=lambda r: r["threshold"]) if ok else max(rows, key=lambda r: (r["tnr"], r["tpr"]))
+    if not ok:
+        return max(rows, key=lambda r: (r["tnr"], r["tpr"]))
+    return min(ok, key=lambda r: (-r["tpr"], r["threshold"], r.get("min_pixels", 0), r.get("min_confidence", -math.inf)))
 
 
 def main(argv=None) -> int:
@@ -68,10 +94,13 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", default=None)
     p.add_argument("--target-tnr", type=float, default=0.9)
     p.add_argument("--thresholds", default="-1,-0.5,0,0.5,1,1.5,2,2.5,3,3.5,4,5,6")
+    p.add_argument("--min-pixels", default="", help="comma list of min mask sizes to try (default: the detector's)")
+    p.add_argument("--min-confidence", default="",
+                   help="comma list of min mean raw scores to try; 'none' = no filter (default: the detector's)")
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--component", default="total", choices=("total", "peak", "all"))
-    p.add_argument("--write", action="store_true", help="store the chosen threshold in the checkpoint")
+    p.add_argument("--write", action="store_true", help="store the chosen operating point in the checkpoint")
     a = p.parse_args(argv)
 
     import torch
@@ -83,18 +112,31 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(a.threads)
     det = HuDetector(checkpoint=a.checkpoint, threshold=0.0, component=a.component)
-    rows = sweep(det, iter_samples(a.data, a.split, a.limit), [float(x) for x in a.thresholds.split(",")])
-    print(f"{'threshold':>9} {'TPR':>6} {'TNR':>6} {'sigma':>6}")
+
+    def floats(text):
+        return [(-math.inf if x.strip().lower() == "none" else float(x)) for x in text.split(",") if x.strip()]
+
+    mps = [int(x) for x in floats(a.min_pixels)] or [None]
+    mcs = floats(a.min_confidence) or [None]
+    rows = sweep(det, iter_samples(a.data, a.split, a.limit), floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
+    print(f"{'threshold':>9} {'min_px':>6} {'min_conf':>8} {'TPR':>6} {'TNR':>6} {'sigma':>6}")
     for r in rows:
-        print(f"{r['threshold']:9.2f} {r['tpr']:6.3f} {r['tnr']:6.3f} {r['sigma']:6.3f}")
+        print(f"{r['threshold']:9.2f} {r['min_pixels']:6d} {r['min_confidence']:8.3f} "
+              f"{r['tpr']:6.3f} {r['tnr']:6.3f} {r['sigma']:6.3f}")
     best = choose(rows, a.target_tnr)
     print("chosen:", json.dumps(best))
     if a.write:
         raw = ck.load_raw(det.path)
         raw["meta"]["threshold"] = best["threshold"]
+        raw["meta"]["min_pixels"] = best["min_pixels"]
+        if math.isfinite(best["min_confidence"]):
+            raw["meta"]["min_confidence"] = best["min_confidence"]
+        else:
+            raw["meta"].pop("min_confidence", None)
         raw["meta"]["threshold_tuning"] = {"split": a.split, "target_tnr": a.target_tnr, **best}
         torch.save(raw, det.path)
-        print(f"wrote meta.threshold = {best['threshold']} into {det.path}")
+        print(f"wrote threshold = {best['threshold']}, min_pixels = {best['min_pixels']}, "
+              f"min_confidence = {best['min_confidence']} into {det.path}")
     return 0
 
 
