@@ -6,10 +6,13 @@ plugins), conf/ (Hydra configs) — and install as the import packages
 found here so that a new built-in plugin needs no packaging edit.
 """
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, find_packages, setup
 
-plugins = ["lcom_plugins"] + [f"lcom_plugins.{p}" for p in find_packages("plugins")]
+# Namespace discovery also lists the data-only folders (conf/detector/, the ViLD
+# weights/): setuptools warns about, and may drop, a data folder it does not know.
+plugins = ["lcom_plugins"] + [f"lcom_plugins.{p}" for p in find_namespace_packages("plugins") if "__pycache__" not in p]
+conf = ["lcom_conf"] + [f"lcom_conf.{p}" for p in find_namespace_packages("conf") if "__pycache__" not in p]
 setup(
-    packages=find_packages(include=["lcom", "lcom.*"]) + plugins + ["lcom_conf"],
+    packages=find_packages(include=["lcom", "lcom.*"]) + plugins + conf,
     package_dir={"lcom": "lcom", "lcom_plugins": "plugins", "lcom_conf": "conf"},
 )
