@@ -8,16 +8,17 @@ component: total          # blob to project: total (highest total score) | peak 
 num_threads: null
 device: cpu
 # g_L values (DESIGN.md §5), measured by `python -m lcom.stats detector=hu` on the
-# held-out household test split (200 positives, 196 negatives; MODEL_CARD.md).
-# Bins and curve were fitted with null_policy=reported (a null's confidence is the
-# image's max raw score, which is informative here): use noise.null_policy=reported.
+# held-out household_large validation split (591 positives, 597 negatives; the
+# test split only reports: MODEL_CARD.md). Bins and curve were fitted with
+# null_policy=reported (a null's confidence is the image's max raw score, which
+# is informative here): use noise.null_policy=reported.
 calibration:
-  static: {sigma: 0.52, tpr: 0.25, tnr: 0.867}
-  threshold: -0.259
-  high: {sigma: 0.52, tpr: 0.299, tnr: 0.634}
-  low: {sigma: 0.52, tpr: 0.0, tnr: 1.0}
+  static: {sigma: 0.289, tpr: 0.225, tnr: 0.936}
+  threshold: -0.265
+  high: {sigma: 0.289, tpr: 0.268, tnr: 0.797}
+  low: {sigma: 0.289, tpr: 0.0, tnr: 1.0}
   curve:   # noise=calibrated
-    confidence: [-3.1105, -0.618, -0.0285, 0.2521, 0.5131]
-    sigma: [0.52, 0.52, 0.52, 0.5363, 0.5138]
-    tpr: [0.0769, 0.0357, 0.02, 0.2407, 0.52]
-    tnr: [0.9928, 0.991, 0.986, 0.4522, 0.2669]
+    confidence: [-3.8822, -0.8244, 0.0778, 0.3128, 0.527]
+    sigma: [0.2895, 0.2895, 0.2895, 0.4083, 0.256]
+    tpr: [0.03, 0.0138, 0.0073, 0.155, 0.5019]
+    tnr: [0.9988, 0.9986, 0.9979, 0.6884, 0.4468]

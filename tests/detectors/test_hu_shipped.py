@@ -19,7 +19,7 @@ from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
 from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 
 pytestmark = pytest.mark.render
-N_SCENES = 4
+N_SCENES = 12  # 3 of each room type; a close-up hit is a coin flip at best for this model
 
 
 def _renderer():
@@ -66,7 +66,7 @@ def make_cases():
     try:
         for k in range(N_SCENES):
             scene = generate_scene(derive_seed("hu-shipped-test", k), 16, 16,
-                                   room_type=("kitchen", "living_room", "bedroom", "bathroom")[k])
+                                   room_type=("kitchen", "living_room", "bedroom", "bathroom")[k % 4])
             renderer.load(scene)
             rng = random.Random(k)
             for i in rng.sample(range(len(scene.objects)), len(scene.objects)):
@@ -111,16 +111,17 @@ def _problem(scene):
 
 
 def test_detects_a_plainly_visible_target(cases, det):
-    # The shipped model is weak (test-split TPR 0.25, MODEL_CARD.md): this checks that it finds
-    # at least one of the plainly visible targets at the right cell, and that its confidence
-    # separates the visible targets from absent objects in the same frames.
+    # The shipped model is weak (test-split TPR 0.26, 0.30 at 0.5-1.5 m; MODEL_CARD.md): this
+    # checks that it finds plainly visible targets at the right cell in a fair share of unseen
+    # scenes (4 of these 12 at the shipped operating point; the previous weights found 3), and
+    # that its confidence separates the visible targets from absent objects in the same frames.
     hits, c_visible, c_absent = 0, [], []
     for scene, _pose, frame, cell, expr, absent in cases:
         d = det.detect(frame, expr, _problem(scene))
         hits += d.cell is not None and math.dist(d.cell, cell) <= 1.5
         c_visible.append(d.confidence)
         c_absent.append(det.detect(frame, absent, _problem(scene)).confidence)
-    assert hits >= 1, f"none of {N_SCENES} plainly visible targets found"
+    assert hits >= 3, f"only {hits} of {N_SCENES} plainly visible targets found"
     assert np.mean(c_visible) > np.mean(c_absent)
 
 
@@ -137,7 +138,7 @@ def test_the_ablation_without_negatives_rarely_says_null(cases):
     # the paper's point: trained without negatives, the segmenter marks *something* for an absent object
     det = HuDetector(checkpoint="hu_no_negatives")
     nulls = sum(det.detect(f, absent, _problem(sc)).cell is None for sc, _, f, _, _, absent in cases)
-    assert nulls <= 1
+    assert nulls <= N_SCENES // 4, f"{nulls}/{N_SCENES} absent objects gave NULL without negatives"
 
 
 def test_passes_the_conformance_checker(det):
