@@ -80,15 +80,24 @@ class FanObservationModel(pomdp_py.ObservationModel):
 
     def sample_look(self, p: int, target: int) -> FanObservation:
         t, rnd = self.t, self.rng.random
-        view = t.view(p)
+        # the tables' caches read directly (the hot path: one call per simulated Look)
+        view = t._views.get(p)
+        if view is None:
+            view = t.view(p)
         nv = len(view)
         if nv == 0:
             return self.space.null
-        j = t.view_pos(p).get(target)
+        pos = t._pos.get(p)
+        if pos is None:
+            pos = t.view_pos(p)
+        j = pos.get(target)
         u = rnd()
         if j is not None:
             if u < t.tpr:  # event A: true positive, Gaussian around o_d restricted to V
-                k = bisect.bisect_right(t.gauss_cdf(p, j), rnd())
+                cdf = t._cdf.get((p, j))
+                if cdf is None:
+                    cdf = t.gauss_cdf(p, j)
+                k = bisect.bisect_right(cdf, rnd())
                 return self.space.cells[view[k if k < nv else nv - 1]]
         elif u < 1.0 - t.tnr:  # event B: false positive, uniform over V
             return self.space.cells[view[int(rnd() * nv)]]

@@ -127,6 +127,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._lik1: dict = {}
         self._factors: dict = {}
         self._wcache: dict = {}
+        self._move_q: dict = {}
         self._probs_list = probs.tolist()
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
@@ -261,11 +262,16 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
     def prior_values_from(self, state, looks, failed, root: bool = False) -> list:
         """:meth:`prior_values` given the looks ((pose, z) pairs) and failed Finds since the root."""
         p = state.pose
-        g, rm, V, nxt = self.gamma, self.r_move, self._V, self._next
-        if self._prune:  # no Move that leaves the pose as it is (same state, cost R_move)
-            out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves if nxt[p * 4 + m.arg] != p]
-        else:
-            out = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
+        g = self.gamma
+        moves = self._move_q.get(p)  # the Moves' Q depend on the pose only (per plan)
+        if moves is None:
+            rm, V, nxt = self.r_move, self._V, self._next
+            if self._prune:  # no Move that leaves the pose as it is (same state, cost R_move)
+                moves = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves if nxt[p * 4 + m.arg] != p]
+            else:
+                moves = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
+            self._move_q[p] = moves
+        out = list(moves)
         spent = self.track_looks and (p in self._spent or p in state.looked)
         if spent and self._prune:
             pass  # the node does not offer the Look (get_all_actions)
