@@ -72,15 +72,15 @@ class LeanPOUCT(pomdp_py.POUCT):
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
         self._fast = search == "fast"
-        # pomdp_py keeps these as C floats; read them back so that the fast loop
-        # computes with exactly the values pomdp_py's own loop uses.
+        # The fast loop computes with exactly the values pomdp_py's own loop uses:
+        # read back from pomdp_py where it exposes them (value_init, γ are C floats),
+        # rounded as it stores them where it does not (the exploration constant).
         self._c = float(self._exploration_f32(kw.get("exploration_const", math.sqrt(2))))
         self._num_sims_ = int(kw.get("num_sims", -1))
         self._time_ = float(kw.get("planning_time", -1.0))
         if self._num_sims_ < 0 and self._time_ < 0:
             self._time_ = 1.0
-        self._nvi, self._vi = int(kw.get("num_visits_init", 0)), float(kw.get("value_init", 0))
-        self._prior = kw.get("action_prior")
+        self._nvi, self._vi, self._prior = int(self.num_visits_init), float(self.value_init), self.action_prior
         self._f32 = array("f", [0.0])
         self._leaf_value = policy.leaf_value if leaf == "value" else None
         self._leaf_from = policy.leaf_value_from if leaf == "value" else None
@@ -124,16 +124,12 @@ class LeanPOUCT(pomdp_py.POUCT):
         return agent.tree.argmax(), elapsed, count
 
     def _expand(self, vnode, history, state):
-        """pomdp_py's ``_expand_vnode``: every valid action at (nvi, vi), then the prior's (action, n, q)."""
-        children = vnode.children
-        nvi, vi = self._nvi, self._vi
-        for a in self._agent_.policy_model.get_all_actions(state=state, history=history):
-            if a not in children:
-                children[a] = QNode(nvi, vi)
+        """pomdp_py's ``_expand_vnode`` at the root (a fresh node), from the history-based policy."""
         prior = self._prior
-        if prior is not None:
-            for a, n, q in prior.get_preferred_actions(state, history):
-                children[a] = QNode(n, q)
+        preferred = () if prior is None else prior.get_preferred_actions(state, history)
+        children = vnode.children
+        for a, n, q in self._template(self._policy.get_all_actions(state=state, history=history), preferred):
+            children[a] = QNode(n, q)
 
     def _simulate_once(self, state) -> None:
         """One PO-UCT simulation from root state ``state``: descend by UCB1, expand, evaluate, back up.
@@ -217,7 +213,9 @@ class LeanPOUCT(pomdp_py.POUCT):
             if child is None:
                 child = VNode(self._nvi)
                 best_q.children[obs] = child
-                template = self._template(state, looks, failed)
+                prior = self._prior
+                template = self._template(self._policy.actions_from(state, looks),
+                                          () if prior is None else prior.preferred_from(state, looks, failed))
                 children = child.children
                 for a, n, q in template:
                     children[a] = QNode(n, q)
@@ -234,13 +232,13 @@ class LeanPOUCT(pomdp_py.POUCT):
             q.num_visits = n
             q.value = q.value + (value - q.value) / n
 
-    def _template(self, state, looks, failed) -> list:
-        """The children _expand_vnode gives a node below the root, in its insertion order."""
+    def _template(self, actions, preferred) -> list:
+        """The (action, visits, value) children _expand_vnode gives a node, in its insertion order:
+        every valid action at (num_visits_init, value_init), then the prior's triples over them."""
         nvi, vi = self._nvi, self._vi
-        out = {a: (nvi, vi) for a in self._policy.actions_from(state, looks)}
-        if self._prior is not None:
-            for a, n, q in self._prior.preferred_from(state, looks, failed):
-                out[a] = (n, q)
+        out = {a: (nvi, vi) for a in actions}
+        for a, n, q in preferred:
+            out[a] = (n, q)
         return [(a, n, q) for a, (n, q) in out.items()]
 
     def _evaluate(self, state, root_history, path, obs, depth) -> float:
