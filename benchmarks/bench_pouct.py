@@ -62,6 +62,9 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     out: dict = {"map": f"{size}x{size}", "cells": grid.n_cells}
 
     def ours(**kw):
+        warm = PouctPlanner(num_sims=50, **kw)  # untimed: the compiled loop's first call compiles or loads numba's cache
+        warm.reset(problem, 0)
+        warm.plan(belief, pose)
         best_c = best_w = 0.0
         for r in range(reps):
             pl = PouctPlanner(num_sims=sims, **kw)
@@ -84,13 +87,15 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     return out
 
 
-#: Speed variants: the defaults (belief-based leaf value + ActionPrior; our search loop), the same
-#: through pomdp_py's own POUCT loop (identical trees, tests/planners/test_pouct_search.py), the paper preset
+#: Speed variants: the defaults (belief-based leaf value + ActionPrior; the compiled search loop), the same
+#: through our Python loop and through pomdp_py's own POUCT loop (all three grow identical trees,
+#: tests/planners/test_pouct_search.py), the paper preset
 #: (conf/experiment/paper_pouct.yaml: heuristic rollouts 10 steps past the tree, c = 10000),
 #: and rollouts cut at the tree bound (pomdp_py's horizon, as the baseline).
 PAPER = dict(exploration_const=10000.0, leaf="rollout", prior_visits=0, tree_reuse=True)
 SPEED_VARIANTS = {
-    "pouct": {},
+    "pouct": {},  # search=auto: the compiled loop
+    "pouct_fast_loop": dict(search="fast"),  # the same search, our Python loop over pomdp_py's tree nodes
     "pouct_pomdp_py_loop": dict(search="pomdp_py"),  # the same search through pomdp_py's own loop
     "pouct_paper": PAPER,
     "pouct_paper_rollout_depth_0": dict(PAPER, rollout_depth=0),

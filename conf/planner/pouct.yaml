@@ -22,5 +22,5 @@ rollout_depth: 10         # leaf=rollout only: rollout steps past max_depth
 view_fraction: 0.8        # heuristic rollout heads for views holding >= this share of the best view's mass
 num_visits_init: 0        # actions without a prior (Find at a simulated detection: the prior covers them too)
 value_init: 0.0
-search: fast              # fast: our PO-UCT loop over pomdp_py's tree (same algorithm, ~2x the sims/s) | pomdp_py: its own loop
+search: auto              # auto: compiled where it applies (leaf=value, no tree reuse), else fast | compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (all grow the same tree)
 tree_reuse: false         # the real belief is updated with the dynamic-noise LCOM: a fresh tree per step

@@ -229,7 +229,8 @@ def test_registered_and_listing_does_not_import_pomdp_py():
     from lcom.plugins import get_plugin_host
 
     assert get_plugin_host().planners.get("pouct").factory is PouctPlanner
-    code = "import sys, lcom_plugins.planners.pouct; assert 'pomdp_py' not in sys.modules, 'imported pomdp_py'"
+    code = ("import sys, lcom_plugins.planners.pouct; "
+            "bad = [m for m in ('pomdp_py', 'numba') if m in sys.modules]; assert not bad, f'imported {bad}'")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

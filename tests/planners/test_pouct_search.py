@@ -1,17 +1,20 @@
-"""planner=pouct's search loop (``search="fast"``) against pomdp_py's own (``search="pomdp_py"``).
+"""planner=pouct's search loops against pomdp_py's own (``search="pomdp_py"``).
 
-The fast loop claims to be pomdp_py 1.3.5's PO-UCT step for step over the
-same tree objects. The reference is pomdp_py itself: with the same seed
-both loops must grow the same tree — every node, every action and
-observation edge, every visit count and value — in every configuration
-(leaf value + prior, the paper's rollouts, random rollouts, a
-deterministic detector, detections in the simulated history, a reused
-tree over several real steps).
+The fast loop (``search="fast"``) and the compiled one (``search="compiled"``,
+numba, the tree in arrays) claim to be pomdp_py 1.3.5's PO-UCT step for step.
+The reference is pomdp_py itself: with the same seed the loops must grow the
+same tree — every node, every action and observation edge, every visit
+count and value — in every configuration they support (leaf value + prior,
+the paper's rollouts, random rollouts, a deterministic detector, detections
+and failed Finds in the simulated history, fan views above numpy's
+pairwise-sum block, a reused tree over several real steps), and leave the
+models' random streams in the same place.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import random
 
 import numpy as np
 import pytest
@@ -118,8 +121,9 @@ def test_same_trees_over_an_episode_with_tree_reuse(problem, kw):
     assert any(reused for _, reused, _ in runs["fast"]), "the episode never reused a tree"
 
 
-def test_planning_time_budget_runs_the_fast_loop(problem):
-    planner = PouctPlanner(num_sims=None, planning_time=0.05)
+@pytest.mark.parametrize("search", ["fast", "compiled"])
+def test_planning_time_budget_runs_the_loop(problem, search):
+    planner = PouctPlanner(num_sims=None, planning_time=0.05, search=search)
     planner.reset(problem, 0)
     planner.plan(Belief(problem.grid), Pose(5, 5, 0))
     assert planner.last_num_sims > 10
@@ -128,3 +132,190 @@ def test_planning_time_budget_runs_the_fast_loop(problem):
 def test_unknown_search_is_refused():
     with pytest.raises(ValueError, match="search"):
         PouctPlanner(search="numba")
+
+
+# ---------------------------------------------------------------- the compiled loop
+def searched_tree(planner):
+    """The planner's last tree as pomdp_py nodes, whichever loop grew it."""
+    if planner.search == "compiled":
+        return planner._pouct.compiled_tree()
+    return planner._agent.tree
+
+
+def streams(planner):
+    """Where the models' random streams stand (the next draw of each)."""
+    return planner._root.rng.getstate(), planner._pouct._O.rng.getstate()
+
+
+COMPILED_CONFIGS = {k: CONFIGS[k] for k in ("default", "no_prior", "prior_bonus")}
+
+
+@pytest.mark.parametrize("name", sorted(COMPILED_CONFIGS))
+@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
+def test_compiled_loop_grows_pomdp_pys_tree(problem, name, deterministic):
+    if deterministic:
+        problem = dataclasses.replace(problem, repeat_looks_informative=False)
+    out = {}
+    for search in ("pomdp_py", "fast", "compiled"):
+        planner = PouctPlanner(num_sims=400, search=search, **COMPILED_CONFIGS[name])
+        assert planner.search == search
+        planner.reset(problem, 3)
+        belief = peaked_belief(problem.grid)
+        if deterministic:
+            belief.looked[Pose(5, 5, 0)] = 1
+        action = planner.plan(belief, Pose(5, 5, 0))
+        out[search] = (action, tree_signature(searched_tree(planner)), streams(planner), planner.last_num_sims)
+    assert out["compiled"] == out["pomdp_py"] == out["fast"]
+    text = str(out["compiled"][1])
+    # the tree holds what the compiled posteriors and spent views must get right
+    assert "NOT_FOUND" in text and "z=" in text and "FOUND" in text.replace("NOT_FOUND", "")
+    if deterministic:
+        assert "NONE" in text  # a repeated look, observing nothing
+
+
+def test_compiled_loop_on_large_views(problem):
+    """Fan views above 128 cells (numpy's pairwise-sum block) and multi-look posteriors over them."""
+    from lcom_plugins.environments.grid import generate_room
+
+    grid = generate_room(48, 48, np.random.default_rng(4), furniture=6)
+    fan = FanTable(grid, FanParams(max_range=8.0))
+    assert np.diff(fan.indptr).max() > 128
+    big = SearchProblem(grid, fan, NoiseParams(0.827, 0.8, 0.9))
+    pose = next(p for p in grid.free_poses() if np.diff(fan.indptr)[(p.y * grid.width + p.x) * 4 + p.theta] > 128)
+    view = fan.indices[fan.indptr[(pose.y * grid.width + pose.x) * 4 + pose.theta]:][:150]
+    prior = np.full(grid.n_cells, 0.3 / grid.candidate_mask.sum())
+    prior[view[::10]] += 0.7 / view[::10].size
+    out = {}
+    for search in ("fast", "compiled"):
+        planner = PouctPlanner(num_sims=500, search=search)
+        planner.reset(big, 11)
+        action = planner.plan(Belief(grid, prior * grid.candidate_mask), pose)
+        out[search] = (action, tree_signature(searched_tree(planner)), streams(planner))
+    assert out["compiled"] == out["fast"]
+    assert str(out["compiled"][1]).count("z=") > 5
+
+
+@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
+def test_compiled_loop_over_an_episode(problem, deterministic):
+    """Real steps with detections, a fresh tree each time: the same actions, trees and streams throughout."""
+    if deterministic:
+        problem = dataclasses.replace(problem, repeat_looks_informative=False)
+    grid = problem.grid
+    runs = {}
+    for search in ("fast", "compiled"):
+        planner = PouctPlanner(num_sims=300, search=search)
+        planner.reset(problem, 8)
+        belief = peaked_belief(grid)
+        pose, log = Pose(5, 5, 1), []
+        for step in range(6):
+            a = planner.plan(belief, pose)
+            log.append((str(a), tree_signature(searched_tree(planner), max_depth=3), streams(planner)))
+            if isinstance(a, Move):
+                pose = grid.move(pose, a.direction)
+            seen = Detection((5, 2), 0.9) if step % 2 else Detection(None, 0.0)
+            if isinstance(a, Look):
+                belief.looked[pose] = belief.looked.get(pose, 0) + 1
+            planner.update(a, seen if isinstance(a, Look) else None, belief, pose)
+        runs[search] = log
+    assert runs["compiled"] == runs["fast"]
+
+
+def test_compiled_time_budget_grows_its_arrays_and_matches_a_sims_budget(problem):
+    """A time budget runs in chunks and grows the arrays; the tree equals the same number of sims by count."""
+    timed = PouctPlanner(num_sims=None, planning_time=0.1, search="compiled")
+    timed.reset(problem, 2)
+    a = timed.plan(peaked_belief(problem.grid), Pose(5, 5, 0))
+    n = timed.last_num_sims
+    assert n > 4097  # past the first allocation (4096 V-nodes)
+    counted = PouctPlanner(num_sims=n, search="compiled")
+    counted.reset(problem, 2)
+    assert counted.plan(peaked_belief(problem.grid), Pose(5, 5, 0)) == a
+    assert tree_signature(searched_tree(counted), max_depth=2) == tree_signature(searched_tree(timed), max_depth=2)
+    assert searched_tree(counted).num_visits == n - 1
+
+
+def test_search_auto_picks_the_compiled_loop_where_it_applies():
+    assert PouctPlanner().search == "compiled"
+    assert PouctPlanner(leaf="rollout").search == "fast"
+    assert PouctPlanner(tree_reuse=True).search == "fast"
+
+
+@pytest.mark.parametrize("kw", [dict(leaf="rollout"), dict(tree_reuse=True)])
+def test_compiled_refuses_what_it_does_not_support(kw):
+    with pytest.raises(ValueError, match="search='fast'"):
+        PouctPlanner(search="compiled", **kw)
+
+
+def test_compiled_random_matches_cpython_across_a_state_refill():
+    from lcom_plugins.planners.pouct import compiled as K
+
+    rng, ref = random.Random(123), random.Random(123)
+    mt = K.mt_state(rng)
+    got = [K._random(mt) for _ in range(700)]  # > 312 draws: the 624-word state is regenerated
+    assert got == [ref.random() for _ in range(700)]
+    K.set_mt_state(rng, mt)
+    assert rng.random() == ref.random()
+
+
+def test_compiled_pairwise_sum_is_numpys_sum():
+    from lcom_plugins.planners.pouct import compiled as K
+
+    rng = np.random.default_rng(0)
+    for n in list(range(0, 140)) + [255, 256, 257, 600, 1031]:
+        a = rng.random(n) * rng.random(n) ** 6  # spread magnitudes, so that the order of additions shows
+        assert K.pairwise_sum(a, 0, n) == float(a.sum()), n
+
+
+@pytest.mark.parametrize("big", [False, True], ids=["room", "large_views"])
+def test_compiled_find_posteriors_equal_the_policys(problem, big):
+    """b(c | looks, failed Finds) and the view masses, compiled vs SearchPolicyModel, exactly (float64).
+
+    The trees store values as float32, which can hide a one-ulp difference; this compares the raw numbers
+    for random look sequences (detections, NULLs, repeated poses) and failed Finds.
+    """
+    from lcom_plugins.environments.grid import generate_room
+    from lcom_plugins.planners.pouct import compiled as K
+
+    if big:
+        grid = generate_room(48, 48, np.random.default_rng(4), furniture=6)
+        problem = SearchProblem(grid, FanTable(grid, FanParams(max_range=8.0)), NoiseParams(0.827, 0.8, 0.9))
+    grid, fan = problem.grid, problem.fan
+    planner = PouctPlanner(num_sims=20, search="compiled")
+    planner.reset(problem, 0)
+    rng = np.random.default_rng(1)
+    prior = rng.random(grid.n_cells) ** 4 * grid.candidate_mask
+    belief = Belief(grid, prior / prior.sum())
+    pose = next(iter(grid.free_poses()))
+    planner.plan(belief, pose)
+    policy, t = planner._policy, planner._tables
+    sizes = np.diff(fan.indptr)
+    poses = rng.choice(np.flatnonzero(sizes > (128 if big else 0)), 24, replace=False)
+    t.ensure_rowsums(poses.tolist())
+    fp = np.zeros(16)
+    fp[K.F_TPR], fp[K.F_TNR], fp[K.F_DELTA] = t.tpr, t.tnr, t.delta
+    mass = policy.value_arrays[0]
+    w, pos = np.empty(sizes.max()), np.full(grid.n_cells, -1, dtype=np.int64)
+    checked = 0
+    for _ in range(60):
+        looks = []
+        for _ in range(rng.integers(1, 4)):
+            q = int(rng.choice(poses[:5])) if rng.random() < 0.5 else int(rng.choice(poses))
+            view = t.view(q)
+            looks.append((q, int(view[rng.integers(len(view))]) if rng.random() < 0.6 else -1))
+        cells = sorted({z for _, z in looks if z >= 0} | {int(c) for c in rng.choice(grid.n_cells, 4)})
+        failed = [int(c) for c in rng.choice(cells, rng.integers(0, 3))]
+        lq = np.array([q for q, _ in looks], dtype=np.int64)
+        lz = np.array([z for _, z in looks], dtype=np.int64)
+        fa = np.array(failed, dtype=np.int64)
+        post = K._posterior(lq, lz, len(looks), policy._probs, mass, fan.indptr, fan.indices, t.rowsum_off,
+                            t.rowsum_pool, t.exp_d2, t.width, fp, w, pos)
+        assert (pos == -1).all()
+        for c in cells:
+            want = policy._find_prob(c, looks, failed)
+            got = K._find_prob(c, *post, lq, lz, fa, len(failed), policy._probs, fan.indptr, fan.indices,
+                               t.rowsum_off, t.rowsum_pool, t.exp_d2, t.width, fp, w)
+            assert got == want, (looks, failed, c)
+            checked += want > 0
+        for q, _ in looks:
+            assert K._view_mass(q, mass, lq, lz, len(looks), t.tpr, t.tnr) == policy._view_mass_from(q, looks)
+    assert checked > 100

@@ -36,8 +36,10 @@ class RootBelief(pomdp_py.GenerativeDistribution):
         self._probs = probs
         self._cells = nz.tolist()
         cdf = np.cumsum(probs[nz])
-        self._cdf = (cdf / cdf[-1]).tolist()
-        self._cdf[-1] = 1.0
+        cdf = cdf / cdf[-1]
+        cdf[-1] = 1.0
+        self.cdf_array, self.cells_array = cdf, nz.astype(np.int64)  # the same, for the compiled search
+        self._cdf = cdf.tolist()
         self.pose = pose
         # One state object per root cell, so that the transition model's
         # memoised successors are shared by every simulation of this plan.

@@ -51,7 +51,9 @@ from lcom.interfaces import Planner
 from .tables import tables_for
 
 ROLLOUTS = ("heuristic", "random")
-SEARCHES = ("fast", "pomdp_py")  # the search loop: ours over pomdp_py's tree, or pomdp_py's own (see .search)
+# the search loop (see .search): compiled (numba, arrays), fast (Python over pomdp_py's tree), pomdp_py's own;
+# auto: compiled where it applies (leaf=value, no tree reuse), else fast
+SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
 LEAVES = ("value", "rollout")
 
 
@@ -80,7 +82,7 @@ class PouctPlanner(Planner):
         prior_bonus: float = 0.0,
         max_look_repeats: int = 3,
         prune_spent_looks: bool = True,
-        search: str = "fast",
+        search: str = "auto",
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -120,6 +122,13 @@ class PouctPlanner(Planner):
             raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
+        if search == "compiled" and (leaf != "value" or tree_reuse):
+            raise ValueError(
+                "search='compiled' supports leaf='value' without tree_reuse; "
+                f"got leaf={leaf!r}, tree_reuse={tree_reuse!r}: set search='fast' (or 'auto')"
+            )
+        if search == "auto":
+            search = "compiled" if leaf == "value" and not tree_reuse else "fast"
         self.search = search
         self.prune_spent_looks = bool(prune_spent_looks)
         self.prior_bonus = float(prior_bonus)

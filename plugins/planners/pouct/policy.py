@@ -103,6 +103,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._explore = actions.moves + (actions.look,)
         self._base = self._explore
         self._base_cells: frozenset = frozenset()
+        self.find_cells = np.zeros(0, dtype=np.int64)  # the root's Find candidates, in action order
         self._root_len = 0
         self._root_pose = 0
         self.root_preferred = None  # the rate heuristic's action at the root (HeuristicPrior)
@@ -131,6 +132,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._probs_list = probs.tolist()
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
+        self.find_cells = np.asarray(find_cells, dtype=np.int64)
         self._root_len = history_len
         self._with_extra = {}
         self._no_look = {}
@@ -198,9 +200,11 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         if self._spent and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
             V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
         self._S = S
+        vmove = (rm + g * V[nxt]).max(axis=1)
+        self.value_arrays = (mass, V, vmove)  # the same numbers as numpy arrays, for the compiled search
         self._mass = mass.tolist()
         self._V = V.tolist()
-        self._Vmove = (rm + g * V[nxt]).max(axis=1).tolist()
+        self._Vmove = vmove.tolist()
         self._next = t.next_pose
 
     def _view_mass(self, p: int, history) -> float:
@@ -312,7 +316,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
             return 0.0
         b = self._looks_prob(c, looks)
         if failed:
-            gone = sum(self._looks_prob(f, looks) for f in set(failed))
+            gone = sum(self._looks_prob(f, looks) for f in dict.fromkeys(failed))  # first-seen order: a fixed sum order
             b = b / (1.0 - gone) if gone < 1.0 else 0.0
         return b
 

@@ -54,13 +54,14 @@ import math
 import time
 from array import array
 
+import numpy as np
 import pomdp_py
 from pomdp_py.algorithms.po_uct import QNode, RootVNode, VNode
 
 from .actions import LOOK, MOVE
 from .observation import NONE, NOT_FOUND
 
-SEARCHES = ("fast", "pomdp_py")
+SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
 
 
 class LeanPOUCT(pomdp_py.POUCT):
@@ -71,7 +72,14 @@ class LeanPOUCT(pomdp_py.POUCT):
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
+        if search == "auto":  # the compiled loop where it applies (see .compiled), else the fast one
+            search = "compiled" if leaf == "value" else "fast"
+        if search == "compiled" and leaf != "value":
+            raise ValueError("search='compiled' supports leaf='value' only; use search='fast' for rollouts")
+        self.search = search
         self._fast = search == "fast"
+        self._compiled = search == "compiled"
+        self._ctree = None  # the last compiled plan's tree (arrays), see compiled_tree()
         # The fast loop computes with exactly the values pomdp_py's own loop uses:
         # read back from pomdp_py where it exposes them (value_init, γ are C floats),
         # rounded as it stores them where it does not (the exploration constant).
@@ -102,6 +110,8 @@ class LeanPOUCT(pomdp_py.POUCT):
         return pomdp_py.POUCT.plan(self, agent)
 
     def _search(self):
+        if self._compiled:
+            return self._compiled_search()
         if not self._fast:
             return pomdp_py.POUCT._search(self)
         agent = self._agent_
@@ -122,6 +132,116 @@ class LeanPOUCT(pomdp_py.POUCT):
             elif elapsed > budget:
                 break
         return agent.tree.argmax(), elapsed, count
+
+    # ------------------------------------------------------------ the compiled loop
+    def _compiled_search(self):
+        """The simulations of :meth:`_simulate_once` run by the numba kernel of :mod:`.compiled`.
+
+        The first simulation, which only makes and expands the root, runs
+        here (it asks the history-based policy, root bonus included); the
+        rest run compiled on array copies of the same tables and of the two
+        random streams, which are put back afterwards.
+        """
+        from . import compiled as K
+
+        agent = self._agent_
+        if agent.tree is not None:
+            raise RuntimeError("search='compiled' does not reuse trees; use search='fast' with tree_reuse")
+        policy, belief, obs_model, t = self._policy, agent.belief, self._O, self._O.t
+        clock = time.perf_counter
+        start = clock()
+        history = agent.history
+        state = belief.random()  # simulation 1: the root
+        prior = self._prior
+        preferred = () if prior is None else prior.get_preferred_actions(state, history)
+        root = self._template(policy.get_all_actions(state=state, history=history), preferred)
+        n_sims, budget = self._num_sims_, self._time_
+        by_sims = n_sims > 0
+        todo = n_sims - 1 if by_sims else 1 << 62
+        chunk = todo if by_sims else 256  # a time budget is checked every `chunk` simulations
+        n_base = policy.find_cells.size
+        max_children = 5 + n_base + self._max_depth_ + 1
+        cap_v = min(todo, 4096 if not by_sims else 1 << 16) + 1  # ≤ a V-node per simulation; grown when full
+        tree = _ArrayTree(cap_v, len(root) + (cap_v - 1) * max_children)
+        for i, (a, n, q) in enumerate(root):
+            tree.q_kind[i], tree.q_arg[i], tree.q_n[i], tree.q_val[i], tree.q_child[i] = a.kind, a.arg, n, q, -1
+        tree.v_visits[0], tree.v_firstq[0], tree.v_nq[0], tree.v_obs[0] = self._nvi, 0, len(root), -99
+        tree.counts[:] = (1, len(root))
+        # the Gaussian row sums of every pose a tree Look can happen at (≤ max_depth Moves away)
+        nxt = t.next_pose
+        frontier, seen = [belief.pose], {belief.pose}
+        for _ in range(self._max_depth_):
+            frontier = [q for p in frontier for q in nxt[p * 4 : p * 4 + 4] if q not in seen and not seen.add(q)]
+        t.ensure_rowsums(seen)
+        mass, V, Vmove = policy.value_arrays
+        spent = np.zeros(t.n_poses, dtype=np.bool_)
+        if policy.track_looks and policy._spent:
+            spent[list(policy._spent)] = True
+        Rm = self._R
+        ip = np.array([belief.pose, self._max_depth_, policy.track_looks, policy._prune, prior is not None,
+                       0 if prior is None else prior.visits, self._nvi, t.width], dtype=np.int64)
+        fp = np.array([self._c, self._gamma, policy.gamma, policy.r_move, policy.r_look, policy.r_find,
+                       policy.r_fail, Rm.move, Rm.look, Rm.success, Rm.failure, t.tpr, t.tnr, t.delta, policy._S,
+                       self._vi], dtype=np.float64)
+        mt_b, mt_o = K.mt_state(belief.rng), K.mt_state(obs_model.rng)
+        fan = t.problem.fan
+        w = np.empty(int(np.diff(fan.indptr).max(initial=1)))
+        pos = np.full(t.n_cells, -1, dtype=np.int64)
+        count, elapsed = 1, clock() - start
+        while todo > 0 and (by_sims or elapsed <= budget):
+            if tree.counts[0] + 1 > tree.v_visits.size or tree.counts[1] + max_children > tree.q_kind.size:
+                tree.grow(max_children)
+            ran = K.simulate(
+                min(chunk, todo), max_children, ip, fp, t.next_pose_array.ravel(), fan.indptr, fan.indices,
+                t.rowsum_off, t.rowsum_pool, t.exp_d2, mass, V, Vmove, policy._probs, policy.find_cells, spent,
+                belief.cdf_array, belief.cells_array, mt_b, mt_o, tree.counts, tree.v_visits, tree.v_obs,
+                tree.v_next, tree.v_firstq, tree.v_nq, tree.q_kind, tree.q_arg, tree.q_n, tree.q_val, tree.q_child,
+                w, pos,
+            )
+            count += ran
+            todo -= ran
+            elapsed = clock() - start
+        K.set_mt_state(belief.rng, mt_b)
+        K.set_mt_state(obs_model.rng, mt_o)
+        tree.root_actions = [a for a, _, _ in root]
+        tree.history = history
+        self._ctree = tree
+        best = int(np.argmax(tree.q_val[: len(root)]))  # pomdp_py's argmax: the first of the largest values
+        return tree.root_actions[best], elapsed, count
+
+    def compiled_tree(self):
+        """The last compiled plan's tree as pomdp_py nodes (``RootVNode``/``VNode``/``QNode``), or None.
+
+        Built on request (for inspection and the equivalence tests); the search itself keeps arrays.
+        """
+        tree = self._ctree
+        if tree is None:
+            return None
+        acts, space = self._policy.actions, self._O.space
+        markers = {-1: space.null, -2: space.none, -3: space.not_found, -4: space.found}
+
+        def action(i):
+            kind, arg = int(tree.q_kind[i]), int(tree.q_arg[i])
+            return acts.moves[arg] if kind == MOVE else acts.look if kind == LOOK else acts.find(arg)
+
+        def fill(vnode, v):
+            first, nq = int(tree.v_firstq[v]), int(tree.v_nq[v])
+            for i in range(first, first + nq):
+                q = QNode(int(tree.q_n[i]), float(tree.q_val[i]))
+                vnode.children[action(i)] = q
+                kids, c = [], int(tree.q_child[i])
+                while c >= 0:
+                    kids.append(c)
+                    c = int(tree.v_next[c])
+                for c in reversed(kids):  # creation order, as the Python loops insert them
+                    z = int(tree.v_obs[c])
+                    child = VNode(int(tree.v_visits[c]))
+                    q.children[space.cells[z] if z >= 0 else markers[z]] = child
+                    fill(child, c)
+
+        root = RootVNode(int(tree.v_visits[0]), tree.history)
+        fill(root, 0)
+        return root
 
     def _expand(self, vnode, history, state):
         """pomdp_py's ``_expand_vnode`` at the root (a fresh node), from the history-based policy."""
@@ -331,3 +451,25 @@ class LeanPOUCT(pomdp_py.POUCT):
             state = nxt
         return total
 
+
+
+class _ArrayTree:
+    """The compiled search's tree: V-nodes and Q-nodes as flat arrays (see :mod:`.compiled`)."""
+
+    def __init__(self, cap_v: int, cap_q: int):
+        self.counts = np.zeros(2, dtype=np.int64)  # V-nodes used, Q-nodes used
+        self.v_visits, self.v_obs, self.v_next, self.v_firstq, self.v_nq = (
+            np.zeros(cap_v, dtype=np.int64) for _ in range(5))
+        self.q_kind, self.q_arg, self.q_n, self.q_child = (np.zeros(cap_q, dtype=np.int64) for _ in range(4))
+        self.q_val = np.zeros(cap_q, dtype=np.float32)  # pomdp_py keeps Q values as C floats
+        self.root_actions: list = []
+        self.history: tuple = ()
+
+    def grow(self, max_children: int) -> None:
+        cap_v = 2 * self.v_visits.size
+        for name in ("v_visits", "v_obs", "v_next", "v_firstq", "v_nq"):
+            setattr(self, name, np.concatenate([getattr(self, name), np.zeros_like(getattr(self, name))]))
+        extra = max(self.q_kind.size, (cap_v - self.v_visits.size // 2) * max_children)
+        for name in ("q_kind", "q_arg", "q_n", "q_child", "q_val"):
+            a = getattr(self, name)
+            setattr(self, name, np.concatenate([a, np.zeros(extra, dtype=a.dtype)]))

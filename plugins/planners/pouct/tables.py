@@ -40,6 +40,15 @@ class SearchTables:
         self._pos: dict[int, dict[int, int]] = {}
         self._cdf: dict[tuple[int, int], list[float]] = {}
         self._lik: dict[tuple[int, int], list[float]] = {}
+        self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # exp(-d² / 2σ) for every integer squared cell distance d² of the map: the Gaussian's
+        # values come from this one table, in the Python paths and in the compiled search alike
+        self.exp_d2 = np.exp(-np.arange(grid.width**2 + grid.height**2 + 1) / (2.0 * self.sigma))
+        # per-pose normalisers Σ_z exp(-|z - o|² / 2σ) over z ∈ V(p), one per o ∈ V(p), in one
+        # flat pool (offset per pose, -1 until built): the compiled search reads them there
+        self.rowsum_off = np.full(self.n_poses, -1, dtype=np.int64)
+        self.rowsum_pool = np.zeros(1024)
+        self._rowsum_used = 0
         self.next_pose = self._build_next_pose(grid)
         self.next_pose_array = np.asarray(self.next_pose, dtype=np.int64).reshape(-1, 4)
         self._preds: list[list[tuple[int, int]]] | None = None
@@ -86,16 +95,49 @@ class SearchTables:
             self._pos[p] = pos
         return pos
 
+    def gauss_block(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        """(G, rowsum) of pose p: G[j, k] = exp(-|V[k] − V[j]|² / 2σ) over V(p) × V(p), and G's row sums.
+
+        Row j normalised, G[j] / rowsum[j], is the true-positive Gaussian
+        η'·N(z | o = V[j], σI) over z ∈ V(p) of DESIGN.md §4. Built once per
+        pose from :attr:`exp_d2`; the row sums also go to the flat pool the
+        compiled search reads (:meth:`ensure_rowsums`).
+        """
+        out = self._blocks.get(p)
+        if out is None:
+            v = np.asarray(self.view(p))
+            xs, ys = v % self.width, v // self.width
+            g = self.exp_d2[(xs[:, None] - xs[None, :]) ** 2 + (ys[:, None] - ys[None, :]) ** 2]
+            rs = g.sum(axis=1)
+            out = self._blocks[p] = (g, rs)
+            if self.rowsum_off[p] < 0 and v.size:
+                self._pool_rowsums(p, rs)
+        return out
+
+    def _pool_rowsums(self, p: int, rs: np.ndarray) -> None:
+        n, used = rs.size, self._rowsum_used
+        if used + n > self.rowsum_pool.size:
+            grown = np.zeros(max(2 * self.rowsum_pool.size, used + n))
+            grown[:used] = self.rowsum_pool[:used]
+            self.rowsum_pool = grown
+        self.rowsum_pool[used : used + n] = rs
+        self.rowsum_off[p] = used
+        self._rowsum_used = used + n
+
+    def ensure_rowsums(self, poses) -> None:
+        """Build the Gaussian row sums of every pose in ``poses`` (the compiled search reads the pool)."""
+        off, indptr = self.rowsum_off, self._indptr
+        for p in poses:
+            if off[p] < 0 and indptr[p + 1] > indptr[p]:
+                self.gauss_block(p)
+
     def gauss_cdf(self, p: int, j: int) -> list[float]:
         """Cumulative η'·N(z | μ = V[j], σI) over z ∈ V(p), ending at exactly 1."""
         key = (p, j)
         cdf = self._cdf.get(key)
         if cdf is None:
-            v = np.asarray(self.view(p))
-            xs, ys = v % self.width, v // self.width
-            d2 = (xs - xs[j]) ** 2 + (ys - ys[j]) ** 2
-            g = np.exp(-d2 / (2.0 * self.sigma))
-            c = np.cumsum(g / g.sum())
+            g, rs = self.gauss_block(p)
+            c = np.cumsum(g[j] / rs[j])
             c[-1] = 1.0
             cdf = c.tolist()
             self._cdf[key] = cdf
@@ -110,14 +152,9 @@ class SearchTables:
         key = (p, k)
         lik = self._lik.get(key)
         if lik is None:
-            v = np.asarray(self.view(p))
-            xs, ys = v % self.width, v // self.width
-            g = np.exp(-((xs[:, None] - xs[None, :]) ** 2 + (ys[:, None] - ys[None, :]) ** 2) / (2.0 * self.sigma))
-            g /= g.sum(axis=1, keepdims=True)  # row j: p(z | A, o = V[j]) over z
-            sm = (1.0 - self.tpr) * self.delta / len(v)
-            for kk in range(len(v)):
-                self._lik[(p, kk)] = (self.tpr * g[:, kk] + sm).tolist()
-            lik = self._lik[key]
+            g, rs = self.gauss_block(p)
+            sm = (1.0 - self.tpr) * self.delta / len(rs)
+            lik = self._lik[key] = (self.tpr * (g[:, k] / rs) + sm).tolist()
         return lik
 
     def gauss_prob(self, p: int, j: int, k: int) -> float:
