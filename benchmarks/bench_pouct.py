@@ -84,6 +84,15 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     for k, kw in SPEED_VARIANTS.items():
         c, w = ours(**kw)
         out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw}
+    # where a default plan's time goes: its set-up (a 1-simulation plan: set_root's value tables, the
+    # root's expansion) and the cost of each further simulation
+    setup = []
+    for r in range(reps):
+        pl = PouctPlanner(num_sims=1)
+        pl.reset(problem, r)
+        setup.append(_timed(lambda: pl.plan(belief, pose))[0])
+    out["pouct"]["setup_ms"] = 1e3 * min(setup)
+    out["pouct"]["per_sim_us"] = 1e6 * (sims / out["pouct"]["cpu"] - min(setup)) / (sims - 1)
     return out
 
 
@@ -167,6 +176,8 @@ def main() -> None:
             print(f"{row['map']}: baseline {row['baseline']['cpu']:.0f} sims/cpu-s ({row['baseline']['wall']:.0f} wall); "
                   + "; ".join(f"{k} {row[k]['cpu']:.0f} ({row[k]['wall']:.0f} wall) = {row[k]['ratio_cpu']:.1f}x"
                               for k in SPEED_VARIANTS), flush=True)
+            print(f"  pouct plan = {row['pouct']['setup_ms']:.2f} ms set-up + {row['pouct']['per_sim_us']:.2f} us per "
+                  "further simulation", flush=True)
     if not args.skip_quality:
         print(f"quality on {args.tasks} env=grid 16x16 tasks (detector=simulated, noise=dynamic_both):", flush=True)
         result[args.key] = quality(args.tasks, args.budgets, paper_budgets=args.paper_budgets)

@@ -181,7 +181,7 @@ class PouctPlanner(Planner):
         self._policy = SearchPolicyModel(
             t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction,
             rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale, track_looks=self._track,
-            prune_spent_looks=self.prune_spent_looks,
+            prune_spent_looks=self.prune_spent_looks, rollouts=self.leaf == "rollout",
         )
         self._prior = HeuristicPrior(self._policy, self.prior_visits, self.prior_bonus) if self.prior_visits > 0 else None
         self._root = RootBelief(rngs[2])

@@ -83,11 +83,13 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         leaf_scale: float = 0.5,
         track_looks: bool = False,
         prune_spent_looks: bool = True,
+        rollouts: bool = True,
     ):
         if rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
         self.t, self.actions, self.rng = tables, actions, rng
         self.rollout_kind, self.epsilon, self.view_fraction = rollout, float(epsilon), float(view_fraction)
+        self.rollouts = bool(rollouts)  # False (leaf="value"): no rollout runs, so no direction field per plan
         self.find_threshold = float(find_threshold)
         self.gamma = float(gamma)
         self.leaf_scale = float(leaf_scale)
@@ -138,7 +140,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._no_look = {}
         self._probs = probs
         self._value_tables(probs)
-        if self.rollout_kind == "heuristic":
+        if self.rollouts and self.rollout_kind == "heuristic":
             self._direction_field(probs)
             w = self.t.width
             top = np.argsort(-probs, kind="stable")[:16]
@@ -453,9 +455,8 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         return (cells, wts), (cells[best] if wts[best] >= self.find_threshold * total else -1)
 
     def _direction_field(self, probs: np.ndarray) -> None:
-        fan, t = self.t.problem.fan, self.t
-        cs = np.concatenate([[0.0], np.cumsum(probs[fan.indices])])
-        mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
+        t = self.t
+        mass = self.value_arrays[0].copy()  # b(V(q)) of every pose, from _value_tables
         if self._spent:  # the rollout heads for unspent views only
             mass[np.fromiter(self._spent, np.int64)] = 0.0
         best = float(mass.max())
