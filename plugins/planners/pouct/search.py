@@ -165,7 +165,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         tree = _ArrayTree(cap_v, len(root) + (cap_v - 1) * max_children)
         for i, (a, n, q) in enumerate(root):
             tree.q_kind[i], tree.q_arg[i], tree.q_n[i], tree.q_val[i], tree.q_child[i] = a.kind, a.arg, n, q, -1
-        tree.v_visits[0], tree.v_firstq[0], tree.v_nq[0], tree.v_obs[0] = self._nvi, 0, len(root), -99
+        tree.v_visits[0], tree.v_firstq[0], tree.v_nq[0], tree.v_obs[0] = self._nvi, 0, len(root), -99  # root: no obs
         tree.counts[:] = (1, len(root))
         # the Gaussian row sums of every pose a tree Look can happen at (≤ max_depth Moves away)
         nxt = t.next_pose
@@ -198,6 +198,8 @@ class LeanPOUCT(pomdp_py.POUCT):
                 tree.v_next, tree.v_firstq, tree.v_nq, tree.q_kind, tree.q_arg, tree.q_n, tree.q_val, tree.q_child,
                 w, pos,
             )
+            if ran <= 0:  # cannot happen with the arrays grown above; never spin on it
+                raise RuntimeError(f"the compiled search made no progress (tree counts {tree.counts.tolist()})")
             count += ran
             todo -= ran
             elapsed = clock() - start
