@@ -61,15 +61,15 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     pose = next(iter(grid.free_poses()))
     out: dict = {"map": f"{size}x{size}", "cells": grid.n_cells}
 
-    def ours(**kw):
+    def ours(b=belief, **kw):
         warm = PouctPlanner(num_sims=50, **kw)  # untimed: the compiled loop's first call compiles or loads numba's cache
         warm.reset(problem, 0)
-        warm.plan(belief, pose)
+        warm.plan(b, pose)
         best_c = best_w = 0.0
         for r in range(reps):
             pl = PouctPlanner(num_sims=sims, **kw)
             pl.reset(problem, r)
-            c, w = _timed(lambda: pl.plan(belief, pose))
+            c, w = _timed(lambda: pl.plan(b, pose))
             best_c, best_w = max(best_c, pl.last_num_sims / c), max(best_w, pl.last_num_sims / w)
         return best_c, best_w
 
@@ -84,6 +84,19 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     for k, kw in SPEED_VARIANTS.items():
         c, w = ours(**kw)
         out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw}
+    # A belief peaked in and around the robot's view (Finds on offer, detections, multi-look posteriors at new
+    # nodes): the uniform belief above is the cheap case for node expansion.
+    fan = problem.fan
+    p = grid.flat(pose.x, pose.y) * 4 + pose.theta
+    view = fan.indices[fan.indptr[p] : fan.indptr[p + 1]]
+    prior = np.full(grid.n_cells, 0.2 / grid.candidate_mask.sum()) * grid.candidate_mask
+    prior[view[::5]] += 0.8 / view[::5].size
+    prior[view[3]] += 0.5
+    peaked = Belief(grid, prior / prior.sum())
+    for k, kw in (("pouct_peaked", {}), ("pouct_fast_loop_peaked", dict(search="fast"))):
+        c, w = ours(peaked, **kw)
+        out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw,
+                  "belief": f"peaked, max b(c) = {peaked.probs.max():.3f}"}
     # where a default plan's time goes: its set-up (a 1-simulation plan: set_root's value tables, the
     # root's expansion) and the cost of each further simulation
     setup = []
@@ -176,6 +189,9 @@ def main() -> None:
             print(f"{row['map']}: baseline {row['baseline']['cpu']:.0f} sims/cpu-s ({row['baseline']['wall']:.0f} wall); "
                   + "; ".join(f"{k} {row[k]['cpu']:.0f} ({row[k]['wall']:.0f} wall) = {row[k]['ratio_cpu']:.1f}x"
                               for k in SPEED_VARIANTS), flush=True)
+            print(f"  peaked belief: pouct {row['pouct_peaked']['cpu']:.0f} = {row['pouct_peaked']['ratio_cpu']:.1f}x; "
+                  f"fast loop {row['pouct_fast_loop_peaked']['cpu']:.0f} = {row['pouct_fast_loop_peaked']['ratio_cpu']:.1f}x",
+                  flush=True)
             print(f"  pouct plan = {row['pouct']['setup_ms']:.2f} ms set-up + {row['pouct']['per_sim_us']:.2f} us per "
                   "further simulation", flush=True)
     if not args.skip_quality:
