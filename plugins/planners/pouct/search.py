@@ -61,7 +61,7 @@ from pomdp_py.algorithms.po_uct import QNode, RootVNode, VNode
 from .actions import LOOK, MOVE
 from .observation import NONE, NOT_FOUND
 
-SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
+SEARCHES = ("compiled", "fast", "pomdp_py")  # PouctPlanner resolves its "auto" to one of these
 
 
 class LeanPOUCT(pomdp_py.POUCT):
@@ -72,8 +72,6 @@ class LeanPOUCT(pomdp_py.POUCT):
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
-        if search == "auto":  # the compiled loop where it applies (see .compiled), else the fast one
-            search = "compiled" if leaf == "value" else "fast"
         if search == "compiled" and leaf != "value":
             raise ValueError("search='compiled' supports leaf='value' only; use search='fast' for rollouts")
         self.search = search
@@ -169,9 +167,10 @@ class LeanPOUCT(pomdp_py.POUCT):
         tree.counts[:] = (1, len(root))
         # the Gaussian row sums of every pose a tree Look can happen at (≤ max_depth Moves away)
         nxt = t.next_pose
-        frontier, seen = [belief.pose], {belief.pose}
+        frontier, seen = {belief.pose}, {belief.pose}
         for _ in range(self._max_depth_):
-            frontier = [q for p in frontier for q in nxt[p * 4 : p * 4 + 4] if q not in seen and not seen.add(q)]
+            frontier = {q for p in frontier for q in nxt[p * 4 : p * 4 + 4]} - seen
+            seen |= frontier
         t.ensure_rowsums(seen)
         mass, V, Vmove = policy.value_arrays
         spent = np.zeros(t.n_poses, dtype=np.bool_)
@@ -185,7 +184,7 @@ class LeanPOUCT(pomdp_py.POUCT):
                        self._vi], dtype=np.float64)
         mt_b, mt_o = K.mt_state(belief.rng), K.mt_state(obs_model.rng)
         fan = t.problem.fan
-        w = np.empty(int(np.diff(fan.indptr).max(initial=1)))
+        w = np.empty(max(t.max_view, 1))
         pos = np.full(t.n_cells, -1, dtype=np.int64)
         count, elapsed = 1, clock() - start
         while todo > 0 and (by_sims or elapsed <= budget):
@@ -468,10 +467,11 @@ class _ArrayTree:
         self.history: tuple = ()
 
     def grow(self, max_children: int) -> None:
-        cap_v = 2 * self.v_visits.size
+        """Double the V-node arrays and add room for as many new V-nodes' children to the Q-node arrays."""
+        n_v = self.v_visits.size
         for name in ("v_visits", "v_obs", "v_next", "v_firstq", "v_nq"):
             setattr(self, name, np.concatenate([getattr(self, name), np.zeros_like(getattr(self, name))]))
-        extra = max(self.q_kind.size, (cap_v - self.v_visits.size // 2) * max_children)
+        extra = max(self.q_kind.size, n_v * max_children)
         for name in ("q_kind", "q_arg", "q_n", "q_child", "q_val"):
             a = getattr(self, name)
             setattr(self, name, np.concatenate([a, np.zeros(extra, dtype=a.dtype)]))

@@ -35,6 +35,7 @@ class SearchTables:
         self.sigma, self.tpr, self.tnr = float(noise.sigma), float(noise.tpr), float(noise.tnr)
         self.delta = float(problem.delta)
         self._indptr = fan.indptr.tolist()
+        self.max_view = int(np.diff(fan.indptr).max(initial=0))  # the largest |V(p)|
         self._indices = fan.indices
         self._views: dict[int, tuple[int, ...]] = {}
         self._pos: dict[int, dict[int, int]] = {}
