@@ -79,13 +79,19 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
         host.planners.get(plan_name),
     )
     cal_cfg = det_kw.pop("calibration", None)
+    if det_kw.get("profile") is not None:
+        # a sensor that imitates another detector (detector=simulated detector.profile=vild) uses that
+        # detector's fitted calibration, evidence densities included, for g_L and for its own draws
+        from lcom.config import detector_calibration
+
+        cal_cfg = detector_calibration(str(det_kw["profile"]))
     if cal_cfg is None:
         raise ConfigError(
             f"detector {det_name!r} has no calibration section; add calibration: {{static: {{sigma, tpr, tnr}}, "
             "threshold, high, low}} to its config (measure it with python -m lcom.stats)"
         )
-    calibration = Calibration.from_config(cal_cfg)
-    noise = NoiseModel(calibration, cfg.noise.mode, cfg.noise.null_policy)
+    calibration = Calibration.from_config(cal_cfg, det_name)
+    noise = NoiseModel(calibration, cfg.noise.mode, cfg.noise.null_policy, det_name)
     limits = Limits(**OmegaConf.to_container(cfg.limits))
     rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
     fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
@@ -132,7 +138,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
                         if key in done:
                             continue
                         problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta,
-                                                repeats_informative(det, cfg.repeat_looks))
+                                                repeats_informative(det, cfg.repeat_looks), nm.evidence)
                         hints = env.hints(task) if cfg.hint_confidence > 0 else []
                         prior = hint_prior(task.grid, hints, cfg.hint_confidence) if hints else None
                         rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior)

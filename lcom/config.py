@@ -40,7 +40,7 @@ class RewardsConfig:
 
 @dataclass
 class NoiseConfig:
-    mode: str = "dynamic_both"  # static | dynamic_sigma | dynamic_eps | dynamic_both
+    mode: str = "dynamic_both"  # static | dynamic_sigma | dynamic_eps | dynamic_both | calibrated | evidence
     null_policy: str = "reported"  # reported | low_bin (the paper) | static
 
 
@@ -107,3 +107,25 @@ def compose(overrides: list[str] | None = None):
     register_schema()
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides or []))
+
+
+def detector_calibration(name: str) -> dict:
+    """The ``calibration`` section of detector ``name``'s default config (its YAML, or its plugin's config).
+
+    What ``detector.profile=<name>`` borrows: a simulated sensor then draws
+    (z, c) from that detector's fitted statistics and g_L uses them too.
+    """
+    from omegaconf import OmegaConf
+
+    from lcom.plugins import get_plugin_host
+
+    path = Path(config_dir()) / "detector" / f"{name}.yaml"
+    if path.exists():
+        section = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    else:
+        section = dict(get_plugin_host().detectors.get(name).config or {})  # unknown: lists the installed ones
+    cal = section.get("calibration") if isinstance(section, dict) else None
+    if not cal:
+        raise ValueError(f"detector {name!r} has no calibration section to borrow as detector.profile; "
+                         f"measure one with `python -m lcom.stats detector={name} split=val`")
+    return cal

@@ -15,6 +15,7 @@ import numpy as np
 
 from lcom.actions import Find, Look, Move
 from lcom.belief import Belief
+from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detector, Environment, Planner, Task
 from lcom.noise import NoiseModel
 from lcom.observation_model import LCOM
@@ -99,6 +100,8 @@ def run_episode(
     grid = problem.grid
     pose = grid.check_pose(task.start)
     lcom = lcom or LCOM(problem)
+    # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
+    evidence = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
     belief = Belief(grid, prior)
     if not belief.grid.candidate_mask[grid.flat(*task.target_cell)]:
         raise ValueError(f"task {task.task_id}: target cell {task.target_cell} cannot hold an object (wall)")
@@ -128,7 +131,10 @@ def run_episode(
             params = noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
             repeat = pose in belief.looked
             if not repeat or problem.repeat_looks_informative:
-                belief.update(lcom.likelihood(pose, det.cell, params))
+                if evidence is not None:
+                    belief.update(evidence.likelihood(pose, det.cell, c))
+                else:
+                    belief.update(lcom.likelihood(pose, det.cell, params))
             belief.looked[pose] = belief.looked.get(pose, 0) + 1
             reward = r.look
             res.looks += 1

@@ -20,6 +20,11 @@ A null observation (empty mask) still has a confidence; ``null_policy`` says
 what g_L does with it: ``low_bin`` (the paper: a null falls into the
 low-confidence bin), ``reported`` (bin the reported confidence like any
 other) or ``static`` (use the static values).
+
+``evidence`` is not a g_L: the observation is the pair (z, c), and the
+belief update uses :class:`lcom.evidence.EvidenceModel` with the densities
+p(c | e) fitted in ``calibration.evidence`` (docs/design.md §4b). The noise
+it reports per look (for traces and planners that need one) is the static one.
 """
 
 from __future__ import annotations
@@ -30,7 +35,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both", "calibrated")
+from lcom.evidence import EvidenceParams
+
+MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both", "calibrated", "evidence")
 NULL_POLICIES = ("low_bin", "reported", "static")
 
 
@@ -64,16 +71,19 @@ class Calibration:
     high: Mapping[str, float] = field(default_factory=dict)  # keys among sigma/tpr/tnr
     low: Mapping[str, float] = field(default_factory=dict)
     curve: Mapping[str, Sequence[float]] | None = None  # confidence knots + sigma/tpr/tnr per knot
+    evidence: EvidenceParams | None = None  # noise=evidence: event rates and p(c | e) (lcom.evidence)
 
     @classmethod
-    def from_config(cls, cfg: Mapping) -> Calibration:
+    def from_config(cls, cfg: Mapping, detector: str = "<name>") -> Calibration:
         try:
             static = NoiseParams(**dict(cfg["static"]))
             curve = cfg.get("curve")
             if curve is not None:
                 curve = {k: [float(v) for v in vals] for k, vals in dict(curve).items()}
                 _check_curve(curve)
-            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})), curve)
+            ev = cfg.get("evidence")
+            ev = EvidenceParams.from_config(ev, detector) if ev is not None else None
+            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})), curve, ev)
         except KeyError as e:
             raise ValueError(
                 f"detector calibration is missing {e.args[0]!r}; it needs static: {{sigma, tpr, tnr}}, "
@@ -101,9 +111,12 @@ def _check_curve(curve: Mapping[str, Sequence[float]]) -> None:
 class NoiseModel:
     """g_L(c) for one detector calibration and one ablation mode."""
 
-    def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = "low_bin"):
+    def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = "low_bin",
+                 detector: str = "<name>"):
         if mode not in MODES:
             raise ValueError(f"unknown noise mode {mode!r}; choose one of {', '.join(MODES)}")
+        if mode == "evidence" and calibration.evidence is None:
+            EvidenceParams.from_config(None, detector)  # raises: names the command that fits the densities
         if mode == "calibrated" and calibration.curve is None:
             raise ValueError(
                 "noise=calibrated needs calibration.curve in the detector's config; "
@@ -121,7 +134,7 @@ class NoiseModel:
                 f"detector confidence must be a finite number, got {confidence!r}; fix the detector's scoring"
             )
         cal = self.calibration
-        if self.mode == "static" or (is_null and self.null_policy == "static"):
+        if self.mode in ("static", "evidence") or (is_null and self.null_policy == "static"):
             return cal.static
         if self.mode == "calibrated":
             curve = cal.curve
@@ -139,6 +152,12 @@ class NoiseModel:
     def planning_params(self) -> NoiseParams:
         """The fixed sensor model planners plan with (the static values)."""
         return self.calibration.static
+
+
+    @property
+    def evidence(self) -> EvidenceParams | None:
+        """The evidence model's parameters when mode is ``evidence`` (else None)."""
+        return self.calibration.evidence if self.mode == "evidence" else None
 
 
 def make_noise_model(calibration: Mapping, mode: str, null_policy: str | None = None) -> NoiseModel:

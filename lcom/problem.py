@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lcom.evidence import EvidenceParams
 from lcom.fan import FanParams, FanTable
 from lcom.grid import GridMap, Pose
 from lcom.noise import NoiseParams
@@ -29,7 +30,9 @@ class SearchProblem:
     ``delta`` is the additive smoothing δ of the null event (DESIGN.md §4).
     ``repeat_looks_informative`` is False when a second look from a pose in
     ``belief.looked`` adds nothing (the belief update skips it): planners
-    should then value such a Look at its cost only.
+    should then value such a Look at its cost only. ``evidence`` is the
+    fitted (z, c) model of docs/design.md §4b when the belief is updated with
+    it (``noise=evidence``), else None: planners may simulate looks with it.
     """
 
     grid: GridMap
@@ -39,6 +42,7 @@ class SearchProblem:
     discount: float = 0.9
     delta: float = 1e-3
     repeat_looks_informative: bool = True
+    evidence: EvidenceParams | None = None
 
     @classmethod
     def build(cls, grid: GridMap, fan_params: FanParams, planning_noise: NoiseParams, **kw) -> SearchProblem:

@@ -62,6 +62,13 @@ class Record:
         return "false_positive" if self.detected else "true_negative"
 
     @property
+    def event(self) -> str:
+        """The evidence model's event (lcom.evidence.EVENTS): tp, wp, miss, fp or tn."""
+        if self.positive:
+            return "tp" if self.hit else ("wp" if self.detected else "miss")
+        return "fp" if self.detected else "tn"
+
+    @property
     def correct(self) -> bool:
         return self.hit if self.positive else not self.detected
 
@@ -229,6 +236,95 @@ def fit_curve(records: list[Record], n_bins: int = 5, prior: float = 4.0, sigma_
     return {"confidence": knots, "sigma": sig, "tpr": tpr, "tnr": tnr}
 
 
+def smoothed_density(c: np.ndarray, knots: np.ndarray, bandwidth: float) -> np.ndarray:
+    """A smoothed histogram of ``c`` on equally spaced ``knots``: linear binning, then a Gaussian kernel.
+
+    The result integrates to one over the knots (trapezoid rule); equivalent to a
+    Gaussian KDE with that bandwidth evaluated at the knots, to within the binning.
+    """
+    k = np.asarray(knots, float)
+    step = k[1] - k[0]
+    counts = np.zeros(k.size)
+    pos = np.clip((np.asarray(c, float) - k[0]) / step, 0, k.size - 1 - 1e-9)
+    i = pos.astype(int)
+    w = pos - i
+    np.add.at(counts, i, 1.0 - w)
+    np.add.at(counts, np.minimum(i + 1, k.size - 1), w)
+    h = max(bandwidth / step, 0.5)
+    off = np.arange(-int(math.ceil(4 * h)), int(math.ceil(4 * h)) + 1)
+    kern = np.exp(-0.5 * (off / h) ** 2)
+    half = off.size // 2  # a "full" convolution cut to the knots ("same" grows when the kernel is longer)
+    dens = np.convolve(counts, kern / kern.sum(), mode="full")[half:half + k.size]
+    return dens / float(np.sum(0.5 * (dens[1:] + dens[:-1]) * np.diff(k)))
+
+
+def fit_evidence(records: list[Record], n_knots: int = 64, prior: float = 5.0, sigma_floor: float = 0.05) -> dict:
+    """``calibration.evidence`` for ``noise=evidence`` (docs/design.md §4b): σ, event rates, p(c | e).
+
+    Events per look (:attr:`Record.event`): TP (a hit), WP (a detection of a
+    visible target outside ``hit_radius``), MISS (null, target visible), FP
+    (detection, target absent), TN (null, target absent). Rates: TP, WP over
+    positives, TN over negatives, each floored at ``lcom.evidence.RATE_FLOOR``.
+    Each p(c | e) is a smoothed histogram of that event's confidences
+    (bandwidth by Silverman's rule), mixed with the pooled density of all
+    looks with weight ``prior / (n_e + prior)``: an event seen rarely, or
+    never (ViLD never returns NULL), then says little instead of something
+    arbitrary. Knots span the confidences seen, padded by two pooled
+    bandwidths; beyond them the model extrapolates flat.
+    """
+    from lcom.evidence import EVENTS, RATE_FLOOR
+
+    if not records:
+        raise ValueError("fitting evidence densities needs at least one look")
+    conf = np.array([r.confidence for r in records], float)
+    ev = np.array([r.event for r in records])
+
+    def silverman(x: np.ndarray) -> float:
+        if x.size < 2:
+            return math.nan
+        sd = float(x.std(ddof=1))
+        iqr = float(np.subtract(*np.percentile(x, [75, 25]))) / 1.34
+        spread = min(sd, iqr) if iqr > 0 else sd
+        return 0.9 * spread * x.size ** -0.2
+
+    span = float(conf.max() - conf.min()) or 1.0
+    h_all = silverman(conf)
+    h_all = h_all if math.isfinite(h_all) and h_all > 0 else span / 20
+    lo, hi = float(conf.min()) - 2 * h_all, float(conf.max()) + 2 * h_all
+    knots = np.linspace(lo, hi, n_knots)
+    floor_h = (hi - lo) / (n_knots - 1)
+    pooled = smoothed_density(conf, knots, max(h_all, floor_h))
+    dens, counts = {}, {}
+    for e in EVENTS:
+        x = conf[ev == e]
+        counts[e] = int(x.size)
+        if x.size == 0:
+            dens[e] = pooled
+            continue
+        h = silverman(x)
+        h = h if math.isfinite(h) and h > 0 else h_all
+        w = prior / (x.size + prior)
+        dens[e] = (1 - w) * smoothed_density(x, knots, max(h, floor_h)) + w * pooled
+    n_pos = counts["tp"] + counts["wp"] + counts["miss"]
+    n_neg = counts["fp"] + counts["tn"]
+
+    def rate(k: int, n: int) -> float:
+        return min(max(k / n if n else 0.5, RATE_FLOOR), 1 - RATE_FLOOR)
+
+    tpr, wp = rate(counts["tp"], n_pos), rate(counts["wp"], n_pos)
+    if tpr + wp > 1 - RATE_FLOOR:  # a detector that never misses: keep a floor of MISS
+        scale = (1 - RATE_FLOOR) / (tpr + wp)
+        tpr, wp = tpr * scale, wp * scale
+    sig = _sigma(records)
+    return {
+        "sigma": round(max(sig if math.isfinite(sig) else 1.0, sigma_floor), 4),
+        "rates": {"tpr": round(tpr, 4), "wrong_place": round(wp, 4), "tnr": round(rate(counts["tn"], n_neg), 4)},
+        "counts": counts,
+        "confidence": [round(float(v), 5) for v in knots],
+        "density": {e: [float(f"{v:.5g}") for v in dens[e]] for e in EVENTS},
+    }
+
+
 def table(summary: dict, calibration: dict, title: str = "") -> str:
     """A Markdown table of the summary and the suggested calibration."""
     f = lambda v: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else (  # noqa: E731
@@ -248,6 +344,11 @@ def table(summary: dict, calibration: dict, title: str = "") -> str:
              f"  low: {json.dumps(calibration['low'])}"]
     if calibration.get("curve"):
         rows += ["  curve:"] + [f"    {k}: {json.dumps(v)}" for k, v in calibration["curve"].items()]
+    if calibration.get("evidence"):
+        e = calibration["evidence"]
+        rows += ["  evidence:   # noise=evidence; the densities are in calibration.yaml",
+                 f"    sigma: {e['sigma']}", f"    rates: {json.dumps(e['rates'])}",
+                 f"    counts: {json.dumps(e['counts'])}"]
     rows += ["```"]
     return "\n".join(rows).lstrip() + "\n"
 
@@ -322,6 +423,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     summary = summarize(records)
     cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
     cal["curve"] = fit_curve(records, int(cfg.get("curve_bins", 5)))
+    cal["evidence"] = fit_evidence(records, int(cfg.get("evidence_knots", 64)))
     title = f"{name} on {os.path.basename(data.rstrip('/'))}/{cfg.split}"
     result = {"detector": OmegaConf.to_container(cfg.detector, resolve=True), "data": data, "split": cfg.split,
               "resolution": float(res), "hit_radius": float(cfg.hit_radius), "summary": summary,
@@ -330,7 +432,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     (out / "records.jsonl").write_text("".join(json.dumps(asdict(r)) + "\n" for r in records))
     (out / "stats.md").write_text(table(summary, cal, title))
     (out / "calibration.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
-        {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low", "curve")}})))
+        {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low", "curve", "evidence")}})))
     plot(records, str(out / "confidence.png"), title, cal["threshold"])
     print(table(summary, cal, title))
     print(f"wrote {out}/stats.json, stats.md, calibration.yaml, confidence.png")

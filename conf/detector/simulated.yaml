@@ -2,6 +2,8 @@
 # read with dynamic_both semantics, so noise=dynamic_both is the upper bound.
 name: simulated
 p_high: 0.5
+profile: null      # null: the paper's two-bin sensor below; hu | vild: imitate that detector (its fitted
+                   # calibration replaces this one; (z, c) drawn from its evidence model, docs/design.md §4b)
 high_range: [1.0, 2.0]
 low_range: [0.0, 1.0]
 calibration:   # the Hu-style bins of the paper (DESIGN.md §5)

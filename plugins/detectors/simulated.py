@@ -8,6 +8,14 @@ noise). c therefore carries information about accuracy exactly as g_L
 assumes, so belief updates with ``noise=dynamic_both`` match the generative
 model (the upper bound of DESIGN.md §5), while ``noise=static`` does not.
 
+With ``profile=<detector>`` (e.g. ``detector=simulated detector.profile=vild``)
+the sensor imitates a trained detector instead: the runner hands it that
+detector's fitted calibration, and each look draws its event (TP, wrong
+place, miss, false positive, true negative) by the fitted rates, z given the
+event, and c from the event's fitted density p(c | e) — the generative model
+of ``noise=evidence`` (docs/design.md §4b), so grid experiments run with
+realistic confidence.
+
 ``detector=perfect`` reports the target's cell whenever it is in V and NULL
 otherwise (used for SPL's l_i).
 """
@@ -19,6 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from lcom import hookimpl
+from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detection, Detector, Frame, Task
 from lcom.noise import Calibration, NoiseModel
 from lcom.observation_model import LCOM
@@ -35,11 +44,15 @@ class SimulatedDetector(Detector):
         p_high: float = 0.5,
         high_range: Sequence[float] = (1.0, 2.0),
         low_range: Sequence[float] = (0.0, 1.0),
+        profile: str | None = None,
     ):
         if not 0.0 <= p_high <= 1.0:
             raise ValueError(f"p_high must be a probability, got {p_high}")
         self.p_high = float(p_high)
         self.high_range, self.low_range = tuple(high_range), tuple(low_range)
+        self.profile = profile
+        self._evidence = None  # EvidenceParams when imitating a detector's fitted statistics
+        self._ev_model: EvidenceModel | None = None
         self._true_noise: NoiseModel | None = None
         self._rng = np.random.default_rng(0)
         self._lcom: LCOM | None = None
@@ -47,9 +60,20 @@ class SimulatedDetector(Detector):
     def set_calibration(self, calibration: Calibration) -> None:
         """The runner passes the detector's own ``calibration`` config section here.
 
-        The sensor's true noise is that calibration read with dynamic_both semantics.
+        The sensor's true noise is that calibration read with dynamic_both semantics,
+        or, with a ``profile``, its fitted evidence model.
         """
         self._true_noise = NoiseModel(calibration, "dynamic_both", "reported")
+        if self.profile is not None:
+            if calibration.evidence is None:
+                from lcom.evidence import FIT_COMMAND
+
+                raise ValueError(
+                    f"detector.profile={self.profile!r} has no fitted evidence densities (calibration.evidence); "
+                    f"fit them with `{FIT_COMMAND.replace('<name>', self.profile)}`"
+                )
+            self._evidence = calibration.evidence
+            return
         lo, hi = self.low_range, self.high_range
         if not (lo[1] <= calibration.threshold <= hi[0]):
             raise ValueError(
@@ -59,6 +83,7 @@ class SimulatedDetector(Detector):
     def reset(self, task: Task, seed: int) -> None:
         self._rng = np.random.default_rng(seed)
         self._lcom = None
+        self._ev_model = None
 
     def detect(self, frame: Frame, language: str, problem) -> Detection:
         if frame.target_cell is None:
@@ -67,6 +92,11 @@ class SimulatedDetector(Detector):
             raise ValueError("the simulated sensor has no calibration; set detector.calibration in the config")
         if self._lcom is None or self._lcom.problem is not problem:
             self._lcom = LCOM(problem)
+        if self._evidence is not None:
+            if self._ev_model is None or self._ev_model.problem is not problem:
+                self._ev_model = EvidenceModel(problem, self._evidence, self._lcom)
+            z, c, event = self._ev_model.sample(frame.pose, frame.target_cell, self._rng)
+            return Detection(z, c, info={"event": event})
         good = self._rng.random() < self.p_high
         lo, hi = self.high_range if good else self.low_range
         c = float(self._rng.uniform(lo, hi))
