@@ -14,7 +14,7 @@ What makes it "MOS style" (and slow), on purpose:
 * stock ``pomdp_py.POUCT`` with its ``RandomRollout``.
 
 The POMDP is the same (same T, R, the same static-noise fan model of
-DESIGN.md §4, the same action set: 4 Moves, Look and Find over the top-k
+docs/design.md §4, the same action set: 4 Moves, Look and Find over the top-k
 cells), so sims/s compare like for like.
 """
 

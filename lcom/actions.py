@@ -1,4 +1,4 @@
-"""Actions of the search POMDP (DESIGN.md §2): Move(DIR), Look, Find(X, Y)."""
+"""Actions of the search POMDP (docs/design.md §2): Move(DIR), Look, Find(X, Y)."""
 
 from __future__ import annotations
 

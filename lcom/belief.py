@@ -1,4 +1,4 @@
-"""Exact histogram belief b(o) over the target's cell (DESIGN.md §2, §4).
+"""Exact histogram belief b(o) over the target's cell (docs/design.md §2, §4).
 
 The object is static, so T is the identity on o_d and a Look updates
 

@@ -20,7 +20,7 @@ from omegaconf import MISSING
 class FanConfig:
     fov_deg: float = 90.0
     min_range: float = 0.5  # metres
-    max_range: float = 4.0  # metres: room scale (DESIGN.md §6)
+    max_range: float = 4.0  # metres: room scale (docs/design.md §6)
 
 
 @dataclass

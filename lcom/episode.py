@@ -1,4 +1,4 @@
-"""The episode loop of DESIGN.md §1: plan → act → (look: h_L → g_L → Bayes) → repeat.
+"""The episode loop of docs/design.md §1: plan → act → (look: h_L → g_L → Bayes) → repeat.
 
 One call of :func:`run_episode` is one search. It returns an
 :class:`EpisodeResult` with a per-step trace (pose, action, z, c, the noise

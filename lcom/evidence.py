@@ -127,11 +127,15 @@ class EvidenceParams:
             raise EvidenceError(f"evidence.sigma must be a positive variance in cell units, got {self.sigma}")
         for name in ("tpr", "wrong_place", "tnr"):
             v = getattr(self, name)
-            if not (RATE_FLOOR / 2 <= v <= 1 - RATE_FLOOR / 2):
-                raise EvidenceError(f"evidence rate {name}={v} must lie in [{RATE_FLOOR / 2}, {1 - RATE_FLOOR / 2}]: "
-                                    "an event of rate 0 or 1 forbids some looks")
-        if self.tpr + self.wrong_place > 1 - RATE_FLOOR / 2:
-            raise EvidenceError(f"evidence rates tpr + wrong_place = {self.tpr + self.wrong_place} leave no room for a miss")
+            if not 0.0 <= v <= 1.0:
+                raise EvidenceError(f"evidence rate {name}={v} must be a probability in [0, 1]")
+        # a NULL look must stay possible wherever the target is (z ∈ V always is, through the δ smoothing)
+        if self.tnr < RATE_FLOOR / 2:
+            raise EvidenceError(f"evidence rate tnr={self.tnr} is below {RATE_FLOOR / 2}: a NULL look would rule "
+                                "out every cell outside the view; refit, or floor it")
+        if self.miss < RATE_FLOOR / 2:
+            raise EvidenceError(f"evidence rates tpr + wrong_place = {self.tpr + self.wrong_place} leave no room "
+                                f"for a miss (below {RATE_FLOOR / 2}): a NULL look would rule out every cell in view")
 
     @property
     def miss(self) -> float:

@@ -1,4 +1,4 @@
-"""The fan-shaped sensor region V(r), precomputed for every pose (DESIGN.md §3).
+"""The fan-shaped sensor region V(r), precomputed for every pose (docs/design.md §3).
 
 V(r) holds the cells whose centre lies
 

@@ -1,4 +1,4 @@
-"""The occupancy grid map M and robot poses r = (x, y, θ) (DESIGN.md §2).
+"""The occupancy grid map M and robot poses r = (x, y, θ) (docs/design.md §2).
 
 Conventions used everywhere in lcom (the simulator, the fan region, the
 camera and the planners all rely on them):

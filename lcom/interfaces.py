@@ -66,7 +66,7 @@ class Frame:
 class Detection:
     """Output of h_L: z (a cell of V, or None for NULL) and the confidence c.
 
-    ``confidence`` is reported for every look, nulls included (DESIGN.md §6);
+    ``confidence`` is reported for every look, nulls included (docs/design.md §6);
     g_L decides how a null's confidence is used.
     """
 
@@ -113,7 +113,7 @@ class Environment(abc.ABC):
 
 
 class Detector(abc.ABC):
-    """h_L: (image ω, language L) → (z, c). See DESIGN.md §6.
+    """h_L: (image ω, language L) → (z, c). See docs/design.md §6.
 
     ``problem.view(frame.pose)`` is the fan region V of the pose the look was
     taken from (flat cell indices); a detector's z must be a cell of V or

@@ -1,4 +1,4 @@
-"""Metrics of paper §V (DESIGN.md §7).
+"""Metrics of paper §V (docs/design.md §7).
 
 * completion rate: mean of S_i;
 * SPL = (1/N) Σ S_i · l_i / max(p_i, l_i), p_i the actions taken and l_i the

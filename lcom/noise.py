@@ -1,6 +1,6 @@
 """g_L: the detector's confidence c → the noise (σ, ε_TPR, ε_TNR) of one observation.
 
-DESIGN.md §5. The paper bins c at a threshold:
+docs/design.md §5. The paper bins c at a threshold:
 
 * Hu-style segmenter: c ≥ 1    → (ε_TPR 0.7, σ 0.6), else (0.5, 1.0); ε_TNR fixed.
 * ViLD:               c ≥ 0.25 → (ε_TNR 0.1, σ 1.0), else (0.3, 2.0); ε_TPR fixed.

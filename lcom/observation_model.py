@@ -1,4 +1,4 @@
-"""The LCOM observation model p(z | o, r, c) of DESIGN.md §4, vectorised over o.
+"""The LCOM observation model p(z | o, r, c) of docs/design.md §4, vectorised over o.
 
 Given a look from pose r whose confidence c gave g_L(c) = (σ, ε_TPR, ε_TNR),
 three exclusive events explain the observation z ∈ V(r) ∪ {NULL}:

@@ -1,4 +1,4 @@
-"""The search POMDP of DESIGN.md §2 as one object planners and detectors share."""
+"""The search POMDP of docs/design.md §2 as one object planners and detectors share."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ class SearchProblem:
     """Map M, fan table V(·), the fixed planning sensor model, R and γ.
 
     ``planning_noise`` is the static sensor model planners simulate with;
-    ``delta`` is the additive smoothing δ of the null event (DESIGN.md §4).
+    ``delta`` is the additive smoothing δ of the null event (docs/design.md §4).
     ``repeat_looks_informative`` is False when a second look from a pose in
     ``belief.looked`` adds nothing (the belief update skips it): planners
     should then value such a Look at its cost only. ``evidence`` is the

@@ -8,7 +8,9 @@ a world point and a grid cell, compared with the target's cell:
   (Euclidean, cell units) of the target's cell;  TPR = hits / positives;
 * TNR = empty masks / negatives (the target is absent);
 * σ = the hits' per-axis variance of the cell error, mean((Δx² + Δy²) / 2):
-  the LCOM's Σ = σ·I₂ (DESIGN.md §4), in cell units;
+  the LCOM's Σ = σ·I₂ (docs/design.md §4), in cell units;
+* the exact-cell rate of hits: the fraction of hits with Δx = Δy = 0 (a
+  Find(X, Y) must name the target's own cell);
 * the confidences of hits, misses (positives: null or wrong place), false
   positives and true negatives: a table and a histogram plot.
 
@@ -54,6 +56,11 @@ class Record:
     dy: float
     pixels: int
     ms: float
+    exact_cell: bool | None = None  # detected in the target's own cell (dx == dy == 0); None → from dx, dy
+
+    def __post_init__(self):
+        if self.exact_cell is None:
+            self.exact_cell = bool(self.detected and self.dx == 0 and self.dy == 0)
 
     @property
     def outcome(self) -> str:
@@ -122,6 +129,8 @@ def summarize(records: list[Record]) -> dict:
     out["wrong_place_rate_pos"] = sum(not r.hit for r in det) / len(pos) if pos else math.nan
     all_err = [(r.dx**2 + r.dy**2) / 2 for r in det]
     out["sigma_all_detections"] = float(np.mean(all_err)) if all_err else math.nan
+    hits = [r for r in pos if r.hit]
+    out["exact_cell_rate_of_hits"] = sum(r.exact_cell for r in hits) / len(hits) if hits else math.nan
     out["ms_per_frame"] = float(np.median([r.ms for r in records])) if records else math.nan
     conf = {}
     for o in OUTCOMES:
@@ -331,7 +340,7 @@ def table(summary: dict, calibration: dict, title: str = "") -> str:
         f"{v:.3f}" if isinstance(v, float) else str(v))
     rows = [f"## {title}" if title else "", "", "| metric | value |", "|---|---|"]
     for k in ("n_pos", "n_neg", "tpr", "tnr", "sigma", "detection_rate_pos", "wrong_place_rate_pos",
-              "sigma_all_detections", "ms_per_frame"):
+              "sigma_all_detections", "exact_cell_rate_of_hits", "ms_per_frame"):
         rows.append(f"| {k} | {f(summary[k])} |")
     rows += ["", "| outcome | n | mean c | std | p10 | median | p90 |", "|---|---|---|---|---|---|---|"]
     for o, c in summary["confidence"].items():

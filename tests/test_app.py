@@ -147,3 +147,34 @@ def test_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     recs = [json.loads(p.read_text().splitlines()[0]) for p in sorted((tmp_path / "sweep").glob("*/episodes.jsonl"))]
     assert len(recs) == 2 and recs[0]["task_id"] != recs[1]["task_id"]  # seed 0 and seed 1 tasks
+
+
+def test_simulated_sensor_imitates_a_fitted_detector_with_noise_evidence(tmp_path):
+    """detector.profile=vild: the sensor draws (z, c) from vild's fitted events, g_L uses vild's calibration."""
+    from lcom.config import detector_calibration
+
+    cal = detector_calibration("vild")
+    assert "evidence" in cal, "the shipped vild calibration should carry fitted evidence densities"
+    args = ("detector.profile=vild", "noise=evidence", "seed=2", "spl_reference=false")
+    s = run(small(*args), output_dir=str(tmp_path / "a"))
+    recs = [json.loads(x) for x in (tmp_path / "a" / "episodes.jsonl").read_text().splitlines()]
+    looks = [t for r in recs for t in r["trace"] if t["action"] == "Look"]
+    assert looks
+    k = cal["evidence"]["confidence"]
+    assert all(k[0] <= t["c"] <= k[-1] for t in looks)  # c drawn from the fitted densities' support
+    assert all(t["tpr"] == cal["static"]["tpr"] for t in looks)  # the trace's noise: vild's static
+    run(small(*args), output_dir=str(tmp_path / "b"))
+    again = [json.loads(x) for x in (tmp_path / "b" / "episodes.jsonl").read_text().splitlines()]
+    assert [r["trace"] for r in recs] == [r["trace"] for r in again]  # same seed, same episodes
+    assert s["episodes"] == 2
+
+
+def test_evidence_needs_fitted_densities_and_profiles_name_installed_detectors(tmp_path):
+    from lcom.evidence import EvidenceError
+
+    with pytest.raises(EvidenceError, match=r"python -m lcom.stats detector=simulated split=val"):
+        run(small("noise=evidence"), output_dir=str(tmp_path))
+    with pytest.raises(PluginNotFoundError, match="unknown detector 'nope'.*vild"):
+        run(small("detector.profile=nope"), output_dir=str(tmp_path))
+    with pytest.raises(ValueError, match="no fitted evidence densities.*detector=perfect"):
+        run(small("detector.profile=perfect"), output_dir=str(tmp_path))

@@ -10,7 +10,7 @@ from lcom.grid import WALL, GridMap, Pose
 
 
 def brute_force_view(grid: GridMap, pose: Pose, p: FanParams) -> set:
-    """Straight from DESIGN.md §3, one cell at a time; LOS by fine jittered sampling."""
+    """Straight from docs/design.md §3, one cell at a time; LOS by fine jittered sampling."""
     yaw = [math.pi / 2, 0.0, -math.pi / 2, math.pi][pose.theta]
     out = set()
     for y in range(grid.height):

@@ -1,4 +1,4 @@
-"""The vectorised LCOM against a slow per-cell reference written from DESIGN.md §4."""
+"""The vectorised LCOM against a slow per-cell reference written from docs/design.md §4."""
 
 import math
 

@@ -1,6 +1,7 @@
 """lcom.stats: TPR / TNR / σ / calibration on a hand-built dataset with a detector of known behaviour."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -127,3 +128,60 @@ def test_curve_is_a_valid_calibration_curve_and_tracks_the_bins(data):
     Calibration.from_config(cal)
     g = make_noise_model(cal, "calibrated")
     assert g(2.0).tpr == 1.0 and g(0.5).tpr == pytest.approx(0.5)
+
+
+def _rec(i, positive, detected, hit, c):
+    return stats.Record(i, positive, detected, hit, c, 0.0 if hit else math.nan, 0.0 if hit else math.nan, 5, 1.0)
+
+
+def test_smoothed_density_integrates_to_one_and_peaks_at_the_data():
+    import numpy as np
+
+    knots = np.linspace(-2, 4, 61)
+    d = stats.smoothed_density(np.array([1.0] * 50), knots, 0.3)
+    assert float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(knots))) == pytest.approx(1.0)
+    assert knots[int(np.argmax(d))] == pytest.approx(1.0)
+    # a Gaussian of sd 0.3 has density 1/(0.3·√2π) ≈ 1.33 at its mode
+    assert d.max() == pytest.approx(1 / (0.3 * math.sqrt(2 * math.pi)), rel=0.05)
+
+
+def test_fit_evidence_rates_densities_and_a_valid_section():
+    import numpy as np
+
+    from lcom.evidence import EvidenceParams
+
+    rng = np.random.default_rng(0)
+    recs = []
+    # 60 hits at c ~ 2, 20 wrong places at c ~ 0.5, 20 misses at c ~ -1; 70 TN at c ~ -2, 30 FP at c ~ 0.5
+    for n, pos, det, hit, mu in ((60, True, True, True, 2.0), (20, True, True, False, 0.5),
+                                 (20, True, False, False, -1.0), (70, False, False, False, -2.0),
+                                 (30, False, True, False, 0.5)):
+        recs += [_rec(len(recs), pos, det, hit, float(mu + 0.2 * rng.standard_normal())) for _ in range(n)]
+    ev = stats.fit_evidence(recs, n_knots=80)
+    assert ev["rates"] == {"tpr": 0.6, "wrong_place": 0.2, "tnr": 0.7}
+    assert ev["counts"] == {"tp": 60, "wp": 20, "miss": 20, "fp": 30, "tn": 70}
+    p = EvidenceParams.from_config(ev)
+    k = np.asarray(ev["confidence"])
+    for e, mu in (("tp", 2.0), ("wp", 0.5), ("miss", -1.0), ("fp", 0.5), ("tn", -2.0)):
+        row = np.asarray(ev["density"][e])
+        assert k[int(np.argmax(row))] == pytest.approx(mu, abs=0.25), e
+    # a confident look is TP-like, an unconfident one TN-like
+    q = p.densities.at(2.0)
+    assert q[0] > 10 * q[4]
+    assert p.densities.at(-2.0)[4] > 10 * p.densities.at(-2.0)[0]
+
+
+def test_fit_evidence_event_never_seen_falls_back_to_the_pooled_density():
+    import numpy as np
+
+    # ViLD-like: never NULL, so MISS and TN have no looks
+    recs = [_rec(i, i % 2 == 0, True, i % 4 == 0, float(i % 7)) for i in range(40)]
+    ev = stats.fit_evidence(recs)
+    assert ev["counts"]["miss"] == 0 and ev["counts"]["tn"] == 0
+    from lcom.evidence import RATE_FLOOR
+
+    assert ev["rates"]["tnr"] == RATE_FLOOR
+    assert np.allclose(ev["density"]["miss"], ev["density"]["tn"])
+    from lcom.evidence import EvidenceParams
+
+    EvidenceParams.from_config(ev)  # valid despite the empty events

@@ -7,7 +7,7 @@ min_confidence: null      # masks with a lower mean raw score are NULL; null →
 component: total          # blob to project: total (highest total score) | peak | all
 num_threads: null
 device: cpu
-# g_L values (DESIGN.md §5), measured by `python -m lcom.stats detector=hu` on the
+# g_L values (docs/design.md §5), measured by `python -m lcom.stats detector=hu` on the
 # held-out household_large validation split (591 positives, 597 negatives; the
 # test split only reports: MODEL_CARD.md). Bins and curve were fitted with
 # null_policy=reported (a null's confidence is the image's max raw score, which

@@ -6,7 +6,7 @@ profile: null      # null: the paper's two-bin sensor below; hu | vild: imitate 
                    # calibration replaces this one; (z, c) drawn from its evidence model, docs/design.md §4b)
 high_range: [1.0, 2.0]
 low_range: [0.0, 1.0]
-calibration:   # the Hu-style bins of the paper (DESIGN.md §5)
+calibration:   # the Hu-style bins of the paper (docs/design.md §5)
   static: {sigma: 0.827, tpr: 0.6, tnr: 0.918}
   threshold: 1.0
   high: {sigma: 0.6, tpr: 0.7}

@@ -17,7 +17,7 @@ proposals:                # plugins/detectors/vild/proposals.py ProposalConfig
   max_area: 0.25
   nms_iou: 0.8
   max_proposals: 64
-# g_L values (DESIGN.md §5). The paper's ViLD bins are c ≥ 0.25 → (ε_TNR 0.1, σ 1.0) else
+# g_L values (docs/design.md §5). The paper's ViLD bins are c ≥ 0.25 → (ε_TNR 0.1, σ 1.0) else
 # (0.3, 2.0) with ε_TPR fixed; re-fitted on the household *val* split by
 # `python -m lcom.stats detector=vild split=val` (plugins/detectors/vild/MODEL_CARD.md):
 # on our cosine scale the split is at 0.318, and what the score predicts is TPR and σ

@@ -22,5 +22,8 @@ rollout_depth: 10         # leaf=rollout only: rollout steps past max_depth
 view_fraction: 0.8        # heuristic rollout heads for views holding >= this share of the best view's mass
 num_visits_init: 0        # actions without a prior (Find at a simulated detection: the prior covers them too)
 value_init: 0.0
-search: auto              # auto: compiled where it applies (leaf=value, no tree reuse), else fast | compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (all grow the same tree)
+planning_model: auto      # auto: evidence when noise=evidence (problem.evidence), else static | static: the paper's fixed sensor (σ, ε_TPR, ε_TNR) | evidence: simulate looks as (z, confidence bin) from the fitted evidence model (docs/pouct.md)
+confidence_bins: 3        # planning_model evidence: confidence bins of a simulated look
+confidence_binning: info  # info: cuts maximising I(event; bin | detected) | quantile: equal-mass cuts of the pooled confidence
+search: auto              # auto (fast with planning_model evidence): compiled where it applies (leaf=value, no tree reuse), else fast | compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (all grow the same tree)
 tree_reuse: false         # the real belief is updated with the dynamic-noise LCOM: a fresh tree per step

@@ -1,12 +1,12 @@
 """Simulated and perfect sensors: detections drawn from the POMDP's own model.
 
-``detector=simulated`` samples z from the LCOM of DESIGN.md §4 given the true
+``detector=simulated`` samples z from the LCOM of docs/design.md §4 given the true
 target cell, with noise that depends on a confidence c drawn per look: with
 probability ``p_high`` the look is "good" (c above the calibration's
 threshold, the high bin's noise), else "poor" (c below it, the low bin's
 noise). c therefore carries information about accuracy exactly as g_L
 assumes, so belief updates with ``noise=dynamic_both`` match the generative
-model (the upper bound of DESIGN.md §5), while ``noise=static`` does not.
+model (the upper bound of docs/design.md §5), while ``noise=static`` does not.
 
 With ``profile=<detector>`` (e.g. ``detector=simulated detector.profile=vild``)
 the sensor imitates a trained detector instead: the runner hands it that

@@ -5,7 +5,7 @@ kept to one connected component (so that the centroid the core projects is
 one object's, not the midpoint of two blobs) and dropped if it
 has fewer than ``min_pixels`` pixels. The confidence is the paper's: the
 mean raw score over the mask; for an empty mask, the maximum raw score over
-the image (DESIGN.md §6), so a near miss reads differently from a clear null.
+the image (docs/design.md §6), so a near miss reads differently from a clear null.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ learn "red AND mug" with fewer hidden units. ``fusion="concat"`` is Hu's.
 
 Stride: the default encoder keeps a stride-4 map. At 320×240 with a 90°
 field of view, f = 160 px, so a 10 cm mug at 4 m spans 4 px: one feature cell
-at stride 4, nothing at stride 8 (DESIGN.md §6). Coarser stride-8 and
+at stride 4, nothing at stride 8 (docs/design.md §6). Coarser stride-8 and
 stride-16 maps give context (furniture, "on the left") and are added back
 at stride 4 (a feature pyramid), which is cheap.
 """

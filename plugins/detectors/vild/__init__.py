@@ -1,6 +1,6 @@
 """ViLD-style CLIP-scoring detector (``detector=vild``), after Gu et al. 2022 as used by Nguyen et al.
 
-h_L for an expression L and an RGB-D frame ω (DESIGN.md §6):
+h_L for an expression L and an RGB-D frame ω (docs/design.md §6):
 
     regions R = proposals(ω)                      (OpenCV; ``proposals.py``)
     s(r, L)   = e_img(r) · e_txt(L)               (unit embeddings; ``backends.py``)

@@ -8,7 +8,7 @@
 (or ``gym.make("lcom_plugins.environments.household.gym_env:lcom/HouseholdSearch-v0")``,
 which imports this module itself).
 
-Contract (the POMDP of DESIGN.md §2):
+Contract (the POMDP of docs/design.md §2):
 
 * ``reset(seed=s)`` draws one task of the suite with the per-instance RNG
   (``options={"task_index": i}`` picks one); the robot stands at the task's start.
