@@ -1,6 +1,6 @@
 """``planner=pouct``: PO-UCT (pomdp_py) on the search POMDP with lean models.
 
-The paper's planner (DESIGN.md §8) keeps PO-UCT with depth 3 and γ = 0.9,
+The paper's planner (docs/design.md §8) keeps PO-UCT with depth 3 and γ = 0.9,
 and adds three defaults measured to make it search well (docs/pouct.md):
 
 * a belief-based leaf value (``leaf="value"``): no sampled rollouts;
@@ -55,6 +55,9 @@ ROLLOUTS = ("heuristic", "random")
 # auto: compiled where it applies (leaf=value, no tree reuse), else fast
 SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
 LEAVES = ("value", "rollout")
+# the model the simulated looks follow: static (the paper's fixed σ, ε_TPR, ε_TNR), evidence (the fitted
+# (z, c) model of noise=evidence, the confidence in bins; docs/pouct.md), auto: evidence when the problem has it
+PLANNING_MODELS = ("auto", "static", "evidence")
 
 
 class PouctPlanner(Planner):
@@ -83,6 +86,9 @@ class PouctPlanner(Planner):
         max_look_repeats: int = 3,
         prune_spent_looks: bool = True,
         search: str = "auto",
+        planning_model: str = "auto",
+        confidence_bins: int = 3,
+        confidence_binning: str = "info",
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -122,14 +128,32 @@ class PouctPlanner(Planner):
             raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
+        if planning_model not in PLANNING_MODELS:
+            raise ValueError(f"unknown planning_model {planning_model!r}; choose one of {', '.join(PLANNING_MODELS)}")
+        if isinstance(confidence_bins, bool) or not isinstance(confidence_bins, int) or confidence_bins < 1:
+            raise ValueError(f"confidence_bins must be an integer >= 1, got {confidence_bins!r}")
+        from .evidence import BINNINGS
+
+        if confidence_binning not in BINNINGS:
+            raise ValueError(f"unknown confidence_binning {confidence_binning!r}; choose one of {', '.join(BINNINGS)}")
+        if search == "compiled" and planning_model == "evidence":
+            raise ValueError("search='compiled' supports planning_model='static' only; "
+                             "set search: fast (or auto) for planning_model: evidence")
         if search == "compiled" and (leaf != "value" or tree_reuse):
             raise ValueError(
                 "search='compiled' supports leaf='value' without tree_reuse; "
                 f"got leaf={leaf!r}, tree_reuse={tree_reuse!r}: set search='fast' (or 'auto')"
             )
+        self._search_auto = search == "auto"
         if search == "auto":
-            search = "compiled" if leaf == "value" and not tree_reuse else "fast"
-        self.search = search
+            search = "fast" if planning_model == "evidence" else ("compiled" if leaf == "value" and not tree_reuse else "fast")
+        self.search = search  # for planning_model=auto, reset() may switch compiled to fast (evidence)
+        self._search_static = search
+        self.planning_model = planning_model
+        self.confidence_bins = confidence_bins
+        self.confidence_binning = confidence_binning
+        self.model = None  # the planning model in use, resolved by reset(): static | evidence
+        self.evidence_look = None  # the evidence model's bins and per-bin numbers (planning model evidence)
         self.prune_spent_looks = bool(prune_spent_looks)
         self.prior_bonus = float(prior_bonus)
         self.max_look_repeats = max_look_repeats
@@ -166,23 +190,52 @@ class PouctPlanner(Planner):
         from .search import LeanPOUCT
         from .transition import SearchTransitionModel
 
+        evidence = getattr(problem, "evidence", None)
+        model = self.planning_model
+        if model == "auto":
+            model = "static" if evidence is None else "evidence"
+        if model == "evidence" and evidence is None:
+            raise ValueError(
+                "planner.planning_model=evidence needs the fitted evidence model of noise=evidence "
+                "(problem.evidence is None); run with noise=evidence, or set planning_model: static (or auto)"
+            )
+        search = self._search_static
+        if model == "evidence" and search == "compiled":
+            if not self._search_auto:
+                raise ValueError("search='compiled' supports the static planning model only, and the problem has "
+                                 "noise=evidence (planning_model auto -> evidence): set search: fast (or auto), "
+                                 "or planning_model: static")
+            search = "fast"
+        self.search, self.model = search, model
         self.problem = problem
         random.seed(seed)  # pomdp_py draws from the global stream
         master = random.Random(seed)
         rngs = [random.Random(master.getrandbits(64)) for _ in range(3)]
-        t = self._tables = tables_for(problem)
-        self._actions = ActionSpace(t.width)
-        self._obs = ObservationSpace(t.n_cells)
-        self._track = not getattr(problem, "repeat_looks_informative", True)
-        T = self._T = SearchTransitionModel(t, track_looks=self._track)
-        Om = FanObservationModel(t, self._obs, rngs[0])
-        R = SearchRewardModel(problem.rewards)
         gamma = problem.discount if self.discount is None else self.discount
-        self._policy = SearchPolicyModel(
-            t, self._actions, rngs[1], self.rollout, self.rollout_epsilon, self.view_fraction,
-            rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale, track_looks=self._track,
-            prune_spent_looks=self.prune_spent_looks, rollouts=self.leaf == "rollout",
-        )
+        kw = dict(rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale,
+                  prune_spent_looks=self.prune_spent_looks, rollouts=self.leaf == "rollout")
+        self._track = not getattr(problem, "repeat_looks_informative", True)
+        if model == "evidence":
+            from .evidence import (EvidenceLook, EvidenceObservationModel, EvidenceObservationSpace,
+                                   EvidencePolicyModel, evidence_tables)
+
+            ev = self.evidence_look = EvidenceLook(evidence, problem.delta, self.confidence_bins, self.confidence_binning)
+            t = self._tables = evidence_tables(problem, evidence)
+            self._actions = ActionSpace(t.width)
+            self._obs = EvidenceObservationSpace(t.n_cells, ev.n_bins)
+            Om = EvidenceObservationModel(t, self._obs, rngs[0], ev)
+            self._policy = EvidencePolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon,
+                                               self.view_fraction, track_looks=self._track, ev=ev, **kw)
+        else:
+            self.evidence_look = None
+            t = self._tables = tables_for(problem)
+            self._actions = ActionSpace(t.width)
+            self._obs = ObservationSpace(t.n_cells)
+            Om = FanObservationModel(t, self._obs, rngs[0])
+            self._policy = SearchPolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon,
+                                             self.view_fraction, track_looks=self._track, **kw)
+        T = self._T = SearchTransitionModel(t, track_looks=self._track)
+        R = SearchRewardModel(problem.rewards)
         self._prior = HeuristicPrior(self._policy, self.prior_visits, self.prior_bonus) if self.prior_visits > 0 else None
         self._root = RootBelief(rngs[2])
         self._agent = pomdp_py.Agent(self._root, self._policy, T, Om, R)
@@ -263,7 +316,12 @@ class PouctPlanner(Planner):
             obs = self._obs.none  # a repeated view: the core did not count it, nor does the model
         elif a.kind == LOOK:
             cell = None if detection is None else detection.cell
-            obs = self._obs.of_detection(None if cell is None else int(cell[1]) * t.width + int(cell[0]))
+            flat = None if cell is None else int(cell[1]) * t.width + int(cell[0])
+            if self.evidence_look is not None:  # (z, the bin of the real confidence)
+                b = self.evidence_look.bin_of(detection.confidence) if detection is not None else 0
+                obs = self._obs.of_detection(flat, b)
+            else:
+                obs = self._obs.of_detection(flat)
         else:
             obs = self._obs.not_found  # the runner only continues after a failed Find
         q = t.pose_index(pose)

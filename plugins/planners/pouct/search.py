@@ -91,6 +91,10 @@ class LeanPOUCT(pomdp_py.POUCT):
         self._leaf_value = policy.leaf_value if leaf == "value" else None
         self._leaf_from = policy.leaf_value_from if leaf == "value" else None
         self._track = bool(policy.track_looks)
+        # the evidence planning model (.evidence): looks are (pose, z, b), the confidence bin b included
+        self._ev = bool(getattr(observation, "evidence", False))
+        if search == "compiled" and self._ev:
+            raise ValueError("search='compiled' supports the static planning model only; use search='fast'")
         self._T, self._O, self._R, self._policy = transition, observation, reward, policy
         self._max_depth_ = int(max_depth)
         self._horizon = int(max_depth) + int(rollout_depth)
@@ -272,7 +276,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         r_move, r_look, r_win, r_lose = Rm.move, Rm.look, Rm.success, Rm.failure
         c, gamma, max_depth = self._c, self._gamma, self._max_depth_
         log, sqrt, inf = math.log, math.sqrt, math.inf
-        f32, track = self._f32, self._track
+        f32, track, ev = self._f32, self._track, self._ev
         obs_none = self._O.space.none
         path = []  # (vnode, qnode, reward, action, observation) per tree level
         looks, failed = [], []  # what the policy's _replay_looks would find in root_history + pairs
@@ -312,7 +316,7 @@ class LeanPOUCT(pomdp_py.POUCT):
             elif kind == LOOK:
                 r = r_look
                 if not (track and obs.z == NONE):
-                    looks.append((nxt.pose, obs.z))
+                    looks.append((nxt.pose, obs.z, obs.b) if ev else (nxt.pose, obs.z))
             else:
                 r = r_win if best_a.arg == state.target else r_lose
                 if obs.z == NOT_FOUND:

@@ -1,0 +1,438 @@
+"""The evidence planning model (``planning_model: evidence``): simulated looks as (z, confidence bin).
+
+With ``noise=evidence`` the core updates the real belief with the fitted
+(z, c) model of :mod:`lcom.evidence` (docs/design.md §4b). Planning with the
+paper's static sensor model then disagrees with the update (docs/pouct.md,
+"Planning with the evidence model"). This module makes the planner simulate
+and reason with the same model, the confidence discretised into B bins:
+
+    p(z, b | o, r) = Σ_e P(e | o) · p(z | e, o) · P(b | e),   P(b | e) = ∫_bin p(c | e) dc
+
+    z = NULL, o ∈ V:  miss (1 − δ) P(b | MISS)
+    z = NULL, o ∉ V:  tnr  (1 − δ) P(b | TN)
+    z ∈ V,    o ∈ V:  tpr P(b | TP) η'N(z | o, σ)  +  (wp P(b | WP) + miss δ P(b | MISS)) / |V|
+    z ∈ V,    o ∉ V:  ((1 − tnr) P(b | FP) + tnr δ P(b | TN)) / |V|
+
+* :func:`bin_edges` chooses the B − 1 cuts (``info``: the cuts, among the
+  densities' knots, that maximise the information a bin carries about the
+  event given whether the look detected, I(E; B | D); ``quantile``: equal
+  mass of the pooled confidence);
+* :class:`EvidenceObservationModel` samples and scores (z, b) (interned
+  :class:`EvidenceObservation` objects: one per (cell, bin), NULL per bin);
+* :class:`EvidencePolicyModel` is :class:`.policy.SearchPolicyModel` with
+  every belief quantity from simulated looks — the view mass m'(q) of the
+  leaf value and the Look prior, the Find priors b(c | h) — computed with
+  the likelihoods above. A look in the simulated history is a (pose, z, b)
+  triple here (a (pose, z) pair under the static model).
+
+The tables (:class:`.tables.SearchTables`) are those of a planning noise
+(σ, ε_TPR, ε_TNR) = (evidence σ, tpr, tnr): the TP Gaussian at the evidence
+σ, and the leaf's "a look detects the target" probability is the TP rate.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import itertools
+import random
+
+import numpy as np
+
+from lcom.evidence import EVENTS, EvidenceParams
+from lcom.noise import NoiseParams
+
+from .actions import FIND, LOOK
+from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel
+from .policy import SearchPolicyModel
+from .tables import SearchTables, tables_for
+
+TP, WP, MISS, FP, TN = range(5)
+assert EVENTS == ("tp", "wp", "miss", "fp", "tn")
+BINNINGS = ("info", "quantile")
+#: the reference prior of "the object is in view" for choosing the bins
+IN_VIEW_PRIOR = 0.5
+
+
+# ---------------------------------------------------------------- bins
+def _event_prior(params: EvidenceParams, in_view: float = IN_VIEW_PRIOR) -> np.ndarray:
+    r = params.event_rates
+    return np.concatenate([in_view * r[:3], (1.0 - in_view) * r[3:]])
+
+
+def _cond_info(bin_probs: np.ndarray, prior: np.ndarray) -> np.ndarray:
+    """I(E; B | D) in nats, D = detected (TP, WP, FP) or null (MISS, TN), ignoring δ.
+
+    ``bin_probs``: (5, ..., B) P(b | e); returns the information for each leading combination.
+    """
+    out = 0.0
+    for group in ((TP, WP, FP), (MISS, TN)):
+        pe = prior[list(group)]
+        pd = pe.sum()
+        w = (pe / pd).reshape((-1,) + (1,) * (bin_probs.ndim - 1))
+        joint = w * bin_probs[list(group)]  # P(e, b | d)
+        pb = joint.sum(axis=0, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            term = np.where(joint > 0, joint * np.log(joint / (w * pb)), 0.0)
+        out = out + pd * term.sum(axis=(0, -1))
+    return out
+
+
+def information(params: EvidenceParams, edges) -> float:
+    """I(E; B | D) (nats) of the bins cut at ``edges``, at the reference prior P(o ∈ V) = 1/2."""
+    return float(_cond_info(params.densities.bin_probs(list(edges)), _event_prior(params)))
+
+
+def bin_edges(params: EvidenceParams, n_bins: int, method: str = "info") -> list[float]:
+    """The B − 1 increasing cuts of the confidence axis (B = ``n_bins``).
+
+    ``info``: among the densities' interior knots, the cuts that maximise
+    I(E; B | D) at P(o ∈ V) = 1/2 (exhaustive where there are at most 50,000
+    combinations, else coordinate ascent from the quantile cuts).
+    ``quantile``: equal mass of the pooled density Σ_e P(e) p(c | e) at the same prior.
+    """
+    if method not in BINNINGS:
+        raise ValueError(f"unknown confidence_binning {method!r}; choose one of {', '.join(BINNINGS)}")
+    if n_bins <= 1:
+        return []
+    dens, prior = params.densities, _event_prior(params)
+    k = dens.knots
+    cum = _cdf(dens, k)  # P(c ≤ knot | e), rows end at 1
+    fine = np.linspace(k[0], k[-1], 4001)
+    pooled = prior @ _cdf(dens, fine)  # the pooled CDF, exact (piecewise quadratic) on a fine grid
+    quant = [float(np.interp(q, pooled, fine)) for q in np.arange(1, n_bins) / n_bins]
+    if method == "quantile":
+        return quant
+    interior = np.arange(1, k.size - 1)
+    m = n_bins - 1
+    if interior.size < m:
+        return quant
+    n_comb = 1
+    for i in range(m):
+        n_comb = n_comb * (interior.size - i) // (i + 1)
+    if n_comb <= 50_000:
+        combos = np.array(list(itertools.combinations(interior.tolist(), m)), dtype=np.int64)
+        at = np.concatenate([np.zeros((len(combos), 1), np.int64), combos,
+                             np.full((len(combos), 1), k.size - 1)], axis=1)
+        probs = np.diff(cum[:, at], axis=2)  # (5, n_combos, B)
+        best = combos[int(np.argmax(_cond_info(probs, prior)))]
+        return [float(k[i]) for i in best]
+    # coordinate ascent over knot indices, from the knots nearest the quantile cuts
+    idx = sorted(set(int(np.clip(np.searchsorted(k, q), 1, k.size - 2)) for q in quant))
+    idx = sorted(idx + [int(i) for i in interior if i not in idx][: m - len(idx)])
+
+    def score(ix):
+        at = [0] + list(ix) + [k.size - 1]
+        return float(_cond_info(np.diff(cum[:, at], axis=1), prior))
+
+    cur = score(idx)
+    improved = True
+    while improved:
+        improved = False
+        for i in range(m):
+            lo = idx[i - 1] + 1 if i else 1
+            hi = idx[i + 1] - 1 if i + 1 < m else k.size - 2
+            for cand in range(lo, hi + 1):
+                trial = idx[:i] + [cand] + idx[i + 1:]
+                s = score(trial)
+                if s > cur + 1e-12:
+                    idx, cur, improved = trial, s, True
+    return [float(k[i]) for i in idx]
+
+
+def _cdf(dens, x: np.ndarray) -> np.ndarray:
+    """(5, len(x)) P(c ≤ x | e) of the piecewise-linear densities (normalised over the knots; x inside them)."""
+    k, f = dens.knots, dens.table
+    seg = 0.5 * (f[:, 1:] + f[:, :-1]) * np.diff(k)
+    cum = np.concatenate([np.zeros((5, 1)), np.cumsum(seg, axis=1)], axis=1)
+    j = np.clip(np.searchsorted(k, x, side="right") - 1, 0, k.size - 2)
+    t = x - k[j]
+    slope = (f[:, j + 1] - f[:, j]) / (k[j + 1] - k[j])
+    out = cum[:, j] + f[:, j] * t + 0.5 * slope * t * t
+    return out / cum[:, -1:]
+
+
+class EvidenceLook:
+    """The per-bin numbers of the evidence model that the planner's models read (plain floats)."""
+
+    def __init__(self, params: EvidenceParams, delta: float, n_bins: int = 3, binning: str = "info"):
+        if isinstance(n_bins, bool) or not isinstance(n_bins, int) or n_bins < 1:
+            raise ValueError(f"confidence_bins must be an integer >= 1, got {n_bins!r}")
+        self.params = params
+        self.edges = bin_edges(params, n_bins, binning)
+        self.n_bins = len(self.edges) + 1
+        q = params.densities.bin_probs(self.edges)  # (5, B): P(b | e)
+        self.q = q
+        d = self.delta = float(delta)
+        self.tpr, self.wp, self.miss = float(params.tpr), float(params.wrong_place), float(params.miss)
+        self.tnr = float(params.tnr)
+        self.fpr = 1.0 - self.tnr
+        B = range(self.n_bins)
+        self.null_in = [self.miss * (1.0 - d) * q[MISS, b] for b in B]
+        self.null_out = [self.tnr * (1.0 - d) * q[TN, b] for b in B]
+        self.tp_w = [self.tpr * q[TP, b] for b in B]  # × η'N(z | o)
+        self.flat_in = [self.wp * q[WP, b] + self.miss * d * q[MISS, b] for b in B]  # / |V|
+        self.det_out = [self.fpr * q[FP, b] + self.tnr * d * q[TN, b] for b in B]  # / |V|
+        self.det_in = [self.tp_w[b] + self.flat_in[b] for b in B]  # some detection with bin b | o ∈ V
+        cdf = np.cumsum(q, axis=1)
+        cdf[:, -1] = 1.0
+        self.cdf = [row.tolist() for row in cdf]
+        self.info = information(params, self.edges) if self.edges else 0.0
+
+    def bin_of(self, c: float) -> int:
+        """The bin of a real confidence c."""
+        return bisect.bisect_right(self.edges, float(c))
+
+
+def evidence_tables(problem, params: EvidenceParams) -> SearchTables:
+    """The search tables at (σ, ε_TPR, ε_TNR) = the evidence model's (σ, tpr, tnr)."""
+    noise = NoiseParams(float(params.sigma), float(params.tpr), float(params.tnr))
+    return tables_for(dataclasses.replace(problem, planning_noise=noise))
+
+
+# ---------------------------------------------------------------- observations
+class EvidenceObservation(FanObservation):
+    """(z, b): z a flat cell or NULL (or a marker: NONE, NOT_FOUND, FOUND with b = −1)."""
+
+    __slots__ = ("b",)
+
+    def __init__(self, z: int, b: int):
+        self.z, self.b = z, b
+
+    def __repr__(self) -> str:
+        names = {NULL: "NULL", NONE: "NONE", NOT_FOUND: "NOT_FOUND", FOUND: "FOUND"}
+        z = names.get(self.z, f"z={self.z}")
+        return z if self.b < 0 else f"{z}|b{self.b}"
+
+
+class EvidenceObservationSpace:
+    """Interned (z, b): one object per (cell, bin) (made on first use), NULL per bin, the markers."""
+
+    def __init__(self, n_cells: int, n_bins: int):
+        self.n_cells, self.n_bins = n_cells, n_bins
+        self._det: list = [None] * (n_cells * n_bins)
+        self.nulls = [EvidenceObservation(NULL, b) for b in range(n_bins)]
+        self.none, self.not_found = EvidenceObservation(NONE, -1), EvidenceObservation(NOT_FOUND, -1)
+        self.found = EvidenceObservation(FOUND, -1)
+
+    def det(self, z: int, b: int) -> EvidenceObservation:
+        i = b * self.n_cells + z
+        o = self._det[i]
+        if o is None:
+            o = self._det[i] = EvidenceObservation(z, b)
+        return o
+
+    def of_detection(self, flat: int | None, b: int = 0) -> EvidenceObservation:
+        return self.nulls[b] if flat is None else self.det(flat, b)
+
+
+class EvidenceObservationModel(FanObservationModel):
+    """Pr(z, b | s', a) of the evidence model with binned confidence (see the module docstring)."""
+
+    evidence = True  # the search loops record looks as (pose, z, b)
+
+    def __init__(self, tables: SearchTables, space: EvidenceObservationSpace, rng: random.Random, ev: EvidenceLook):
+        super().__init__(tables, space, rng)
+        self.ev = ev
+
+    def sample_look(self, p: int, target: int) -> EvidenceObservation:
+        t, ev, rnd, space = self.t, self.ev, self.rng.random, self.space
+        view = t._views.get(p)
+        if view is None:
+            view = t.view(p)
+        nv = len(view)
+        pos = t._pos.get(p)
+        if pos is None:
+            pos = t.view_pos(p)
+        j = pos.get(target)
+        u = rnd()
+        z = NULL
+        if j is not None:
+            if u < ev.tpr:  # TP: Gaussian around o_d restricted to V
+                e = TP
+                cdf = t._cdf.get((p, j))
+                if cdf is None:
+                    cdf = t.gauss_cdf(p, j)
+                k = bisect.bisect_right(cdf, rnd())
+                z = view[k if k < nv else nv - 1]
+            elif u < ev.tpr + ev.wp:  # WP: uniform over V
+                e = WP
+                z = view[int(rnd() * nv)]
+            else:
+                e = MISS
+        else:
+            e = FP if u < ev.fpr else TN
+            if e == FP and nv:
+                z = view[int(rnd() * nv)]
+        if z == NULL and nv and (e == MISS or e == TN) and rnd() < ev.delta:  # the nulls' δ smoothing
+            z = view[int(rnd() * nv)]
+        b = bisect.bisect_right(ev.cdf[e], rnd())
+        if b >= ev.n_bins:
+            b = ev.n_bins - 1
+        return space.nulls[b] if z == NULL else space.det(z, b)
+
+    def probability(self, observation, next_state, action, **kwargs) -> float:
+        """Pr(z, b | s', a): Σ_e P(e | o) p(z | e, o) P(b | e)."""
+        if action.kind != LOOK or next_state.found or next_state.repeat:
+            return 1.0 if observation is self.sample(next_state, action) else 0.0
+        z, b = observation.z, observation.b
+        if b < 0 or b >= self.ev.n_bins:
+            return 0.0
+        t, ev, p = self.t, self.ev, next_state.pose
+        view, pos = t.view(p), t.view_pos(p)
+        nv = len(view)
+        j = pos.get(next_state.target)
+        if nv == 0:  # nothing in view: NULL, the bin drawn by the out-of-view events
+            return (ev.fpr * ev.q[FP, b] + ev.tnr * ev.q[TN, b]) if z == NULL else 0.0
+        if z == NULL:
+            return ev.null_in[b] if j is not None else ev.null_out[b]
+        k = pos.get(z)
+        if k is None:
+            return 0.0
+        if j is not None:
+            return ev.tp_w[b] * t.gauss_prob(p, j, k) + ev.flat_in[b] / nv
+        return ev.det_out[b] / nv
+
+
+# ---------------------------------------------------------------- policy
+class EvidencePolicyModel(SearchPolicyModel):
+    """:class:`SearchPolicyModel` with looks as (pose, z, b) and the evidence likelihoods."""
+
+    def __init__(self, *args, ev: EvidenceLook, **kw):
+        super().__init__(*args, **kw)
+        self.ev = ev
+        self._elik: dict = {}
+
+    def _view_mass_from(self, p: int, looks) -> float:
+        m = self._mass[p]
+        if not looks:
+            return m
+        ev = self.ev
+        for q, z, b in looks:
+            if q == p and b >= 0:
+                if z >= 0:
+                    num = m * ev.det_in[b]
+                    den = num + (1.0 - m) * ev.det_out[b]
+                else:
+                    num = m * ev.null_in[b]
+                    den = num + (1.0 - m) * ev.null_out[b]
+                if den > 0:
+                    m = num / den
+        return m
+
+    def _replay_looks(self, history) -> tuple[list, list]:
+        nxt = self._next
+        looks, failed = [], []
+        q = self._root_pose
+        for i in range(self._root_len, len(history)):
+            a, o = history[i]
+            if a.kind == LOOK:
+                if o.z == NONE and self.track_looks:
+                    continue
+                looks.append((q, o.z, o.b))
+            elif a.kind == FIND:
+                if o.z == NOT_FOUND:
+                    failed.append(a.arg)
+            else:
+                q = nxt[q * 4 + a.arg]
+        return looks, failed
+
+    def _actions_from(self, looks):
+        if not looks:
+            return self._base
+        base = self._base_cells
+        extra = tuple(lk[1] for lk in looks if lk[1] >= 0 and lk[1] not in base)
+        if not extra:
+            return self._base
+        acts = self._with_extra.get(extra)
+        if acts is None:
+            seen: list[int] = []
+            for z in extra:
+                if z not in seen:
+                    seen.append(z)
+            acts = self._base + tuple(self.actions.find(z) for z in seen)
+            self._with_extra[extra] = acts
+        return acts
+
+    def ev_det_lik(self, p: int, k: int, b: int) -> list:
+        """p(z = V(p)[k], b | o = V(p)[j]) for every j: tpr P(b|TP) η'N + (wp P(b|WP) + miss δ P(b|MISS)) / |V|."""
+        key = (p, k, b)
+        lik = self._elik.get(key)
+        if lik is None:
+            g, rs = self.t.gauss_block(p)
+            ev = self.ev
+            lik = self._elik[key] = (ev.tp_w[b] * (g[:, k] / rs) + ev.flat_in[b] / len(rs)).tolist()
+        return lik
+
+    def _looks_posterior(self, looks):
+        t = self.t
+        q0 = next((lk[0] for lk in looks if lk[1] >= 0), None)
+        if q0 is None:
+            return None
+        rest = max(1.0 - self._mass[q0], 0.0)
+        if len(looks) == 1:
+            q, z, b = looks[0]
+            pos = t.view_pos(q)
+            lik = self.ev_det_lik(q, pos[z], b)
+            pl = self._probs_list
+            fp = self.ev.det_out[b] / len(pos)
+            tot = sum([pl[o] * li for o, li in zip(t.view(q), lik)]) + rest * fp
+            if not tot > 0:
+                return None
+            self._lik1[tuple(looks)] = lik
+            return pos, None, fp, tot
+        w, rest_lik, w_sum = self._weights(q0, tuple(looks))
+        tot = w_sum + rest * rest_lik
+        if not tot > 0:
+            return None
+        return t.view_pos(q0), w, rest_lik, tot
+
+    def _look_factors(self, q0: int, q: int, z: int, b: int = -1):
+        key = (q0, q, z, b)
+        out = self._factors.get(key)
+        if out is None:
+            t, ev = self.t, self.ev
+            pos = t.view_pos(q)
+            cells = t.view(q0)
+            if b < 0:  # a marker (a look after the Find succeeded): no information
+                out = (np.ones(len(cells)), 1.0)
+            elif z >= 0:
+                fp = ev.det_out[b] / len(pos)
+                lik = self.ev_det_lik(q, pos[z], b)
+                out = (np.asarray([fp if (j := pos.get(o)) is None else lik[j] for o in cells]), fp)
+            else:
+                inside, outside = ev.null_in[b], ev.null_out[b]
+                out = (np.asarray([inside if o in pos else outside for o in cells]), outside)
+            self._factors[key] = out
+        return out
+
+    def detection_update(self, post, p: int, z: int):
+        """The heuristic rollout's look (``leaf: rollout``): its candidates weighted by the evidence
+        model's z-likelihood, summed over the bins (the rollout keeps no bin)."""
+        if post is None:
+            if z < 0:
+                return None, -1
+            cells = [c for c, *_ in self._cands]
+            wts = [b for *_, b in self._cands]
+            if z not in cells:
+                cells.append(z)
+                wts.append(max(float(self._probs[z]), 1e-12))
+        else:
+            cells, wts = post
+        t, ev = self.t, self.ev
+        pos = t.view_pos(p)
+        nv, d = len(pos), ev.delta
+        if z < 0:
+            inside, outside = ev.miss * (1.0 - d), ev.tnr * (1.0 - d)
+            wts = [w * (inside if c in pos else outside) for c, w in zip(cells, wts)]
+        else:
+            k = pos[z]
+            fp, flat = (ev.fpr + ev.tnr * d) / nv, (ev.wp + ev.miss * d) / nv
+            new = []
+            for c, w in zip(cells, wts):
+                j = pos.get(c)
+                new.append(w * (fp if j is None else ev.tpr * t.gauss_prob(p, j, k) + flat))
+            wts = new
+        total = sum(wts)
+        best = max(range(len(wts)), key=wts.__getitem__)
+        return (cells, wts), (cells[best] if wts[best] >= self.find_threshold * total else -1)

@@ -1,0 +1,364 @@
+"""planner=pouct with ``planning_model: evidence``: simulated looks as (z, confidence bin).
+
+References are brute force and independent of the planner's code: the
+probability of (z, b) is the numerical integral over the bin of
+``lcom.evidence.EvidenceModel.likelihood`` (exact for its piecewise-linear
+densities with the knots on the grid), and the Find priors are checked
+against a core ``Belief`` updated with those binned likelihoods.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lcom.actions import Look, Move
+from lcom.belief import Belief
+from lcom.evidence import ConfidenceDensities, EvidenceModel, EvidenceParams
+from lcom.fan import FanParams, FanTable
+from lcom.grid import GridMap, Pose
+from lcom.interfaces import Detection
+from lcom.noise import NoiseParams
+from lcom.problem import SearchProblem
+from lcom_plugins.planners.pouct import PouctPlanner
+
+ROOM = """
+############
+#..........#
+#..........#
+#...==.....#
+#..........#
+#..........#
+#.....#....#
+#.....#....#
+#..........#
+#.=........#
+#..........#
+############
+"""
+
+
+def tree_signature(node, depth: int = 0, max_depth: int = 6):
+    """The whole tree below ``node`` as nested tuples (edges in insertion order, visits, values)."""
+    if node is None or depth > max_depth:
+        return None
+    out = []
+    for a, q in node.children.items():
+        obs = tuple((str(o), v.num_visits, tree_signature(v, depth + 1, max_depth)) for o, v in q.children.items())
+        out.append((str(a), q.num_visits, q.value, obs))
+    return node.num_visits, tuple(out)
+
+
+def peaked_belief(grid) -> Belief:
+    """Mass on a few cells in view of the start pose, so that looks detect and Finds are on offer."""
+    prior = np.full(grid.n_cells, 0.2 / grid.candidate_mask.sum())
+    for c, w in (((5, 2), 0.5), ((6, 3), 0.2), ((9, 8), 0.1)):
+        prior[grid.flat(*c)] += w
+    return Belief(grid, prior)
+
+KNOTS = np.array([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
+# p(c | e) rows in EVENTS order (tp, wp, miss, fp, tn): TP confident, nulls unconfident, FP and WP between
+TABLE = np.array([
+    [0.1, 0.3, 0.8, 1.5, 2.2, 2.5],
+    [0.5, 1.0, 1.5, 1.2, 0.8, 0.4],
+    [3.0, 2.0, 1.0, 0.5, 0.2, 0.1],
+    [0.8, 1.6, 1.4, 1.0, 0.5, 0.2],
+    [2.5, 2.2, 1.2, 0.6, 0.3, 0.1],
+])
+
+
+def hand_made_evidence(sigma=0.6, tpr=0.45, wrong_place=0.1, tnr=0.9) -> EvidenceParams:
+    """Densities normalised to integrate to 1 over the knots, so that ∫_bin likelihood dc = p(z, b | o)."""
+    area = (0.5 * (TABLE[:, 1:] + TABLE[:, :-1]) * np.diff(KNOTS)).sum(axis=1, keepdims=True)
+    return EvidenceParams(sigma, tpr, wrong_place, tnr, ConfidenceDensities(KNOTS, TABLE / area))
+
+
+@pytest.fixture(scope="module")
+def problem() -> SearchProblem:
+    grid = GridMap.from_text(ROOM)
+    return SearchProblem(grid, FanTable(grid, FanParams(max_range=3.0)), NoiseParams(0.827, 0.8, 0.9),
+                         delta=0.02, evidence=hand_made_evidence())
+
+
+def bin_bounds(planner):
+    edges = planner.evidence_look.edges
+    return list(zip([KNOTS[0]] + edges, edges + [KNOTS[-1]]))
+
+
+def binned_likelihood(model: EvidenceModel, pose, z, lo, hi) -> np.ndarray:
+    """∫_lo^hi EvidenceModel.likelihood(pose, z, c) dc for every cell (trapezoid on a grid holding the knots)."""
+    cs = np.unique(np.concatenate([np.linspace(lo, hi, 41), KNOTS[(KNOTS > lo) & (KNOTS < hi)]]))
+    vals = np.stack([model.likelihood(pose, z, c) for c in cs])
+    return np.trapezoid(vals, cs, axis=0) if hasattr(np, "trapezoid") else np.trapz(vals, cs, axis=0)
+
+
+def evidence_planner(problem, seed=0, **kw) -> PouctPlanner:
+    planner = PouctPlanner(num_sims=kw.pop("num_sims", 20), **kw)
+    planner.reset(problem, seed)
+    assert planner.model == "evidence"
+    return planner
+
+
+def test_bins_cover_the_confidence_and_carry_information(problem):
+    from lcom_plugins.planners.pouct.evidence import bin_edges, information
+
+    ev = problem.evidence
+    for n in (2, 3, 4):
+        info, quant = bin_edges(ev, n, "info"), bin_edges(ev, n, "quantile")
+        assert len(info) == len(quant) == n - 1
+        assert np.all(np.diff([0.0] + info + [1.0]) > 0) and np.all(np.diff([0.0] + quant + [1.0]) > 0)
+        assert information(ev, info) >= information(ev, quant) - 1e-12
+    assert information(ev, bin_edges(ev, 4)) > information(ev, bin_edges(ev, 2)) > 0
+    # equal-mass cuts of the pooled confidence at P(o ∈ V) = 1/2
+    rates = ev.event_rates * np.array([0.5, 0.5, 0.5, 0.5, 0.5])
+    mass = rates @ ev.densities.bin_probs(bin_edges(ev, 3, "quantile"))
+    assert np.allclose(mass, 1 / 3, atol=1e-3)
+
+
+def test_probability_of_z_and_bin_is_the_evidence_likelihood_integrated_over_the_bin(problem):
+    from lcom_plugins.planners.pouct.state import SearchState
+
+    planner = evidence_planner(problem)
+    grid, t, space, look = problem.grid, planner._tables, planner._obs, planner._actions.look
+    model, ref = planner._pouct._O, EvidenceModel(problem, problem.evidence)
+    bounds = bin_bounds(planner)
+    assert len(bounds) == 3
+    checked = 0
+    for pose in (Pose(5, 5, 1), Pose(2, 8, 0), Pose(9, 3, 3)):
+        view = problem.view(pose)
+        p = t.pose_index(pose)
+        outside = next(c for c in np.flatnonzero(grid.candidate_mask) if c not in set(view.tolist()))
+        for target in (int(view[len(view) // 2]), int(view[0]), int(outside)):
+            s = SearchState(p, target)
+            total = 0.0
+            for b, (lo, hi) in enumerate(bounds):
+                exact_null = binned_likelihood(ref, pose, None, lo, hi)[target]
+                assert np.isclose(model.probability(space.nulls[b], s, look), exact_null, rtol=1e-9, atol=1e-15)
+                total += exact_null
+                for z in view.tolist():
+                    exact = binned_likelihood(ref, pose, grid.unflat(z), lo, hi)[target]
+                    ours = model.probability(space.det(z, b), s, look)
+                    assert np.isclose(ours, exact, rtol=1e-9, atol=1e-15), (pose, target, z, b)
+                    total += exact
+                    checked += 1
+            assert np.isclose(total, 1.0)  # Σ over (z, b) of the evidence model
+    assert checked > 100
+    # an observation outside V, or a bin that does not exist, has probability 0
+    s = SearchState(t.pose_index(Pose(5, 5, 1)), int(problem.view(Pose(5, 5, 1))[0]))
+    assert model.probability(space.det(grid.flat(1, 10), 0), s, look) == 0.0
+
+
+@pytest.mark.parametrize("in_view", [True, False], ids=["target_in_view", "target_out_of_view"])
+def test_sampled_looks_follow_the_probability(problem, in_view):
+    from lcom_plugins.planners.pouct.state import SearchState
+
+    planner = evidence_planner(problem)
+    grid, t, space, look = problem.grid, planner._tables, planner._obs, planner._actions.look
+    model = planner._pouct._O
+    pose = Pose(5, 5, 1)
+    view = problem.view(pose)
+    target = int(view[len(view) // 2]) if in_view else grid.flat(2, 9)
+    assert (target in set(view.tolist())) == in_view
+    s = SearchState(t.pose_index(pose), target)
+    cats = [space.nulls[b] for b in range(3)] + [space.det(z, b) for b in range(3) for z in view.tolist()]
+    expect = np.array([model.probability(o, s, look) for o in cats])
+    assert np.isclose(expect.sum(), 1.0)
+    n = 60000
+    counts = {}
+    for _ in range(n):
+        o = model.sample(s, look)
+        counts[o] = counts.get(o, 0) + 1
+    assert set(counts) <= set(cats)
+    obs = np.array([counts.get(o, 0) for o in cats], dtype=float)
+    big = expect * n >= 10  # chi-square over the categories expected 10+ times, the rest lumped
+    o_, e_ = np.append(obs[big], obs[~big].sum()), np.append(expect[big], expect[~big].sum()) * n
+    chi2 = float(((o_ - e_) ** 2 / np.maximum(e_, 1e-9)).sum())
+    df = big.sum()
+    assert chi2 < df + 4 * np.sqrt(2 * df), (chi2, df)
+    # the per-bin marginals, tighter: the bins of the nulls and of the detections
+    for b in range(3):
+        for group in ([0 + b], [3 + b * len(view) + k for k in range(len(view))]):
+            f, e = obs[group].sum() / n, expect[group].sum()
+            assert abs(f - e) < 4 * np.sqrt(e * (1 - e) / n) + 1e-4
+
+
+def test_find_prior_and_view_mass_are_the_exact_posterior_of_binned_looks(problem):
+    planner = evidence_planner(problem)
+    grid = problem.grid
+    prior = np.random.default_rng(3).random(grid.n_cells)
+    root = Belief(grid, prior)
+    pose = Pose(5, 5, 1)
+    planner.plan(root, pose)
+    policy, space, acts = planner._policy, planner._obs, planner._actions
+    ref = EvidenceModel(problem, problem.evidence)
+    bounds = bin_bounds(planner)
+    view = problem.view(pose)
+    vset = set(view.tolist())
+    z1, z2 = int(view[len(view) // 2]), int(view[len(view) // 2 - 1])
+    outside = grid.flat(2, 9)
+    assert outside not in vset
+    exact, history = root.copy(), ()
+    for z, b in ((z1, 2), (None, 0), (z2, 1), (z1, 0)):  # detections and a null with different bins, one pose
+        exact.update(binned_likelihood(ref, pose, None if z is None else grid.unflat(z), *bounds[b]))
+        history = history + ((acts.look, space.of_detection(z, b)),)
+        for c in (z1, z2, outside, int(view[0])):
+            assert np.isclose(policy.find_prob(c, history), exact.probs[c], rtol=1e-7, atol=1e-12), (c, history)
+    after = history + ((acts.find(z1), space.not_found),)
+    assert policy.find_prob(z1, after) == 0.0
+    exact.zero(grid.unflat(z1))
+    assert np.isclose(policy.find_prob(z2, after), exact.probs[z2], rtol=1e-7)
+    # the prior hands those values to pomdp_py
+    from lcom_plugins.planners.pouct.state import SearchState
+
+    p = planner._tables.pose_index(pose)
+    prefs = {a: (n, v) for a, n, v in planner._prior.get_preferred_actions(SearchState(p, z1), history)}
+    assert np.isclose(prefs[acts.find(z2)][1], 1000 * (2 * policy.find_prob(z2, history) - 1), rtol=1e-5)
+    # m'(q) after null looks of each bin is the exact posterior mass of V (every cell of V shares the factor)
+    nulls, belief = (), root.copy()
+    for b in (0, 2, 1):
+        belief.update(binned_likelihood(ref, pose, None, *bounds[b]))
+        nulls = nulls + ((acts.look, space.nulls[b]),)
+        assert np.isclose(policy._view_mass(p, nulls), belief.probs[view].sum(), rtol=1e-9)
+    # ... and a detection's binary update uses P(some detection, b | o ∈ V) against that of o ∉ V
+    ev, m = planner.evidence_look, root.probs[view].sum()
+    det_in = sum(binned_likelihood(ref, pose, grid.unflat(z), *bounds[2])[view[0]] for z in view.tolist())
+    det_out = sum(binned_likelihood(ref, pose, grid.unflat(z), *bounds[2])[outside] for z in view.tolist())
+    one = ((acts.look, space.det(z1, 2)),)
+    assert np.isclose(policy._view_mass(p, one), m * det_in / (m * det_in + (1 - m) * det_out), rtol=1e-9)
+    # the leaf prices a look at the TP rate, with the TP Gaussian at the evidence σ
+    assert (planner._tables.tpr, planner._tables.sigma) == (ev.tpr, problem.evidence.sigma)
+
+
+CONFIGS = {
+    "default": {},
+    "no_prior": dict(prior_visits=0, exploration_const=50.0),
+    "rollout_with_prior": dict(leaf="rollout", exploration_const=1000.0),
+    "random_rollout": dict(leaf="rollout", rollout="random", prior_visits=0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
+def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
+    if deterministic:
+        problem = dataclasses.replace(problem, repeat_looks_informative=False)
+    out = {}
+    for search in ("pomdp_py", "fast"):
+        planner = PouctPlanner(num_sims=400, search=search, planning_model="evidence", **CONFIGS[name])
+        planner.reset(problem, 3)
+        assert (planner.model, planner.search) == ("evidence", search)
+        belief = peaked_belief(problem.grid)
+        if deterministic:
+            belief.looked[Pose(5, 5, 0)] = 1
+        action = planner.plan(belief, Pose(5, 5, 0))
+        out[search] = (action, tree_signature(planner._agent.tree), planner._root.rng.getstate(),
+                       planner._pouct._O.rng.getstate())
+    assert out["fast"] == out["pomdp_py"]
+    text = str(out["fast"][1])
+    assert "|b" in text and "NULL|b" in text  # the tree holds binned observations
+    if name == "default" and not deterministic:
+        assert "NOT_FOUND" in text
+
+
+def test_same_trees_over_an_episode_with_tree_reuse_and_real_confidences(problem):
+    """Real looks map to (cell, bin of the real confidence); the reused trees stay identical."""
+    grid = problem.grid
+    runs = {}
+    for search in ("pomdp_py", "fast"):
+        planner = PouctPlanner(num_sims=300, search=search, tree_reuse=True)
+        planner.reset(problem, 5)
+        belief = peaked_belief(grid)
+        pose, log = Pose(5, 5, 1), []
+        for step in range(6):
+            a = planner.plan(belief, pose)
+            log.append((str(a), planner.tree_reused, tree_signature(planner._agent.tree, max_depth=3)))
+            if isinstance(a, Move):
+                pose = grid.move(pose, a.direction)
+            seen = Detection(None, 0.1) if step % 2 else Detection((5, 2), 0.9)
+            planner.update(a, seen if isinstance(a, Look) else None, belief, pose)
+        runs[search] = log
+    assert runs["fast"] == runs["pomdp_py"]
+    assert planner.evidence_look.bin_of(0.05) == 0 and planner.evidence_look.bin_of(0.95) == 2
+
+
+def test_static_model_is_unchanged_by_the_option(problem):
+    """planning_model=static on a noise=evidence problem plans exactly as the static planner without evidence."""
+    static_problem = dataclasses.replace(problem, evidence=None)
+    out = {}
+    for name, prob, kw in (("before", static_problem, {}), ("static", problem, dict(planning_model="static")),
+                           ("auto", static_problem, dict(planning_model="auto"))):
+        planner = PouctPlanner(num_sims=300, search="fast", **kw)
+        planner.reset(prob, 4)
+        assert planner.model == "static"
+        out[name] = (planner.plan(peaked_belief(prob.grid), Pose(5, 5, 0)), tree_signature(planner._agent.tree))
+    assert out["before"] == out["static"] == out["auto"]
+
+
+def test_auto_resolves_the_model_and_the_search(problem):
+    static_problem = dataclasses.replace(problem, evidence=None)
+    planner = PouctPlanner()
+    assert planner.search == "compiled"
+    planner.reset(problem, 0)
+    assert (planner.model, planner.search) == ("evidence", "fast")
+    planner.reset(static_problem, 0)
+    assert (planner.model, planner.search) == ("static", "compiled")
+    assert PouctPlanner(planning_model="evidence").search == "fast"
+
+
+def test_planning_model_errors(problem):
+    static_problem = dataclasses.replace(problem, evidence=None)
+    with pytest.raises(ValueError, match="planning_model"):
+        PouctPlanner(planning_model="dynamic")
+    with pytest.raises(ValueError, match="noise=evidence"):
+        PouctPlanner(planning_model="evidence").reset(static_problem, 0)
+    with pytest.raises(ValueError, match="search: fast"):
+        PouctPlanner(planning_model="evidence", search="compiled")
+    with pytest.raises(ValueError, match="search: fast"):  # auto resolves to evidence on this problem
+        PouctPlanner(search="compiled").reset(problem, 0)
+    PouctPlanner(search="compiled").reset(static_problem, 0)  # fine without evidence
+    with pytest.raises(ValueError, match="confidence_bins"):
+        PouctPlanner(confidence_bins=0)
+    with pytest.raises(ValueError, match="confidence_binning"):
+        PouctPlanner(confidence_binning="median")
+
+
+def test_config_file_has_the_option():
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
+    cfg.pop("name")
+    planner = PouctPlanner(**cfg)
+    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")
+
+
+def test_episodes_with_noise_evidence_run_and_are_reproducible():
+    """End to end: the simulated sensor imitating the hand-made evidence model, noise=evidence, 3 grid tasks."""
+    from lcom.episode import run_episode
+    from lcom.noise import Calibration, NoiseModel
+    from lcom_plugins.detectors.simulated import SimulatedDetector
+    from lcom_plugins.environments.grid import GridEnvironment
+
+    ev = hand_made_evidence()
+    cal = Calibration(NoiseParams(0.827, 0.6, 0.918), 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5},
+                      evidence=ev)
+    env = GridEnvironment(width=12, height=12, n_tasks=3)
+    det = SimulatedDetector(profile="hand_made")
+    det.set_calibration(cal)
+    noise = NoiseModel(cal, "evidence")
+    results = []
+    for _ in range(2):
+        planner = PouctPlanner(num_sims=200)
+        run = []
+        for i, task in enumerate(env.tasks(3, seed=1)):
+            problem = SearchProblem(task.grid, FanTable(task.grid, env.fan_params), noise.planning_params,
+                                    evidence=noise.evidence)
+            res = run_episode(task, env, det, planner, noise, problem, seed=i, trace=False)
+            assert planner.model == "evidence"
+            run.append((res.success, res.actions))
+        results.append(run)
+    assert results[0] == results[1]
+    assert sum(s for s, _ in results[0]) >= 2
