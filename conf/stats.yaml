@@ -12,7 +12,7 @@ resolution: null         # grid cell size (m); null → the dataset manifest's, 
 hit_radius: 1.5          # a detection within this many cells of the target is a true positive
 null_policy: reported    # how suggested bins treat nulls: reported | low_bin (as noise.null_policy)
 curve_bins: 5            # knots of the fitted calibration.curve (noise=calibrated)
-evidence_knots: 64       # knots of the fitted confidence densities p(c | e) (noise=evidence)
+evidence_knots: 96       # knots of the fitted confidence densities p(c | e) (noise=evidence)
 progress: true
 out: null                # null → the Hydra run directory
 

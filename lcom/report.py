@@ -1,0 +1,137 @@
+"""``python -m lcom.report DIR [DIR ...] [--baseline DIR]``: one table over runs, with paired differences.
+
+Each DIR is a run directory (one ``episodes.jsonl``) or a folder holding
+several (a Hydra multirun: every ``episodes.jsonl`` below it is one run).
+For every run: completion, SPL, SPL_geo, actions and seconds, mean ± SE
+(:func:`lcom.metrics.summarise`). Against a baseline run, the **paired**
+differences: for each (task, repeat) that both runs finished, the
+difference of the episode's success, SPL terms and actions, then the mean
+and standard error of those differences — the comparison that resolves a
+gain of a few points, where two independent means' error bars overlap.
+
+The baseline is ``--baseline DIR``, or by default, for each run, the run
+with the same detector and planner whose noise is ``static``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from lcom.metrics import mean_se, spl_terms, summarise
+
+KEYS = ("completion", "spl", "spl_geo", "actions")
+
+
+class ReportError(ValueError):
+    """Nothing to report (no episodes), or an unreadable run."""
+
+
+def load_run(path: Path) -> dict:
+    """A run's main and perfect-sensor records by (task_id, repeat), and its meta (detector, planner, noise)."""
+    main, ref = {}, {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a torn last line: that episode is not finished
+        key = (r["task_id"], int(r.get("repeat", 0)))
+        (main if r.get("role", "main") == "main" else ref)[key] = r
+    if not main:
+        raise ReportError(f"{path} holds no finished episode")
+    first = next(iter(main.values()))
+    meta = {k: first.get(k, "?") for k in ("env", "detector", "planner", "noise")}
+    return {"path": path, "main": main, "ref": ref, "meta": meta}
+
+
+def find_runs(dirs: list[str]) -> list[dict]:
+    runs = []
+    for d in dirs:
+        p = Path(d)
+        files = [p] if p.is_file() else sorted(p.rglob("episodes.jsonl"))
+        if not files:
+            raise ReportError(f"no episodes.jsonl in {d}; pass a run directory of `python -m lcom` (or a multirun folder)")
+        runs += [load_run(f) for f in files]
+    return runs
+
+
+def episode_terms(run: dict, key) -> dict:
+    """One episode's success, SPL terms and actions."""
+    r = run["main"][key]
+    s = bool(r["success"])
+    ref = run["ref"].get(key)
+    lb = ref["actions"] if ref is not None and ref.get("success") else None
+    return {
+        "completion": float(s),
+        "spl": spl_terms([s], [r["actions"]], [lb])[0] if lb else math.nan,
+        "spl_geo": spl_terms([s], [r["actions"]], [r.get("lower_bound", -1)])[0],
+        "actions": float(r["actions"]),
+    }
+
+
+def paired(run: dict, base: dict) -> dict:
+    """Mean ± SE of run − base over the (task, repeat) pairs both finished."""
+    keys = sorted(set(run["main"]) & set(base["main"]))
+    out = {"pairs": len(keys)}
+    for k in KEYS:
+        d = []
+        for key in keys:
+            a, b = episode_terms(run, key)[k], episode_terms(base, key)[k]
+            if not (math.isnan(a) or math.isnan(b)):
+                d.append(a - b)
+        out[k], out[k + "_se"] = mean_se(d)
+    return out
+
+
+def label(run: dict) -> str:
+    m = run["meta"]
+    return f"{m['detector']}/{m['planner']}/{m['noise']}"
+
+
+def report(runs: list[dict], baseline: dict | None = None) -> str:
+    """The Markdown table: each run's means, and its paired differences against its baseline."""
+    lines = ["| run | episodes | completion | SPL | SPL_geo | actions | vs | Δ completion | Δ SPL | Δ SPL_geo | Δ actions |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    f = lambda m, s: "–" if m is None or math.isnan(m) else f"{m:.3f} ± {s:.3f}"  # noqa: E731
+    for run in runs:
+        s = summarise(run["main"].values(), run["ref"] or None)
+        base = baseline
+        if base is None:
+            cands = [b for b in runs if b is not run and b["meta"]["noise"] == "static"
+                     and all(b["meta"][k] == run["meta"][k] for k in ("env", "detector", "planner"))]
+            base = cands[0] if cands else None
+        cells = [f"{label(run)} ({run['path'].parent.name})", str(s["episodes"])]
+        cells += [f(s[k], s[k + "_se"]) for k in KEYS]
+        if base is not None and base is not run:
+            d = paired(run, base)
+            cells += [f"{label(base)} ({d['pairs']} pairs)"] + [f(d[k], d[k + "_se"]) for k in KEYS]
+        else:
+            cells += ["–"] * 5
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lcom.report", description=__doc__.split("\n\n")[0])
+    p.add_argument("dirs", nargs="+", help="run directories or multirun folders")
+    p.add_argument("--baseline", help="the run every other is paired against (default: the static-noise run "
+                                      "with the same detector and planner)")
+    a = p.parse_args(argv)
+    try:
+        runs = find_runs(a.dirs)
+        base = find_runs([a.baseline])[0] if a.baseline else None
+        print(report(runs, base), end="")
+    except ReportError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

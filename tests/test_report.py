@@ -1,0 +1,42 @@
+"""lcom.report: per-run means and paired differences, against hand-made runs."""
+
+import json
+
+import pytest
+
+from lcom import report
+
+
+def write_run(path, noise, successes, actions, lower=4):
+    path.mkdir(parents=True)
+    with (path / "episodes.jsonl").open("w") as f:
+        for i, (s, a) in enumerate(zip(successes, actions)):
+            base = {"task_id": f"t{i}", "repeat": 0, "env": "grid", "detector": "simulated", "planner": "greedy",
+                    "noise": noise, "lower_bound": lower}
+            f.write(json.dumps({**base, "role": "main", "success": s, "actions": a, "seconds": 0.1}) + "\n")
+            f.write(json.dumps({**base, "role": "perfect", "success": True, "actions": 5, "seconds": 0.1}) + "\n")
+        f.write('{"task_id": "torn", "ro')  # a torn last line is not an episode
+    return path
+
+
+def test_paired_differences_by_hand(tmp_path):
+    a = report.load_run(write_run(tmp_path / "a", "static", [True, False, True], [10, 100, 20]) / "episodes.jsonl")
+    b = report.load_run(write_run(tmp_path / "b", "evidence", [True, True, True], [5, 40, 20]) / "episodes.jsonl")
+    d = report.paired(b, a)
+    assert d["pairs"] == 3
+    assert d["completion"] == pytest.approx(1 / 3)
+    assert d["actions"] == pytest.approx((-5 - 60 + 0) / 3)
+    # SE of the differences (-5, -60, 0): sample sd / √3
+    m = -65 / 3
+    sd = (((-5 - m) ** 2 + (-60 - m) ** 2 + (0 - m) ** 2) / 2) ** 0.5
+    assert d["actions_se"] == pytest.approx(sd / 3**0.5)
+    # SPL terms: l = 5 (perfect), S·l/max(p, l): static (0.5, 0, 0.25), evidence (1, 5/40, 0.25)
+    assert d["spl"] == pytest.approx(((1 - 0.5) + (5 / 40) + 0) / 3)
+    table = report.report([a, b])
+    assert "simulated/greedy/evidence" in table and "(3 pairs)" in table
+
+
+def test_report_errors(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert report.main([str(tmp_path / "empty")]) == 2
+    assert "no episodes.jsonl" in capsys.readouterr().err
