@@ -91,7 +91,7 @@ def evaluate(detector, samples: Iterable, resolution: float = 0.25, hit_radius: 
         mask, c = detector.segment(s.rgb, s.depth, s.expression)
         ms = (time.perf_counter() - t) * 1000
         mask = np.asarray(mask, dtype=bool)
-        p = mask_to_point(mask, s.depth, s.camera) if mask.any() else None
+        p = mask_to_point(mask, s.depth, s.camera, resolution) if mask.any() else None
         dx = dy = math.nan
         if p is not None and s.positive:  # a negative has no target (NaN position)
             dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)

@@ -68,6 +68,20 @@ def test_rates_and_sigma_by_hand(data):
     assert s["confidence"]["hit"]["mean"] == 2.0 and s["confidence"]["miss"]["mean"] == -1.0
 
 
+def test_exact_cell_of_each_record_and_its_rate_over_hits(data):
+    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    # the hit in the target's cell, the hit one cell east, a null, a false positive, a null
+    assert [r.exact_cell for r in recs] == [True, False, False, False, False]
+    s = stats.summarize(recs)
+    assert s["exact_cell_rate_of_hits"] == pytest.approx(1 / 2)
+    assert "| exact_cell_rate_of_hits | 0.500 |" in stats.table(s, stats.suggest_calibration(recs))
+    # a Record built without the field derives it from (dx, dy); NaN errors (no detection) are not exact
+    assert stats.Record(0, True, True, True, 1.0, 0.0, 0.0, 5, 1.0).exact_cell is True
+    assert stats.Record(0, True, True, True, 1.0, 0.0, -1.0, 5, 1.0).exact_cell is False
+    assert stats.Record(0, True, False, False, 1.0, math.nan, math.nan, 0, 1.0).exact_cell is False
+    assert math.isnan(stats.summarize([recs[2]])["exact_cell_rate_of_hits"])  # no hits
+
+
 def test_hit_radius_turns_a_far_detection_into_a_miss(data):
     recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 0.5, progress=False)
     assert [r.outcome for r in recs][:2] == ["hit", "miss"]
