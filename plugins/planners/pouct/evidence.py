@@ -298,10 +298,47 @@ class EvidenceObservationModel(FanObservationModel):
 class EvidencePolicyModel(SearchPolicyModel):
     """:class:`SearchPolicyModel` with looks as (pose, z, b) and the evidence likelihoods."""
 
-    def __init__(self, *args, ev: EvidenceLook, **kw):
+    def __init__(self, *args, ev: EvidenceLook, prune_futile_looks: bool = True, **kw):
         super().__init__(*args, **kw)
         self.ev = ev
         self._elik: dict = {}
+        # a Look is futile where even its best case, the object in view (m') seen (tpr) and found next
+        # (γ R_look + γ² R_find), cannot repay its cost: m'(p) · tpr · γ (γ R_look + γ² R_find) < |R_look|
+        g = self.gamma
+        best = self.t.tpr * g * (g * self.r_look + g * g * self.r_find)
+        self.futile_mass = abs(self.r_look) / best if (prune_futile_looks and best > 0) else 0.0
+        self._no_futile: dict = {}
+
+    # ------------------------------------------------------------ futile Looks (no Look where m' is ~0)
+    def _look_ok(self, p: int, looks) -> bool:
+        if self.futile_mass <= 0.0:
+            return True
+        m = self._mass[p] if self.track_looks else self._view_mass_from(p, looks)
+        return m >= self.futile_mass
+
+    def _without_look(self, acts):
+        out = self._no_futile.get(acts)
+        if out is None:
+            out = self._no_futile[acts] = tuple(a for a in acts if a.kind != LOOK)
+        return out
+
+    def actions_from(self, state, looks):
+        acts = super().actions_from(state, looks)
+        return acts if self._look_ok(state.pose, looks) else self._without_look(acts)
+
+    def get_all_actions(self, state=None, history=None):
+        acts = super().get_all_actions(state, history)
+        if self.futile_mass <= 0.0:
+            return acts
+        looks = () if history is None or len(history) <= self._root_len else self._replay_looks(history)[0]
+        p = state.pose if state is not None else self._node_spent(None, history)[0]
+        return acts if self._look_ok(p, looks) else self._without_look(acts)
+
+    def prior_values_from(self, state, looks, failed, root: bool = False) -> list:
+        out = super().prior_values_from(state, looks, failed, root)
+        if self._look_ok(state.pose, looks):
+            return out
+        return [(a, q) for a, q in out if a.kind != LOOK]
 
     def _view_mass_from(self, p: int, looks) -> float:
         m = self._mass[p]

@@ -89,6 +89,7 @@ class PouctPlanner(Planner):
         planning_model: str = "auto",
         confidence_bins: int = 3,
         confidence_binning: str = "info",
+        prune_futile_looks: bool = True,
     ):
         if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
             raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
@@ -152,6 +153,7 @@ class PouctPlanner(Planner):
         self.planning_model = planning_model
         self.confidence_bins = confidence_bins
         self.confidence_binning = confidence_binning
+        self.prune_futile_looks = bool(prune_futile_looks)
         self.model = None  # the planning model in use, resolved by reset(): static | evidence
         self.evidence_look = None  # the evidence model's bins and per-bin numbers (planning model evidence)
         self.prune_spent_looks = bool(prune_spent_looks)
@@ -197,7 +199,8 @@ class PouctPlanner(Planner):
         if model == "evidence" and evidence is None:
             raise ValueError(
                 "planner.planning_model=evidence needs the fitted evidence model of noise=evidence "
-                "(problem.evidence is None); run with noise=evidence, or set planning_model: static (or auto)"
+                "(problem.evidence is None); run with noise=evidence, or set planning_model: static (or auto, which "
+                "also lets the SPL reference episodes, a perfect sensor without evidence model, plan statically)"
             )
         search = self._search_static
         if model == "evidence" and search == "compiled":
@@ -225,7 +228,8 @@ class PouctPlanner(Planner):
             self._obs = EvidenceObservationSpace(t.n_cells, ev.n_bins)
             Om = EvidenceObservationModel(t, self._obs, rngs[0], ev)
             self._policy = EvidencePolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon,
-                                               self.view_fraction, track_looks=self._track, ev=ev, **kw)
+                                               self.view_fraction, track_looks=self._track, ev=ev,
+                                               prune_futile_looks=self.prune_futile_looks, **kw)
         else:
             self.evidence_look = None
             t = self._tables = tables_for(problem)
