@@ -12,6 +12,25 @@ from __future__ import annotations
 import sys
 
 
+#: errors that mean "the input is wrong": one line and exit code 2, no traceback
+#: (LCOM_TRACEBACK=1 shows it). Raised inside Hydra's task function, where Hydra would
+#: otherwise print its own traceback, so they are caught there.
+def _user_errors() -> tuple[type[BaseException], ...]:
+    from lcom.plugins import PluginError, PluginNotFoundError
+
+    return (ValueError, TypeError, PluginError, PluginNotFoundError, FileNotFoundError)
+
+
+def _fail(e: BaseException) -> None:
+    import os
+
+    if os.environ.get("LCOM_TRACEBACK"):
+        raise e
+    msg = " ".join(str(e).split()) or type(e).__name__
+    print(f"error: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
 def _hydra_main() -> None:
     import hydra
     from hydra.core.hydra_config import HydraConfig
@@ -23,7 +42,10 @@ def _hydra_main() -> None:
 
     @hydra.main(version_base="1.3", config_path=config_dir(), config_name="config")
     def _main(cfg) -> None:
-        run(cfg, output_dir=cfg.get("output_dir") or HydraConfig.get().runtime.output_dir)
+        try:
+            run(cfg, output_dir=cfg.get("output_dir") or HydraConfig.get().runtime.output_dir)
+        except _user_errors() as e:
+            _fail(e)
 
     _main()
 
@@ -41,8 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         _hydra_main()
     except (ConfigError, PluginError, PluginNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        _fail(e)
     return 0
 
 

@@ -120,7 +120,9 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     tasks = env.tasks(cfg.tasks, cfg.seed)
     fans: dict[Any, FanTable] = {}
     repeats_informative(detector, cfg.repeat_looks)  # validate before the first episode
-    meta = {"env": env_name, "detector": det_name, "planner": plan_name, "noise": cfg.noise.mode}
+    # a sensor imitating a detector is labelled with it: simulated:vild (paired reports group by this)
+    det_label = f"{det_name}:{det_kw['profile']}" if det_kw.get("profile") is not None else det_name
+    meta = {"env": env_name, "detector": det_label, "planner": plan_name, "noise": cfg.noise.mode}
     progress = _progress(len(tasks) * cfg.repeats, quiet=cfg.quiet)
     try:
         with jsonl.open("a", encoding="utf-8") as f:

@@ -178,3 +178,21 @@ def test_evidence_needs_fitted_densities_and_profiles_name_installed_detectors(t
         run(small("detector.profile=nope"), output_dir=str(tmp_path))
     with pytest.raises(ValueError, match="no fitted evidence densities.*detector=perfect"):
         run(small("detector.profile=perfect"), output_dir=str(tmp_path))
+
+
+@pytest.mark.parametrize("bad, says", [
+    ("noise=evidence", "python -m lcom.stats detector=simulated split=val"),
+    ("limits.max_steps=0", "max_steps >= 1"),
+    ("noise.null_policy=bogus", "choose one of low_bin, reported, static"),
+    ("detector.profile=nope", "installed detectors"),
+    ("planner.name=nope", "installed planners"),
+])
+def test_user_errors_print_one_line_and_exit_2(tmp_path, bad, says):
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1", bad,
+         f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 2, out.stderr
+    lines = [x for x in out.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], out.stderr
+    assert "Traceback" not in out.stderr
