@@ -362,3 +362,23 @@ def test_episodes_with_noise_evidence_run_and_are_reproducible():
         results.append(run)
     assert results[0] == results[1]
     assert sum(s for s, _ in results[0]) >= 2
+
+
+def test_futile_looks_are_pruned_where_the_view_holds_no_mass(problem):
+    """No Look where m'(q) · tpr · γ(γ R_look + γ² R_find) < |R_look|: at the root and below; off: offered."""
+    grid = problem.grid
+    pose = Pose(5, 5, 1)
+    view = set(problem.view(pose).tolist())
+    prior = np.array([0.0 if c in view else 1.0 for c in range(grid.n_cells)]) * grid.candidate_mask
+    far = Belief(grid, prior)  # nothing in the current view
+    for prune in (True, False):
+        planner = evidence_planner(problem, num_sims=200, prune_futile_looks=prune, search="fast")
+        planner.plan(far, pose)
+        policy = planner._policy
+        assert np.isclose(policy.futile_mass, 1.0 / (problem.evidence.tpr * 0.9 * (0.9 * -1 + 0.81 * 1000))) or not prune
+        root_actions = [str(a) for a in planner._agent.tree.children]
+        assert ("Look" in root_actions) != prune
+    # a view with mass keeps its Look
+    planner = evidence_planner(problem, num_sims=200, search="fast")
+    planner.plan(peaked_belief(grid), Pose(5, 5, 0))
+    assert "Look" in [str(a) for a in planner._agent.tree.children]
