@@ -267,7 +267,7 @@ def smoothed_density(c: np.ndarray, knots: np.ndarray, bandwidth: float) -> np.n
     return dens / float(np.sum(0.5 * (dens[1:] + dens[:-1]) * np.diff(k)))
 
 
-def fit_evidence(records: list[Record], n_knots: int = 64, prior: float = 5.0, sigma_floor: float = 0.05) -> dict:
+def fit_evidence(records: list[Record], n_knots: int = 96, prior: float = 5.0, sigma_floor: float = 0.05) -> dict:
     """``calibration.evidence`` for ``noise=evidence`` (docs/design.md §4b): σ, event rates, p(c | e).
 
     Events per look (:attr:`Record.event`): TP (a hit), WP (a detection of a
@@ -278,8 +278,9 @@ def fit_evidence(records: list[Record], n_knots: int = 64, prior: float = 5.0, s
     (bandwidth by Silverman's rule), mixed with the pooled density of all
     looks with weight ``prior / (n_e + prior)``: an event seen rarely, or
     never (ViLD never returns NULL), then says little instead of something
-    arbitrary. Knots span the confidences seen, padded by two pooled
-    bandwidths; beyond them the model extrapolates flat.
+    arbitrary; 0.1% uniform mass keeps every density positive. Knots span the confidences seen, padded by two pooled
+    bandwidths, over the central 98% of the looks; beyond them the model
+    extrapolates flat.
     """
     from lcom.evidence import EVENTS, RATE_FLOOR
 
@@ -296,10 +297,14 @@ def fit_evidence(records: list[Record], n_knots: int = 64, prior: float = 5.0, s
         spread = min(sd, iqr) if iqr > 0 else sd
         return 0.9 * spread * x.size ** -0.2
 
-    span = float(conf.max() - conf.min()) or 1.0
+    # knots over the central 98% of the looks (padded): a long tail (a segmenter's very negative
+    # scores on empty images) would otherwise spread the knots too thin where the events differ;
+    # looks beyond the knots are binned at the ends, and the model extrapolates flat there
+    q_lo, q_hi = (float(v) for v in np.percentile(conf, [1, 99]))
+    span = (q_hi - q_lo) or 1.0
     h_all = silverman(conf)
     h_all = h_all if math.isfinite(h_all) and h_all > 0 else span / 20
-    lo, hi = float(conf.min()) - 2 * h_all, float(conf.max()) + 2 * h_all
+    lo, hi = q_lo - 2 * h_all, q_hi + 2 * h_all
     knots = np.linspace(lo, hi, n_knots)
     floor_h = (hi - lo) / (n_knots - 1)
     pooled = smoothed_density(conf, knots, max(h_all, floor_h))
@@ -314,6 +319,9 @@ def fit_evidence(records: list[Record], n_knots: int = 64, prior: float = 5.0, s
         h = h if math.isfinite(h) and h > 0 else h_all
         w = prior / (x.size + prior)
         dens[e] = (1 - w) * smoothed_density(x, knots, max(h, floor_h)) + w * pooled
+    # a floor of 0.1% uniform mass: no confidence is impossible under any event (a gap between the
+    # fitted looks, e.g. ViLD's scores and its -1 for "no region", must not rule out a cell)
+    dens = {e: 0.999 * d + 0.001 / (hi - lo) for e, d in dens.items()}
     n_pos = counts["tp"] + counts["wp"] + counts["miss"]
     n_neg = counts["fp"] + counts["tn"]
 
@@ -390,6 +398,55 @@ def plot(records: list[Record], path: str, title: str = "", threshold: float | N
     plt.close(fig)
 
 
+def evidence_yaml(evidence: dict, indent: int = 2) -> str:
+    """The ``evidence:`` section as compact YAML (flow-style lists), to paste under a detector's ``calibration:``."""
+    pad = " " * indent
+    rows = [f"{pad}evidence:   # noise=evidence (docs/design.md §4b)",
+            f"{pad}  sigma: {evidence['sigma']}",
+            f"{pad}  rates: {json.dumps(evidence['rates'])}",
+            f"{pad}  counts: {json.dumps(evidence['counts'])}",
+            f"{pad}  confidence: {json.dumps(evidence['confidence'])}",
+            f"{pad}  density:"]
+    rows += [f"{pad}    {e}: {json.dumps(v)}" for e, v in evidence["density"].items()]
+    return "\n".join(rows) + "\n"
+
+
+def plot_evidence(evidence: dict, path: str, title: str = "") -> None:
+    """The fitted densities p(c | e) of each event, and the likelihood ratios that make c evidence."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k = np.asarray(evidence["confidence"])
+    d = {e: np.asarray(v) for e, v in evidence["density"].items()}
+    n = evidence.get("counts", {})
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
+    for e in d:
+        axes[0].plot(k, d[e], label=f"{e} ({n.get(e, '?')})")
+    axes[0].set_title("p(c | e)")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(k, np.log(d["tp"] / d["wp"]), label="log TP / WP (a detection: right place?)")
+    axes[1].plot(k, np.log(d["tp"] / d["fp"]), label="log TP / FP (a detection: target there?)")
+    axes[1].plot(k, np.log(d["miss"] / d["tn"]), label="log MISS / TN (a null: target in view?)")
+    axes[1].axhline(0, color="k", lw=0.5)
+    axes[1].set_title("log likelihood ratios")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.set_xlabel("confidence c")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def load_records(path: str) -> list[Record]:
+    """The records.jsonl that :func:`run` writes, read back (to refit without running the detector)."""
+    with open(path, encoding="utf-8") as f:
+        return [Record(**json.loads(line)) for line in f if line.strip()]
+
+
 def build_detector(det_cfg):
     """The detector of a ``detector:`` config section (name and calibration removed)."""
     from lcom.mask_detector import MaskDetector
@@ -432,7 +489,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     summary = summarize(records)
     cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
     cal["curve"] = fit_curve(records, int(cfg.get("curve_bins", 5)))
-    cal["evidence"] = fit_evidence(records, int(cfg.get("evidence_knots", 64)))
+    cal["evidence"] = fit_evidence(records, int(cfg.get("evidence_knots", 96)))
     title = f"{name} on {os.path.basename(data.rstrip('/'))}/{cfg.split}"
     result = {"detector": OmegaConf.to_container(cfg.detector, resolve=True), "data": data, "split": cfg.split,
               "resolution": float(res), "hit_radius": float(cfg.hit_radius), "summary": summary,
@@ -443,6 +500,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     (out / "calibration.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
         {"calibration": {k: cal[k] for k in ("static", "threshold", "high", "low", "curve", "evidence")}})))
     plot(records, str(out / "confidence.png"), title, cal["threshold"])
+    plot_evidence(cal["evidence"], str(out / "evidence.png"), title)
     print(table(summary, cal, title))
     print(f"wrote {out}/stats.json, stats.md, calibration.yaml, confidence.png")
     return result

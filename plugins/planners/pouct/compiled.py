@@ -5,7 +5,7 @@ is pomdp_py 1.3.5's POUCT step for step (tests/planners/test_pouct_search.py
 checks that all three grow the same tree, bit for bit): UCB1
 ``Q + c·√(ln(N + 1) / n)`` with pomdp_py's float32 running best, unvisited
 actions first, ties to the first child; the generative step of the search
-POMDP (DESIGN.md §2) with the fixed fan sensor (§4 at the static noise);
+POMDP (docs/design.md §2) with the fixed fan sensor (§4 at the static noise);
 node expansion with the HeuristicPrior; the belief-based leaf value; the
 backups ``Q ← Q + (G − Q) / n`` stored as pomdp_py stores them (C float).
 

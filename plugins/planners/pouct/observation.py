@@ -1,4 +1,4 @@
-"""The fixed fan-sensor observation model the planner simulates with (DESIGN.md §1, §4).
+"""The fixed fan-sensor observation model the planner simulates with (docs/design.md §1, §4).
 
 Planning uses the problem's static noise (σ, ε_TPR, ε_TNR), as the paper
 does; the LCOM with the detector's per-look noise is applied by the core to
@@ -13,7 +13,7 @@ Observations are interned :class:`FanObservation` objects (one per episode,
 compared by identity): ``z`` ≥ 0 a
 detection at flat cell z, or one of NULL (a Look saw nothing), NONE (the
 observation of a Move), NOT_FOUND / FOUND (the outcome of a Find; a failed
-Find is perfect information, DESIGN.md §2).
+Find is perfect information, docs/design.md §2).
 
 A Look that repeats an earlier look from the same pose under a deterministic
 detector (a state flagged ``repeat`` by :mod:`.transition`) observes NONE:
@@ -106,7 +106,7 @@ class FanObservationModel(pomdp_py.ObservationModel):
         return self.space.null
 
     def probability(self, observation, next_state, action, **kwargs) -> float:
-        """Pr(z | s', a), the closed form of DESIGN.md §4 at the planning noise."""
+        """Pr(z | s', a), the closed form of docs/design.md §4 at the planning noise."""
         z = observation.z
         if action.kind != LOOK or next_state.found or next_state.repeat:
             return 1.0 if observation is self.sample(next_state, action) else 0.0

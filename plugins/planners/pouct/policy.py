@@ -335,7 +335,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
                 if o.z == -2 and self.track_looks:
                     continue  # a repeated look (NONE): no information
                 looks.append((q, o.z))
-            elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (DESIGN.md §2)
+            elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (docs/design.md §2)
                 failed.append(a.arg)
         return looks, failed
 
@@ -423,7 +423,7 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         ``post`` is the rollout's belief over candidate cells: None before its
         first detection, else (cells, weights). Candidates: the root's 16 most
         probable cells and the first detected cell, weighted by the planning
-        model's exact p(z | o, r) (DESIGN.md §4 at the static noise). Returns
+        model's exact p(z | o, r) (docs/design.md §4 at the static noise). Returns
         (post, the cell to Find once it holds ``find_threshold`` of the
         candidates' mass, else −1: look again).
         """

@@ -1,4 +1,4 @@
-"""R(s, a) of DESIGN.md §2: Move −2, Look −1, Find +1000 at o_d and −1000 elsewhere.
+"""R(s, a) of docs/design.md §2: Move −2, Look −1, Find +1000 at o_d and −1000 elsewhere.
 
 After the episode has ended (``found``) every action earns 0.
 """

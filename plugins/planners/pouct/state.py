@@ -1,4 +1,4 @@
-"""The POMDP state s = (o_d, r) of DESIGN.md §2, as an immutable hashable pomdp_py State.
+"""The POMDP state s = (o_d, r) of docs/design.md §2, as an immutable hashable pomdp_py State.
 
 ``pose`` is the robot pose index ``flat(x, y) * 4 + θ`` (fully observed),
 ``target`` the target's flat cell o_d (hidden), ``found`` whether a Find at

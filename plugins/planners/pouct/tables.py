@@ -18,11 +18,11 @@ class SearchTables:
     """T, V(·) and the fixed fan-sensor noise of ``problem`` as Python lists.
 
     * ``next_pose[p * 4 + d]``: the pose index after Move(d) from pose p
-      (turn to d, step if the cell ahead is free) — T of DESIGN.md §2.
+      (turn to d, step if the cell ahead is free) — T of docs/design.md §2.
     * ``view(p)``: V(p) as a tuple of flat cells; ``view_pos(p)``: cell → its
       position in that tuple (built lazily: a plan touches few poses).
     * ``gauss_cdf(p, j)``: cumulative p(z | A, o = V(p)[j]) over z ∈ V(p), the
-      true-positive Gaussian η'·N(z | o, σI) of DESIGN.md §4 (lazy, cached).
+      true-positive Gaussian η'·N(z | o, σI) of docs/design.md §4 (lazy, cached).
     """
 
     def __init__(self, problem: SearchProblem):
@@ -100,7 +100,7 @@ class SearchTables:
         """(G, rowsum) of pose p: G[j, k] = exp(-|V[k] − V[j]|² / 2σ) over V(p) × V(p), and G's row sums.
 
         Row j normalised, G[j] / rowsum[j], is the true-positive Gaussian
-        η'·N(z | o = V[j], σI) over z ∈ V(p) of DESIGN.md §4. Built once per
+        η'·N(z | o = V[j], σI) over z ∈ V(p) of docs/design.md §4. Built once per
         pose from :attr:`exp_d2`; the row sums also go to the flat pool the
         compiled search reads (:meth:`ensure_rowsums`).
         """

@@ -1,4 +1,4 @@
-"""T(s, a, s') of DESIGN.md §2: deterministic.
+"""T(s, a, s') of docs/design.md §2: deterministic.
 
 Move(d): turn to d, step one cell if it is free (a table lookup). Look: the
 identity. Find(c): the identity, except Find at o_d, which ends the episode
