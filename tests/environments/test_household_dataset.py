@@ -92,3 +92,25 @@ def test_missing_dataset_says_how_to_build(tmp_path):
         dataset.load_split(str(tmp_path), "train")
     with pytest.raises(ValueError, match="valid: train, val, test"):
         list(dataset.iter_samples(str(tmp_path), "dev"))
+
+
+def test_search_looks_label_the_fan_not_the_pixels(tmp_path):
+    """--looks search: positive means the target's cell is in V(pose), as the POMDP's o ∈ V; only asked splits."""
+    from lcom.fan import FanParams, FanTable
+
+    out = tmp_path / "looks"
+    dataset.main(["--out", str(out), "--scenes", "3", "--samples-per-scene", "12", "--seed", "5", "--width", "64",
+                  "--height", "48", "--looks", "search", "--splits", "val", "--no-progress"])
+    m = json.load(open(f"{out}/manifest.json"))
+    assert m["looks"] == "search" and m["splits"]["train"]["samples"] == 0 and m["splits"]["val"]["samples"] == 12
+    samples = list(dataset.iter_samples(str(out), "val"))
+    assert 2 <= sum(bool(s["positive"]) for s in samples) <= 10
+    for s in samples:
+        scene = Scene.load(f"{out}/scenes/{int(s['scene_seed'])}.json")
+        fan = FanTable(scene.gridmap, FanParams())
+        o = scene.objects[int(s["target_id"])]
+        pose = Pose(*(int(v) for v in s["pose"]))
+        assert bool(s["positive"]) == fan.contains(pose, tuple(o.cell))
+        # the mask is the target's visible pixels when in view (possibly none), empty otherwise
+        seg = s["segmentation"]
+        assert np.array_equal(s["mask"], (seg == int(s["target_id"])) if s["positive"] else np.zeros_like(s["mask"]))

@@ -49,6 +49,17 @@ pose               int16 [N,3]         robot pose (x, y, θ)
 scene_seed         int64 [N]           the scene (scenes/<seed>.json)
 =================  ==================  ===================================================
 
+``--looks search`` builds a different kind of dataset: the looks a search
+takes, for calibrating g_L and the evidence densities (``python -m lcom.stats``)
+rather than for training. Each sample is a scene object named (as a search
+task names it, from a random start pose) and a look from a pose drawn
+uniformly among the reachable poses whose fan region V contains the object's
+cell (half the samples, ``positive`` = the POMDP's o ∈ V) or does not (the
+other half). The target may then be occluded or a few pixels wide while
+"in view": exactly the looks the observation model has to explain, which a
+detector dataset's positives (≥ min-pixels visible, spread over distance
+bins) over-represent the easy side of (docs/results.md measured the gap).
+
 A negative is a sample whose expression's object is not visible from the pose
 (80 % of them from views that show other objects):
 either an object of the scene that is out of view ("hidden", zero pixels) or an
@@ -206,6 +217,29 @@ class SceneSampler:
         return None
 
 
+    def search_look(self, fan, in_view: bool, tries: int = 30) -> dict | None:
+        """A look as a search takes it: target named from a random start, pose with o ∈ V (or ∉ V)."""
+        for _ in range(tries):
+            i = self.rng.randrange(len(self.scene.objects))
+            o = self.scene.objects[i]
+            cell = tuple(o.cell)
+            cand = [p for p in self.poses if fan.contains(p, cell) == in_view]
+            if not cand:
+                continue
+            expr = language.refer(self.scene, i, pose=self.rng.choice(self.poses), rng=self.rng)
+            if expr is None:
+                continue
+            pose = self.rng.choice(cand)
+            T, rgb, depth, seg = self._render(pose)
+            rec = self._record(pose, T, rgb, depth, seg, expr, o.category, o.colour, i, "" if in_view else "hidden")
+            rec["mask"] = seg == i  # the visible pixels, possibly none (occluded, too small) while o ∈ V
+            rec["target_pixels"] = int(rec["mask"].sum())
+            if not in_view:
+                rec["mask"][:] = False
+            return rec
+        return None
+
+
 _STR_KEYS = ("expression", "category", "colour", "objects", "negative_kind")
 
 
@@ -233,7 +267,8 @@ def _stack(samples: list[dict]) -> dict[str, np.ndarray]:
 def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: int = 320, height: int = 240,
           hfov_deg: float = 90.0, camera_height: float = 1.1, pitch_deg: float = 20.0, room_size: int = 16,
           val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
-          min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None) -> dict:
+          min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None,
+          looks: str = "detector", splits: Sequence[str] = SPLITS, fan_params=None) -> dict:
     """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``)."""
     from tqdm import tqdm
 
@@ -241,6 +276,14 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
 
     if scenes < 1 or samples_per_scene < 1:
         raise ValueError("need at least one scene and one sample per scene")
+    if looks not in ("detector", "search"):
+        raise ValueError(f"looks must be 'detector' (training samples) or 'search' (calibration looks), got {looks!r}")
+    bad = sorted(set(splits) - set(SPLITS))
+    if bad:
+        raise ValueError(f"unknown splits {bad}; valid: {', '.join(SPLITS)}")
+    from lcom.fan import FanParams, FanTable
+
+    fan_params = fan_params or FanParams()
     os.makedirs(os.path.join(out, "scenes"), exist_ok=True)
     split_of = {}
     for split, idx in split_scenes(scenes, seed, val_frac, test_frac).items():
@@ -265,19 +308,26 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     bar = tqdm(total=scenes * samples_per_scene, desc="household dataset", unit="sample", disable=not progress)
     for i in range(scenes):
         sseed = derive_seed("dataset", seed, i)
+        split = split_of[i]
+        if split not in splits:
+            bar.update(samples_per_scene)
+            continue
         scene = generate_scene(sseed, room_size, room_size, room_type=types[i % 4] if room_size <= 22 else None,
                                name=f"dataset-{seed}-{i:04d}")
         scene.save(os.path.join(out, "scenes", f"{sseed}.json"))
-        split = split_of[i]
         info[split]["scenes"].append(sseed)
         renderer.load(scene)
-        rng = random.Random(derive_seed("samples", seed, i))
+        rng = random.Random(derive_seed("samples" if looks == "detector" else "search-looks", seed, i))
         sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels)
+        fan = FanTable(scene.gridmap, fan_params) if looks == "search" else None
         for _ in range(samples_per_scene):
             want_neg = rng.random() < negative_frac
-            s = sampler.negative() if want_neg else sampler.positive()
-            if s is None:
-                s = sampler.positive() if want_neg else sampler.negative()
+            if looks == "search":
+                s = sampler.search_look(fan, not want_neg)
+            else:
+                s = sampler.negative() if want_neg else sampler.positive()
+                if s is None:
+                    s = sampler.positive() if want_neg else sampler.negative()
             if s is not None:
                 buffers[split].append(s)
                 if len(buffers[split]) >= shard_size:
@@ -292,6 +342,8 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
         "samples_per_scene": samples_per_scene, "width": width, "height": height, "hfov_deg": hfov_deg,
         "camera_height": camera_height, "pitch_deg": pitch_deg, "room_size": room_size,
         "negative_frac": negative_frac, "min_pixels": min_pixels, "distance_bins": DIST_BINS,
+        "looks": looks, "fan": {"fov_deg": fan_params.fov_deg, "min_range": fan_params.min_range,
+                                "max_range": fan_params.max_range},
         "splits": info, "vocabulary": list(language.VOCABULARY), "categories": sorted(lib.CATEGORIES),
         "colours": list(lib.COLOURS), "command": list(command) if command else None,
     }
@@ -355,11 +407,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--negative-frac", type=float, default=0.5)
     p.add_argument("--shard-size", type=int, default=128)
     p.add_argument("--min-pixels", type=int, default=12, help="fewest visible target pixels for a positive")
+    p.add_argument("--looks", choices=("detector", "search"), default="detector",
+                   help="detector: training samples; search: looks as a search takes them (o in V or not), "
+                        "to calibrate g_L and the evidence densities")
+    p.add_argument("--splits", default="train,val,test", help="comma-separated splits to build (others skipped)")
+    p.add_argument("--fan-max-range", type=float, default=None, help="--looks search: the fan's max range (m)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
+    from lcom.fan import FanParams
+
+    fan = FanParams(max_range=a.fan_max_range) if a.fan_max_range else FanParams()
     m = build(a.out, a.scenes, a.samples_per_scene, a.seed, a.width, a.height, a.hfov, a.camera_height, a.pitch,
               a.room_size, a.val_frac, a.test_frac, a.negative_frac, a.shard_size, a.min_pixels,
-              progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv])
+              progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv],
+              looks=a.looks, splits=[x for x in a.splits.split(",") if x], fan_params=fan)
     for s in SPLITS:
         d = m["splits"][s]
         print(f"{s}: {len(d['scenes'])} scenes, {d['samples']} samples ({d['positives']} positive), "
