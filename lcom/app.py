@@ -91,7 +91,10 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
             "threshold, high, low}} to its config (measure it with python -m lcom.stats)"
         )
     calibration = Calibration.from_config(cal_cfg, det_name)
-    noise = NoiseModel(calibration, cfg.noise.mode, cfg.noise.null_policy, det_name)
+    mode = str(cfg.noise.mode)
+    if mode == "auto":  # the evidence model where the detector has fitted densities, else the paper's g_L
+        mode = "evidence" if calibration.evidence is not None else "dynamic_both"
+    noise = NoiseModel(calibration, mode, cfg.noise.null_policy, det_name)
     limits = Limits(**OmegaConf.to_container(cfg.limits))
     rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
     fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
@@ -122,7 +125,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     repeats_informative(detector, cfg.repeat_looks)  # validate before the first episode
     # a sensor imitating a detector is labelled with it: simulated:vild (paired reports group by this)
     det_label = f"{det_name}:{det_kw['profile']}" if det_kw.get("profile") is not None else det_name
-    meta = {"env": env_name, "detector": det_label, "planner": plan_name, "noise": cfg.noise.mode}
+    meta = {"env": env_name, "detector": det_label, "planner": plan_name, "noise": noise.mode}
     progress = _progress(len(tasks) * cfg.repeats, quiet=cfg.quiet)
     try:
         with jsonl.open("a", encoding="utf-8") as f:
@@ -159,7 +162,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     main_recs = [r for (role, _, _), r in done.items() if role == "main"]
     ref = {(t, rp): r for (role, t, rp), r in done.items() if role == "perfect"} if cfg.spl_reference else None
     summary = summarise(main_recs, ref)
-    summary.update(meta, config=f"{det_name}/{plan_name}/{cfg.noise.mode}")
+    summary.update(meta, config=f"{det_name}/{plan_name}/{noise.mode}")
     with (out / "summary.csv").open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(summary))
         w.writeheader()
@@ -228,4 +231,5 @@ def _progress(total: int, quiet: bool):
         return _NoProgress()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc="episodes", unit="task", leave=False)
+    # leave=True ends the bar with a newline: the results table then starts on its own line
+    return tqdm(total=total, desc="episodes", unit="task", leave=True)

@@ -91,9 +91,9 @@ def summarise(records: Iterable[Mapping], reference: Mapping[tuple, Mapping] | N
 
 
 def format_table(rows: Sequence[Mapping]) -> str:
-    """A plain-text results table (one row per configuration)."""
+    """A plain-text results table (one row per configuration), columns aligned to their widest cell."""
     cols = ["config", "episodes", "completion", "spl", "spl_geo", "actions", "seconds"]
-    lines = ["  ".join(f"{c:>14}" for c in cols)]
+    table = [cols]
     for row in rows:
         cells = []
         for c in cols:
@@ -103,5 +103,7 @@ def format_table(rows: Sequence[Mapping]) -> str:
                 cells.append(f"{v:.3f}±{se:.3f}" if not math.isnan(v) else "n/a")
             else:
                 cells.append(str(v))
-        lines.append("  ".join(f"{x:>14}" for x in cells))
-    return "\n".join(lines)
+        table.append(cells)
+    widths = [max(len(r[i]) for r in table) for i in range(len(cols))]
+    return "\n".join("  ".join(x.ljust(w) if i == 0 else x.rjust(w) for i, (x, w) in enumerate(zip(r, widths))).rstrip()
+                     for r in table)

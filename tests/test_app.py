@@ -117,14 +117,21 @@ def test_experiment_configs_compose():
     assert cfg.tasks == 3
 
 
-def test_default_is_the_embedded_household_hu_pouct():
+def test_default_is_the_embedded_household_vild_pouct_evidence():
     cfg = compose([])
-    assert (cfg.env.name, cfg.detector.name, cfg.planner.name) == ("household", "hu", "pouct")
+    assert (cfg.env.name, cfg.detector.name, cfg.planner.name, cfg.noise.mode) == (
+        "household", "vild", "pouct", "auto")
+
+
+def test_noise_auto_is_evidence_where_densities_are_fitted(tmp_path):
+    a = run(small("spl_reference=false"), output_dir=str(tmp_path / "a"))  # paper two-bin sensor: no densities
+    b = run(small("spl_reference=false", "detector.profile=vild"), output_dir=str(tmp_path / "b"))
+    assert (a["noise"], b["noise"]) == ("dynamic_both", "evidence")
 
 
 @pytest.mark.slow
 def test_default_main_job_runs_end_to_end(tmp_path):
-    """The README's first command, on one task: rendering, the shipped Hu weights, PO-UCT."""
+    """The README's first command, on one task: rendering, the shipped ViLD weights, evidence, PO-UCT."""
     out = subprocess.run(
         [sys.executable, "-m", "lcom", "tasks=1", "planner.num_sims=300", f"hydra.run.dir={tmp_path}/run"],
         cwd=tmp_path, capture_output=True, text=True, timeout=900,
@@ -132,7 +139,7 @@ def test_default_main_job_runs_end_to_end(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     recs = [json.loads(x) for x in (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()]
     main = [r for r in recs if r["role"] == "main"]
-    assert main and main[0]["error"] is None and main[0]["detector"] == "hu"
+    assert main and main[0]["error"] is None and main[0]["detector"] == "vild" and main[0]["noise"] == "evidence"
     assert any(s["action"] == "Look" for s in main[0]["trace"])
 
 

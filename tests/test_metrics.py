@@ -35,3 +35,16 @@ def test_summary_uses_perfect_runs_for_l_and_repeats_for_se():
     # geometric: (0.4 + 0)/2 = 0.2 and (0.8 + 0.5)/2 = 0.65 → 0.425
     assert s["spl_geo"] == pytest.approx(0.425)
     assert s["actions"] == pytest.approx((20 + 8.5) / 2)
+
+
+def test_format_table_aligns_columns_to_the_widest_cell():
+    from lcom.metrics import format_table
+
+    rows = [{"config": "vild/pouct/evidence", "episodes": 4, "completion": 1.0, "completion_se": 0.0},
+            {"config": "a", "episodes": 300, "completion": 0.5, "completion_se": 0.01}]
+    lines = format_table(rows).splitlines()
+    assert len(lines) == 3
+    ends = {line.index(tok) + len(tok) for line, tok in zip(lines, ("completion", "1.000±0.000", "0.500±0.010"))}
+    assert len(ends) == 1  # right-aligned under its header
+    assert all(line.index(tok) == lines[0].index("episodes") + len("episodes") - len(tok)
+               for line, tok in zip(lines[1:], ("4", "300")))
