@@ -2,11 +2,16 @@
 
 Usage: python benchmarks/localisation_dump_masks.py hu val  (then benchmarks/localisation_candidates.py val)
 """
-import os, sys
+
+import os
+import sys
+
 import numpy as np
 from omegaconf import OmegaConf
-from lcom.stats import build_detector
+
 from lcom.detection_data import iter_samples
+from lcom.stats import build_detector
+
 name, split = sys.argv[1], sys.argv[2]
 det = build_detector(OmegaConf.load(f"conf/detector/{name}.yaml"))
 idx, masks, conf = [], [], []
@@ -14,7 +19,11 @@ for s in iter_samples("data/household_large", split):
     if not s.positive:
         continue
     m, c = det.segment(s.rgb, s.depth, s.expression)
-    idx.append(s.index); masks.append(np.packbits(np.asarray(m, bool))); conf.append(c)
+    idx.append(s.index)
+    masks.append(np.packbits(np.asarray(m, bool)))
+    conf.append(c)
 os.makedirs("runs/loc", exist_ok=True)
-np.savez_compressed(f"runs/loc/masks_{name}_{split}.npz", index=np.array(idx), masks=np.array(masks), conf=np.array(conf))
+np.savez_compressed(
+    f"runs/loc/masks_{name}_{split}.npz", index=np.array(idx), masks=np.array(masks), conf=np.array(conf)
+)
 print("done", len(idx))

@@ -50,7 +50,8 @@ def episode_seed(seed: int, task_id: str, repeat: int) -> int:
     return int(np.random.SeedSequence([seed, zlib.crc32(task_id.encode()), repeat]).generate_state(1)[0])
 
 
-def _read_done(path: Path) -> dict[tuple, dict]:
+def read_episodes(path: Path) -> dict[tuple, dict]:
+    """The finished episodes of an ``episodes.jsonl`` by (role, task_id, repeat); a torn line is skipped."""
     done: dict[tuple, dict] = {}
     if not path.exists():
         return done
@@ -116,7 +117,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
     out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
-    done = _read_done(jsonl) if cfg.resume else {}
+    done = read_episodes(jsonl) if cfg.resume else {}
     if not cfg.resume and jsonl.exists():
         jsonl.unlink()
 

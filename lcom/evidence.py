@@ -188,25 +188,18 @@ class EvidenceModel:
     def likelihood(self, pose, z, c: float) -> np.ndarray:
         """p(z, c | o, r) for every cell o (flat over the map), up to one common factor."""
         from lcom.noise import ConfidenceError
-        from lcom.observation_model import ObservationError
+        from lcom.observation_model import view_position
 
         if not math.isfinite(float(c)):
             raise ConfidenceError(f"detector confidence must be a finite number, got {c!r}; fix the detector's scoring")
         ev, d, grid = self.params, self.delta, self.problem.grid
         q_tp, q_wp, q_miss, q_fp, q_tn = self.params.densities.at(float(c))
-        view = self.problem.view(pose)
-        nv = view.size
         if z is None:
             out = np.full(grid.n_cells, ev.tnr * (1.0 - d) * q_tn)
-            out[view] = ev.miss * (1.0 - d) * q_miss
+            out[self.problem.view(pose)] = ev.miss * (1.0 - d) * q_miss
             return out
-        zi = grid.flat(*z) if grid.in_bounds(*z) else -1
-        j = int(np.searchsorted(view, zi)) if nv else 0
-        if nv == 0 or j >= nv or view[j] != zi:
-            raise ObservationError(
-                f"observation z={tuple(z)} is not in the fan region V of pose {tuple(pose)} (|V|={nv}); "
-                "snap detections into V with lcom.projection.snap_to_view"
-            )
+        view, j = view_position(self.problem, pose, z)
+        nv = view.size
         out = np.full(grid.n_cells, ((1.0 - ev.tnr) * q_fp + ev.tnr * d * q_tn) / nv)
         _, g = self.lcom._gauss(pose, ev.sigma)
         out[view] = ev.tpr * q_tp * g[j, :] + (ev.wrong_place * q_wp + ev.miss * d * q_miss) / nv

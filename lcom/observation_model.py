@@ -39,6 +39,21 @@ class ObservationError(ValueError):
     """An observation z that the model cannot explain (e.g. outside V)."""
 
 
+def view_position(problem: SearchProblem, pose: Pose, z: Cell) -> tuple[np.ndarray, int]:
+    """(V(pose), j) with V[j] the flat index of detection z; ObservationError if z is not in V."""
+    grid = problem.grid
+    view = problem.view(pose)
+    nv = view.size
+    zi = grid.flat(*z) if grid.in_bounds(*z) else -1
+    j = int(np.searchsorted(view, zi)) if nv else 0
+    if nv == 0 or j >= nv or view[j] != zi:
+        raise ObservationError(
+            f"observation z={tuple(z)} is not in the fan region V of pose {tuple(pose)} (|V|={nv}); "
+            "snap detections into V with lcom.projection.snap_to_view"
+        )
+    return view, j
+
+
 class LCOM:
     """p(z | o, r, c) for one search problem, with cached Gaussian normalisers."""
 
@@ -87,15 +102,8 @@ class LCOM:
                 out.setflags(write=False)
                 self._remember(key, out)
             return out
-        view = self.problem.view(pose)
+        view, j = view_position(self.problem, pose, z)
         nv = view.size
-        zi = grid.flat(*z) if grid.in_bounds(*z) else -1
-        j = int(np.searchsorted(view, zi)) if nv else 0
-        if nv == 0 or j >= nv or view[j] != zi:
-            raise ObservationError(
-                f"observation z={tuple(z)} is not in the fan region V of pose {tuple(pose)} (|V|={nv}); "
-                "snap detections into V with lcom.projection.snap_to_view"
-            )
         out = np.full(grid.n_cells, ((1.0 - noise.tnr) + noise.tnr * d) / nv)
         _, g = self._gauss(pose, noise.sigma)
         out[view] = noise.tpr * g[j, :] + (1.0 - noise.tpr) * d / nv

@@ -16,7 +16,6 @@ with the same detector and planner whose noise is ``static``.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -32,17 +31,11 @@ class ReportError(ValueError):
 
 def load_run(path: Path) -> dict:
     """A run's main and perfect-sensor records by (task_id, repeat), and its meta (detector, planner, noise)."""
+    from lcom.app import read_episodes
+
     main, ref = {}, {}
-    for line in path.read_text(encoding="utf-8").splitlines():
-        line = line.strip()
-        if not line:
-            continue
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a torn last line: that episode is not finished
-        key = (r["task_id"], int(r.get("repeat", 0)))
-        (main if r.get("role", "main") == "main" else ref)[key] = r
+    for (role, task_id, repeat), r in read_episodes(path).items():
+        (main if role == "main" else ref)[(task_id, int(repeat))] = r
     if not main:
         raise ReportError(f"{path} holds no finished episode")
     first = next(iter(main.values()))

@@ -374,23 +374,6 @@ class EvidencePolicyModel(SearchPolicyModel):
                 q = nxt[q * 4 + a.arg]
         return looks, failed
 
-    def _actions_from(self, looks):
-        if not looks:
-            return self._base
-        base = self._base_cells
-        extra = tuple(lk[1] for lk in looks if lk[1] >= 0 and lk[1] not in base)
-        if not extra:
-            return self._base
-        acts = self._with_extra.get(extra)
-        if acts is None:
-            seen: list[int] = []
-            for z in extra:
-                if z not in seen:
-                    seen.append(z)
-            acts = self._base + tuple(self.actions.find(z) for z in seen)
-            self._with_extra[extra] = acts
-        return acts
-
     def ev_det_lik(self, p: int, k: int, b: int) -> list:
         """p(z = V(p)[k], b | o = V(p)[j]) for every j: tpr P(b|TP) η'N + (wp P(b|WP) + miss δ P(b|MISS)) / |V|."""
         key = (p, k, b)

@@ -219,8 +219,13 @@ class PouctPlanner(Planner):
                   prune_spent_looks=self.prune_spent_looks, rollouts=self.leaf == "rollout")
         self._track = not getattr(problem, "repeat_looks_informative", True)
         if model == "evidence":
-            from .evidence import (EvidenceLook, EvidenceObservationModel, EvidenceObservationSpace,
-                                   EvidencePolicyModel, evidence_tables)
+            from .evidence import (
+                EvidenceLook,
+                EvidenceObservationModel,
+                EvidenceObservationSpace,
+                EvidencePolicyModel,
+                evidence_tables,
+            )
 
             ev = self.evidence_look = EvidenceLook(evidence, problem.delta, self.confidence_bins, self.confidence_binning)
             t = self._tables = evidence_tables(problem, evidence)

@@ -529,11 +529,14 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         return self._actions_from(tuple((None, o.z) for _, o in history[self._root_len :] if o.z >= 0))
 
     def _actions_from(self, looks):
-        """The base actions plus Find at each detection (z ≥ 0) among ``looks``, in first-seen order."""
+        """The base actions plus Find at each detection (z ≥ 0) among ``looks``, in first-seen order.
+
+        A look is a tuple whose second item is z: (pose, z) here, (pose, z, bin) in the evidence model.
+        """
         if not looks:
             return self._base
         base = self._base_cells
-        extra = tuple(z for _, z in looks if z >= 0 and z not in base)
+        extra = tuple(lk[1] for lk in looks if lk[1] >= 0 and lk[1] not in base)
         if not extra:
             return self._base
         acts = self._with_extra.get(extra)
