@@ -2,7 +2,12 @@
 
 Each finished episode is appended to ``episodes.jsonl`` at once (a crash
 loses nothing); a rerun in the same output directory skips the episodes
-already there (``resume``). The summary goes to ``summary.csv`` and stdout.
+already there (``resume``). The directory remembers the resolved config of
+its episodes (``run_config.json``, all but the keys that only choose which
+episodes run): a rerun with another config is refused, never mixed, and a
+last line a killed job left half-written is cut and its episode run again.
+The summary (this invocation's tasks and repeats only) goes to
+``summary.csv`` and stdout.
 """
 
 from __future__ import annotations
@@ -68,8 +73,55 @@ def read_episodes(path: Path) -> dict[tuple, dict]:
     return done
 
 
+#: config keys that do not change an episode's result: a rerun may differ in them and still resume
+#: (``tasks`` and ``repeats`` only choose which episodes run; each is keyed by task and repeat)
+_NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "traces")
+
+
+def run_fingerprint(cfg: DictConfig) -> dict:
+    """The resolved config that decides what each episode of a run is (written to run_config.json)."""
+    d = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(d, dict)
+    return {k: v for k, v in d.items() if k not in _NOT_IN_FINGERPRINT and k != "hydra"}
+
+
+def _check_resume(out: Path, fingerprint: dict, has_episodes: bool) -> None:
+    """Refuse to resume a run directory whose episodes came from another config; remember this one."""
+    path = out / "run_config.json"
+    if path.exists():
+        old = json.loads(path.read_text(encoding="utf-8"))
+        if old != fingerprint:
+            keys = sorted(k for k in set(old) | set(fingerprint) if old.get(k) != fingerprint.get(k))
+            raise ConfigError(
+                f"{out} holds episodes of another config (differs in {', '.join(keys)}); "
+                "pick a new hydra.run.dir, or pass resume=false to start this one afresh"
+            )
+    elif has_episodes:
+        raise ConfigError(
+            f"{out} holds episodes but no run_config.json, so their config is unknown; "
+            "pick a new hydra.run.dir, or pass resume=false to start afresh"
+        )
+    path.write_text(json.dumps(fingerprint, indent=1, sort_keys=True), encoding="utf-8")
+
+
+def _repair_torn_tail(path: Path) -> None:
+    """Cut a last line that a killed job left half-written, so the next record starts on its own line."""
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with path.open("rb+") as f:
+        data = f.read()
+        if data.endswith(b"\n"):
+            return
+        cut = data.rfind(b"\n") + 1  # 0 when the only line is torn
+        f.truncate(cut)
+
+
 def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     """Run the configured batch; returns the summary dict (also written to summary.csv)."""
+    if cfg.tasks is not None and int(cfg.tasks) < 1:
+        raise ConfigError(f"tasks={cfg.tasks} runs nothing; give tasks >= 1, or tasks=null for the whole suite")
+    if int(cfg.repeats) < 1:
+        raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
     host = get_plugin_host()
     env_name, env_kw = _section(cfg, "env")
     det_name, det_kw = _section(cfg, "detector")
@@ -117,9 +169,13 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
     out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
-    done = read_episodes(jsonl) if cfg.resume else {}
-    if not cfg.resume and jsonl.exists():
-        jsonl.unlink()
+    if not cfg.resume:
+        for stale in (jsonl, out / "run_config.json"):
+            if stale.exists():
+                stale.unlink()
+    _repair_torn_tail(jsonl)  # its episode is not in `done` and runs again
+    done = read_episodes(jsonl)
+    _check_resume(out, run_fingerprint(cfg), bool(done))
 
     tasks = env.tasks(cfg.tasks, cfg.seed)
     fans: dict[Any, FanTable] = {}
@@ -160,8 +216,11 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
         progress.close()
         env.close()
 
-    main_recs = [r for (role, _, _), r in done.items() if role == "main"]
-    ref = {(t, rp): r for (role, t, rp), r in done.items() if role == "perfect"} if cfg.spl_reference else None
+    # only this invocation's episodes (a resume with fewer tasks or repeats reports those only)
+    wanted = {(t.task_id, rp) for rp in range(cfg.repeats) for t in tasks}
+    main_recs = [r for (role, t, rp), r in done.items() if role == "main" and (t, rp) in wanted]
+    ref = ({(t, rp): r for (role, t, rp), r in done.items() if role == "perfect" and (t, rp) in wanted}
+           if cfg.spl_reference else None)
     summary = summarise(main_recs, ref)
     summary.update(meta, config=f"{det_name}/{plan_name}/{noise.mode}")
     with (out / "summary.csv").open("w", newline="", encoding="utf-8") as f:

@@ -203,3 +203,45 @@ def test_user_errors_print_one_line_and_exit_2(tmp_path, bad, says):
     lines = [x for x in out.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_resume_refuses_another_config_and_never_mixes(tmp_path):
+    run(small("seed=1"), output_dir=str(tmp_path))
+    with pytest.raises(ConfigError, match="another config .*differs in planner"):
+        run(small("seed=1", "planner=pouct"), output_dir=str(tmp_path))
+    with pytest.raises(ConfigError, match="differs in seed"):
+        run(small("seed=2"), output_dir=str(tmp_path))
+    # fewer tasks: the summary counts only this invocation's episodes
+    assert run(small("seed=1", "tasks=1"), output_dir=str(tmp_path))["episodes"] == 1
+    # resume=false starts afresh with the new config
+    s = run(small("seed=2", "resume=false"), output_dir=str(tmp_path))
+    lines = (tmp_path / "episodes.jsonl").read_text().splitlines()
+    assert s["episodes"] == 2 and len(lines) == 4
+    assert json.loads((tmp_path / "run_config.json").read_text())["seed"] == 2
+
+
+def test_a_torn_last_line_is_cut_and_its_episode_rerun(tmp_path):
+    run(small("seed=1"), output_dir=str(tmp_path))
+    path = tmp_path / "episodes.jsonl"
+    whole = path.read_text()
+    lines = whole.splitlines(keepends=True)
+    path.write_text("".join(lines[:-1]) + lines[-1][: len(lines[-1]) // 2])  # killed mid-write
+    s = run(small("seed=1"), output_dir=str(tmp_path))
+    again = path.read_text().splitlines()
+    assert len(again) == len(lines) and all(json.loads(x) for x in again)  # every line parses again
+    strip = lambda x: {k: v for k, v in json.loads(x).items() if k != "seconds"}  # noqa: E731
+    assert strip(again[-1]) == strip(lines[-1])  # the same episode, rerun
+    assert s["episodes"] == 2
+
+
+def test_a_directory_with_episodes_of_unknown_config_is_refused(tmp_path):
+    run(small("seed=1"), output_dir=str(tmp_path))
+    (tmp_path / "run_config.json").unlink()
+    with pytest.raises(ConfigError, match="no run_config.json"):
+        run(small("seed=1"), output_dir=str(tmp_path))
+
+
+@pytest.mark.parametrize("bad", ["tasks=0", "tasks=-1", "repeats=0"])
+def test_a_batch_that_runs_nothing_is_an_error(tmp_path, bad):
+    with pytest.raises(ConfigError, match="runs nothing"):
+        run(small(bad), output_dir=str(tmp_path))
