@@ -1,4 +1,4 @@
-"""h_L's geometric half: a detector's mask → the observation z (DESIGN.md §6).
+"""h_L's geometric half: a detector's mask → the observation z (docs/design.md §6).
 
 Shared by every mask-producing detector and by a real robot (which supplies
 its own intrinsics and extrinsics in :class:`lcom.camera.Camera`). Every mask
