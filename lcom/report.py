@@ -110,16 +110,45 @@ def report(runs: list[dict], baseline: dict | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot(runs: list[dict], path: str) -> None:
+    """Bar charts of completion and SPL (mean ± SE) per run, like the paper's figures (matplotlib PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sums = [summarise(r["main"].values(), r["ref"] or None) for r in runs]
+    names = [label(r) for r in runs]
+    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.1 * len(runs) + 3), 3.8))
+    for ax, key, title in ((axes[0], "completion", "task completion"), (axes[1], "spl", "SPL")):
+        m = [s[key] for s in sums]
+        e = [s[key + "_se"] for s in sums]
+        ax.bar(range(len(runs)), m, yerr=e, capsize=4, color="tab:blue", alpha=0.8)
+        ax.set_xticks(range(len(runs)), names, rotation=30, ha="right", fontsize=8)
+        ax.set_title(title)
+        ax.set_ylim(0, 1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom.report", description=__doc__.split("\n\n")[0])
     p.add_argument("dirs", nargs="+", help="run directories or multirun folders")
     p.add_argument("--baseline", help="the run every other is paired against (default: the static-noise run "
                                       "with the same detector and planner)")
+    p.add_argument("--markdown", help="also write the table to this file")
+    p.add_argument("--plot", help="write bar charts of completion and SPL (mean ± SE) to this PNG")
     a = p.parse_args(argv)
     try:
         runs = find_runs(a.dirs)
         base = find_runs([a.baseline])[0] if a.baseline else None
-        print(report(runs, base), end="")
+        text = report(runs, base)
+        print(text, end="")
+        if a.markdown:
+            Path(a.markdown).write_text(text, encoding="utf-8")
+        if a.plot:
+            plot(runs, a.plot)
     except ReportError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

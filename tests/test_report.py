@@ -40,3 +40,13 @@ def test_report_errors(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert report.main([str(tmp_path / "empty")]) == 2
     assert "no episodes.jsonl" in capsys.readouterr().err
+
+
+def test_main_writes_markdown_and_plot(tmp_path, capsys):
+    write_run(tmp_path / "runs" / "0", "static", [True, False], [10, 100])
+    write_run(tmp_path / "runs" / "1", "evidence", [True, True], [5, 40])
+    md, png = tmp_path / "t.md", tmp_path / "bars.png"
+    assert report.main([str(tmp_path / "runs"), "--markdown", str(md), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert out == md.read_text() and "(2 pairs)" in out  # the multirun folder: both runs, paired by default
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
