@@ -332,7 +332,7 @@ def test_config_file_has_the_option():
     cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
-    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")
+    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 5, "info")
 
 
 def test_episodes_with_noise_evidence_run_and_are_reproducible():
