@@ -95,7 +95,8 @@ def binned_likelihood(model: EvidenceModel, pose, z, lo, hi) -> np.ndarray:
 
 
 def evidence_planner(problem, seed=0, **kw) -> PouctPlanner:
-    planner = PouctPlanner(num_sims=kw.pop("num_sims", 20), **kw)
+    # three bins: the cases below are written out for B = 3 (the default is 5)
+    planner = PouctPlanner(num_sims=kw.pop("num_sims", 20), confidence_bins=kw.pop("confidence_bins", 3), **kw)
     planner.reset(problem, seed)
     assert planner.model == "evidence"
     return planner
@@ -232,7 +233,8 @@ def test_find_prior_and_view_mass_are_the_exact_posterior_of_binned_looks(proble
 
 
 CONFIGS = {
-    "default": {},
+    "default": {},  # five confidence bins
+    "three_bins": dict(confidence_bins=3),
     "no_prior": dict(prior_visits=0, exploration_const=50.0),
     "rollout_with_prior": dict(leaf="rollout", exploration_const=1000.0),
     "random_rollout": dict(leaf="rollout", rollout="random", prior_visits=0),
@@ -267,7 +269,7 @@ def test_same_trees_over_an_episode_with_tree_reuse_and_real_confidences(problem
     grid = problem.grid
     runs = {}
     for search in ("pomdp_py", "fast"):
-        planner = PouctPlanner(num_sims=300, search=search, tree_reuse=True)
+        planner = PouctPlanner(num_sims=300, search=search, tree_reuse=True, confidence_bins=3)
         planner.reset(problem, 5)
         belief = peaked_belief(grid)
         pose, log = Pose(5, 5, 1), []
