@@ -13,3 +13,29 @@ defaults:
 seed: 0
 tasks: 4
 repeats: 1
+
+hydra:
+  help:
+    app_name: lcom
+    template: |-
+      lcom: visual object search with Language-Conditioned Observation Models.
+
+      Usage: python -m lcom [-m] [group=option ...] [key=value ...]
+
+      Examples:
+        python -m lcom                                    the embedded default: household rooms, vild, noise=auto (evidence), PO-UCT
+        python -m lcom detector=hu noise=static           any combination of the groups below
+        python -m lcom env=grid detector=simulated planner=greedy seed=3    no renderer: seconds
+        python -m lcom env=grid detector=simulated detector.profile=vild noise=evidence
+        python -m lcom -m +experiment=evidence_grid hydra.sweep.dir=runs/eg   a multirun (note the + before experiment)
+        python -m lcom.report runs/eg                     one table over the runs, paired differences against static
+        python -m lcom plugins                            installed detectors, planners and environments
+        python -m lcom hydra.run.dir=runs/a               rerun in the same dir: finished episodes are skipped
+                                                          (a different config there is refused; resume=false starts afresh)
+        python -m lcom.stats detector=vild split=val      detector statistics, g_L calibration and evidence densities
+
+      == Configuration groups ==
+      $APP_CONFIG_GROUPS
+
+      == Config (override any key with key=value) ==
+      $CONFIG

@@ -245,3 +245,11 @@ def test_a_directory_with_episodes_of_unknown_config_is_refused(tmp_path):
 def test_a_batch_that_runs_nothing_is_an_error(tmp_path, bad):
     with pytest.raises(ConfigError, match="runs nothing"):
         run(small(bad), output_dir=str(tmp_path))
+
+
+def test_help_shows_examples_plugins_resume_and_experiment_syntax(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "lcom", "--help"], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    for needle in ("Examples:", "python -m lcom plugins", "+experiment=", "resume=false", "detector: hu, perfect"):
+        assert needle in out.stdout, needle
