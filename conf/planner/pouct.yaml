@@ -23,7 +23,7 @@ view_fraction: 0.8        # heuristic rollout heads for views holding >= this sh
 num_visits_init: 0        # actions without a prior (Find at a simulated detection: the prior covers them too)
 value_init: 0.0
 planning_model: auto      # auto: evidence when noise=evidence (problem.evidence), else static | static: the paper's fixed sensor (σ, ε_TPR, ε_TNR) | evidence: simulate looks as (z, confidence bin) from the fitted evidence model (docs/pouct.md)
-confidence_bins: 5        # planning_model evidence: confidence bins of a simulated look (3 lost the confident tail: docs/pouct.md)
+confidence_bins: 3        # planning_model evidence: confidence bins of a simulated look (5 and 8 measured: docs/pouct.md)
 prune_futile_looks: true  # planning_model evidence: no Look where m'(q)·tpr·γ(γR_look + γ²R_find) < |R_look| (docs/pouct.md)
 confidence_binning: info  # info: cuts maximising I(event; bin | detected) | quantile: equal-mass cuts of the pooled confidence
 search: auto              # auto (fast with planning_model evidence): compiled where it applies (leaf=value, no tree reuse), else fast | compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (all grow the same tree)

@@ -95,7 +95,7 @@ def binned_likelihood(model: EvidenceModel, pose, z, lo, hi) -> np.ndarray:
 
 
 def evidence_planner(problem, seed=0, **kw) -> PouctPlanner:
-    # three bins: the cases below are written out for B = 3 (the default is 5)
+    # three bins (the default): the cases below are written out for B = 3
     planner = PouctPlanner(num_sims=kw.pop("num_sims", 20), confidence_bins=kw.pop("confidence_bins", 3), **kw)
     planner.reset(problem, seed)
     assert planner.model == "evidence"
@@ -233,8 +233,8 @@ def test_find_prior_and_view_mass_are_the_exact_posterior_of_binned_looks(proble
 
 
 CONFIGS = {
-    "default": {},  # five confidence bins
-    "three_bins": dict(confidence_bins=3),
+    "default": {},  # three confidence bins
+    "five_bins": dict(confidence_bins=5),
     "no_prior": dict(prior_visits=0, exploration_const=50.0),
     "rollout_with_prior": dict(leaf="rollout", exploration_const=1000.0),
     "random_rollout": dict(leaf="rollout", rollout="random", prior_visits=0),
@@ -334,7 +334,7 @@ def test_config_file_has_the_option():
     cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
-    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 5, "info")
+    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")
 
 
 def test_episodes_with_noise_evidence_run_and_are_reproducible():

@@ -87,7 +87,7 @@ class PouctPlanner(Planner):
         prune_spent_looks: bool = True,
         search: str = "auto",
         planning_model: str = "auto",
-        confidence_bins: int = 5,
+        confidence_bins: int = 3,
         confidence_binning: str = "info",
         prune_futile_looks: bool = True,
     ):
