@@ -103,21 +103,32 @@ class GridMap:
             raise MapError("empty map text")
         widths = {len(ln) for ln in lines}
         if len(widths) != 1:
-            raise MapError(f"map rows have different lengths {sorted(widths)}; every row needs the same width")
+            first = next(r for r, ln in enumerate(lines) if len(ln) != len(lines[0]))
+            raise MapError(f"map row {first + 1} (1-based, from the top) has {len(lines[first])} cells where row 1 "
+                           f"has {len(lines[0])}; every row needs the same width")
         rows = []
         for r, ln in enumerate(lines):
             try:
                 rows.append([_CHARS[ch] for ch in ln])
             except KeyError as e:
                 raise MapError(
-                    f"unknown map character {e.args[0]!r} in row {r}: use '.' free, '=' furniture, '#' wall"
+                    f"unknown map character {e.args[0]!r} in row {r + 1} (1-based, from the top), "
+                    f"column {ln.index(e.args[0]) + 1}: use '.' free, '=' furniture, '#' wall"
                 ) from None
         return cls(np.array(rows[::-1], dtype=np.int8), resolution)
 
     @classmethod
     def from_file(cls, path: str, resolution: float = 0.25) -> GridMap:
-        with open(path, encoding="utf-8") as f:
-            return cls.from_text(f.read(), resolution)
+        """:meth:`from_text` of a file; errors name the file."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+        except OSError as e:
+            raise MapError(f"cannot read map file {path!r}: {e.strerror or e}") from None
+        try:
+            return cls.from_text(text, resolution)
+        except MapError as e:
+            raise MapError(f"map file {path!r}: {e}") from None
 
     def to_text(self) -> str:
         return "\n".join("".join(_CHAR_OF[int(v)] for v in row) for row in self.cells[::-1])

@@ -37,7 +37,7 @@ def test_move_turns_then_steps_only_into_free_cells():
 
 @pytest.mark.parametrize(
     "text,msg",
-    [("###\n###", "no free cell"), ("#.x\n...", "unknown map character 'x'"), ("..\n...", "different lengths")],
+    [("###\n###", "no free cell"), ("#.x\n...", "unknown map character 'x'"), ("..\n...", "every row needs the same width")],
 )
 def test_bad_maps_get_clear_errors(text, msg):
     with pytest.raises(MapError, match=msg):
@@ -58,3 +58,31 @@ def test_world_cell_round_trip():
     g = GridMap(np.zeros((4, 6), dtype=np.int8), resolution=0.25)
     for x, y in [(0, 0), (5, 3), (2, 1)]:
         assert g.world_to_cell(*g.cell_center(x, y)) == (x, y)
+
+
+def test_map_errors_name_the_file_and_a_one_based_row(tmp_path):
+    import pytest
+
+    from lcom.grid import GridMap, MapError
+
+    bad = tmp_path / "room.txt"
+    bad.write_text("#####\n#..x#\n#####\n")
+    with pytest.raises(MapError, match=r"room.txt.*'x' in row 2 \(1-based.*column 4"):
+        GridMap.from_file(str(bad))
+    bad.write_text("#####\n#...#\n####\n")
+    with pytest.raises(MapError, match=r"room.txt.*row 3 \(1-based.*has 4 cells where row 1 has 5"):
+        GridMap.from_file(str(bad))
+    with pytest.raises(MapError, match="cannot read map file"):
+        GridMap.from_file(str(tmp_path / "missing.txt"))
+
+
+def test_a_map_with_one_free_cell_is_a_clear_error(tmp_path):
+    import pytest
+
+    from lcom.grid import MapError
+    from lcom_plugins.environments.grid import GridEnvironment
+
+    one = tmp_path / "one.txt"
+    one.write_text("###\n#.#\n###\n")
+    with pytest.raises(MapError, match="1 cell.*can hold an object"):
+        GridEnvironment(maps=[str(one)]).tasks(1, 0)

@@ -76,6 +76,10 @@ class GridEnvironment(Environment):
             grid = self._map(i, rng)
             fan = FanTable(grid, self.fan_params)
             free = np.argwhere(grid.cells == FREE)
+            cand_all = np.flatnonzero(grid.candidate_mask)
+            if len(cand_all) < 2:
+                raise MapError(f"map {i} has {len(cand_all)} cell(s) that can hold an object; a task needs the robot's "
+                               "cell and at least one other free or furniture cell")
             for _ in range(100):
                 y, x = free[int(rng.integers(len(free)))]
                 start = Pose(int(x), int(y), int(rng.integers(4)))
