@@ -113,3 +113,17 @@ def test_hydra_config_builds_the_detector_and_its_calibration():
     assert isinstance(det, VildDetector) and det.threshold == 0.3
     cal = Calibration.from_config(cfg.detector.calibration)
     assert cal.high["tpr"] > cal.low["tpr"]  # a high score means a more reliable look (measured)
+
+
+def test_corrupt_or_missing_weights_are_named(tmp_path):
+    import pytest
+
+    pytest.importorskip("torch")
+    from lcom_plugins.detectors.vild import region_encoder
+
+    bad = tmp_path / "w.pt"
+    bad.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(ValueError, match=r"cannot read ViLD region-encoder weights .*w\.pt.*corrupt"):
+        region_encoder.load(bad)
+    with pytest.raises(ValueError, match="do not exist"):
+        region_encoder.load(tmp_path / "missing.pt")

@@ -133,7 +133,19 @@ def load(path, device: str = "cpu"):
     """(model in eval mode, text cache {expression: np.ndarray}, metadata) from a file written by :func:`save`."""
     import torch
 
-    blob = torch.load(path, map_location=device, weights_only=True)
+    try:
+        blob = torch.load(path, map_location=device, weights_only=True)
+    except FileNotFoundError:
+        raise ValueError(f"ViLD region-encoder weights {str(path)!r} do not exist; detector.weights=null uses the "
+                         "shipped ones") from None
+    except Exception as e:  # torch raises many types for truncated or foreign files
+        raise ValueError(
+            f"cannot read ViLD region-encoder weights {str(path)!r} ({type(e).__name__}: "
+            f"{str(e).splitlines()[0][:200] if str(e) else ''}); the file is corrupt or not a torch checkpoint: "
+            "retrain it (`python -m lcom_plugins.detectors.vild.train`) or use the shipped weights (detector.weights=null)"
+        ) from None
+    if not isinstance(blob, dict) or "config" not in blob or "state_dict" not in blob:
+        raise ValueError(f"{str(path)!r} is not an lcom ViLD region-encoder file (no config / state_dict)")
     cfg = blob["config"]
     if cfg.get("feature_version") != FEATURE_VERSION:
         raise ValueError(
