@@ -137,6 +137,12 @@ class FanTable:
     def pose_index(self, pose: Pose) -> int:
         return (pose[1] * self.grid.width + pose[0]) * 4 + pose[2]
 
+    def pose_of(self, index: int) -> Pose:
+        """The pose of a pose index (the inverse of :meth:`pose_index`)."""
+        flat, theta = divmod(int(index), 4)
+        y, x = divmod(flat, self.grid.width)
+        return Pose(x, y, theta)
+
     def cells(self, pose: Pose) -> np.ndarray:
         """Flat indices of the cells in V(pose), sorted ascending (a read-only view)."""
         p = self.pose_index(pose)

@@ -74,9 +74,16 @@ def check_environment(env: Environment, n: int = 2, seed: int = 0) -> list[Task]
 
 
 def check_detector(
-    detector: Detector, env: Environment | None = None, looks: int = 6, seed: int = 0
+    detector: Detector, env: Environment | None = None, looks: int = 6, seed: int = 0,
+    require_detection: bool = True,
 ) -> list[Detection]:
-    """Detections are well-formed (z ∈ V or None, finite confidence) and reproducible per seed."""
+    """Detections are well-formed (z ∈ V or None, finite confidence) and reproducible per seed.
+
+    The looks are the start pose's four headings and poses whose fan region
+    holds the target (nearest first, by BFS from the start), so the check
+    sees detections and not only NULLs; with ``require_detection`` a detector
+    that reports NULL on every one of them fails (it would never find anything).
+    """
     if env is None:
         if detector.needs_images:
             _fail("this detector needs images: pass an image environment, e.g. check_detector(det, env=HouseholdEnv())")
@@ -87,7 +94,14 @@ def check_detector(
         _fail("detector.needs_images is True but the environment renders no images")
     task = list(env.tasks(1, seed))[0]
     problem = SearchProblem(task.grid, FanTable(task.grid), NoiseParams(0.827, 0.6, 0.9))
-    poses = [task.start] + [Pose(task.start.x, task.start.y, t) for t in range(4)][: looks - 1]
+    from lcom.navigation import bfs, poses_seeing
+
+    heading = [Pose(task.start.x, task.start.y, t) for t in range(4)]
+    dist, _ = bfs(task.grid, task.start)
+    seeing = [int(i) for i in poses_seeing(problem.fan, task.target_cell) if dist[int(i)] >= 0]
+    seeing.sort(key=lambda i: (int(dist[i]), i))
+    viewing = [problem.fan.pose_of(i) for i in seeing[: max(1, looks - len(heading))]]
+    poses = list(dict.fromkeys(heading + viewing))
 
     def run_once() -> list[Detection]:
         env.reset(task)
@@ -106,6 +120,11 @@ def check_detector(
     for d1, d2 in zip(first, second):
         if (d1.cell, round(float(d1.confidence), 9)) != (d2.cell, round(float(d2.confidence), 9)):
             _fail("detections are not reproducible: reset(task, seed) with the same seed gave different results")
+    if require_detection and all(d.cell is None for d in first):
+        n_in = sum(problem.fan.contains(p, task.target_cell) for p in poses)
+        _fail(f"every look returned NULL, {n_in} of them from poses whose view holds the target "
+              f"{task.target_cell}: the check exercised no detection (pass require_detection=False for a "
+              "detector that may legitimately see nothing here)")
     return first
 
 

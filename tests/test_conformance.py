@@ -54,7 +54,8 @@ def test_detector(name, image_env):
         from lcom.noise import Calibration
 
         det.set_calibration(Calibration.from_config(cal))
-    check_detector(det, env=image_env if det.needs_images else None)
+    # two dozen looks: the weak shipped Hu-style segmenter (TPR 0.13) detects nothing in the first 12 of seed 0
+    check_detector(det, env=image_env if det.needs_images else None, looks=24)
 
 
 def test_checker_catches_a_detector_outside_v():
@@ -80,3 +81,17 @@ def test_checker_catches_a_planner_that_never_finds():
 
     with pytest.raises(ConformanceError, match="did not Find"):
         check_planner(Lazy())
+
+
+def test_checker_catches_a_detector_that_never_detects():
+    from lcom.interfaces import Detection, Detector
+
+    class Blind(Detector):
+        needs_images = False
+
+        def detect(self, frame, language, problem):
+            return Detection(None, 0.0)
+
+    with pytest.raises(ConformanceError, match="every look returned NULL, [1-9][0-9]* of them from poses whose view"):
+        check_detector(Blind())
+    assert all(d.cell is None for d in check_detector(Blind(), require_detection=False))
