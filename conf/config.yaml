@@ -30,6 +30,7 @@ hydra:
         python -m lcom -m +experiment=evidence_grid hydra.sweep.dir=runs/eg   a multirun (note the + before experiment)
         python -m lcom.report runs/eg                     one table over the runs, paired differences against static
         python -m lcom plugins                            installed detectors, planners and environments
+        python -m lcom.pictures runs/a                    an episode's belief step by step: PNG strip and GIF
         python -m lcom hydra.run.dir=runs/a               rerun in the same dir: finished episodes are skipped
                                                           (a different config there is refused; resume=false starts afresh)
         python -m lcom.stats detector=vild split=val      detector statistics, g_L calibration and evidence densities

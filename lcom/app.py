@@ -116,21 +116,11 @@ def _repair_torn_tail(path: Path) -> None:
         f.truncate(cut)
 
 
-def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
-    """Run the configured batch; returns the summary dict (also written to summary.csv)."""
-    if cfg.tasks is not None and int(cfg.tasks) < 1:
-        raise ConfigError(f"tasks={cfg.tasks} runs nothing; give tasks >= 1, or tasks=null for the whole suite")
-    if int(cfg.repeats) < 1:
-        raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
-    host = get_plugin_host()
-    env_name, env_kw = _section(cfg, "env")
-    det_name, det_kw = _section(cfg, "detector")
-    plan_name, plan_kw = _section(cfg, "planner")
-    env_reg, det_reg, plan_reg = (
-        host.environments.get(env_name),
-        host.detectors.get(det_name),
-        host.planners.get(plan_name),
-    )
+def noise_model(cfg: DictConfig, det_name: str, det_kw: dict) -> NoiseModel:
+    """g_L (or the evidence model) of a run: the detector's calibration and ``cfg.noise``.
+
+    Pops ``calibration`` from ``det_kw`` (the core reads it; the plugin does not get it).
+    """
     cal_cfg = det_kw.pop("calibration", None)
     if det_kw.get("profile") is not None:
         # a sensor that imitates another detector (detector=simulated detector.profile=vild) uses that
@@ -147,7 +137,26 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     mode = str(cfg.noise.mode)
     if mode == "auto":  # the evidence model where the detector has fitted densities, else the paper's g_L
         mode = "evidence" if calibration.evidence is not None else "dynamic_both"
-    noise = NoiseModel(calibration, mode, cfg.noise.null_policy, det_name)
+    return NoiseModel(calibration, mode, cfg.noise.null_policy, det_name)
+
+
+def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
+    """Run the configured batch; returns the summary dict (also written to summary.csv)."""
+    if cfg.tasks is not None and int(cfg.tasks) < 1:
+        raise ConfigError(f"tasks={cfg.tasks} runs nothing; give tasks >= 1, or tasks=null for the whole suite")
+    if int(cfg.repeats) < 1:
+        raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
+    host = get_plugin_host()
+    env_name, env_kw = _section(cfg, "env")
+    det_name, det_kw = _section(cfg, "detector")
+    plan_name, plan_kw = _section(cfg, "planner")
+    env_reg, det_reg, plan_reg = (
+        host.environments.get(env_name),
+        host.detectors.get(det_name),
+        host.planners.get(plan_name),
+    )
+    noise = noise_model(cfg, det_name, det_kw)
+    calibration = noise.calibration
     limits = Limits(**OmegaConf.to_container(cfg.limits))
     rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
     fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
