@@ -38,5 +38,5 @@ def test_geometric_lower_bound_is_moves_to_the_nearest_seeing_pose_plus_look_and
     assert geometric_lower_bound(fan, Pose(4, 1, 1), (5, 1)) == 2
     # facing west: Move(W) steps to (3, 1), Move(E) back to (4, 1) facing east: 2 Moves, Look, Find
     assert geometric_lower_bound(fan, Pose(4, 1, 3), (5, 1)) == 4
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="min_range < max_range"):
         FanParams(min_range=1.0, max_range=0.5)
