@@ -201,7 +201,7 @@ class EvidenceModel:
         view, j = view_position(self.problem, pose, z)
         nv = view.size
         out = np.full(grid.n_cells, ((1.0 - ev.tnr) * q_fp + ev.tnr * d * q_tn) / nv)
-        _, g = self.lcom._gauss(pose, ev.sigma)
+        _, g = self.lcom.gauss(pose, ev.sigma)
         out[view] = ev.tpr * q_tp * g[j, :] + (ev.wrong_place * q_wp + ev.miss * d * q_miss) / nv
         return out
 
@@ -221,7 +221,7 @@ class EvidenceModel:
         z = None
         if view.size:
             if event == "tp":
-                _, g = self.lcom._gauss(pose, ev.sigma)
+                _, g = self.lcom.gauss(pose, ev.sigma)
                 z = grid.unflat(view[int(rng.choice(view.size, p=g[:, j]))])
             elif event in ("wp", "fp") or rng.random() < self.delta:  # the null events' δ smoothing
                 z = grid.unflat(view[int(rng.integers(view.size))])

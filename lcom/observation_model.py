@@ -66,7 +66,7 @@ class LCOM:
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache_size
 
-    def _gauss(self, pose: Pose, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    def gauss(self, pose: Pose, sigma: float) -> tuple[np.ndarray, np.ndarray]:
         """(V, G) with G[i, j] = N(V_i | μ = V_j, σ) / Σ_i' N(V_i' | V_j): column j is η'·N for o = V_j."""
         key = (self.problem.fan.pose_index(pose), float(sigma))
         hit = self._cache.get(key)
@@ -105,7 +105,7 @@ class LCOM:
         view, j = view_position(self.problem, pose, z)
         nv = view.size
         out = np.full(grid.n_cells, ((1.0 - noise.tnr) + noise.tnr * d) / nv)
-        _, g = self._gauss(pose, noise.sigma)
+        _, g = self.gauss(pose, noise.sigma)
         out[view] = noise.tpr * g[j, :] + (1.0 - noise.tpr) * d / nv
         return out
 
@@ -120,7 +120,7 @@ class LCOM:
         in_view = j < view.size and view[j] == ti
         u = rng.random()
         if in_view and u < noise.tpr:  # event A: Gaussian around the target, restricted to V
-            _, g = self._gauss(pose, noise.sigma)
+            _, g = self.gauss(pose, noise.sigma)
             k = int(rng.choice(view.size, p=g[:, j]))
             return grid.unflat(view[k])
         if not in_view and u < 1.0 - noise.tnr:  # event B: uniform over V

@@ -59,6 +59,7 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
 
     from lcom.app import noise_model
     from lcom.belief import Belief
+    from lcom.episode import repeats_informative
     from lcom.evidence import EvidenceModel
     from lcom.fan import FanParams, FanTable
     from lcom.hints import hint_prior
@@ -88,13 +89,15 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     ev = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
     prior = hint_prior(task.grid, hints, float(cfg.hint_confidence)) if hints else None
     belief = Belief(task.grid, prior)
+    # the class attribute is what repeats_informative reads, so the class will do for the instance
+    informative = repeats_informative(host.detectors.get(det_name).factory, str(cfg.repeat_looks))
     frames = [belief.probs.copy()]
     logged, ours = [], []
     for step in rec["trace"]:
         a = step["action"]
         if a == "Look":
             z = tuple(step["z"]) if step.get("z") is not None else None
-            if not step.get("repeat") or _repeat_informative(cfg, det_name):
+            if not step.get("repeat") or informative:
                 if ev is not None:
                     belief.update(ev.likelihood(tuple(step["pose"]), z, float(step["c"])))
                 else:
@@ -108,18 +111,6 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
         ours.append(round(belief.entropy(), 6))
     return {"task": task, "fan": fan, "record": rec, "beliefs": frames, "entropy_logged": logged,
             "entropy_replayed": ours}
-
-
-def _repeat_informative(cfg, det_name: str) -> bool:
-    from lcom.episode import REPEAT_POLICIES
-    from lcom.plugins import get_plugin_host
-
-    policy = str(cfg.repeat_looks)
-    if policy not in REPEAT_POLICIES:
-        raise PictureError(f"repeat_looks={policy!r} in run_config.json is not one of {REPEAT_POLICIES}")
-    if policy != "auto":
-        return policy == "independent"
-    return bool(getattr(get_plugin_host().detectors.get(det_name).factory, "independent_repeats", False))
 
 
 def _draw(ax, rep: dict, i: int) -> None:

@@ -113,7 +113,7 @@ def test_equal_densities_give_the_lcom_with_the_wrong_place_event_explicit(probl
     view = problem.view(pose)
     z = problem.grid.unflat(view[2])
     a = m.likelihood(pose, z, 1.3)
-    _, gauss = LCOM(problem)._gauss(pose, ev.sigma)
+    _, gauss = LCOM(problem).gauss(pose, ev.sigma)
     d, nv = problem.delta, view.size
     expect = np.full(problem.grid.n_cells, ((1 - ev.tnr) + ev.tnr * d) / nv)
     expect[view] = ev.tpr * gauss[2, :] + 0.2 / nv + (1 - ev.tpr - 0.2) * d / nv

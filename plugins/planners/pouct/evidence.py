@@ -384,28 +384,9 @@ class EvidencePolicyModel(SearchPolicyModel):
             lik = self._elik[key] = (ev.tp_w[b] * (g[:, k] / rs) + ev.flat_in[b] / len(rs)).tolist()
         return lik
 
-    def _looks_posterior(self, looks):
-        t = self.t
-        q0 = next((lk[0] for lk in looks if lk[1] >= 0), None)
-        if q0 is None:
-            return None
-        rest = max(1.0 - self._mass[q0], 0.0)
-        if len(looks) == 1:
-            q, z, b = looks[0]
-            pos = t.view_pos(q)
-            lik = self.ev_det_lik(q, pos[z], b)
-            pl = self._probs_list
-            fp = self.ev.det_out[b] / len(pos)
-            tot = sum([pl[o] * li for o, li in zip(t.view(q), lik)]) + rest * fp
-            if not tot > 0:
-                return None
-            self._lik1[tuple(looks)] = lik
-            return pos, None, fp, tot
-        w, rest_lik, w_sum = self._weights(q0, tuple(looks))
-        tot = w_sum + rest * rest_lik
-        if not tot > 0:
-            return None
-        return t.view_pos(q0), w, rest_lik, tot
+    def _detection_lik(self, look, pos):
+        q, z, b = look
+        return self.ev_det_lik(q, pos[z], b), self.ev.det_out[b] / len(pos)
 
     def _look_factors(self, q0: int, q: int, z: int, b: int = -1):
         key = (q0, q, z, b)
@@ -426,33 +407,8 @@ class EvidencePolicyModel(SearchPolicyModel):
             self._factors[key] = out
         return out
 
-    def detection_update(self, post, p: int, z: int):
-        """The heuristic rollout's look (``leaf: rollout``): its candidates weighted by the evidence
-        model's z-likelihood, summed over the bins (the rollout keeps no bin)."""
-        if post is None:
-            if z < 0:
-                return None, -1
-            cells = [c for c, *_ in self._cands]
-            wts = [b for *_, b in self._cands]
-            if z not in cells:
-                cells.append(z)
-                wts.append(max(float(self._probs[z]), 1e-12))
-        else:
-            cells, wts = post
-        t, ev = self.t, self.ev
-        pos = t.view_pos(p)
-        nv, d = len(pos), ev.delta
-        if z < 0:
-            inside, outside = ev.miss * (1.0 - d), ev.tnr * (1.0 - d)
-            wts = [w * (inside if c in pos else outside) for c, w in zip(cells, wts)]
-        else:
-            k = pos[z]
-            fp, flat = (ev.fpr + ev.tnr * d) / nv, (ev.wp + ev.miss * d) / nv
-            new = []
-            for c, w in zip(cells, wts):
-                j = pos.get(c)
-                new.append(w * (fp if j is None else ev.tpr * t.gauss_prob(p, j, k) + flat))
-            wts = new
-        total = sum(wts)
-        best = max(range(len(wts)), key=wts.__getitem__)
-        return (cells, wts), (cells[best] if wts[best] >= self.find_threshold * total else -1)
+    def _rollout_rates(self, nv: int) -> tuple:  # nv = 0 (an empty view) only ever sees a NULL
+        """The heuristic rollout's look (``leaf: rollout``) under the evidence model's z-likelihood,
+        summed over the bins (the rollout keeps no bin)."""
+        ev, d = self.ev, self.ev.delta
+        return (ev.miss * (1.0 - d), ev.tnr * (1.0 - d), ev.tpr, (ev.wp + ev.miss * d) / max(nv, 1), (ev.fpr + ev.tnr * d) / max(nv, 1))

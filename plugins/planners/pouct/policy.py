@@ -357,17 +357,15 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         """(cell → index, unnormalised posterior weights over the first detecting view, the lumped
         likelihood of cells outside it, the normaliser), or None if no look detected anything."""
         t = self.t
-        q0 = next((q for q, z in looks if z >= 0), None)
+        q0 = next((lk[0] for lk in looks if lk[1] >= 0), None)
         if q0 is None:
             return None
-        tnr, d = t.tnr, t.delta
         rest = max(1.0 - self._mass[q0], 0.0)  # b(outside V(q0)), from the per-plan view masses
         if len(looks) == 1:  # the common case, one detecting look: a dot product, weights on demand
-            q, z = looks[0]
+            q = looks[0][0]
             pos = t.view_pos(q)
-            lik = t.det_lik(q, pos[z])
+            lik, fp = self._detection_lik(looks[0], pos)
             pl = self._probs_list
-            fp = ((1.0 - tnr) + tnr * d) / len(pos)
             tot = sum([pl[o] * li for o, li in zip(t.view(q), lik)]) + rest * fp
             if not tot > 0:
                 return None
@@ -378,6 +376,12 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         if not tot > 0:
             return None
         return t.view_pos(q0), w, rest_lik, tot
+
+    def _detection_lik(self, look, pos):
+        """(p(z | o) for every o of V(q), p(z | o outside V(q))) of one detecting look (q, z, ...)."""
+        t = self.t
+        q, z = look[0], look[1]
+        return t.det_lik(q, pos[z]), ((1.0 - t.tnr) + t.tnr * t.delta) / len(pos)
 
     def _weights(self, q0: int, looks: tuple):
         """(b(o) · Π p(z | o, r) over V(q0), Π of the outside likelihoods, Σ of the weights) for a
@@ -439,12 +443,12 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
             cells, wts = post
         t = self.t
         pos = t.view_pos(p)
-        nv, d, tpr, tnr = len(pos), t.delta, t.tpr, t.tnr
+        null_in, null_out, tpr, smooth, fp = self._rollout_rates(len(pos))
         if z < 0:
-            inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+            inside, outside = null_in, null_out
             wts = [b * (inside if c in pos else outside) for c, b in zip(cells, wts)]
         else:
-            k, fp, smooth = pos[z], ((1.0 - tnr) + tnr * d) / nv, (1.0 - tpr) * d / nv
+            k = pos[z]
             new = []
             for c, b in zip(cells, wts):
                 j = pos.get(c)
@@ -453,6 +457,13 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         total = sum(wts)
         best = max(range(len(wts)), key=wts.__getitem__)
         return (cells, wts), (cells[best] if wts[best] >= self.find_threshold * total else -1)
+
+    def _rollout_rates(self, nv: int) -> tuple:  # nv = 0 (an empty view) only ever sees a NULL
+        """(null | o ∈ V, null | o ∉ V, TP rate, flat in-view detection term, detection | o ∉ V) of a
+        rollout look over a view of ``nv`` cells: the static planning model's."""
+        t = self.t
+        d, tpr, tnr = t.delta, t.tpr, t.tnr
+        return ((1.0 - tpr) * (1.0 - d), tnr * (1.0 - d), tpr, (1.0 - tpr) * d / max(nv, 1), ((1.0 - tnr) + tnr * d) / max(nv, 1))
 
     def _direction_field(self, probs: np.ndarray) -> None:
         t = self.t
