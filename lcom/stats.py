@@ -509,9 +509,10 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
 def main() -> None:
     import hydra
 
+    from lcom.cli import one_line_errors
     from lcom.config import config_dir
 
-    hydra.main(version_base="1.3", config_path=config_dir(), config_name="stats")(run)()
+    hydra.main(version_base="1.3", config_path=config_dir(), config_name="stats")(one_line_errors(run))()
 
 
 if __name__ == "__main__":

@@ -253,3 +253,14 @@ def test_help_shows_examples_plugins_resume_and_experiment_syntax(tmp_path):
     assert out.returncode == 0, out.stderr
     for needle in ("Examples:", "python -m lcom plugins", "+experiment=", "resume=false", "detector: hu, perfect"):
         assert needle in out.stdout, needle
+
+
+@pytest.mark.parametrize("module, args", [("lcom.stats", ["detector=hu", "data=/nonexistent/ds"]),
+                                          ("lcom.train", ["detector=hu", "train.data=/nonexistent/ds"])])
+def test_stats_and_train_errors_are_one_line_too(tmp_path, module, args):
+    out = subprocess.run([sys.executable, "-m", module, *args, "progress=false" if module == "lcom.stats" else
+                          "train.epochs=1", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 2, out.stderr
+    lines = [x for x in out.stderr.splitlines() if x.startswith("error: ")]
+    assert len(lines) == 1 and "/nonexistent/ds" in lines[0] and "Traceback" not in out.stderr
