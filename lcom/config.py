@@ -40,7 +40,7 @@ class RewardsConfig:
 
 @dataclass
 class NoiseConfig:
-    mode: str = "auto"  # auto (evidence if fitted, else dynamic_both) | static | dynamic_sigma | dynamic_eps | dynamic_both | calibrated | evidence
+    mode: str = "auto"  # auto (evidence if fitted, else dynamic_both) | static | dynamic_sigma | dynamic_eps | dynamic_tpr | dynamic_tnr | dynamic_both | calibrated | evidence
     null_policy: str = "reported"  # reported | low_bin (the paper) | static
 
 

@@ -6,8 +6,9 @@ docs/design.md §5. The paper bins c at a threshold:
 * ViLD:               c ≥ 0.25 → (ε_TNR 0.1, σ 1.0), else (0.3, 2.0); ε_TPR fixed.
 
 Ablations (``noise=`` in Hydra): ``static`` (the detector's measured values,
-fixed), ``dynamic_sigma`` (σ from the bin), ``dynamic_eps`` (ε from the bin),
-``dynamic_both``. The values come from the detector's ``calibration`` config
+fixed), ``dynamic_sigma`` (σ from the bin), ``dynamic_eps`` (ε_TPR and ε_TNR
+from the bin), ``dynamic_tpr`` / ``dynamic_tnr`` (one ε from the bin: the
+paper's dynamic ε for Hu and for ViLD respectively), ``dynamic_both``. The values come from the detector's ``calibration`` config
 section, so every detector carries its own defaults.
 
 Beyond the paper (its future work): ``calibrated`` reads σ, ε_TPR and ε_TNR
@@ -37,7 +38,11 @@ import numpy as np
 
 from lcom.evidence import EvidenceParams
 
-MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_both", "calibrated", "evidence")
+MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_tpr", "dynamic_tnr", "dynamic_both", "calibrated",
+         "evidence")
+#: which of (σ, ε_TPR, ε_TNR) each dynamic mode takes from the confidence bin; the rest stay static
+DYNAMIC_KEYS = {"dynamic_sigma": ("sigma",), "dynamic_eps": ("tpr", "tnr"), "dynamic_tpr": ("tpr",),
+                "dynamic_tnr": ("tnr",), "dynamic_both": ("sigma", "tpr", "tnr")}
 NULL_POLICIES = ("low_bin", "reported", "static")
 
 
@@ -145,8 +150,7 @@ class NoiseModel:
             b = cal.low
         else:
             b = cal.high if c >= cal.threshold else cal.low
-        keys = {"dynamic_sigma": ("sigma",), "dynamic_eps": ("tpr", "tnr"), "dynamic_both": ("sigma", "tpr", "tnr")}
-        return replace(cal.static, **{k: float(b[k]) for k in keys[self.mode] if k in b})
+        return replace(cal.static, **{k: float(b[k]) for k in DYNAMIC_KEYS[self.mode] if k in b})
 
     @property
     def planning_params(self) -> NoiseParams:

@@ -3,7 +3,10 @@
 Each DIR is a run directory (one ``episodes.jsonl``) or a folder holding
 several (a Hydra multirun: every ``episodes.jsonl`` below it is one run).
 For every run: completion, SPL, SPL_geo, actions and seconds, mean ± SE
-(:func:`lcom.metrics.summarise`). Against a baseline run, the **paired**
+(:func:`lcom.metrics.summarise`), and beside them the detector's measured
+statistics the run searched with (TPR / TNR / σ: the static values of its
+calibration, from the run's ``run_config.json``). ``--markdown``, ``--csv``
+and ``--plot`` write the table and bar charts to files. Against a baseline run, the **paired**
 differences: for each (task, repeat) that both runs finished, the
 difference of the episode's success, SPL terms and actions, then the mean
 and standard error of those differences — the comparison that resolves a
@@ -23,6 +26,7 @@ from pathlib import Path
 from lcom.metrics import mean_se, spl_terms, summarise
 
 KEYS = ("completion", "spl", "spl_geo", "actions")
+COLUMNS = KEYS + ("seconds",)
 
 
 class ReportError(ValueError):
@@ -40,7 +44,28 @@ def load_run(path: Path) -> dict:
         raise ReportError(f"{path} holds no finished episode")
     first = next(iter(main.values()))
     meta = {k: first.get(k, "?") for k in ("env", "detector", "planner", "noise")}
-    return {"path": path, "main": main, "ref": ref, "meta": meta}
+    return {"path": path, "main": main, "ref": ref, "meta": meta, "detector_stats": detector_stats(path)}
+
+
+def detector_stats(episodes_path: Path) -> dict | None:
+    """The static (TPR, TNR, σ) the run's detector was calibrated with, from its ``run_config.json``."""
+    import json
+
+    cfg_path = Path(episodes_path).parent / "run_config.json"
+    try:
+        det = json.loads(cfg_path.read_text(encoding="utf-8"))["detector"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    cal = det.get("calibration") or {}
+    if det.get("profile"):  # a simulated sensor imitating a detector uses that detector's calibration
+        from lcom.config import detector_calibration
+
+        try:
+            cal = detector_calibration(det["profile"])
+        except Exception:
+            return None
+    st = cal.get("static") or {}
+    return {k: float(st[k]) for k in ("tpr", "tnr", "sigma") if k in st} or None
 
 
 def find_runs(dirs: list[str]) -> list[dict]:
@@ -87,27 +112,72 @@ def label(run: dict) -> str:
     return f"{m['detector']}/{m['planner']}/{m['noise']}"
 
 
-def report(runs: list[dict], baseline: dict | None = None) -> str:
-    """The Markdown table: each run's means, and its paired differences against its baseline."""
-    lines = ["| run | episodes | completion | SPL | SPL_geo | actions | vs | Δ completion | Δ SPL | Δ SPL_geo | Δ actions |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    f = lambda m, s: "–" if m is None or math.isnan(m) else f"{m:.3f} ± {s:.3f}"  # noqa: E731
+HEADER = ["run", "episodes", "completion", "SPL", "SPL_geo", "actions", "seconds", "detector TPR/TNR/σ", "vs",
+          "Δ completion", "Δ SPL", "Δ SPL_geo", "Δ actions"]
+
+
+def _baseline_of(run: dict, runs: list[dict], baseline: dict | None) -> dict | None:
+    if baseline is not None:
+        return baseline if baseline is not run else None
+    cands = [b for b in runs if b is not run and b["meta"]["noise"] == "static"
+             and all(b["meta"][k] == run["meta"][k] for k in ("env", "detector", "planner"))]
+    return cands[0] if cands else None
+
+
+def rows(runs: list[dict], baseline: dict | None = None) -> list[dict]:
+    """Per run: its label, means ± SE, detector statistics, and paired differences against its baseline."""
+    out = []
     for run in runs:
         s = summarise(run["main"].values(), run["ref"] or None)
-        base = baseline
-        if base is None:
-            cands = [b for b in runs if b is not run and b["meta"]["noise"] == "static"
-                     and all(b["meta"][k] == run["meta"][k] for k in ("env", "detector", "planner"))]
-            base = cands[0] if cands else None
-        cells = [f"{label(run)} ({run['path'].parent.name})", str(s["episodes"])]
-        cells += [f(s[k], s[k + "_se"]) for k in KEYS]
-        if base is not None and base is not run:
+        row = {"run": f"{label(run)} ({run['path'].parent.name})", "episodes": s["episodes"]}
+        for k in COLUMNS:
+            row[k], row[k + "_se"] = s[k], s[k + "_se"]
+        row["detector_stats"] = run.get("detector_stats")
+        base = _baseline_of(run, runs, baseline)
+        row["vs"] = None
+        if base is not None:
             d = paired(run, base)
-            cells += [f"{label(base)} ({d['pairs']} pairs)"] + [f(d[k], d[k + "_se"]) for k in KEYS]
+            row["vs"] = f"{label(base)} ({d['pairs']} pairs)"
+            for k in KEYS:
+                row["d_" + k], row["d_" + k + "_se"] = d[k], d[k + "_se"]
+        out.append(row)
+    return out
+
+
+def _pm(m, s) -> str:
+    return "–" if m is None or (isinstance(m, float) and math.isnan(m)) else f"{m:.3f} ± {s:.3f}"
+
+
+def _stats(st: dict | None) -> str:
+    return "–" if not st else "/".join(f"{st[k]:.3f}" if k in st else "?" for k in ("tpr", "tnr", "sigma"))
+
+
+def report(runs: list[dict], baseline: dict | None = None) -> str:
+    """The Markdown table: each run's means, the detector's statistics, and its paired differences."""
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    for r in rows(runs, baseline):
+        cells = [r["run"], str(r["episodes"])] + [_pm(r[k], r[k + "_se"]) for k in COLUMNS] + [_stats(r["detector_stats"])]
+        if r["vs"]:
+            cells += [r["vs"]] + [_pm(r["d_" + k], r["d_" + k + "_se"]) for k in KEYS]
         else:
             cells += ["–"] * 5
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def write_csv(runs: list[dict], path: str, baseline: dict | None = None) -> None:
+    """The table as CSV: one row per run, means and SEs in their own columns."""
+    import csv
+
+    fields = ["run", "episodes"] + [x for k in COLUMNS for x in (k, k + "_se")] + ["detector_tpr", "detector_tnr",
+                                                                                    "detector_sigma", "vs"]
+    fields += [x for k in KEYS for x in ("d_" + k, "d_" + k + "_se")]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        for r in rows(runs, baseline):
+            st = r.pop("detector_stats") or {}
+            w.writerow({**r, **{"detector_" + k: st.get(k, "") for k in ("tpr", "tnr", "sigma")}})
 
 
 def plot(runs: list[dict], path: str) -> None:
@@ -138,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", help="the run every other is paired against (default: the static-noise run "
                                       "with the same detector and planner)")
     p.add_argument("--markdown", help="also write the table to this file")
+    p.add_argument("--csv", help="also write the table as CSV to this file")
     p.add_argument("--plot", help="write bar charts of completion and SPL (mean ± SE) to this PNG")
     a = p.parse_args(argv)
     try:
@@ -147,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
         print(text, end="")
         if a.markdown:
             Path(a.markdown).write_text(text, encoding="utf-8")
+        if a.csv:
+            write_csv(runs, a.csv, base)
         if a.plot:
             plot(runs, a.plot)
     except ReportError as e:

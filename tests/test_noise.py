@@ -34,6 +34,19 @@ def test_ablation_modes_change_only_their_parameters():
     assert nm(HU, "dynamic_eps")(0.0) == NoiseParams(0.827, 0.5, 0.918)
 
 
+def test_the_papers_single_epsilon_modes_take_one_epsilon_from_the_bin():
+    from lcom.noise import Calibration, NoiseModel
+
+    cal = Calibration.from_config({"static": {"sigma": 1.0, "tpr": 0.6, "tnr": 0.9}, "threshold": 0.5,
+                                   "high": {"sigma": 0.5, "tpr": 0.8, "tnr": 0.95},
+                                   "low": {"sigma": 2.0, "tpr": 0.3, "tnr": 0.7}})
+    assert NoiseModel(cal, "dynamic_tpr")(0.9) == NoiseParams(1.0, 0.8, 0.9)
+    assert NoiseModel(cal, "dynamic_tpr")(0.1) == NoiseParams(1.0, 0.3, 0.9)
+    assert NoiseModel(cal, "dynamic_tnr")(0.9) == NoiseParams(1.0, 0.6, 0.95)
+    assert NoiseModel(cal, "dynamic_tnr")(0.1) == NoiseParams(1.0, 0.6, 0.7)
+    assert NoiseModel(cal, "dynamic_eps")(0.1) == NoiseParams(1.0, 0.3, 0.7)
+
+
 def test_null_policies():
     assert nm(HU, "dynamic_both", "low_bin")(5.0, is_null=True) == NoiseParams(1.0, 0.5, 0.918)
     assert nm(HU, "dynamic_both", "reported")(5.0, is_null=True) == NoiseParams(0.6, 0.7, 0.918)

@@ -50,3 +50,23 @@ def test_main_writes_markdown_and_plot(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out == md.read_text() and "(2 pairs)" in out  # the multirun folder: both runs, paired by default
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_csv_has_the_tables_numbers_and_the_detector_statistics(tmp_path):
+    import csv
+
+    a = write_run(tmp_path / "runs" / "0", "static", [True, False], [10, 100])
+    write_run(tmp_path / "runs" / "1", "evidence", [True, True], [5, 40])
+    (a / "run_config.json").write_text(json.dumps({"detector": {"name": "simulated", "profile": None,
+                                                                "calibration": {"static": {"tpr": 0.6, "tnr": 0.9,
+                                                                                           "sigma": 0.8}}}}))
+    out = tmp_path / "t.csv"
+    assert report.main([str(tmp_path / "runs"), "--csv", str(out)]) == 0
+    rows = {r["run"].split(" ")[0]: r for r in csv.DictReader(out.open())}
+    st, ev = rows["simulated/greedy/static"], rows["simulated/greedy/evidence"]
+    assert (float(st["detector_tpr"]), float(st["detector_tnr"]), float(st["detector_sigma"])) == (0.6, 0.9, 0.8)
+    assert ev["detector_tpr"] == ""  # no run_config.json beside that run
+    assert float(st["completion"]) == 0.5 and float(ev["completion"]) == 1.0
+    assert float(ev["d_completion"]) == pytest.approx(0.5) and float(ev["d_actions"]) == pytest.approx(-32.5)
+    assert float(st["seconds"]) == pytest.approx(0.1)
+    assert "0.600/0.900/0.800" in report.report(report.find_runs([str(tmp_path / "runs")]))

@@ -1,0 +1,8 @@
+# @package _global_
+# conf/experiment/paper.yaml: the upper bound for vild: a simulated sensor that behaves exactly as the
+# evidence model fitted to vild says (docs/design.md §4b), searched with that model
+defaults:
+  - override /detector: simulated
+  - override /noise: evidence
+detector:
+  profile: vild
