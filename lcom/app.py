@@ -28,13 +28,11 @@ from lcom.hints import hint_prior
 from lcom.interfaces import Environment, Frame
 from lcom.metrics import format_table, summarise
 from lcom.navigation import geometric_lower_bound
-from lcom.noise import Calibration, NoiseModel, NoiseParams
+from lcom.noise import Calibration, NoiseModel
 from lcom.observation_model import LCOM
 from lcom.plugins import PluginError, build, get_plugin_host
 from lcom.problem import Rewards, SearchProblem
-
-#: The perfect sensor's g_L, used for SPL's reference runs.
-PERFECT_NOISE = NoiseParams(sigma=0.05, tpr=1.0, tnr=1.0)
+from lcom.reference import PERFECT_NOISE, PerfectDetector
 
 
 class ConfigError(ValueError):
@@ -169,10 +167,10 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
         )
     env = build(env_reg, env_kw)
     detector = build(det_reg, det_kw)
-    if hasattr(detector, "set_calibration"):
+    if callable(getattr(detector, "set_calibration", None)):  # Detector.set_calibration (an extension point)
         detector.set_calibration(calibration)
     planner = build(plan_reg, plan_kw)
-    perfect = build(host.detectors.get("perfect"), {}) if cfg.spl_reference else None
+    perfect = PerfectDetector() if cfg.spl_reference else None
     perfect_noise = NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")
 
     out = Path(output_dir or cfg.get("output_dir") or os.getcwd())

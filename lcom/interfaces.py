@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
@@ -19,7 +19,9 @@ from lcom.camera import Camera
 from lcom.grid import GridMap, Pose
 
 if TYPE_CHECKING:  # pragma: no cover
+    from lcom.actions import Action
     from lcom.belief import Belief
+    from lcom.noise import Calibration
     from lcom.problem import SearchProblem
 
 Cell = tuple[int, int]
@@ -127,8 +129,20 @@ class Detector(abc.ABC):
     #: second look repeats the first (``repeat_looks: auto`` then skips it).
     independent_repeats: bool = False
 
+    #: Optional: ``train_from_config(train_cfg, out_dir) -> str`` as a static method makes the
+    #: detector trainable with ``python -m lcom.train detector=<name>`` (its options in
+    #: ``conf/train/<name>.yaml`` or the plugin's config); it returns the path of the model it wrote.
+    train_from_config: ClassVar[Callable[[Any, str], str] | None] = None
+
     def reset(self, task: Task, seed: int) -> None:
         """Called at the start of each episode. Seed per-instance RNGs here."""
+
+    def set_calibration(self, calibration: Calibration) -> None:
+        """Told the run's g_L calibration (the detector config's ``calibration``) once, before the first episode.
+
+        Optional: a detector that generates its confidence from the calibration (the
+        simulated sensor) overrides it; image detectors ignore it.
+        """
 
     @abc.abstractmethod
     def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
@@ -147,8 +161,8 @@ class Planner(abc.ABC):
         self.problem = problem
 
     @abc.abstractmethod
-    def plan(self, belief: Belief, pose: Pose) -> Any:
-        """Return the next action (an :mod:`lcom.actions` action)."""
+    def plan(self, belief: Belief, pose: Pose) -> Action:
+        """Return the next action: :class:`lcom.actions.Move`, ``Look`` or ``Find``."""
 
-    def update(self, action: Any, detection: Detection | None, belief: Belief, pose: Pose) -> None:
+    def update(self, action: Action, detection: Detection | None, belief: Belief, pose: Pose) -> None:
         """Told what happened after executing ``action`` (for tree reuse)."""

@@ -87,9 +87,9 @@ def check_detector(
     if env is None:
         if detector.needs_images:
             _fail("this detector needs images: pass an image environment, e.g. check_detector(det, env=HouseholdEnv())")
-        from lcom_plugins.environments.grid import GridEnvironment
+        from lcom.plugins import build, get_plugin_host
 
-        env = GridEnvironment(n_tasks=1)
+        env = build(get_plugin_host().environments.get("grid"), {"n_tasks": 1})  # through the registry
     if detector.needs_images and not env.renders_images:
         _fail("detector.needs_images is True but the environment renders no images")
     task = list(env.tasks(1, seed))[0]

@@ -29,7 +29,7 @@ def trainer_for(name: str):
     from lcom.plugins import get_plugin_host
 
     reg = get_plugin_host().detectors.get(name)
-    fn = getattr(reg.factory, "train_from_config", None)
+    fn = getattr(reg.factory, "train_from_config", None)  # Detector.train_from_config (an extension point)
     if fn is None:
         raise NotTrainableError(
             f"detector {name!r} ({reg.source}) has no training command; trainable detectors define "

@@ -16,8 +16,9 @@ event, and c from the event's fitted density p(c | e) — the generative model
 of ``noise=evidence`` (docs/design.md §4b), so grid experiments run with
 realistic confidence.
 
-``detector=perfect`` reports the target's cell whenever it is in V and NULL
-otherwise (used for SPL's l_i).
+``detector=perfect`` (:class:`lcom.reference.PerfectDetector`, owned by the
+core because SPL's l_i needs it) reports the target's cell whenever it is in
+V and NULL otherwise.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detection, Detector, Frame, Task
 from lcom.noise import Calibration, NoiseModel
 from lcom.observation_model import LCOM
+from lcom.reference import PerfectDetector
 
 
 class SimulatedDetector(Detector):
@@ -103,21 +105,6 @@ class SimulatedDetector(Detector):
         noise = self._true_noise(c)
         z = self._lcom.sample(frame.pose, frame.target_cell, noise, self._rng)
         return Detection(z, c, info={"true_sigma": noise.sigma, "true_tpr": noise.tpr, "true_tnr": noise.tnr})
-
-
-class PerfectDetector(Detector):
-    """z = the target's cell if it is in V, else NULL; confidence 1."""
-
-    needs_images = False
-
-    def __init__(self):
-        pass
-
-    def detect(self, frame: Frame, language: str, problem) -> Detection:
-        if frame.target_cell is None:
-            raise ValueError("the perfect sensor needs the true target cell in the frame (Frame.target_cell)")
-        seen = problem.fan.contains(frame.pose, frame.target_cell)
-        return Detection(tuple(frame.target_cell) if seen else None, 1.0)
 
 
 @hookimpl

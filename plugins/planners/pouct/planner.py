@@ -48,9 +48,8 @@ from typing import Any
 
 from lcom.interfaces import Planner
 
-from .tables import tables_for
+from .tables import ROLLOUTS, tables_for
 
-ROLLOUTS = ("heuristic", "random")
 # the search loop (see .search): compiled (numba, arrays), fast (Python over pomdp_py's tree), pomdp_py's own;
 # auto: compiled where it applies (leaf=value, no tree reuse), else fast
 SEARCHES = ("auto", "compiled", "fast", "pomdp_py")

@@ -64,8 +64,7 @@ import numpy as np
 import pomdp_py
 
 from .actions import LOOK, MOVE, ActionSpace
-from .planner import ROLLOUTS
-from .tables import SearchTables
+from .tables import ROLLOUTS, SearchTables
 
 
 class SearchPolicyModel(pomdp_py.RolloutPolicy):

@@ -13,6 +13,9 @@ import numpy as np
 
 from lcom.problem import SearchProblem
 
+#: rollout policies of leaf=rollout (the planner validates, the policy runs them)
+ROLLOUTS = ("heuristic", "random")
+
 
 class SearchTables:
     """T, V(·) and the fixed fan-sensor noise of ``problem`` as Python lists.
