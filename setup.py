@@ -8,8 +8,7 @@ found here so that a new built-in plugin needs no packaging edit.
 
 from setuptools import find_namespace_packages, find_packages, setup
 
-# Namespace discovery also lists the data-only folders (conf/detector/, the ViLD
-# weights/): setuptools warns about, and may drop, a data folder it does not know.
+# Namespace discovery also lists the data-only folders (the ViLD weights/): setuptools warns about, and may drop, a data folder it does not know.
 plugins = ["lcom_plugins"] + [f"lcom_plugins.{p}" for p in find_namespace_packages("plugins") if "__pycache__" not in p]
 conf = ["lcom_conf"] + [f"lcom_conf.{p}" for p in find_namespace_packages("conf") if "__pycache__" not in p]
 setup(

@@ -46,7 +46,7 @@ from lcom_plugins.environments.grid import GridEnvironment, generate_room  # noq
 from lcom_plugins.planners.greedy import GreedyPlanner  # noqa: E402
 from lcom_plugins.planners.pouct import PouctPlanner  # noqa: E402
 
-STATIC = NoiseParams(0.827, 0.6, 0.918)  # conf/detector/simulated.yaml's static calibration
+STATIC = NoiseParams(0.827, 0.6, 0.918)  # plugins/detectors/simulated.yaml's static calibration
 
 
 def _timed(fn):

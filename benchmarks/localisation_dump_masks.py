@@ -7,13 +7,13 @@ import os
 import sys
 
 import numpy as np
-from omegaconf import OmegaConf
 
+from lcom.config import compose
 from lcom.detection_data import iter_samples
 from lcom.stats import build_detector
 
 name, split = sys.argv[1], sys.argv[2]
-det = build_detector(OmegaConf.load(f"conf/detector/{name}.yaml"))
+det = build_detector(compose([f"detector={name}"]).detector)
 idx, masks, conf = [], [], []
 for s in iter_samples("data/household_large", split):
     if not s.positive:

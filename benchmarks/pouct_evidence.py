@@ -1,7 +1,7 @@
 """planner=pouct with planning_model static vs evidence vs greedy under noise=evidence (env=grid).
 
 The sensor is ``detector=simulated detector.profile=<name>``: looks drawn from an evidence model. Until
-the fitted densities of vild / hu are in conf/detector/*.yaml (calibration.evidence), ``--hand-made``
+the fitted densities of vild / hu are in the detector plugins' config.yaml (calibration.evidence), ``--hand-made``
 substitutes a hand-made model imitating that detector (printed with the results), by handing the runner
 that calibration in place of the YAML's (lcom.config.detector_calibration, patched in this process only).
 

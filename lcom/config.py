@@ -94,19 +94,24 @@ def register_schema(host=None) -> None:
     root = Path(config_dir())
     for kind, group in GROUPS.items():
         for reg in host.registry(kind):
-            if (root / group / f"{reg.name}.yaml").exists():
-                continue  # the YAML file is the default for built-ins
-            cs.store(group=group, name=reg.name, node={"name": reg.name, **(reg.config or {})})
+            if not (root / group / f"{reg.name}.yaml").exists():  # a file in conf/ would take precedence
+                cs.store(group=group, name=reg.name, node={"name": reg.name, **(reg.config or {})})
+            if reg.train_config is not None and not (root / "train" / f"{reg.name}.yaml").exists():
+                cs.store(group="train", name=reg.name, node=dict(reg.train_config))
 
 
-def compose(overrides: list[str] | None = None):
-    """The config ``python -m lcom <overrides>`` would run (for tests, notebooks, scripts)."""
+def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):
+    """The config ``python -m lcom <overrides>`` would run (for tests, notebooks, scripts).
+
+    ``config_name="stats"`` / ``"train"``: the configs of ``python -m lcom.stats`` / ``lcom.train``.
+    """
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
     register_schema()
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-        return hydra_compose(config_name="config", overrides=list(overrides or []))
+        return hydra_compose(config_name=config_name, overrides=list(overrides or []),
+                             return_hydra_config=return_hydra_config)
 
 
 def detector_calibration(name: str) -> dict:

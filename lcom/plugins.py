@@ -43,7 +43,8 @@ class Registration:
     factory: Callable[..., Any]
     description: str
     source: str  # plugin name and, for entry points, the distribution
-    config: dict | None = None  # default config section, for plugins that ship no YAML
+    config: dict | None = None  # the component's default config section (e.g. read from a YAML beside it)
+    train_config: dict | None = None  # a trainable detector's ``train.*`` section (python -m lcom.train)
 
 
 class Registry:
@@ -54,7 +55,8 @@ class Registry:
         self._items: dict[str, Registration] = {}
 
     def register(
-        self, name: str, factory: Callable[..., Any], description: str = "", config: dict | None = None, *, source: str
+        self, name: str, factory: Callable[..., Any], description: str = "", config: dict | None = None, *,
+        source: str, train_config: dict | None = None,
     ) -> None:
         if not isinstance(name, str) or not name.isidentifier():
             raise PluginError(f"{source}: {self.kind} name {name!r} must be an identifier (letters, digits, _)")
@@ -65,9 +67,10 @@ class Registry:
                 f"{self.kind} {name!r} is registered twice: by {self._items[name].source} and by {source}; "
                 "uninstall one of them or rename its component"
             )
-        if config is not None and not isinstance(config, dict):
-            raise PluginError(f"{source}: {self.kind} {name!r} config must be a dict, got {type(config).__name__}")
-        self._items[name] = Registration(self.kind, name, factory, description, source, config)
+        for key, value in (("config", config), ("train_config", train_config)):
+            if value is not None and not isinstance(value, dict):
+                raise PluginError(f"{source}: {self.kind} {name!r} {key} must be a dict, got {type(value).__name__}")
+        self._items[name] = Registration(self.kind, name, factory, description, source, config, train_config)
 
     def get(self, name: str) -> Registration:
         try:
@@ -139,8 +142,8 @@ class PluginHost:
             for impl in hook.get_hookimpls():
                 src = self.sources.get(impl.plugin_name, impl.plugin_name)
 
-                def register(name, factory, description="", config=None, _src=src, _reg=registry):
-                    _reg.register(name, factory, description, config, source=_src)
+                def register(name, factory, description="", config=None, train_config=None, _src=src, _reg=registry):
+                    _reg.register(name, factory, description, config, source=_src, train_config=train_config)
 
                 impl.function(register=register)
 
@@ -158,6 +161,24 @@ class PluginHost:
             if not reg.names():
                 lines.append("  (none)")
         return "\n".join(lines)
+
+
+def load_config(path) -> dict:
+    """A plugin's config file (YAML) as a plain dict: what a plugin passes as ``register(..., config=...)``.
+
+    Built-in plugins keep their defaults, and fitted calibrations, in a YAML
+    file beside their code and register it exactly as a third party would.
+    """
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as e:
+        raise PluginError(f"cannot read the plugin config {str(path)!r}: {e}") from None
+    if not isinstance(data, dict):
+        raise PluginError(f"the plugin config {str(path)!r} must be a mapping, got {type(data).__name__}")
+    return data
 
 
 _HOST: PluginHost | None = None

@@ -510,8 +510,9 @@ def main() -> None:
     import hydra
 
     from lcom.cli import one_line_errors
-    from lcom.config import config_dir
+    from lcom.config import config_dir, register_schema
 
+    register_schema()  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
     hydra.main(version_base="1.3", config_path=config_dir(), config_name="stats")(one_line_errors(run))()
 
 

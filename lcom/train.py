@@ -3,7 +3,7 @@
 A thin Hydra app. The detector is found by name in the plugin registry; a
 trainable detector's factory has a ``train_from_config(train_cfg, out_dir)``
 static method that returns the path of the model it wrote. Its training
-options live in ``conf/train/<name>.yaml`` (chosen automatically from the
+options live in ``the plugin's train.yaml`` (chosen automatically from the
 ``detector`` choice) and are overridden as ``train.<key>=value``::
 
     python -m lcom.train detector=hu train.negatives=false train.out=runs/hu_noneg
@@ -72,8 +72,9 @@ def main() -> None:
     import hydra
 
     from lcom.cli import one_line_errors
-    from lcom.config import config_dir
+    from lcom.config import config_dir, register_schema
 
+    register_schema()  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
     hydra.main(version_base="1.3", config_path=config_dir(), config_name="train")(one_line_errors(run))()
 
 

@@ -26,7 +26,10 @@ def test_non_editable_install_runs_from_another_directory(tmp_path):
         check=True, capture_output=True, timeout=600,
     )
     assert (target / "lcom_conf" / "config.yaml").exists()
-    assert (target / "lcom_conf" / "detector" / "simulated.yaml").exists()
+    assert (target / "lcom_conf" / "noise" / "static.yaml").exists()
+    # each built-in plugin ships its config beside its code, as a third-party plugin would
+    assert (target / "lcom_plugins" / "detectors" / "simulated.yaml").exists()
+    assert (target / "lcom_plugins" / "detectors" / "hu" / "config.yaml").exists()
     env = dict(os.environ, PYTHONPATH=str(target))
     work = tmp_path / "elsewhere"
     work.mkdir()

@@ -74,3 +74,44 @@ def test_bad_registration_name():
 
     with pytest.raises(PluginError, match="must be an identifier"):
         PluginHost(extra=[("bad", Bad())])
+
+
+class Trainable:
+    @hookimpl
+    def lcom_register_detectors(self, register):
+        register("blobby", object, description="test detector", config={"threshold": 0.5},
+                 train_config={"epochs": 3, "data": "somewhere"})
+
+
+def test_a_plugins_detector_and_train_configs_reach_every_app(monkeypatch):
+    # what a plugin registers is what `python -m lcom`, `lcom.stats` and `lcom.train` compose
+    from hydra.core.config_store import ConfigStore
+
+    from lcom import plugins as plugins_mod
+    from lcom.config import compose
+
+    host = PluginHost(extra=[("trainable", Trainable())])
+    monkeypatch.setattr(plugins_mod, "_HOST", host)
+    try:
+        assert compose(["detector=blobby"]).detector == {"name": "blobby", "threshold": 0.5}
+        assert compose(["detector=blobby"], config_name="stats").detector.threshold == 0.5
+        cfg = compose(["detector=blobby"], config_name="train")
+        assert (cfg.train.epochs, cfg.train.data) == (3, "somewhere")
+    finally:
+        repo = ConfigStore.instance().repo
+        for group in ("detector", "train"):
+            repo.get(group, {}).pop("blobby.yaml", None)
+
+
+def test_load_config_reads_a_plugins_yaml_and_names_a_bad_one(tmp_path):
+    from lcom.plugins import load_config
+
+    good = tmp_path / "c.yaml"
+    good.write_text("threshold: 0.5\nfan: ${fan}\n")
+    assert load_config(good) == {"threshold": 0.5, "fan": "${fan}"}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("- just\n- a list\n")
+    with pytest.raises(PluginError, match="bad.yaml.*must be a mapping"):
+        load_config(bad)
+    with pytest.raises(PluginError, match="cannot read the plugin config"):
+        load_config(tmp_path / "missing.yaml")

@@ -101,21 +101,16 @@ def test_calibration_splits_detections_from_nulls(data):
 
 def test_stats_app_writes_table_plot_and_calibration(tmp_path):
     torch = pytest.importorskip("torch")
-    from hydra import compose, initialize_config_dir
-
-    from lcom.config import config_dir
+    from lcom.config import compose
     from lcom_plugins.detectors.hu import checkpoint as ck
     from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter
-    from lcom_plugins.detectors.hu.vocab import Vocabulary
 
     data = synthetic.write_dataset(tmp_path / "syn", n_train=0, n_val=0, n_test=6)
-    vocab = Vocabulary.build(["the red ball"])
     torch.manual_seed(0)
-    model = HuSegmenter(HuConfig(vocab_size=len(vocab), widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8))
-    ck.save(tmp_path / "tiny.pt", model, vocab, (48, 64), {})
-    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-        cfg = compose("stats", overrides=["detector=hu", f"detector.checkpoint={tmp_path / 'tiny.pt'}",
-                                          f"data={data}", "progress=false"])
+    model = HuSegmenter(HuConfig(widths=(4, 8, 8, 8), dim=8, hidden=8, text_hidden=16))
+    ck.save(tmp_path / "tiny.pt", model, (48, 64), {})
+    cfg = compose(["detector=hu", f"detector.checkpoint={tmp_path / 'tiny.pt'}", f"data={data}", "progress=false"],
+                  config_name="stats")
     out = tmp_path / "out"
     result = stats.run(cfg, out_dir=str(out))
     assert result["summary"]["n_pos"] + result["summary"]["n_neg"] == 6

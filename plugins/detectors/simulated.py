@@ -23,6 +23,7 @@ V and NULL otherwise.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -32,6 +33,7 @@ from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detection, Detector, Frame, Task
 from lcom.noise import Calibration, NoiseModel
 from lcom.observation_model import LCOM
+from lcom.plugins import load_config
 from lcom.reference import PerfectDetector
 
 
@@ -109,5 +111,8 @@ class SimulatedDetector(Detector):
 
 @hookimpl
 def lcom_register_detectors(register):
-    register("simulated", SimulatedDetector, description="samples (z, c) from the LCOM model given the true cell")
-    register("perfect", PerfectDetector, description="noise-free: the target's cell whenever it is in V")
+    here = Path(__file__).resolve().parent
+    register("simulated", SimulatedDetector, description="samples (z, c) from the LCOM model given the true cell",
+             config=load_config(here / "simulated.yaml"))
+    register("perfect", PerfectDetector, description="noise-free: the target's cell whenever it is in V",
+             config=load_config(here / "perfect.yaml"))

@@ -9,6 +9,7 @@ or ``detector=perfect``: the core runs end to end without a renderer.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -18,6 +19,7 @@ from lcom.fan import FanParams, FanTable
 from lcom.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
 from lcom.interfaces import Environment, Frame, Task
 from lcom.navigation import bfs, poses_seeing
+from lcom.plugins import load_config
 
 _OBJECTS = ("red mug", "green mug", "blue bowl", "yellow banana", "black remote", "white vase")
 
@@ -105,4 +107,5 @@ class GridEnvironment(Environment):
 
 @hookimpl
 def lcom_register_environments(register):
-    register("grid", GridEnvironment, description="occupancy-grid tasks without images (files or seeded rooms)")
+    register("grid", GridEnvironment, description="occupancy-grid tasks without images (files or seeded rooms)",
+             config=load_config(Path(__file__).resolve().parent / "grid.yaml"))

@@ -23,12 +23,15 @@ Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from lcom import hookimpl
 from lcom.actions import LOOK, Find, Move
 from lcom.interfaces import Planner
 from lcom.navigation import bfs
+from lcom.plugins import load_config
 
 
 class GreedyPlanner(Planner):
@@ -86,4 +89,5 @@ class GreedyPlanner(Planner):
 
 @hookimpl
 def lcom_register_planners(register):
-    register("greedy", GreedyPlanner, description="one-step lookahead: walk to the best view, look, find the MAP cell")
+    register("greedy", GreedyPlanner, description="one-step lookahead: walk to the best view, look, find the MAP cell",
+             config=load_config(Path(__file__).resolve().parent / "greedy.yaml"))

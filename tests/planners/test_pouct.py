@@ -40,6 +40,9 @@ def problem() -> SearchProblem:
     grid = GridMap.from_text(ROOM)
     return SearchProblem(grid, FanTable(grid, FanParams(max_range=2.0)), NoiseParams(0.827, 0.8, 0.9))
 
+#: the pouct plugin's own config, beside its code
+POUCT_YAML = Path(__file__).parents[2] / "plugins" / "planners" / "pouct" / "config.yaml"
+
 
 def point_mass(grid: GridMap, cells, weights=None) -> Belief:
     prior = np.zeros(grid.n_cells)
@@ -237,7 +240,7 @@ def test_registered_and_listing_does_not_import_pomdp_py():
 def test_config_file_builds_the_planner():
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
+    cfg = OmegaConf.to_container(OmegaConf.load(POUCT_YAML))
     assert cfg.pop("name") == "pouct"
     planner = PouctPlanner(**cfg)
     assert (planner.max_depth, planner.exploration_const, planner.num_sims) == (3, 100.0, 2000)
@@ -248,7 +251,7 @@ def test_paper_preset_builds_the_papers_planner():
     from omegaconf import OmegaConf
 
     root = Path(__file__).parents[2] / "conf"
-    cfg = OmegaConf.merge(OmegaConf.load(root / "planner" / "pouct.yaml"), OmegaConf.load(root / "experiment" / "paper_pouct.yaml").planner)
+    cfg = OmegaConf.merge(OmegaConf.load(POUCT_YAML), OmegaConf.load(root / "experiment" / "paper_pouct.yaml").planner)
     cfg = OmegaConf.to_container(cfg)
     cfg.pop("name")
     planner = PouctPlanner(**cfg)

@@ -315,7 +315,7 @@ def test_config_file_has_the_option():
 
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "conf" / "planner" / "pouct.yaml"))
+    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "plugins" / "planners" / "pouct" / "config.yaml"))
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
     assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")

@@ -4,9 +4,14 @@ Importing this module is cheap: torch is imported when a detector is built.
 See MODEL_CARD.md for the shipped weights.
 """
 
+from pathlib import Path
+
 from lcom import hookimpl
+from lcom.plugins import load_config
 
 from .detector import HuDetector
+
+HERE = Path(__file__).resolve().parent
 
 __all__ = ["HuDetector"]
 
@@ -16,5 +21,7 @@ def lcom_register_detectors(register):
     register(
         "hu",
         HuDetector,
-        description="Hu-style referring-expression segmenter (CNN + LSTM, trained with negatives)",
+        description="Hu-style referring-expression segmenter (CNN encoder-decoder, MiniLM-conditioned FiLM head)",
+        config=load_config(HERE / "config.yaml"),  # defaults and the calibration fitted to the shipped weights
+        train_config=load_config(HERE / "train.yaml"),
     )

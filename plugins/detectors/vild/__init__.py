@@ -20,12 +20,14 @@ detector is built.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from lcom import hookimpl
 from lcom.mask_detector import MaskDetector
+from lcom.plugins import load_config
 
 from .proposals import ProposalConfig, Region, propose
 
@@ -45,7 +47,7 @@ def _threshold(value: Any) -> float | None:
 class VildDetector(MaskDetector):
     """Highest-scoring proposal for L, or NULL when its score is below ``threshold``.
 
-    Parameters (the keys of ``conf/detector/vild.yaml``): ``backend``
+    Parameters (the keys of ``plugins/detectors/vild/config.yaml``): ``backend``
     (``minilm`` | ``open_clip``), ``threshold`` (None = always return a region),
     ``proposals`` (:class:`ProposalConfig` keys), ``weights`` (minilm region
     encoder), ``model`` / ``pretrained`` / ``templates`` / ``crop_scales``
@@ -112,6 +114,9 @@ class VildDetector(MaskDetector):
         return run({k: v for k, v in dict(cfg).items() if k != "out"}, out)
 
 
+_HERE = Path(__file__).resolve().parent
+
+
 @hookimpl
 def lcom_register_detectors(register) -> None:
     register(
@@ -119,4 +124,6 @@ def lcom_register_detectors(register) -> None:
         VildDetector,
         description="ViLD-style: OpenCV region proposals scored by region·text embedding "
         "(offline MiniLM + trained region encoder, or open_clip)",
+        config=load_config(_HERE / "config.yaml"),  # defaults and the calibration fitted to the shipped weights
+        train_config=load_config(_HERE / "train.yaml"),
     )

@@ -12,7 +12,10 @@ stays fast.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from lcom import hookimpl
+from lcom.plugins import load_config
 
 from .env import HouseholdEnv
 
@@ -25,4 +28,6 @@ def lcom_register_environments(register):
         "household",
         HouseholdEnv,
         description="procedural household rooms rendered RGB-D with MuJoCo; referring expressions; paper/large/big suites",
+
+        config=load_config(Path(__file__).resolve().parent / "config.yaml"),
     )

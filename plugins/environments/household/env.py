@@ -19,7 +19,7 @@ from .suites import build_suite, derive_seed, scene_tasks, suite_spec
 class HouseholdEnv(Environment):
     """Procedural household rooms rendered RGB-D + instance masks with MuJoCo.
 
-    Parameters (the keys of ``conf/env/household.yaml``):
+    Parameters (the keys of ``plugins/environments/household/config.yaml``):
 
     * ``suite``: ``paper`` | ``large`` | ``big`` | ``smoke`` (see :mod:`.suites`).
     * ``scene_files``: JSON scene files (or one directory of them) to use

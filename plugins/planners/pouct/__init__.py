@@ -9,7 +9,10 @@ Listing plugins imports only this module and :mod:`.planner`; pomdp_py is
 imported when an episode starts.
 """
 
+from pathlib import Path
+
 from lcom import hookimpl
+from lcom.plugins import load_config
 
 from .planner import PouctPlanner
 
@@ -22,4 +25,6 @@ def lcom_register_planners(register):
         "pouct",
         PouctPlanner,
         description="PO-UCT (pomdp_py) with lean models, pruned Find(X,Y), belief-based leaf value, heuristic action prior",
+
+        config=load_config(Path(__file__).resolve().parent / "config.yaml"),
     )
