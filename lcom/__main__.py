@@ -37,9 +37,10 @@ def main(argv: list[str] | None = None) -> int:
 
         print(get_plugin_host().describe())
         return 0
-    from lcom.cli import fail, user_errors
+    from lcom.cli import check_overrides, fail, user_errors
 
     try:
+        check_overrides(argv)
         _hydra_main()
     except user_errors() as e:  # raised outside the task function (schema registration, plugin loading)
         fail(e)

@@ -40,3 +40,51 @@ def one_line_errors(fn: Callable) -> Callable:
             fail(e)
 
     return wrapped
+
+
+def check_overrides(argv: list[str], config_name: str = "config") -> None:
+    """Compose a single run's config up front, so that a bad override is one line and exit 2.
+
+    Hydra reports a composition error (an unknown key, a value of the wrong
+    type, an unknown group option) itself, on several lines with exit code 1,
+    before any task function runs. Composing first turns it into :func:`fail`.
+    Multiruns (``-m``) and Hydra's own flags (``--help``, ``--cfg`` ...) are
+    left to Hydra: their arguments are not one run's overrides.
+    """
+    if any(a.startswith("-") for a in argv):
+        return
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from lcom.config import compose
+
+    try:
+        compose(argv, config_name=config_name)
+    except (HydraException, OmegaConfBaseException) as e:
+        fail(ValueError(_composition_message(e) + " (python -m lcom --help lists the groups and keys)"))
+
+
+def _composition_message(e: BaseException) -> str:
+    """Hydra's multi-line composition error (and its cause) as one line; option lists as a comma list."""
+    text = str(e)
+    if e.__cause__ is not None and str(e.__cause__) not in text:
+        text += "\n" + str(e.__cause__)
+    text = text.split("Config search path:")[0]
+    parts: list[str] = []
+    options: list[str] | None = None
+    for ln in (x.strip() for x in text.splitlines()):
+        if not ln or ln.startswith(("object_type", "Set the environment variable")):
+            continue
+        if ln.startswith("Available options"):
+            options = []
+            parts.append(ln.rstrip(":") + ":")
+        elif options is not None and ln.isidentifier():
+            options.append(ln)
+        else:
+            if options is not None:
+                parts[-1] += " " + ", ".join(options)
+                options = None
+            parts.append(ln.rstrip("."))
+    if options is not None:
+        parts[-1] += " " + ", ".join(options)
+    return "; ".join(parts)

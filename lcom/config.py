@@ -15,27 +15,32 @@ from typing import Any
 
 from omegaconf import MISSING
 
-
-@dataclass
-class FanConfig:
-    fov_deg: float = 90.0
-    min_range: float = 0.5  # metres
-    max_range: float = 4.0  # metres: room scale (docs/design.md §6)
+from lcom.episode import Limits
+from lcom.fan import FanParams
+from lcom.problem import Rewards
 
 
-@dataclass
-class LimitsConfig:
-    max_finds: int = 10
-    max_steps: int = 100
-    max_seconds: float | None = None  # the paper's 300 s; off by default for determinism
+def _config_of(cls: type) -> type:
+    """A structured-config dataclass with ``cls``'s fields, types and defaults.
+
+    The core's value classes (``FanParams``, ``Limits``, ``Rewards``) are the
+    one place their defaults are written; the config schema is derived from
+    them (they are frozen and validate in ``__post_init__``, which a Hydra
+    node cannot be), and the runner builds them from the composed section.
+    """
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    return dataclasses.make_dataclass(
+        f"{cls.__name__}Config",
+        [(f.name, hints[f.name], dataclasses.field(default=f.default)) for f in dataclasses.fields(cls)],
+    )
 
 
-@dataclass
-class RewardsConfig:
-    move: float = -2.0
-    look: float = -1.0
-    find_success: float = 1000.0
-    find_failure: float = -1000.0
+FanConfig = _config_of(FanParams)
+LimitsConfig = _config_of(Limits)
+RewardsConfig = _config_of(Rewards)
 
 
 @dataclass

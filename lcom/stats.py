@@ -507,12 +507,15 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
 
 
 def main() -> None:
+    import sys
+
     import hydra
 
-    from lcom.cli import one_line_errors
+    from lcom.cli import check_overrides, one_line_errors
     from lcom.config import config_dir, register_schema
 
-    register_schema()  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
+    register_schema()
+    check_overrides(sys.argv[1:], config_name="stats")  # a bad override: one line, exit 2  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
     hydra.main(version_base="1.3", config_path=config_dir(), config_name="stats")(one_line_errors(run))()
 
 

@@ -35,13 +35,15 @@ import numpy as np
 from gymnasium import spaces
 
 from lcom.grid import Pose
+from lcom.problem import Rewards
 
 from . import language
 from .env import HouseholdEnv
 from .render import ZFAR
 
 ENV_ID = "lcom/HouseholdSearch-v0"
-MOVE_REWARD, LOOK_REWARD, FIND_REWARD = -2.0, -1.0, 1000.0
+_R = Rewards()  # the core's rewards (lcom.problem.Rewards), not a copy of them
+MOVE_REWARD, LOOK_REWARD, FIND_REWARD, FAIL_REWARD = _R.move, _R.look, _R.find_success, _R.find_failure
 
 
 class HouseholdSearchEnv(gym.Env):
@@ -115,7 +117,7 @@ class HouseholdSearchEnv(gym.Env):
             x, y = (a - 5) % self.grid_w, (a - 5) // self.grid_w
             self._finds += 1
             hit = (x, y) == tuple(self._task.target_cell)
-            reward = FIND_REWARD if hit else -FIND_REWARD
+            reward = FIND_REWARD if hit else FAIL_REWARD
             terminated = hit or self._finds >= self.max_finds
         if a < 5:
             self._frame = self.household.observe(Pose(*self._pose))

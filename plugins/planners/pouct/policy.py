@@ -96,11 +96,11 @@ class SearchPolicyModel(pomdp_py.RolloutPolicy):
         self._spent: frozenset = frozenset()  # pose indices of the real belief's looked views (track_looks)
         self._prune = self.track_looks and bool(prune_spent_looks)
         self._no_look: dict[tuple, tuple] = {}
-        r = rewards
-        self.r_move = -2.0 if r is None else float(r.move)
-        self.r_look = -1.0 if r is None else float(r.look)
-        self.r_find = 1000.0 if r is None else float(r.find_success)
-        self.r_fail = -1000.0 if r is None else float(r.find_failure)
+        from lcom.problem import Rewards
+
+        r = Rewards() if rewards is None else rewards  # the one place the paper's rewards are written down
+        self.r_move, self.r_look = float(r.move), float(r.look)
+        self.r_find, self.r_fail = float(r.find_success), float(r.find_failure)
         self._explore = actions.moves + (actions.look,)
         self._base = self._explore
         self._base_cells: frozenset = frozenset()
