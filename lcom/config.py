@@ -100,7 +100,8 @@ def register_schema(host=None) -> None:
     for kind, group in GROUPS.items():
         for reg in host.registry(kind):
             if not (root / group / f"{reg.name}.yaml").exists():  # a file in conf/ would take precedence
-                cs.store(group=group, name=reg.name, node={"name": reg.name, **(reg.config or {})})
+                node = reg.config if isinstance(reg.config, type) else {"name": reg.name, **(reg.config or {})}
+                cs.store(group=group, name=reg.name, node=node)
             if reg.train_config is not None and not (root / "train" / f"{reg.name}.yaml").exists():
                 cs.store(group="train", name=reg.name, node=dict(reg.train_config))
 
@@ -133,7 +134,8 @@ def detector_calibration(name: str) -> dict:
     if path.exists():
         section = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
     else:
-        section = dict(get_plugin_host().detectors.get(name).config or {})  # unknown: lists the installed ones
+        config = get_plugin_host().detectors.get(name).config  # unknown: lists the installed ones
+        section = OmegaConf.to_container(OmegaConf.structured(config)) if isinstance(config, type) else dict(config or {})
     cal = section.get("calibration") if isinstance(section, dict) else None
     if not cal:
         raise ValueError(f"detector {name!r} has no calibration section to borrow as detector.profile; "

@@ -8,6 +8,7 @@ lists what is loaded and where each component comes from.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import os
 from dataclasses import dataclass
@@ -43,7 +44,9 @@ class Registration:
     factory: Callable[..., Any]
     description: str
     source: str  # plugin name and, for entry points, the distribution
-    config: dict | None = None  # the component's default config section (e.g. read from a YAML beside it)
+    # the component's default config section: a dict (e.g. read from a YAML beside it) or a dataclass type
+    # (a structured config: Hydra checks types at compose time)
+    config: dict | type | None = None
     train_config: dict | None = None  # a trainable detector's ``train.*`` section (python -m lcom.train)
 
 
@@ -68,8 +71,13 @@ class Registry:
                 "uninstall one of them or rename its component"
             )
         for key, value in (("config", config), ("train_config", train_config)):
-            if value is not None and not isinstance(value, dict):
-                raise PluginError(f"{source}: {self.kind} {name!r} {key} must be a dict, got {type(value).__name__}")
+            structured = isinstance(value, type) and dataclasses.is_dataclass(value)
+            if value is not None and not (isinstance(value, dict) or structured):
+                raise PluginError(f"{source}: {self.kind} {name!r} {key} must be a dict or a dataclass (a structured "
+                                  f"config), got {type(value).__name__}")
+            if structured and "name" not in {f.name for f in dataclasses.fields(value)}:
+                raise PluginError(f"{source}: {self.kind} {name!r}: the structured config {value.__name__} needs a "
+                                  f"field `name: str = {name!r}`")
         self._items[name] = Registration(self.kind, name, factory, description, source, config, train_config)
 
     def get(self, name: str) -> Registration:

@@ -2,7 +2,7 @@
 # planner=pouct with the paper's settings (docs/design.md §8): depth 3, exploration constant 10000,
 # γ 0.9, rollouts instead of the belief-based leaf, no action prior, tree reuse.
 # python -m lcom +experiment=paper_pouct   (add planner.num_sims=N for the budget)
-# Measured much weaker than the defaults of plugins/planners/pouct/config.yaml on env=grid (docs/pouct.md).
+# Measured much weaker than the defaults of plugins/planners/pouct/settings.py on env=grid (docs/pouct.md).
 defaults:
   - override /planner: pouct
 

@@ -40,9 +40,6 @@ def problem() -> SearchProblem:
     grid = GridMap.from_text(ROOM)
     return SearchProblem(grid, FanTable(grid, FanParams(max_range=2.0)), NoiseParams(0.827, 0.8, 0.9))
 
-#: the pouct plugin's own config, beside its code
-POUCT_YAML = Path(__file__).parents[2] / "plugins" / "planners" / "pouct" / "config.yaml"
-
 
 def point_mass(grid: GridMap, cells, weights=None) -> Belief:
     prior = np.zeros(grid.n_cells)
@@ -240,7 +237,9 @@ def test_registered_and_listing_does_not_import_pomdp_py():
 def test_config_file_builds_the_planner():
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_container(OmegaConf.load(POUCT_YAML))
+    from lcom_plugins.planners.pouct.settings import PouctConfig
+
+    cfg = OmegaConf.to_container(OmegaConf.structured(PouctConfig))  # the registered structured config
     assert cfg.pop("name") == "pouct"
     planner = PouctPlanner(**cfg)
     assert (planner.max_depth, planner.exploration_const, planner.num_sims) == (3, 100.0, 2000)
@@ -251,7 +250,9 @@ def test_paper_preset_builds_the_papers_planner():
     from omegaconf import OmegaConf
 
     root = Path(__file__).parents[2] / "conf"
-    cfg = OmegaConf.merge(OmegaConf.load(POUCT_YAML), OmegaConf.load(root / "experiment" / "paper_pouct.yaml").planner)
+    from lcom_plugins.planners.pouct.settings import PouctConfig
+
+    cfg = OmegaConf.merge(OmegaConf.structured(PouctConfig), OmegaConf.load(root / "experiment" / "paper_pouct.yaml").planner)
     cfg = OmegaConf.to_container(cfg)
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
@@ -324,3 +325,32 @@ def test_find_prior_is_the_exact_posterior_of_the_simulated_looks(problem):
     prefs = {a: (n, v) for a, n, v in planner._prior.get_preferred_actions(SearchState(planner._tables.pose_index(pose), z1), history)}
     n, v = prefs[acts.find(z2)]
     assert n == planner.prior_visits and np.isclose(v, 1000 * (2 * policy.find_prob(z2, history) - 1), rtol=1e-5)
+
+
+def test_options_have_one_source_the_structured_config():
+    # every constructor default is the dataclass's; a value check runs however the planner is built
+    import dataclasses
+
+    from lcom.config import compose
+    from lcom_plugins.planners.pouct.settings import PouctConfig
+
+    p = PouctPlanner()
+    for f in dataclasses.fields(PouctConfig):
+        if f.name not in ("name", "search"):  # search "auto" is resolved to a loop by the planner
+            assert getattr(p, f.name) == f.default, f.name
+    assert dict(compose(["planner=pouct"]).planner) == dataclasses.asdict(PouctConfig())
+    with pytest.raises(TypeError, match=r"no option\(s\) \['num_simz'\]"):
+        PouctPlanner(num_simz=5)
+    with pytest.raises(ValueError, match="rollout_epsilon must be a probability"):
+        PouctPlanner(rollout_epsilon=1.5)
+
+
+def test_a_wrong_type_fails_at_compose_time_naming_the_key():
+    from omegaconf.errors import ValidationError
+
+    from lcom.config import compose
+
+    with pytest.raises(Exception) as e:
+        compose(["planner=pouct", "planner.max_depth=deep"])
+    assert "planner.max_depth" in str(e.value) + str(e.value.__cause__)
+    assert isinstance(e.value.__cause__, ValidationError) or isinstance(e.value, ValidationError)

@@ -311,11 +311,9 @@ def test_planning_model_errors(problem):
 
 
 def test_config_file_has_the_option():
-    from pathlib import Path
+    from lcom.config import compose
 
-    from omegaconf import OmegaConf
-
-    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[2] / "plugins" / "planners" / "pouct" / "config.yaml"))
+    cfg = dict(compose(["planner=pouct"]).planner)  # what `python -m lcom planner=pouct` passes
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
     assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")

@@ -9,12 +9,10 @@ Listing plugins imports only this module and :mod:`.planner`; pomdp_py is
 imported when an episode starts.
 """
 
-from pathlib import Path
-
 from lcom import hookimpl
-from lcom.plugins import load_config
 
 from .planner import PouctPlanner
+from .settings import PouctConfig
 
 __all__ = ["PouctPlanner"]
 
@@ -25,6 +23,5 @@ def lcom_register_planners(register):
         "pouct",
         PouctPlanner,
         description="PO-UCT (pomdp_py) with lean models, pruned Find(X,Y), belief-based leaf value, heuristic action prior",
-
-        config=load_config(Path(__file__).resolve().parent / "config.yaml"),
+        config=PouctConfig,  # a structured config: types checked at compose time, values by PouctConfig
     )

@@ -45,11 +45,11 @@ from lcom.noise import NoiseParams
 from .actions import FIND, LOOK
 from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel
 from .policy import SearchPolicyModel
+from .settings import BINNINGS  # the one list, checked by PouctConfig
 from .tables import SearchTables, tables_for
 
 TP, WP, MISS, FP, TN = range(5)
 assert EVENTS == ("tp", "wp", "miss", "fp", "tn")
-BINNINGS = ("info", "quantile")
 #: the reference prior of "the object is in view" for choosing the bins
 IN_VIEW_PRIOR = 0.5
 

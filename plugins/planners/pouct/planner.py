@@ -42,139 +42,40 @@ alone (transition, observation, leaf value, action prior, rollout; see
 from __future__ import annotations
 
 import gc
-import math
 import random
+from dataclasses import fields
 from typing import Any
 
 from lcom.interfaces import Planner
 
-from .tables import ROLLOUTS, tables_for
+from .settings import PouctConfig
+from .tables import tables_for
+
 
 # the search loop (see .search): compiled (numba, arrays), fast (Python over pomdp_py's tree), pomdp_py's own;
-# auto: compiled where it applies (leaf=value, no tree reuse), else fast
-SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
-LEAVES = ("value", "rollout")
-# the model the simulated looks follow: static (the paper's fixed σ, ε_TPR, ε_TNR), evidence (the fitted
-# (z, c) model of noise=evidence, the confidence in bins; docs/pouct.md), auto: evidence when the problem has it
-PLANNING_MODELS = ("auto", "static", "evidence")
-
-
 class PouctPlanner(Planner):
     """PO-UCT over Moves, Look and a pruned set of Find(X, Y) (see :mod:`.policy`)."""
 
-    def __init__(
-        self,
-        max_depth: int = 3,
-        exploration_const: float = 100.0,
-        num_sims: int | None = 2000,
-        planning_time: float | None = None,
-        discount: float | None = None,
-        find_top_k: int = 3,
-        find_min_prob: float = 0.3,
-        rollout: str = "heuristic",
-        rollout_epsilon: float = 0.2,
-        rollout_depth: int = 10,
-        view_fraction: float = 0.8,
-        num_visits_init: int = 0,
-        value_init: float = 0.0,
-        tree_reuse: bool = False,
-        leaf: str = "value",
-        prior_visits: int = 10,
-        leaf_scale: float = 0.5,
-        prior_bonus: float = 0.0,
-        max_look_repeats: int = 3,
-        prune_spent_looks: bool = True,
-        search: str = "auto",
-        planning_model: str = "auto",
-        confidence_bins: int = 3,
-        confidence_binning: str = "info",
-        prune_futile_looks: bool = True,
-    ):
-        if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
-            raise ValueError(f"max_depth must be an integer >= 1 (the paper uses 3), got {max_depth!r}")
-        if num_sims is None and planning_time is None:
-            raise ValueError("the planner needs a budget: set num_sims (reproducible) or planning_time (seconds)")
-        if num_sims is not None and (isinstance(num_sims, bool) or not isinstance(num_sims, int) or num_sims < 1):
-            raise ValueError(f"num_sims must be a positive integer or null, got {num_sims!r}")
-        if planning_time is not None and not (float(planning_time) > 0 and math.isfinite(float(planning_time))):
-            raise ValueError(f"planning_time must be a positive number of seconds or null, got {planning_time!r}")
-        if not (float(exploration_const) >= 0 and math.isfinite(float(exploration_const))):
-            raise ValueError(f"exploration_const must be a finite number >= 0, got {exploration_const!r}")
-        if discount is not None and not 0.0 < float(discount) <= 1.0:
-            raise ValueError(f"discount must be in (0, 1] or null (take the problem's), got {discount!r}")
-        if isinstance(find_top_k, bool) or not isinstance(find_top_k, int) or find_top_k < 1:
-            raise ValueError(f"find_top_k must be an integer >= 1, got {find_top_k!r}")
-        if not 0.0 <= float(find_min_prob) <= 1.0:
-            raise ValueError(f"find_min_prob must be a probability in [0, 1], got {find_min_prob!r}")
-        if rollout not in ROLLOUTS:
-            raise ValueError(f"unknown rollout {rollout!r}; choose one of {', '.join(ROLLOUTS)}")
-        if not 0.0 <= float(rollout_epsilon) <= 1.0:
-            raise ValueError(f"rollout_epsilon must be a probability in [0, 1], got {rollout_epsilon!r}")
-        if isinstance(rollout_depth, bool) or not isinstance(rollout_depth, int) or rollout_depth < 0:
-            raise ValueError(f"rollout_depth must be an integer >= 0 (steps past max_depth), got {rollout_depth!r}")
-        if not 0.0 < float(view_fraction) <= 1.0:
-            raise ValueError(f"view_fraction must be in (0, 1], got {view_fraction!r}")
-        if isinstance(num_visits_init, bool) or not isinstance(num_visits_init, int) or num_visits_init < 0:
-            raise ValueError(f"num_visits_init must be an integer >= 0, got {num_visits_init!r}")
-        if leaf not in LEAVES:
-            raise ValueError(f"unknown leaf {leaf!r}; choose one of {', '.join(LEAVES)}")
-        if isinstance(prior_visits, bool) or not isinstance(prior_visits, int) or prior_visits < 0:
-            raise ValueError(f"prior_visits must be an integer >= 0 (0: no action prior), got {prior_visits!r}")
-        if not 0.0 < float(leaf_scale) <= 1.0:
-            raise ValueError(f"leaf_scale must be in (0, 1], got {leaf_scale!r}")
-        if not (float(prior_bonus) >= 0 and math.isfinite(float(prior_bonus))):
-            raise ValueError(f"prior_bonus must be a finite number >= 0, got {prior_bonus!r}")
-        if isinstance(max_look_repeats, bool) or not isinstance(max_look_repeats, int) or max_look_repeats < 1:
-            raise ValueError(f"max_look_repeats must be an integer >= 1, got {max_look_repeats!r}")
-        if search not in SEARCHES:
-            raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
-        if planning_model not in PLANNING_MODELS:
-            raise ValueError(f"unknown planning_model {planning_model!r}; choose one of {', '.join(PLANNING_MODELS)}")
-        if isinstance(confidence_bins, bool) or not isinstance(confidence_bins, int) or confidence_bins < 1:
-            raise ValueError(f"confidence_bins must be an integer >= 1, got {confidence_bins!r}")
-        from .evidence import BINNINGS
-
-        if confidence_binning not in BINNINGS:
-            raise ValueError(f"unknown confidence_binning {confidence_binning!r}; choose one of {', '.join(BINNINGS)}")
-        if search == "compiled" and planning_model == "evidence":
-            raise ValueError("search='compiled' supports planning_model='static' only; "
-                             "set search: fast (or auto) for planning_model: evidence")
-        if search == "compiled" and (leaf != "value" or tree_reuse):
-            raise ValueError(
-                "search='compiled' supports leaf='value' without tree_reuse; "
-                f"got leaf={leaf!r}, tree_reuse={tree_reuse!r}: set search='fast' (or 'auto')"
-            )
+    def __init__(self, **options):
+        """Keyword options: the fields of :class:`.settings.PouctConfig` (their defaults and checks live there)."""
+        options.pop("name", None)
+        try:
+            cfg = PouctConfig(**options)
+        except TypeError:
+            unknown = sorted(set(options) - {f.name for f in fields(PouctConfig)})
+            raise TypeError(f"planner=pouct has no option(s) {unknown}; see plugins/planners/pouct/settings.py") from None
+        self.config = cfg
+        for f in fields(cfg):
+            if f.name != "name":
+                setattr(self, f.name, getattr(cfg, f.name))
+        search, planning_model, leaf, tree_reuse = cfg.search, cfg.planning_model, cfg.leaf, cfg.tree_reuse
         self._search_auto = search == "auto"
         if search == "auto":
             search = "fast" if planning_model == "evidence" else ("compiled" if leaf == "value" and not tree_reuse else "fast")
         self.search = search  # for planning_model=auto, reset() may switch compiled to fast (evidence)
         self._search_static = search
-        self.planning_model = planning_model
-        self.confidence_bins = confidence_bins
-        self.confidence_binning = confidence_binning
-        self.prune_futile_looks = bool(prune_futile_looks)
         self.model = None  # the planning model in use, resolved by reset(): static | evidence
         self.evidence_look = None  # the evidence model's bins and per-bin numbers (planning model evidence)
-        self.prune_spent_looks = bool(prune_spent_looks)
-        self.prior_bonus = float(prior_bonus)
-        self.max_look_repeats = max_look_repeats
-        self.leaf = leaf
-        self.leaf_scale = float(leaf_scale)
-        self.prior_visits = prior_visits
-        self.max_depth = max_depth
-        self.exploration_const = float(exploration_const)
-        self.num_sims = num_sims
-        self.planning_time = None if planning_time is None else float(planning_time)
-        self.discount = None if discount is None else float(discount)
-        self.find_top_k = find_top_k
-        self.find_min_prob = float(find_min_prob)
-        self.rollout = rollout
-        self.rollout_epsilon = float(rollout_epsilon)
-        self.rollout_depth = rollout_depth
-        self.view_fraction = float(view_fraction)
-        self.num_visits_init = num_visits_init
-        self.value_init = float(value_init)
-        self.tree_reuse = bool(tree_reuse)
         self.problem = None
         self.last_num_sims = 0
         self.tree_reused = False  # whether the last plan() started from a reused tree
