@@ -17,6 +17,7 @@ from omegaconf import MISSING
 
 from lcom.episode import Limits
 from lcom.fan import FanParams
+from lcom.noise import DEFAULT_NULL_POLICY
 from lcom.problem import Rewards
 
 
@@ -46,7 +47,10 @@ RewardsConfig = _config_of(Rewards)
 @dataclass
 class NoiseConfig:
     mode: str = "auto"  # auto (evidence if fitted, else dynamic_both) | static | dynamic_sigma | dynamic_eps | dynamic_tpr | dynamic_tnr | dynamic_both | calibrated | evidence
-    null_policy: str = "reported"  # reported | low_bin (the paper) | static
+    # what g_L does with a NULL look's confidence: reported (bin it like any other; a null's confidence,
+    # e.g. the image's max raw score, is informative) | low_bin (the paper: every null falls in the low bin)
+    # | static (the static values)
+    null_policy: str = DEFAULT_NULL_POLICY
 
 
 @dataclass

@@ -38,6 +38,8 @@ import numpy as np
 
 from lcom.evidence import EvidenceParams
 
+#: what g_L does with a NULL's confidence unless told otherwise: the one default (NoiseConfig reads it)
+DEFAULT_NULL_POLICY = "reported"
 MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_tpr", "dynamic_tnr", "dynamic_both", "calibrated",
          "evidence")
 #: which of (σ, ε_TPR, ε_TNR) each dynamic mode takes from the confidence bin; the rest stay static
@@ -116,7 +118,7 @@ def _check_curve(curve: Mapping[str, Sequence[float]]) -> None:
 class NoiseModel:
     """g_L(c) for one detector calibration and one ablation mode."""
 
-    def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = "low_bin",
+    def __init__(self, calibration: Calibration, mode: str = "dynamic_both", null_policy: str = DEFAULT_NULL_POLICY,
                  detector: str = "<name>"):
         if mode not in MODES:
             raise ValueError(f"unknown noise mode {mode!r}; choose one of {', '.join(MODES)}")
@@ -165,4 +167,4 @@ class NoiseModel:
 
 
 def make_noise_model(calibration: Mapping, mode: str, null_policy: str | None = None) -> NoiseModel:
-    return NoiseModel(Calibration.from_config(calibration), mode, null_policy or "low_bin")
+    return NoiseModel(Calibration.from_config(calibration), mode, null_policy or DEFAULT_NULL_POLICY)

@@ -2,4 +2,3 @@
 # (calibration.evidence; hu, vild, a simulated sensor with detector.profile), else dynamic_both
 # (the paper's two-bin g_L: the simulated sensor's own generative model). Runs record the mode chosen.
 mode: auto
-null_policy: reported

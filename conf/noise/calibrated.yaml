@@ -1,2 +1,1 @@
 mode: calibrated
-null_policy: reported

@@ -1,4 +1,1 @@
 mode: dynamic_both
-# reported: a null look's confidence (e.g. the image's max raw score) is binned like any
-# other; low_bin: the paper's rule, every null falls in the low bin (docs/results.md).
-null_policy: reported

@@ -1,5 +1,2 @@
 # the paper's dynamic ε for the Hu segmenter: ε_TPR from the confidence bin, σ and ε_TNR static
 mode: dynamic_tpr
-# reported: a null look's confidence (e.g. the image's max raw score) is binned like any
-# other; low_bin: the paper's rule, every null falls in the low bin (docs/results.md).
-null_policy: reported

@@ -2,4 +2,3 @@
 # updated with p(z, c | o) = Σ_e P(e | o) p(z | e, o) p(c | e), the event rates and densities
 # fitted by `python -m lcom.stats detector=<name> split=val` (calibration.evidence).
 mode: evidence
-null_policy: reported   # unused by the evidence model (a null's confidence is evidence like any other)
