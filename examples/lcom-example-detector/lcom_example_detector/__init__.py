@@ -5,19 +5,27 @@ linearly with distance (certain at the camera, ``p_far`` at max range), and
 reports that probability as its confidence. Misses come out as NULL, so a
 low confidence really does mean "could have missed it": g_L's bins matter.
 
-It needs the privileged target cell, so it runs with ``env=grid``; a real
-detector would subclass :class:`lcom.mask_detector.MaskDetector` instead and
-implement ``segment(rgb, depth, language)``.
+It needs the privileged target cell, so it runs with ``env=grid``. A real
+image detector subclasses :class:`lcom.mask_detector.MaskDetector` and
+implements ``segment(rgb, depth, language)``: ``detector=colour_blob``
+(:mod:`.colour_blob`) is one, with its g_L calibration measured by
+``python -m lcom.stats`` on household search looks.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
 from lcom import hookimpl
 from lcom.interfaces import Detection, Detector
+from lcom.plugins import load_config
+
+from .colour_blob import ColourBlobDetector
+
+__all__ = ["ColourBlobDetector", "RangeOracle"]
 
 
 class RangeOracle(Detector):
@@ -43,6 +51,10 @@ class RangeOracle(Detector):
         return Detection(tuple(frame.target_cell) if seen else None, float(p_see))
 
 
+#: colour_blob's calibration file, as `python -m lcom.stats detector=colour_blob ... split=val` wrote it
+CALIBRATION_FILE = Path(__file__).resolve().parent / "colour_blob_calibration.yaml"
+
+
 @hookimpl
 def lcom_register_detectors(register):
     register(
@@ -58,4 +70,11 @@ def lcom_register_detectors(register):
                 "low": {"tpr": 0.45},
             },
         },
+    )
+    register(
+        "colour_blob",
+        ColourBlobDetector,
+        description="example plugin: the largest blob of the expression's colour (an image detector via MaskDetector)",
+        config={"max_distance": 25.0, "lightness_weight": 0.35, "min_pixels": 6,
+                **load_config(CALIBRATION_FILE)},
     )
