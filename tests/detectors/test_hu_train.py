@@ -1,5 +1,8 @@
-"""Training command of detector=hu on tiny synthetic shards: runs, resumes, honours negatives=false."""
+"""Training command of detector=hu on tiny synthetic shards: the captions of a batch, runs, resumes, negatives=false."""
 
+import json
+
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -8,7 +11,7 @@ from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 from lcom_plugins.detectors.hu.synthetic import write_dataset  # noqa: E402
 from lcom_plugins.detectors.hu.train import train  # noqa: E402
 
-TINY = {"embed_dim": 8, "text_dim": 8, "widths": [4, 8, 8, 8], "visual_dim": 8, "fuse_dim": 8}
+TINY = {"widths": [4, 8, 8, 8], "dim": 8, "hidden": 8, "text_hidden": 16}
 
 
 @pytest.fixture(scope="module")
@@ -23,12 +26,64 @@ def _cfg(data, **kw):
     return c
 
 
+def _fake_text(monkeypatch):
+    # a fixed embedding per caption (MiniLM itself is exercised by the training runs below)
+    import zlib
+
+    from lcom_plugins.detectors.hu import text
+
+    def encode(texts):
+        return np.stack([np.random.default_rng(zlib.crc32(t.encode())).standard_normal(384).astype(np.float32)
+                         for t in texts])
+
+    monkeypatch.setattr(text, "encode", encode)
+
+
+@pytest.mark.parametrize("negatives", [True, False])
+def test_a_batch_scores_each_image_against_its_objects_and_absent_captions(data, monkeypatch, negatives):
+    from lcom.detection_data import load_split
+    from lcom_plugins.detectors.hu.train import FURNITURE, Batches
+
+    _fake_text(monkeypatch)
+    d = load_split(data, "train", ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id"))
+    b = Batches(d, 8, seed=0, flip=False, negatives=negatives, other_objects=3, cross_negatives=2, min_object_pixels=1)
+    rgb, pimg, ptxt, pmask, aux = b.batch(0, 0)
+    idx = np.sort(np.random.default_rng([0, 0]).permutation(len(b))[:8])
+    assert rgb.shape == (8, 3, 48, 64) and len(pimg) == len(ptxt) == len(pmask)
+    n_cross = 0
+    for j, i in enumerate(idx):
+        pairs = [k for k in range(len(pimg)) if pimg[k] == j]
+        seg, objs = d["segmentation"][i], json.loads(d["objects"][i])
+        # first the image's own expression with its own mask (empty for a negative)
+        assert np.array_equal(ptxt[pairs[0]].numpy(), b.emb[b.own[i]])
+        assert np.array_equal(pmask[pairs[0]].numpy(), d["mask"][i])
+        by_text = {o["expression"]: o for o in objs}
+        for k in pairs[1:]:
+            caption = next(t for t, e in zip(b.texts, b.emb) if np.array_equal(e, ptxt[k].numpy()))
+            if caption in by_text:  # another visible object: its own pixels are the target
+                o = by_text[caption]
+                assert o["id"] != d["target_id"][i] or not d["positive"][i]
+                assert np.array_equal(pmask[k].numpy(), seg == o["id"])
+            else:  # a borrowed caption: its category is nowhere in this image, so nothing is the target
+                n_cross += 1
+                assert caption.split()[-1] not in {o["category"] for o in objs}
+                assert not pmask[k].any()
+        # auxiliary labels at stride 4: each object's category index + 2, background 0
+        cat = aux["category"][j].numpy()
+        sub = seg[2::4, 2::4]
+        for o in objs:
+            if (sub == o["id"]).any():
+                assert (cat[sub == o["id"]] == b.classes["category"].index(o["category"]) + 2).all()
+        assert (cat[sub == -1] == 0).all() and FURNITURE == 1
+    assert (n_cross > 0) == negatives  # the ablation borrows no negative captions
+
+
 def test_train_writes_a_loadable_model_and_resumes(data, tmp_path):
     out = tmp_path / "run"
     path = train(_cfg(data), str(out))
-    model, vocab, size, meta = ck.load(path)
+    model, size, meta = ck.load(path)
     assert size == (48, 64) and meta["negatives"] is True and meta["steps"] == 3 and meta["n_train"] == 24
-    assert "ball" in vocab.index and "red" in vocab.index
+    assert meta["classes"]["category"] == ["ball", "block"] and set(model.aux) == {"category", "colour", "size"}
     # same folder, more epochs: continues from last.pt instead of starting over
     train(_cfg(data, epochs=2), str(out))
     raw = ck.load_raw(out / "last.pt")
@@ -50,23 +105,20 @@ def test_resumed_run_equals_an_uninterrupted_one(data, tmp_path):
 
 def test_without_negatives_trains_on_positives_only(data, tmp_path):
     path = train(_cfg(data, negatives=False), str(tmp_path / "noneg"))
-    meta = ck.load(path)[3]
+    meta = ck.load(path)[2]
     assert meta["negatives"] is False and 0 < meta["n_train"] < 24
 
 
 def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
-    from hydra import compose, initialize_config_dir
-
     from lcom import train as app
-    from lcom.config import config_dir
+    from lcom.config import compose
 
-    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-        cfg = compose("train", overrides=["detector=hu", f"train.data={data}", "train.epochs=1",
-                                          "train.batch_size=8", "train.num_threads=1", "train.limit_val=8",
-                                          *[f"train.model.{k}={v}" for k, v in TINY.items()]])
-    assert cfg.train.negatives is True  # conf/train/hu.yaml was chosen from detector=hu
+    cfg = compose(config_name="train", overrides=["detector=hu", f"train.data={data}", "train.epochs=1",
+                                                  "train.batch_size=8", "train.num_threads=1", "train.limit_val=8",
+                                                  *[f"train.model.{k}={v}" for k, v in TINY.items()]])
+    assert cfg.train.negatives is True  # the hu plugin's train.yaml was chosen from detector=hu
     path = app.run(cfg, out_dir=str(tmp_path / "app"))
-    assert ck.load(path)[3]["n_train"] == 24
+    assert ck.load(path)[2]["n_train"] == 24
 
 
 def test_a_detector_without_training_is_refused():
@@ -74,3 +126,31 @@ def test_a_detector_without_training_is_refused():
 
     with pytest.raises(NotTrainableError, match="no training command"):
         trainer_for("simulated")
+
+
+def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeypatch):
+    from lcom.detection_data import load_split
+    from lcom_plugins.detectors.hu.train import Batches
+
+    _fake_text(monkeypatch)
+    d = load_split(data, "train", ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id"))
+    for negatives in (True, False):
+        b = Batches(d, 8, seed=0, flip=False, negatives=negatives, min_object_pixels=1)
+        n_neg = n_pos = 0
+        for i in range(len(b)):
+            objs = json.loads(d["objects"][i])
+            for k in range(6):
+                got = b._swap(i, np.random.default_rng([i, k]), d["segmentation"][i])
+                if got is None:
+                    continue
+                t, mask = got
+                _, colour, shape = b.texts[t].split()
+                assert shape in {o["category"] for o in objs}  # a category that is in view ...
+                match = [o for o in objs if o["category"] == shape and o["colour"] == colour]
+                if match:  # ... in a colour one visible object has: that object is the target
+                    assert len(match) == 1 and np.array_equal(mask, d["segmentation"][i] == match[0]["id"])
+                    n_pos += 1
+                else:  # ... in a colour none has: a hard negative
+                    assert not mask.any()
+                    n_neg += 1
+        assert n_pos > 0 and (n_neg > 0) == negatives  # the ablation keeps only the positives

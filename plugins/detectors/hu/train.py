@@ -1,38 +1,49 @@
 """Training of the Hu-style segmenter: ``python -m lcom.train detector=hu``.
 
-Loss (per image, averaged over the batch):
+Every training image is encoded once and scored against several captions
+(``Batches``): its own expression (the target's, or a negative's), the
+unique expression of every other visible object (≥ ``min_object_pixels``
+pixels; the dataset stores one per object and pose) with that object's
+mask, ``cross_negatives`` captions borrowed from other images whose
+category no visible object has (mask: empty), and ``swap_captions``
+attribute swaps: "the <colour> <category>" for a visible object's category
+in another colour — mostly hard negatives (the right category in view, the
+wrong colour: empty mask), sometimes another visible object (its mask),
+from global step ``swap_from_step`` on (a curriculum: categories first). A 9.5k-image dataset so
+gives ~50k (image, caption) pairs an epoch for the price of 9.5k encodings.
 
-    L = pixel + image_loss_weight · [ BCE(top-k of s outside the target, 0)   hard negatives
-                              + BCE(top-k/2 of s inside the target, 1) ] (if the target is visible)
+Loss per (image, caption) pair, averaged over pairs:
 
-    pixel = mean_{p ∉ target} BCE(s_p, 0) + fg_weight · mean_{p ∈ target} BCE(s_p, 1)   ("balanced")
-          | mean_p BCE(s_p, m_p; pos_weight = fg_weight)                              ("weighted")
+    L_pair = pixel + image_loss_weight · [ BCE(top-k of s outside the target, 0)   hard negatives
+                                   + BCE(top-k/2 of s inside the target, 1) ] (if the target is visible)
+    pixel  = mean_{p ∉ target} BCE(s_p, 0) + fg_weight · mean_{p ∈ target} BCE(s_p, 1)   ("balanced")
 
-Hu et al.'s pixelwise logistic loss, class-balanced by default.
-
-The pixelwise term alone, with the target a 0.01–1 % of a frame, either
-ignores small targets (no weighting) or bloats every mask (class-balanced
-weighting: a first run gave masks ~20× the target and a projected centroid
-off by several cells). The two top-k terms decide what matters for h_L: the
+plus ``aux_weight`` × the auxiliary dense heads' cross-entropy (the category
+of every pixel — background, furniture or an object category — and, on
+object pixels, its colour and size). Hu et al.'s pixelwise logistic loss is
+the pixel term; the two top-k terms decide what matters for h_L: the
 strongest pixels away from the target (outside a ``margin_px`` band) must
-stay below 0 — on a negative (target absent) that is every pixel, i.e. the
-empty-mask NULL — and the strongest target pixels must rise above 0.
-``negatives: false`` drops the negative samples — the paper's ablation.
+stay below 0 — on a negative that is every pixel, the empty-mask NULL — and
+the strongest target pixels must rise above 0. ``negatives: false`` drops
+the negative samples and the borrowed captions — the paper's ablation.
 
 Seeded and resumable: the sample order of epoch e is a permutation drawn from
-(seed, e), the checkpoint ``last.pt`` stores model, optimizer and position,
-and a run restarted in the same folder continues where it stopped. With
-``max_minutes`` > 0 the learning-rate schedule also follows wall time (so
-that a time-capped run ends annealed); that run is then reproducible only up
-to the machine's speed — set ``max_minutes: 0`` for bit-exact reruns.
+(seed, e), the captions of a sample from (seed, e, sample); the checkpoint
+``last.pt`` stores model, optimizer and position, and a run restarted in the
+same folder continues where it stopped. With ``max_minutes`` > 0 the
+learning-rate schedule also follows wall time (so that a time-capped run
+ends annealed); that run is then reproducible only up to the machine's
+speed — set ``max_minutes: 0`` for bit-exact reruns.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import math
 import os
+import re
 import shutil
 import sys
 import time
@@ -44,6 +55,10 @@ log = logging.getLogger(__name__)
 
 # "left" ↔ "right" when an image is mirrored, so flipping stays truthful.
 _MIRROR = {"left": "right", "right": "left", "leftmost": "rightmost", "rightmost": "leftmost"}
+_MIRROR_RE = re.compile(r"\b(" + "|".join(_MIRROR) + r")\b")
+#: aux class 0 of "category" is background, 1 furniture; objects from 2 on
+BACKGROUND, FURNITURE = 0, 1
+FURNITURE_ID = 1000  # segmentation ids ≥ this are furniture (the household dataset's convention)
 
 
 def _get(cfg, key, default=None):
@@ -54,40 +69,81 @@ def _get(cfg, key, default=None):
     return default if v is None else v
 
 
-def extra_vocabulary(data_manifest: dict) -> list[str]:
-    """Words the model should know beyond the training expressions' own.
-
-    The dataset manifest's ``vocabulary`` (the household simulator lists every
-    word its expression generator can say) and, when installed, the simulator's
-    ``language.VOCABULARY``: a word seen only at test time then still has its
-    own (if untrained) embedding rather than <unk>.
-    """
-    words = list(data_manifest.get("vocabulary") or [])
-    try:
-        from lcom_plugins.environments.household import language as hl  # type: ignore
-
-        words += list(getattr(hl, "VOCABULARY", ()))
-    except Exception:  # the simulator is optional for training on other data
-        pass
-    return words
+def mirror(expression: str) -> str:
+    """The expression of the mirrored image: left ↔ right."""
+    return _MIRROR_RE.sub(lambda m: _MIRROR[m.group(1)], expression)
 
 
-def mirror_ids(ids: list[int], vocab) -> list[int]:
-    out = []
-    for i in ids:
-        w = vocab.tokens[i]
-        out.append(vocab.index.get(_MIRROR.get(w, w), i))
-    return out
+def text_embeddings(texts: list[str], cache: Path | None = None) -> np.ndarray:
+    """Unit MiniLM sentence embeddings [N, 384] of ``texts`` (cached in ``cache`` by content hash)."""
+    key = hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
+    if cache is not None and cache.is_file():
+        with np.load(cache) as z:
+            if str(z["key"]) == key:
+                return z["emb"]
+    from .text import encode
+
+    emb = encode(texts)
+    if cache is not None:
+        np.savez(cache, key=key, emb=emb)
+    return emb
 
 
 class Batches:
-    """In-memory samples → seeded, resumable mini-batches of tensors."""
+    """In-memory samples → seeded, resumable mini-batches of (images, pairs, aux labels).
 
-    def __init__(self, data: dict, vocab, batch_size: int, seed: int, flip: bool):
-        self.rgb, self.mask, self.positive = data["rgb"], data["mask"], data["positive"].astype(bool)
-        self.ids = [vocab.encode(e) for e in data["expression"]]
-        self.mirrored = [mirror_ids(i, vocab) for i in self.ids]
+    A pair is (image index in the batch, caption embedding, mask); see the
+    module docstring for which captions an image gets.
+    """
+
+    def __init__(self, data: dict, batch_size: int, seed: int, flip: bool, negatives: bool = True,
+                 other_objects: int = 3, cross_negatives: int = 2, min_object_pixels: int = 4,
+                 classes: dict | None = None, cache: Path | None = None, swap_captions: int = 0,
+                 swap_from_step: int = 0):
+        self.rgb, self.mask, self.seg = data["rgb"], data["mask"], data["segmentation"]
+        self.positive = data["positive"].astype(bool)
+        self.target_id = data["target_id"].astype(int)
         self.batch_size, self.seed, self.flip = int(batch_size), int(seed), bool(flip)
+        self.other_objects, self.min_object_pixels = int(other_objects), int(min_object_pixels)
+        self.cross_negatives = int(cross_negatives) if negatives else 0
+        self.negatives_allowed = bool(negatives)
+        self.swap_captions, self.swap_from_step = int(swap_captions), int(swap_from_step)
+        objects = [json.loads(o) for o in data["objects"]]
+        if classes is None:
+            classes = {
+                "category": sorted({o["category"] for ob in objects for o in ob}),
+                "colour": sorted({o["colour"] for ob in objects for o in ob}),
+                "size": sorted({o["size"] for ob in objects for o in ob}),
+            }
+        self.classes = classes
+        cidx = {k: {v: i for i, v in enumerate(vs)} for k, vs in classes.items()}
+        texts: dict[str, int] = {}
+
+        def tid(s: str) -> int:
+            return texts.setdefault(s, len(texts))
+
+        self.own = np.array([tid(e) for e in data["expression"]])
+        self.others: list[list[tuple[int, int]]] = []  # per sample: (caption id, object id)
+        self.visible_cats: list[set] = []
+        self.lut: list[dict] = []  # per sample: object id → (category+2, colour, size)
+        pool: list[tuple[int, str]] = []
+        for i, ob in enumerate(objects):
+            tgt = int(self.target_id[i]) if self.positive[i] else -2
+            self.others.append([(tid(o["expression"]), int(o["id"])) for o in ob
+                                if o["expression"] and int(o["id"]) != tgt and o["pixels"] >= self.min_object_pixels])
+            self.visible_cats.append({o["category"] for o in ob})
+            self.lut.append({int(o["id"]): (cidx["category"][o["category"]] + 2, cidx["colour"].get(o["colour"], -1),
+                                            cidx["size"].get(o["size"], -1)) for o in ob})
+            pool += [(tid(o["expression"]), o["category"]) for o in ob if o["expression"]]
+        self.pool = pool
+        # attribute swaps: "the <colour> <category>" for every colour of a visible object's category
+        self.visible = [[(int(o["id"]), o["category"], o["colour"], int(o["pixels"])) for o in ob] for ob in objects]
+        self.swap_text = {(c, k): tid(f"the {c} {k.replace('_', ' ')}")
+                          for c in classes["colour"] for k in classes["category"]}
+        names = list(texts)
+        self.mirrored = np.array([tid(mirror(s)) for s in names]) if flip else np.arange(len(names))
+        self.texts = list(texts)
+        self.emb = text_embeddings(self.texts, cache)
 
     def __len__(self) -> int:
         return len(self.rgb)
@@ -95,27 +151,86 @@ class Batches:
     def steps_per_epoch(self) -> int:
         return max(1, len(self) // self.batch_size)
 
+    def aux_labels(self, i: int, seg: np.ndarray) -> dict:
+        """Stride-4 label maps of sample ``i`` (seg already subsampled): category / colour / size, −1 ignored."""
+        cat = np.full(seg.shape, BACKGROUND, np.int64)
+        col = np.full(seg.shape, -1, np.int64)
+        size = np.full(seg.shape, -1, np.int64)
+        cat[seg >= FURNITURE_ID] = FURNITURE
+        for oid, (c, co, sz) in self.lut[i].items():
+            m = seg == oid
+            cat[m], col[m], size[m] = c, co, sz
+        return {"category": cat, "colour": col, "size": size}
+
+    def _swap(self, i: int, r: np.random.Generator, seg: np.ndarray):
+        """A caption naming a visible object's category with another colour, and its mask.
+
+        The mask is the visible object of that colour and category if there is
+        exactly one (a positive), empty if there is none (a hard negative: the
+        same category in view, the wrong colour); None when ambiguous (two
+        matches, or a match too small to supervise).
+        """
+        vis = [v for v in self.visible[i] if v[3] >= self.min_object_pixels]
+        if not vis:
+            return None
+        _, cat, col, _ = vis[int(r.integers(len(vis)))]
+        colours = [c for c in self.classes["colour"] if c != col]
+        if not colours:
+            return None
+        new = colours[int(r.integers(len(colours)))]
+        matches = [v for v in self.visible[i] if v[1] == cat and v[2] == new]
+        if len(matches) > 1 or (matches and matches[0][3] < self.min_object_pixels):
+            return None
+        if not matches and not self.negatives_allowed:  # the ablation sees no negatives
+            return None
+        mask = (seg == matches[0][0]) if matches else np.zeros(seg.shape, bool)
+        return self.swap_text[(new, cat)], mask
+
     def batch(self, epoch: int, step: int):
         import torch
 
-        from .model import images_to_tensor, pad_tokens
+        from .model import images_to_tensor
 
         rng = np.random.default_rng([self.seed, epoch])
         order = rng.permutation(len(self))
         flips = rng.random(len(self)) < 0.5
-        idx = np.sort(order[step * self.batch_size : (step + 1) * self.batch_size])
-        rgb = self.rgb[idx]
-        mask = self.mask[idx]
-        ids = []
+        idx = np.sort(order[step * self.batch_size: (step + 1) * self.batch_size])
+        rgb = self.rgb[idx].copy()
+        seg = self.seg[idx].copy()
+        mask = self.mask[idx].copy()
+        pair_img, pair_txt, pair_mask = [], [], []
+        aux = {k: [] for k in ("category", "colour", "size")}
         for j, i in enumerate(idx):
-            if self.flip and flips[i]:
-                rgb[j] = rgb[j][:, ::-1]
-                mask[j] = mask[j][:, ::-1]
-                ids.append(self.mirrored[i])
-            else:
-                ids.append(self.ids[i])
-        tok, lengths = pad_tokens(ids)
-        return images_to_tensor(rgb), tok, lengths, torch.from_numpy(mask), torch.from_numpy(self.positive[idx])
+            r = np.random.default_rng([self.seed, epoch, int(i)])
+            flip = self.flip and flips[i]
+            if flip:
+                rgb[j], seg[j], mask[j] = rgb[j][:, ::-1], seg[j][:, ::-1], mask[j][:, ::-1]
+            caps = [(int(self.own[i]), mask[j])]
+            others = self.others[i]
+            for k in r.permutation(len(others))[: self.other_objects]:
+                t, oid = others[k]
+                caps.append((t, seg[j] == oid))
+            n_neg = 0
+            for _ in range(8 * self.cross_negatives):
+                if n_neg >= self.cross_negatives:
+                    break
+                t, cat = self.pool[int(r.integers(len(self.pool)))]
+                if cat not in self.visible_cats[i]:
+                    caps.append((t, np.zeros_like(mask[j])))
+                    n_neg += 1
+            for _ in range(self.swap_captions if epoch * self.steps_per_epoch() + step >= self.swap_from_step else 0):
+                swap = self._swap(i, r, seg[j])
+                if swap is not None:
+                    caps.append(swap)
+            for t, m in caps:
+                pair_img.append(j)
+                pair_txt.append(self.mirrored[t] if flip else t)
+                pair_mask.append(m)
+            for k, v in self.aux_labels(i, seg[j][2::4, 2::4]).items():
+                aux[k].append(v)
+        return (images_to_tensor(np.ascontiguousarray(rgb)), torch.tensor(pair_img),
+                torch.from_numpy(self.emb[np.array(pair_txt)]), torch.from_numpy(np.stack(pair_mask)),
+                {k: torch.from_numpy(np.stack(v)) for k, v in aux.items()})
 
 
 def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk: int, margin_px: int = 4,
@@ -158,11 +273,33 @@ def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk:
     return total, {"pixel": float(pixel.detach().mean()), "image": float(image.detach().mean())}
 
 
-def evaluate(model, data: dict, vocab, batch_size: int = 16, min_pixels: int = 2) -> dict:
-    """Validation: mean mask IoU on positives; image-level TPR (mask non-empty) and TNR (mask empty)."""
+
+
+def aux_loss(model, e, aux: dict):
+    """Cross-entropy of the auxiliary dense heads (−1 labels ignored); category also on object pixels alone."""
+    import torch.nn.functional as F
+
+    total, parts = 0.0, {}
+    for k, head in model.aux.items():
+        y = aux[k]
+        if not bool((y >= 0).any()):
+            continue
+        logits = head(e)[..., : y.shape[-2], : y.shape[-1]]
+        ce = F.cross_entropy(logits, y, ignore_index=-1)
+        if k == "category":  # objects are ~2 % of the pixels: weigh them as much as the rest
+            obj = y >= 2
+            if bool(obj.any()):
+                ce = ce + F.cross_entropy(logits, y.masked_fill(~obj, -1), ignore_index=-1)
+        total = total + ce
+        parts[k] = float(ce.detach())
+    return total, parts
+
+
+def evaluate(model, data: dict, emb: np.ndarray, batch_size: int = 16, min_pixels: int = 2) -> dict:
+    """Validation: mean mask IoU on positives; image-level TPR (mask overlaps the target) and TNR (mask empty)."""
     import torch
 
-    from .model import images_to_tensor, pad_tokens
+    from .model import images_to_tensor
 
     model.eval()
     ious, hits, nulls = [], [], []
@@ -170,8 +307,7 @@ def evaluate(model, data: dict, vocab, batch_size: int = 16, min_pixels: int = 2
     with torch.inference_mode():
         for a in range(0, len(pos), batch_size):
             sl = slice(a, a + batch_size)
-            tok, lengths = pad_tokens([vocab.encode(e) for e in data["expression"][sl]])
-            s = model(images_to_tensor(data["rgb"][sl]), tok, lengths).numpy()
+            s = model(images_to_tensor(data["rgb"][sl]), torch.from_numpy(emb[sl])).numpy()
             for j, k in enumerate(range(a, min(a + batch_size, len(pos)))):
                 pred = s[j] > 0
                 if pred.sum() < min_pixels:
@@ -206,6 +342,8 @@ def _lr(step: int, total: int, base: float, warmup: int, time_fraction: float = 
     return base * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * t)))
 
 
+
+
 def train(cfg, out_dir: str) -> str:
     """Train on ``cfg.data`` (a dataset folder), writing checkpoints to ``out_dir``; return the model path."""
     import torch
@@ -214,8 +352,7 @@ def train(cfg, out_dir: str) -> str:
     from lcom.detection_data import load_split, manifest
 
     from . import checkpoint as ck
-    from .model import HuConfig, HuSegmenter
-    from .vocab import Vocabulary
+    from .model import HuConfig, HuSegmenter, upsample
 
     seed = int(_get(cfg, "seed", 0))
     threads = _get(cfg, "num_threads", 0)
@@ -226,40 +363,50 @@ def train(cfg, out_dir: str) -> str:
     out.mkdir(parents=True, exist_ok=True)
     data_dir = os.path.abspath(os.path.expanduser(str(_get(cfg, "data"))))
     negatives = bool(_get(cfg, "negatives", True))
-    keys = ("rgb", "mask", "positive", "expression")
+    keys = ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id")
 
     t_load = time.perf_counter()
     train_data = load_split(data_dir, "train", keys, limit=_get(cfg, "limit_train"))
     if not negatives:
         keep = train_data["positive"].astype(bool)
         train_data = {k: v[keep] for k, v in train_data.items()}
-    val_data = load_split(data_dir, _get(cfg, "val_split", "val"), keys, limit=_get(cfg, "limit_val", 256))
+    val_data = load_split(data_dir, _get(cfg, "val_split", "val"), ("rgb", "mask", "positive", "expression"),
+                          limit=_get(cfg, "limit_val", 256))
     n = len(train_data["rgb"])
     if n == 0:
         raise ValueError(f"no training samples in {data_dir!r} (negatives={negatives})")
     image_size = train_data["rgb"].shape[1:3]
-    log.info("loaded %d train / %d val samples %s in %.1fs", n, len(val_data["rgb"]), image_size,
-             time.perf_counter() - t_load)
 
     last = out / "last.pt"
     resume = bool(_get(cfg, "resume", True)) and last.is_file()
-    if resume:
-        state = ck.load_raw(last)
-        vocab = Vocabulary(state["vocab"])
+    state = ck.load_raw(last) if resume else None
+    batches = Batches(train_data, int(_get(cfg, "batch_size", 12)), seed, bool(_get(cfg, "flip", True)),
+                      negatives=negatives, other_objects=int(_get(cfg, "other_objects", 3)),
+                      cross_negatives=int(_get(cfg, "cross_negatives", 2)),
+                      min_object_pixels=int(_get(cfg, "min_object_pixels", 4)),
+                      swap_captions=int(_get(cfg, "swap_captions", 0)),
+                      swap_from_step=int(_get(cfg, "swap_from_step", 0)),
+                      classes=state["meta"].get("classes") if state else None, cache=out / "text_cache.npz")
+    val_emb = text_embeddings(list(val_data["expression"]), out / "val_text_cache.npz")
+    log.info("loaded %d train / %d val samples %s, %d captions, in %.1fs", n, len(val_data["rgb"]), image_size,
+             len(batches.texts), time.perf_counter() - t_load)
+    if state:
         model = HuSegmenter(HuConfig.from_dict(state["config"]))
         model.load_state_dict(state["state_dict"])
     else:
-        vocab = Vocabulary.build(train_data["expression"], extra_vocabulary(manifest(data_dir)))
         mcfg = dict(_get(cfg, "model", {}))
-        model = HuSegmenter(HuConfig(vocab_size=len(vocab), **mcfg))
-    batches = Batches(train_data, vocab, int(_get(cfg, "batch_size", 16)), seed, bool(_get(cfg, "flip", True)))
+        if "widths" in mcfg:
+            mcfg["widths"] = tuple(mcfg["widths"])
+        aux = {"category": len(batches.classes["category"]) + 2, "colour": len(batches.classes["colour"]),
+               "size": len(batches.classes["size"])} if float(_get(cfg, "aux_weight", 1.0)) > 0 else {}
+        model = HuSegmenter(HuConfig(aux_classes=aux, **mcfg))
     epochs = int(_get(cfg, "epochs", 6))
     spe = batches.steps_per_epoch()
     total = epochs * spe
     base_lr = float(_get(cfg, "lr", 2e-3))
     opt = torch.optim.AdamW(model.parameters(), lr=base_lr, weight_decay=float(_get(cfg, "weight_decay", 1e-4)))
     progress = {"epoch": 0, "step": 0, "global_step": 0, "seconds": 0.0, "history": []}
-    if resume:
+    if state:
         opt.load_state_dict(state["optimizer"])
         progress = dict(state["progress"])
         progress["history"] = list(progress.get("history", []))
@@ -270,6 +417,8 @@ def train(cfg, out_dir: str) -> str:
         "negatives": negatives,
         "seed": seed,
         "n_train": n,
+        "n_captions": len(batches.texts),
+        "classes": batches.classes,
         "epochs": epochs,
         "batch_size": batches.batch_size,
         "lr": base_lr,
@@ -280,9 +429,10 @@ def train(cfg, out_dir: str) -> str:
     every = int(_get(cfg, "checkpoint_every", 100))
     fg_w, img_w, topk = float(_get(cfg, "fg_weight", 1.0)), float(_get(cfg, "image_loss_weight", 1.0)), int(_get(cfg, "topk", 8))
     pixel_loss, margin = str(_get(cfg, "pixel_loss", "balanced")), int(_get(cfg, "margin_px", 4))
+    aux_w = float(_get(cfg, "aux_weight", 1.0))
 
     def save_last():
-        ck.save(last, model, vocab, image_size, meta, optimizer=opt.state_dict(), progress=progress)
+        ck.save(last, model, image_size, meta, optimizer=opt.state_dict(), progress=progress)
 
     model.train()
     t0 = time.perf_counter() - float(progress["seconds"])
@@ -293,11 +443,17 @@ def train(cfg, out_dir: str) -> str:
         while progress["epoch"] < epochs and not stopped:
             e = progress["epoch"]
             while progress["step"] < spe:
-                rgb, tok, lengths, mask, pos = batches.batch(e, progress["step"])
+                rgb, pimg, ptxt, pmask, aux = batches.batch(e, progress["step"])
                 for g in opt.param_groups:
                     g["lr"] = _lr(progress["global_step"], total, base_lr, warmup=min(100, total // 10 + 1),
                                   time_fraction=progress["seconds"] / max_seconds if max_seconds else 0.0)
-                loss, parts = loss_fn(model(rgb, tok, lengths), mask, pos, fg_w, img_w, topk, margin, pixel_loss)
+                feats = model.features(rgb)
+                scores = upsample(model.head(model.pre_head(feats)[pimg], ptxt), rgb.shape[-2:])
+                loss, parts = loss_fn(scores, pmask, pmask.flatten(1).any(1), fg_w, img_w, topk, margin, pixel_loss)
+                if aux_w > 0:
+                    la, aparts = aux_loss(model, feats, aux)
+                    loss = loss + aux_w * la
+                    parts.update(aparts)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -305,7 +461,8 @@ def train(cfg, out_dir: str) -> str:
                 progress["global_step"] += 1
                 progress["seconds"] = time.perf_counter() - t0
                 bar.update(1)
-                bar.set_postfix(loss=f"{float(loss.detach()):.3f}", px=f"{parts['pixel']:.3f}", img=f"{parts['image']:.3f}")
+                bar.set_postfix(loss=f"{float(loss.detach()):.3f}", px=f"{parts['pixel']:.3f}",
+                                img=f"{parts['image']:.3f}", cat=f"{parts.get('category', 0):.2f}")
                 if progress["global_step"] % every == 0:
                     save_last()
                 if max_seconds and progress["seconds"] > max_seconds:
@@ -315,7 +472,7 @@ def train(cfg, out_dir: str) -> str:
             if not stopped:
                 progress["epoch"] += 1
                 progress["step"] = 0
-            metrics = evaluate(model, val_data, vocab)
+            metrics = evaluate(model, val_data, val_emb)
             metrics.update(epoch=e, global_step=progress["global_step"], minutes=progress["seconds"] / 60)
             progress["history"].append(metrics)
             log.info("val after epoch %d: %s", e, json.dumps(metrics))
@@ -327,7 +484,7 @@ def train(cfg, out_dir: str) -> str:
     meta["steps"] = progress["global_step"]
     meta["val"] = progress["history"][-1] if progress["history"] else {}
     final = out / "model.pt"
-    ck.save(final, model, vocab, image_size, meta)
+    ck.save(final, model, image_size, meta)
     (out / "history.json").write_text(json.dumps(progress["history"], indent=1))
     export = _get(cfg, "export")
     if export:
