@@ -1,6 +1,8 @@
 """The episode loop of docs/design.md §1: plan → act → (look: h_L → g_L → Bayes) → repeat.
 
-One call of :func:`run_episode` is one search. It returns an
+One call of :func:`run_episode` is one search in an :class:`Environment`: a
+client of :class:`lcom.agent.SearchAgent` (the one implementation of a step)
+that drives the simulated robot, judges Finds, and keeps rewards and limits. It returns an
 :class:`EpisodeResult` with a per-step trace (pose, action, z, c, the noise
 g_L chose, belief entropy, reward) that is identical for identical seeds.
 """
@@ -13,9 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from lcom.actions import Find, Look, Move
-from lcom.belief import Belief
-from lcom.evidence import EvidenceModel
+from lcom.actions import Look, Move
+from lcom.agent import SearchAgent, episode_seeds  # noqa: F401  (episode_seeds: re-exported)
 from lcom.interfaces import Detector, Environment, Planner, Task
 from lcom.noise import NoiseModel
 from lcom.observation_model import LCOM
@@ -58,12 +59,6 @@ class EpisodeResult:
         return asdict(self)
 
 
-def episode_seeds(seed: int) -> tuple[int, int]:
-    """Independent (detector, planner) seeds from one episode seed."""
-    a, b = np.random.SeedSequence(seed).generate_state(2)
-    return int(a), int(b)
-
-
 REPEAT_POLICIES = ("auto", "independent", "skip")
 
 
@@ -97,18 +92,8 @@ def run_episode(
     """
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
-    grid = problem.grid
-    pose = grid.check_pose(task.start)
-    lcom = lcom or LCOM(problem)
-    # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
-    evidence = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
-    belief = Belief(grid, prior)
-    if not belief.grid.candidate_mask[grid.flat(*task.target_cell)]:
-        raise ValueError(f"task {task.task_id}: target cell {task.target_cell} cannot hold an object (wall)")
-    d_seed, p_seed = episode_seeds(seed)
     env.reset(task)
-    detector.reset(task, d_seed)
-    planner.reset(problem, p_seed)
+    agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior)
     r = problem.rewards
     res = EpisodeResult(task.task_id, seed, False, 0)
     t0 = time.perf_counter()
@@ -117,45 +102,28 @@ def run_episode(
         if limits.max_seconds is not None and time.perf_counter() - t0 > limits.max_seconds:
             res.end = "max_seconds"
             break
-        action = planner.plan(belief, pose)
-        det = None
+        pose = agent.pose
+        action = agent.act()
         rec: dict[str, Any] = {"t": step, "pose": list(pose), "action": str(action)}
         if isinstance(action, Move):
-            pose = env.move(task, pose, action.direction)
+            agent.moved(env.move(task, pose, action.direction))
             reward = r.move
             res.moves += 1
         elif isinstance(action, Look):
-            frame = env.observe(pose)
-            det = detector.detect(frame, task.language, problem)
-            c = float(det.confidence)
-            params = noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
-            repeat = pose in belief.looked
-            if not repeat or problem.repeat_looks_informative:
-                if evidence is not None:
-                    belief.update(evidence.likelihood(pose, det.cell, c))
-                else:
-                    belief.update(lcom.likelihood(pose, det.cell, params))
-            belief.looked[pose] = belief.looked.get(pose, 0) + 1
+            rec.update(agent.observe(env.observe(pose)))
             reward = r.look
             res.looks += 1
-            rec.update(z=list(det.cell) if det.cell is not None else None, c=c,
-                       sigma=params.sigma, tpr=params.tpr, tnr=params.tnr, repeat=repeat)
-        elif isinstance(action, Find):
+        else:  # Find (the agent refuses anything else)
+            res.success = action.cell == tuple(task.target_cell)
+            agent.declared(res.success)
+            reward = r.find_success if res.success else r.find_failure
             res.finds += 1
-            if action.cell == tuple(task.target_cell):
-                reward = r.find_success
-                res.success = True
-            else:
-                reward = r.find_failure
-                belief.zero(action.cell)
-        else:
-            raise TypeError(f"planner returned {action!r}; expected lcom.actions Move, Look or Find")
         res.actions += 1
         res.reward += reward
         res.discounted_return += disc * reward
         disc *= problem.discount
         if trace:
-            rec.update(reward=reward, entropy=round(belief.entropy(), 6))
+            rec.update(reward=reward, entropy=round(agent.belief.entropy(), 6))
             res.trace.append(rec)
         if res.success:
             res.end = "found"
@@ -163,7 +131,6 @@ def run_episode(
         if res.finds >= limits.max_finds:
             res.end = "max_finds"
             break
-        planner.update(action, det, belief, pose)
     else:
         res.end = "max_steps"
     res.seconds = time.perf_counter() - t0
