@@ -49,8 +49,12 @@ class Task:
 class Frame:
     """What the robot's sensor returns at one Look from ``pose``.
 
-    Image environments fill rgb (H×W×3 uint8), depth (H×W float32 metres, z-depth)
-    and camera; ``segmentation`` (H×W int32 instance ids, −1 background) and
+    Image environments fill rgb (H×W×3 uint8), depth (float32 metres, z-depth)
+    and camera. Depth from the RGB camera is H×W; from a separate depth camera
+    (a robot's, with its own resolution, field of view and mounting) it comes
+    with ``depth_camera`` and is registered into the RGB image before
+    projection (:func:`lcom.registration.register_depth`); pixels without a
+    measurement (0, NaN) are ignored. ``segmentation`` (H×W int32 instance ids, −1 background) and
     ``target_id`` are ground truth for training and debugging only.
     ``target_cell`` is privileged ground truth for simulated sensors.
     """
@@ -59,6 +63,7 @@ class Frame:
     rgb: np.ndarray | None = None
     depth: np.ndarray | None = None
     camera: Camera | None = None
+    depth_camera: Camera | None = None  # None: the depth is the RGB camera's (same pixels)
     segmentation: np.ndarray | None = None
     target_id: int | None = None
     target_cell: Cell | None = None

@@ -34,11 +34,30 @@ def check_frame(frame: Frame) -> None:
     rgb, depth = np.asarray(frame.rgb), np.asarray(frame.depth)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
-    if depth.shape != rgb.shape[:2]:
-        raise FrameError(f"depth shape {depth.shape} does not match rgb {rgb.shape[:2]}")
+    if depth.ndim != 2 or not np.issubdtype(depth.dtype, np.floating):
+        raise FrameError(f"depth must be an HxW float image in metres, got {depth.dtype} {depth.shape}")
+    if frame.depth_camera is not None:
+        kd = frame.depth_camera.intrinsics
+        if depth.shape != (kd.height, kd.width):
+            raise FrameError(f"depth is {depth.shape[1]}x{depth.shape[0]} but depth_camera's intrinsics are "
+                             f"{kd.width}x{kd.height}")
+    elif depth.shape != rgb.shape[:2]:
+        raise FrameError(
+            f"depth shape {depth.shape} does not match rgb {rgb.shape[:2]}; depth from a separate camera needs "
+            "Frame.depth_camera (its intrinsics and extrinsics) to be registered into the RGB image"
+        )
     k = frame.camera.intrinsics
     if (k.height, k.width) != rgb.shape[:2]:
         raise FrameError(f"camera intrinsics are {k.width}x{k.height} but the image is {rgb.shape[1]}x{rgb.shape[0]}")
+
+
+def aligned_depth(frame: Frame) -> np.ndarray:
+    """The frame's depth in the RGB camera's pixels (registered from a separate depth camera if it has one)."""
+    if frame.depth_camera is None:
+        return frame.depth
+    from lcom.registration import register_depth
+
+    return register_depth(frame.depth, frame.depth_camera, frame.camera)
 
 
 class MaskDetector(Detector):
@@ -58,9 +77,10 @@ class MaskDetector(Detector):
         check_frame(frame)
         if not language or not language.strip():
             raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
-        mask, confidence = self.segment(frame.rgb, frame.depth, language)
+        depth = aligned_depth(frame)
+        mask, confidence = self.segment(frame.rgb, depth, language)
         mask = np.asarray(mask, dtype=bool)
         cell = None
         if mask.any():
-            cell = mask_to_cell(mask, frame.depth, frame.camera, problem.grid, problem.view(frame.pose))
+            cell = mask_to_cell(mask, depth, frame.camera, problem.grid, problem.view(frame.pose))
         return Detection(cell, float(confidence), mask=mask)

@@ -12,3 +12,4 @@ depth_noise: 0.0        # depth std = depth_noise * z (m)
 rgb_noise: 0.0          # pixel noise std (0..255)
 segmentation: true      # ground-truth instance masks in every frame (a second render pass)
 fan: ${fan}             # targets only where some reachable pose can see them
+depth_camera: null      # a separate depth camera: {width, height, hfov_deg, offset: [right, down, forward] m}

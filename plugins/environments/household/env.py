@@ -34,6 +34,11 @@ class HouseholdEnv(Environment):
       ~40 % of the frame time); image detectors do not need them.
     * ``fan``: the core's fan parameters; when given, targets are only those
       some reachable pose can see.
+    * ``depth_camera``: null (depth from the RGB camera), or a separate depth
+      camera as on a robot: ``{width, height, hfov_deg, offset}``, offset
+      ``[right, down, forward]`` metres in the RGB camera's frame. Frames then
+      carry that camera's depth and ``depth_camera``; detectors register it
+      into the RGB image (:mod:`lcom.registration`).
     """
 
     renders_images = True
@@ -41,7 +46,8 @@ class HouseholdEnv(Environment):
     def __init__(self, suite: str = "paper", scene_files: Sequence[str] | str | None = None,
                  targets_per_scene: int = 2, width: int = 320, height: int = 240, hfov_deg: float = 90.0,
                  camera_height: float = 1.1, pitch_deg: float = 20.0, depth_noise: float = 0.0,
-                 rgb_noise: float = 0.0, segmentation: bool = True, fan: dict | None = None):
+                 rgb_noise: float = 0.0, segmentation: bool = True, fan: dict | None = None,
+                 depth_camera: dict | None = None):
         self.suite = suite
         suite_spec(suite)  # fail early, listing the valid suites
         if isinstance(scene_files, str):
@@ -58,7 +64,20 @@ class HouseholdEnv(Environment):
             from lcom.fan import FanParams
 
             self.fan_params = fan if isinstance(fan, FanParams) else FanParams(**dict(fan))
+        self.depth_camera = None
+        if depth_camera is not None:  # a separate depth camera: {width, height, hfov_deg, offset: [right, down, forward] m}
+            dc = dict(depth_camera)
+            unknown = set(dc) - {"width", "height", "hfov_deg", "offset"}
+            if unknown:
+                raise ValueError(f"env.depth_camera has unknown keys {sorted(unknown)}; "
+                                 "use width, height, hfov_deg, offset ([right, down, forward] metres)")
+            offset = [float(x) for x in dc.get("offset", (0.0, 0.0, 0.0))]
+            if len(offset) != 3:
+                raise ValueError(f"env.depth_camera.offset must be [right, down, forward] metres, got {offset}")
+            self.depth_camera = {"width": int(dc.get("width", self.width)), "height": int(dc.get("height", self.height)),
+                                 "hfov_deg": float(dc.get("hfov_deg", self.hfov_deg)), "offset": offset}
         self._renderer = None
+        self._depth_renderer = None
         self._task: Task | None = None
         self._scene: Scene | None = None
         self._rng = np.random.default_rng(0)
@@ -98,10 +117,22 @@ class HouseholdEnv(Environment):
             self._renderer = SceneRenderer(self.width, self.height, self.hfov_deg)
         return self._renderer
 
+    @property
+    def depth_renderer(self):
+        """The separate depth camera's renderer (``depth_camera`` set), else None."""
+        if self.depth_camera is not None and self._depth_renderer is None:
+            from .render import SceneRenderer
+
+            dc = self.depth_camera
+            self._depth_renderer = SceneRenderer(dc["width"], dc["height"], dc["hfov_deg"])
+        return self._depth_renderer
+
     def reset(self, task: Task) -> None:
         scene = self._as_scene(task.scene)
         if scene is not self._scene:
             self.renderer.load(scene)
+            if self.depth_renderer is not None:
+                self.depth_renderer.load(scene)
             self._scene = scene
         self._task = task
         self._rng = np.random.default_rng(derive_seed("noise", task.task_id))
@@ -119,6 +150,12 @@ class HouseholdEnv(Environment):
         pose = Pose(int(pose[0]), int(pose[1]), int(pose[2]))
         cam = self.camera(pose)
         rgb, depth, seg = self.renderer.render(cam.T_world_cam, self.segmentation)
+        depth_cam = None
+        if self.depth_camera is not None:  # depth from the separate camera, at its own resolution and mounting
+            T = cam.T_world_cam.copy()
+            T[:3, 3] = T[:3, 3] + T[:3, :3] @ np.asarray(self.depth_camera["offset"])
+            depth_cam = Camera(self.depth_renderer.intrinsics, T)
+            _, depth, _ = self.depth_renderer.render(T, False)
         if self.rgb_noise > 0:
             noisy = rgb.astype(np.float32) + self._rng.normal(0, self.rgb_noise, rgb.shape)
             rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
@@ -128,7 +165,7 @@ class HouseholdEnv(Environment):
             depth[~hit] = 0
             depth = np.maximum(depth, 0).astype(np.float32)
         info = self._task.info or {}
-        return Frame(pose=pose, rgb=rgb, depth=depth, camera=cam, segmentation=seg,
+        return Frame(pose=pose, rgb=rgb, depth=depth, camera=cam, depth_camera=depth_cam, segmentation=seg,
                      target_id=info.get("target_index"), target_cell=self._task.target_cell)
 
     def hints(self, task: Task) -> list:
@@ -145,7 +182,8 @@ class HouseholdEnv(Environment):
         return [Hint(f"it is in the {room_type}", tuple(cells))]
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for r in (self._renderer, self._depth_renderer):
+            if r is not None:
+                r.close()
+        self._renderer = self._depth_renderer = None
         self._scene = None
