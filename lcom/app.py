@@ -73,7 +73,7 @@ def read_episodes(path: Path) -> dict[tuple, dict]:
 
 #: config keys that do not change an episode's result: a rerun may differ in them and still resume
 #: (``tasks`` and ``repeats`` only choose which episodes run; each is keyed by task and repeat)
-_NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "traces")
+_NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "traces", "record")
 
 
 def run_fingerprint(cfg: DictConfig) -> dict:
@@ -210,7 +210,18 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
                                                 repeats_informative(det, cfg.repeat_looks), nm.evidence)
                         hints = env.hints(task) if cfg.hint_confidence > 0 else []
                         prior = hint_prior(task.grid, hints, cfg.hint_confidence) if hints else None
-                        rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior)
+                        recorder = None
+                        if cfg.record and role == "main":
+                            from lcom.recording import Recorder
+
+                            recorder = Recorder(out / "recordings" / f"{task.task_id}_r{repeat}.mcap",
+                                                config=run_fingerprint(cfg), repeat=repeat)
+                        try:
+                            rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior,
+                                       recorder)
+                        finally:
+                            if recorder is not None:
+                                recorder.close()
                         rec["hints"] = [h.text for h in hints]
                         rec.update(meta, role=role, repeat=repeat,
                                    lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))
@@ -269,12 +280,13 @@ class _GroundTruthView(Environment):
         return self.env.hints(task)
 
 
-def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None) -> dict:
+def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, recorder=None) -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
     if not getattr(detector, "needs_images", True):
         env = _GroundTruthView(env)
     try:
-        res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior)
+        res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior,
+                          recorder)
         return res.to_dict()
     except (PluginError, ConfigError):
         raise

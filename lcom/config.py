@@ -77,6 +77,9 @@ class LcomConfig:
     traces: bool = True  # keep per-step traces in episodes.jsonl
     resume: bool = True  # skip episodes already in episodes.jsonl
     quiet: bool = False
+    # write every episode (frames, cameras, poses, actions, detections, noise, beliefs) to
+    # <run dir>/recordings/<task>_r<repeat>.mcap; replay with python -m lcom.replay
+    record: bool = False
     output_dir: str | None = None  # default: Hydra's run directory
 
 

@@ -85,15 +85,19 @@ def run_episode(
     trace: bool = True,
     lcom: LCOM | None = None,
     prior: np.ndarray | None = None,
+    recorder=None,
 ) -> EpisodeResult:
     """Run one search; exceptions from plugins propagate (the batch runner records them).
 
     ``prior`` is the initial belief (e.g. from :func:`lcom.hints.hint_prior`); uniform if None.
+    ``recorder`` (:class:`lcom.recording.Recorder`) logs every frame, step and belief.
     """
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
     env.reset(task)
     agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior)
+    if recorder is not None:
+        recorder.episode(task, problem, seed, agent.belief.probs, prior)
     r = problem.rewards
     res = EpisodeResult(task.task_id, seed, False, 0)
     t0 = time.perf_counter()
@@ -110,7 +114,10 @@ def run_episode(
             reward = r.move
             res.moves += 1
         elif isinstance(action, Look):
-            rec.update(agent.observe(env.observe(pose)))
+            frame = env.observe(pose)
+            if recorder is not None:
+                recorder.frame(step, frame)
+            rec.update(agent.observe(frame))
             reward = r.look
             res.looks += 1
         else:  # Find (the agent refuses anything else)
@@ -122,9 +129,12 @@ def run_episode(
         res.reward += reward
         res.discounted_return += disc * reward
         disc *= problem.discount
-        if trace:
+        if trace or recorder is not None:
             rec.update(reward=reward, entropy=round(agent.belief.entropy(), 6))
+        if trace:
             res.trace.append(rec)
+        if recorder is not None:
+            recorder.step(rec, agent.belief.probs)
         if res.success:
             res.end = "found"
             break
