@@ -73,7 +73,7 @@ def read_episodes(path: Path) -> dict[tuple, dict]:
 
 #: config keys that do not change an episode's result: a rerun may differ in them and still resume
 #: (``tasks`` and ``repeats`` only choose which episodes run; each is keyed by task and repeat)
-_NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "traces", "record")
+_NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "traces", "record", "viz", "viz_spawn")
 
 
 def run_fingerprint(cfg: DictConfig) -> dict:
@@ -144,6 +144,8 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
         raise ConfigError(f"tasks={cfg.tasks} runs nothing; give tasks >= 1, or tasks=null for the whole suite")
     if int(cfg.repeats) < 1:
         raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
+    if cfg.viz not in (None, "rerun"):
+        raise ConfigError(f"viz={cfg.viz!r} is not a viewer; use viz=rerun (or viz=null for none)")
     host = get_plugin_host()
     env_name, env_kw = _section(cfg, "env")
     det_name, det_kw = _section(cfg, "detector")
@@ -210,18 +212,13 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
                                                 repeats_informative(det, cfg.repeat_looks), nm.evidence)
                         hints = env.hints(task) if cfg.hint_confidence > 0 else []
                         prior = hint_prior(task.grid, hints, cfg.hint_confidence) if hints else None
-                        recorder = None
-                        if cfg.record and role == "main":
-                            from lcom.recording import Recorder
-
-                            recorder = Recorder(out / "recordings" / f"{task.task_id}_r{repeat}.mcap",
-                                                config=run_fingerprint(cfg), repeat=repeat)
+                        observers = _observers(cfg, out, task, repeat) if role == "main" else []
                         try:
                             rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior,
-                                       recorder)
+                                       observers)
                         finally:
-                            if recorder is not None:
-                                recorder.close()
+                            for o in observers:
+                                o.close()
                         rec["hints"] = [h.text for h in hints]
                         rec.update(meta, role=role, repeat=repeat,
                                    lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))
@@ -280,13 +277,29 @@ class _GroundTruthView(Environment):
         return self.env.hints(task)
 
 
-def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, recorder=None) -> dict:
+def _observers(cfg: DictConfig, out: Path, task, repeat: int) -> list:
+    """The episode's observers: the MCAP recorder (record=true) and the live view (viz=rerun)."""
+    obs = []
+    if cfg.record:
+        from lcom.recording import Recorder
+
+        obs.append(Recorder(out / "recordings" / f"{task.task_id}_r{repeat}.mcap", config=run_fingerprint(cfg),
+                            repeat=repeat))
+    if cfg.viz is not None:
+        from lcom.viz import RerunView
+
+        obs.append(RerunView(None if cfg.viz_spawn else out / "viz" / f"{task.task_id}_r{repeat}.rrd",
+                             spawn=bool(cfg.viz_spawn), name=f"lcom {task.task_id} r{repeat}"))
+    return obs
+
+
+def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, observers=()) -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
     if not getattr(detector, "needs_images", True):
         env = _GroundTruthView(env)
     try:
         res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior,
-                          recorder)
+                          observers)
         return res.to_dict()
     except (PluginError, ConfigError):
         raise

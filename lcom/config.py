@@ -80,6 +80,10 @@ class LcomConfig:
     # write every episode (frames, cameras, poses, actions, detections, noise, beliefs) to
     # <run dir>/recordings/<task>_r<repeat>.mcap; replay with python -m lcom.replay
     record: bool = False
+    # a live view: rerun (the belief over the map, the robot, its fan, RGB, depth, the mask) saved to
+    # <run dir>/viz/<task>_r<repeat>.rrd, or streamed to a Rerun viewer it spawns with viz_spawn=true
+    viz: str | None = None
+    viz_spawn: bool = False
     output_dir: str | None = None  # default: Hydra's run directory
 
 

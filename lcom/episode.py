@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -85,19 +85,22 @@ def run_episode(
     trace: bool = True,
     lcom: LCOM | None = None,
     prior: np.ndarray | None = None,
-    recorder=None,
+    observers: Sequence[Any] = (),
 ) -> EpisodeResult:
     """Run one search; exceptions from plugins propagate (the batch runner records them).
 
     ``prior`` is the initial belief (e.g. from :func:`lcom.hints.hint_prior`); uniform if None.
-    ``recorder`` (:class:`lcom.recording.Recorder`) logs every frame, step and belief.
+    ``observers`` see the episode as it goes: ``episode(task, problem, seed,
+    belief, prior)`` once, ``frame(t, frame)`` at each Look, ``step(record,
+    belief, detection)`` after each action (:class:`lcom.recording.Recorder`
+    writes an MCAP log, :class:`lcom.viz.RerunView` a live view).
     """
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
     env.reset(task)
     agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior)
-    if recorder is not None:
-        recorder.episode(task, problem, seed, agent.belief.probs, prior)
+    for o in observers:
+        o.episode(task, problem, seed, agent.belief.probs, prior)
     r = problem.rewards
     res = EpisodeResult(task.task_id, seed, False, 0)
     t0 = time.perf_counter()
@@ -115,8 +118,8 @@ def run_episode(
             res.moves += 1
         elif isinstance(action, Look):
             frame = env.observe(pose)
-            if recorder is not None:
-                recorder.frame(step, frame)
+            for o in observers:
+                o.frame(step, frame)
             rec.update(agent.observe(frame))
             reward = r.look
             res.looks += 1
@@ -129,12 +132,12 @@ def run_episode(
         res.reward += reward
         res.discounted_return += disc * reward
         disc *= problem.discount
-        if trace or recorder is not None:
+        if trace or observers:
             rec.update(reward=reward, entropy=round(agent.belief.entropy(), 6))
         if trace:
             res.trace.append(rec)
-        if recorder is not None:
-            recorder.step(rec, agent.belief.probs)
+        for o in observers:
+            o.step(rec, agent.belief.probs, agent.last_detection)
         if res.success:
             res.end = "found"
             break

@@ -130,7 +130,7 @@ class Recorder:
                        "data": base64.b64encode(jpg.tobytes()).decode("ascii")}
                 self._put("/camera/rgb", json.dumps(msg).encode())
 
-    def step(self, record: dict, belief: np.ndarray) -> None:
+    def step(self, record: dict, belief: np.ndarray, detection=None) -> None:
         self._put("/lcom/step", json.dumps({**record, "belief": _b64(belief)}).encode())
 
     def close(self) -> None:
