@@ -112,11 +112,25 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(prog="python -m lcom.replay", description=__doc__.split("\n\n")[0])
-    p.add_argument("logs", nargs="+", help="recordings (.mcap) or folders of them, then key=value overrides")
+    p.add_argument("logs", nargs="*", help="recordings (.mcap) or folders of them, then key=value overrides")
     p.add_argument("--out", help="write per-step masses (JSON lines) here")
+    b = p.add_argument_group("a ROS 2 bag of RGB-D images and camera poses (lcom.rosbag) instead of lcom logs")
+    b.add_argument("--bag", help="the bag folder")
+    b.add_argument("--map", help="the occupancy grid (text map: '.' free, '=' furniture, '#' wall; north at the top)")
+    b.add_argument("--resolution", type=float, default=0.25, help="metres per map cell")
+    b.add_argument("--language", help="the expression the search was for")
+    b.add_argument("--target", help="the true object's cell x,y (optional: then the mass on it is reported)")
+    for k, v in (("rgb", "/camera/color/image_raw"), ("rgb-info", "/camera/color/camera_info"),
+                 ("depth", "/camera/depth/image_raw"), ("depth-info", None), ("pose", "/camera/pose"),
+                 ("depth-pose", None)):
+        b.add_argument(f"--{k}-topic", default=v)
     a = p.parse_args(argv)
     logs = [x for x in a.logs if "=" not in x]
     overrides = [x for x in a.logs if "=" in x]
+    if a.bag:
+        return _replay_bag(a, overrides)
+    if not logs:
+        p.error("name recordings to replay, or a ROS 2 bag with --bag")
     try:
         from lcom.app import _section, noise_model
         from lcom.cli import check_overrides
@@ -154,6 +168,39 @@ def main(argv: list[str] | None = None) -> int:
             with Path(a.out).open("w", encoding="utf-8") as f:
                 for r in results:
                     f.write(json.dumps(r) + "\n")
+    except user_errors() as e:
+        fail(e)
+    return 0
+
+
+def _replay_bag(a, overrides: list[str]) -> int:
+    from lcom.cli import check_overrides, fail, user_errors
+
+    try:
+        from lcom.app import _section, noise_model
+        from lcom.config import compose
+        from lcom.grid import GridMap
+        from lcom.plugins import build, get_plugin_host
+        from lcom.rosbag import BagTopics, read_frames, replay_frames
+
+        if not a.map or not a.language:
+            raise ValueError("--bag needs --map FILE (the occupancy grid) and --language TEXT (what was searched for)")
+        target = tuple(int(v) for v in a.target.split(",")) if a.target else None
+        grid = GridMap.from_file(a.map, a.resolution)
+        topics = BagTopics(a.rgb_topic, a.rgb_info_topic, a.depth_topic, a.depth_info_topic, a.pose_topic,
+                           a.depth_pose_topic)
+        chosen = ["detector=vild", *overrides] if not any(o.startswith("detector=") for o in overrides) else overrides
+        check_overrides(chosen)
+        cfg = compose(chosen)
+        name, kw = _section(cfg, "detector")
+        noise = noise_model(cfg, name, kw)
+        det = build(get_plugin_host().detectors.get(name), kw)
+        frames = read_frames(a.bag, topics)
+        r = replay_frames(frames, grid, a.language, det, noise, cfg, target)
+        mass = "" if r["final_mass"] is None else f"; mass on the target after the last look {r['final_mass']:.3f}"
+        print(f"{a.bag}: {r['looks']} looks through {name}/{noise.mode}; MAP cell {tuple(r['map_cell'])}{mass}")
+        if a.out:
+            Path(a.out).write_text(json.dumps(r) + "\n", encoding="utf-8")
     except user_errors() as e:
         fail(e)
     return 0
