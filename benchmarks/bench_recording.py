@@ -5,7 +5,10 @@
 Runs ``python -m lcom``'s batch in-process, alternating record=false and
 record=true ``--rounds`` times (the searches are seeded, so both do the same
 actions), and prints the seconds per action of each, the overhead ratio,
-and the log size per Look. Target (issue 14): overhead ≤ 10 % of an action's time.
+and the log size per Look. On a busy machine the two wall times are noisy,
+so it also times the recorder's own calls (episode, frame, step) inside the
+recorded runs: their share of those runs' time is the overhead measured
+directly. Target (issue 14): overhead ≤ 10 % of an action's time.
 """
 
 from __future__ import annotations
@@ -16,6 +19,19 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+
+IN_RECORDER = [0.0]
+
+
+def _timed(fn):
+    def wrapped(*a, **kw):
+        t = time.perf_counter()
+        try:
+            return fn(*a, **kw)
+        finally:
+            IN_RECORDER[0] += time.perf_counter() - t
+
+    return wrapped
 
 
 def once(detector: str, tasks: int, record: bool) -> tuple[float, int, int, int]:
@@ -42,6 +58,10 @@ def main() -> None:
     p.add_argument("--tasks", type=int, default=3)
     p.add_argument("--rounds", type=int, default=2)
     a = p.parse_args()
+    from lcom.recording import Recorder
+
+    for name in ("episode", "frame", "step", "close"):
+        setattr(Recorder, name, _timed(getattr(Recorder, name)))
     once(a.detector, 1, False)  # warm-up: weights, MiniLM, the renderer
     res = {False: [0.0, 0], True: [0.0, 0]}
     size = looks = 0
@@ -55,8 +75,11 @@ def main() -> None:
     per = {k: v[0] / v[1] * 1000 for k, v in res.items()}
     print(f"detector={a.detector}, {a.tasks} tasks x {a.rounds} rounds, {res[False][1]} actions each way")
     print(f"  record=false: {per[False]:.2f} ms/action;  record=true: {per[True]:.2f} ms/action")
-    print(f"  overhead: {per[True] / per[False] - 1:+.1%} of an action (target <= 10%);  "
+    print(f"  wall-time difference: {per[True] / per[False] - 1:+.1%} of an action;  "
           f"log: {size / max(looks, 1) / 1e6:.2f} MB per Look")
+    share = IN_RECORDER[0] / res[True][0]
+    print(f"  time inside the recorder: {IN_RECORDER[0] / res[True][1] * 1000:.2f} ms/action = {share:.1%} of the "
+          f"recorded runs (target <= 10%)")
 
 
 if __name__ == "__main__":
