@@ -58,7 +58,7 @@ def _plain_view(scene, renderer, i):
 def make_cases():
     """(scene, pose, frame, target cell, expression, absent expression) per unseen scene."""
     from lcom_plugins.environments.household import language
-    from lcom_plugins.environments.household.scene import generate_scene
+    from lcom_plugins.environments.household.generate import generate_scene
     from lcom_plugins.environments.household.suites import derive_seed
 
     renderer = _renderer()

@@ -19,7 +19,8 @@ pytestmark = pytest.mark.render
 from lcom_plugins.environments.household import objects as lib  # noqa: E402
 from lcom_plugins.environments.household import suites  # noqa: E402
 from lcom_plugins.environments.household.env import HouseholdEnv  # noqa: E402
-from lcom_plugins.environments.household.scene import Scene, generate_scene  # noqa: E402
+from lcom_plugins.environments.household.generate import generate_scene  # noqa: E402
+from lcom_plugins.environments.household.scene import Scene  # noqa: E402
 
 
 @pytest.fixture(scope="module")

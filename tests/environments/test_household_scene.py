@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from lcom.grid import FREE, FURNITURE, WALL
-from lcom_plugins.environments.household import language, objects, scene, suites
+from lcom_plugins.environments.household import generate, language, objects, suites, topdown
+from lcom_plugins.environments.household.generate import generate_scene
 from lcom_plugins.environments.household.render import build_mjcf
 from lcom_plugins.environments.household.scene import (
     ROOM_TYPES,
     Scene,
     SceneError,
     UnknownRoomTypeError,
-    generate_scene,
 )
 
 SEEDS = [0, 1, 2, 3, 7, 11, 42, 99]
@@ -82,9 +82,9 @@ def test_grid_agrees_with_scene(seed):
 def test_free_space_is_connected():
     for seed in SEEDS:
         s = generate_scene(seed)
-        assert scene._connected(s.gridmap.cells == FREE)
+        assert generate._connected(s.gridmap.cells == FREE)
     big = generate_scene(3, 64, 64)
-    assert scene._connected(big.gridmap.cells == FREE)
+    assert generate._connected(big.gridmap.cells == FREE)
     assert len(big.rooms) >= 4  # split into several rooms by interior walls
 
 
@@ -315,7 +315,7 @@ def test_large_and_big_suites():
 def test_topdown_image_marks_walls_furniture_and_objects():
     s = generate_scene(4)
     k = 8
-    img = scene.topdown_image(s, px_per_cell=k)
+    img = topdown.topdown_image(s, px_per_cell=k)
     assert img.shape == (16 * k, 16 * k, 3) and img.dtype == np.uint8
     # north-west corner is a wall (dark); a furniture cell carries the furniture colour
     assert img[2, 2].max() < 80

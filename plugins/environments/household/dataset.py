@@ -88,7 +88,8 @@ from lcom.grid import FREE, Direction, Pose
 
 from . import language
 from . import objects as lib
-from .scene import ROOM_TYPES, Scene, generate_scene
+from .generate import generate_scene
+from .scene import ROOM_TYPES, Scene
 from .suites import derive_seed
 
 FORMAT = "lcom-household-dataset"

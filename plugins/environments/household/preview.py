@@ -61,7 +61,7 @@ def task_pictures(task, env, out_dir: str, stem: str, best: bool = False) -> lis
     import matplotlib.pyplot as plt
 
     from .render import overview_camera
-    from .scene import topdown_image
+    from .topdown import topdown_image
 
     scene = task.scene
     env.reset(task)

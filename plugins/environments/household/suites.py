@@ -22,7 +22,8 @@ from lcom.grid import FREE, Pose
 from lcom.interfaces import Task
 
 from . import language
-from .scene import ROOM_TYPES, Scene, generate_scene
+from .generate import generate_scene
+from .scene import ROOM_TYPES, Scene
 
 
 @dataclass(frozen=True)
