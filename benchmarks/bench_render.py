@@ -20,8 +20,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from lcom.camera import robot_camera_pose  # noqa: E402
 from lcom.grid import FREE, Pose  # noqa: E402
-from lcom_plugins.environments.household.render import SceneRenderer  # noqa: E402
 from lcom_plugins.environments.household.generate import generate_scene  # noqa: E402
+from lcom_plugins.environments.household.render import SceneRenderer  # noqa: E402
 
 
 def _poses(scene, k):

@@ -291,12 +291,12 @@ def test_compiled_find_posteriors_equal_the_policys(problem, big):
         lq = np.array([q for q, _ in looks], dtype=np.int64)
         lz = np.array([z for _, z in looks], dtype=np.int64)
         fa = np.array(failed, dtype=np.int64)
-        post = K._posterior(lq, lz, len(looks), policy._probs, mass, fan.indptr, fan.indices, t.rowsum_off,
+        post = K._posterior(lq, lz, len(looks), policy.root_probs, mass, fan.indptr, fan.indices, t.rowsum_off,
                             t.rowsum_pool, t.exp_d2, t.width, fp, w, pos)
         assert (pos == -1).all()
         for c in cells:
             want = policy._find_prob(c, looks, failed)
-            got = K._find_prob(c, *post, lq, lz, fa, len(failed), policy._probs, fan.indptr, fan.indices,
+            got = K._find_prob(c, *post, lq, lz, fa, len(failed), policy.root_probs, fan.indptr, fan.indices,
                                t.rowsum_off, t.rowsum_pool, t.exp_d2, t.width, fp, w)
             assert got == want, (looks, failed, c)
             checked += want > 0

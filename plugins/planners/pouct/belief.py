@@ -25,7 +25,7 @@ class RootBelief(pomdp_py.GenerativeDistribution):
         self.pose = 0
         self._cells: list[int] = []
         self._cdf: list[float] = []
-        self._probs = np.zeros(0)
+        self.root_probs = np.zeros(0)
         self._states: list = []
 
     def set(self, probs: np.ndarray, pose: int) -> None:
@@ -33,7 +33,7 @@ class RootBelief(pomdp_py.GenerativeDistribution):
         nz = np.flatnonzero(probs > 0)
         if nz.size == 0:
             raise ValueError("the belief has no mass on any cell; the planner has nothing to search for")
-        self._probs = probs
+        self.root_probs = probs
         self._cells = nz.tolist()
         cdf = np.cumsum(probs[nz])
         cdf = cdf / cdf[-1]
@@ -56,12 +56,12 @@ class RootBelief(pomdp_py.GenerativeDistribution):
         return s
 
     def mpe(self, **kwargs) -> SearchState:
-        return SearchState(self.pose, int(np.argmax(self._probs)))
+        return SearchState(self.pose, int(np.argmax(self.root_probs)))
 
     def __getitem__(self, state) -> float:
         if state.pose != self.pose or state.found:
             return 0.0
-        return float(self._probs[state.target])
+        return float(self.root_probs[state.target])
 
     def get_histogram(self) -> dict:
-        return {SearchState(self.pose, c): float(self._probs[c]) for c in self._cells}
+        return {SearchState(self.pose, c): float(self.root_probs[c]) for c in self._cells}

@@ -237,11 +237,11 @@ class EvidenceObservationModel(FanObservationModel):
 
     def sample_look(self, p: int, target: int) -> EvidenceObservation:
         t, ev, rnd, space = self.t, self.ev, self.rng.random, self.space
-        view = t._views.get(p)
+        view = t.views_cache.get(p)
         if view is None:
             view = t.view(p)
         nv = len(view)
-        pos = t._pos.get(p)
+        pos = t.pos_cache.get(p)
         if pos is None:
             pos = t.view_pos(p)
         j = pos.get(target)
@@ -250,7 +250,7 @@ class EvidenceObservationModel(FanObservationModel):
         if j is not None:
             if u < ev.tpr:  # TP: Gaussian around o_d restricted to V
                 e = TP
-                cdf = t._cdf.get((p, j))
+                cdf = t.cdf_cache.get((p, j))
                 if cdf is None:
                     cdf = t.gauss_cdf(p, j)
                 k = bisect.bisect_right(cdf, rnd())

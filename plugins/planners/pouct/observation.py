@@ -81,20 +81,20 @@ class FanObservationModel(pomdp_py.ObservationModel):
     def sample_look(self, p: int, target: int) -> FanObservation:
         t, rnd = self.t, self.rng.random
         # the tables' caches read directly (the hot path: one call per simulated Look)
-        view = t._views.get(p)
+        view = t.views_cache.get(p)
         if view is None:
             view = t.view(p)
         nv = len(view)
         if nv == 0:
             return self.space.null
-        pos = t._pos.get(p)
+        pos = t.pos_cache.get(p)
         if pos is None:
             pos = t.view_pos(p)
         j = pos.get(target)
         u = rnd()
         if j is not None:
             if u < t.tpr:  # event A: true positive, Gaussian around o_d restricted to V
-                cdf = t._cdf.get((p, j))
+                cdf = t.cdf_cache.get((p, j))
                 if cdf is None:
                     cdf = t.gauss_cdf(p, j)
                 k = bisect.bisect_right(cdf, rnd())

@@ -96,7 +96,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self.gamma = float(gamma)
         self.leaf_scale = float(leaf_scale)
         self.track_looks = bool(track_looks)
-        self._spent: frozenset = frozenset()  # pose indices of the real belief's looked views (track_looks)
+        self.spent_views: frozenset = frozenset()  # pose indices of the real belief's looked views (track_looks)
         self._prune = self.track_looks and bool(prune_spent_looks)
         self._no_look: dict[tuple, tuple] = {}
         from lcom.problem import Rewards
@@ -115,7 +115,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self._dist: list[int] = []
         self._toward: list[int] = []
         self._cands: list[tuple[int, int, int, float]] = []
-        self._probs = np.zeros(0)
+        self.root_probs = np.zeros(0)
 
     # ------------------------------------------------------------ per plan
     def set_root(
@@ -127,7 +127,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         """
         a = self.actions
         self._root_pose = pose
-        self._spent = frozenset(spent) if self.track_looks else frozenset()
+        self.spent_views = frozenset(spent) if self.track_looks else frozenset()
         self._post_cache: dict = {}
         self._lik1: dict = {}
         self._factors: dict = {}
@@ -140,7 +140,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self._root_len = history_len
         self._with_extra = {}
         self._no_look = {}
-        self._probs = probs
+        self.root_probs = probs
         self._value_tables(probs)
         if self.rollouts and self.rollout_kind == "heuristic":
             self._direction_field(probs)
@@ -165,7 +165,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         acts = self._actions_from(looks)
         if self._prune:
             p = state.pose
-            return self._pruned(acts, p, p in self._spent or p in state.looked)
+            return self._pruned(acts, p, p in self.spent_views or p in state.looked)
         return acts
 
     def _pruned(self, acts, p: int, spent: bool):
@@ -182,7 +182,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
     def _node_spent(self, state, history) -> tuple[int, bool]:
         """(pose, whether a Look there repeats an earlier one), from the state or the history replayed."""
         if state is not None:
-            return state.pose, state.pose in self._spent or state.pose in state.looked
+            return state.pose, state.pose in self.spent_views or state.pose in state.looked
         q, looked = self._root_pose, set()
         if history is not None:
             nxt = self._next
@@ -192,7 +192,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
                     q = nxt[q * 4 + a.arg]
                 elif a.kind == LOOK:
                     looked.add(q)
-        return q, q in self._spent or q in looked
+        return q, q in self.spent_views or q in looked
 
     def _actions_of(self, history):
         if history is None or len(history) <= self._root_len:

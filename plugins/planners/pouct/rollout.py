@@ -27,8 +27,8 @@ class HeuristicRollout:
     def _direction_field(self, probs: np.ndarray) -> None:
         t = self.t
         mass = self.value_arrays[0].copy()  # b(V(q)) of every pose, from _value_tables
-        if self._spent:  # the rollout heads for unspent views only
-            mass[np.fromiter(self._spent, np.int64)] = 0.0
+        if self.spent_views:  # the rollout heads for unspent views only
+            mass[np.fromiter(self.spent_views, np.int64)] = 0.0
         best = float(mass.max())
         goals = np.flatnonzero(mass >= self.view_fraction * best) if best > 0 else np.zeros(0, np.int64)
         dist = [-1] * t.n_poses
@@ -59,7 +59,7 @@ class HeuristicRollout:
 
     def is_spent(self, p: int, looked=()) -> bool:
         """Whether a Look from pose ``p`` repeats an earlier one (never with a simulated sensor)."""
-        return self.track_looks and (p in self._spent or p in looked)
+        return self.track_looks and (p in self.spent_views or p in looked)
 
     def rollout_action(self, state, last_z: int):
         """The heuristic rollout's action from ``state`` given the last observation's z."""

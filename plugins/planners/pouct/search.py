@@ -178,8 +178,8 @@ class LeanPOUCT(pomdp_py.POUCT):
         t.ensure_rowsums(seen)
         mass, V, Vmove = policy.value_arrays
         spent = np.zeros(t.n_poses, dtype=np.bool_)
-        if policy.track_looks and policy._spent:
-            spent[list(policy._spent)] = True
+        if policy.track_looks and policy.spent_views:
+            spent[list(policy.spent_views)] = True
         Rm = self._R
         ip = np.array([belief.pose, self._max_depth_, policy.track_looks, policy._prune, prior is not None,
                        0 if prior is None else prior.visits, self._nvi, t.width], dtype=np.int64)
@@ -196,7 +196,7 @@ class LeanPOUCT(pomdp_py.POUCT):
                 tree.grow(max_children)
             ran = K.simulate(
                 min(chunk, todo), max_children, ip, fp, t.next_pose_array.ravel(), fan.indptr, fan.indices,
-                t.rowsum_off, t.rowsum_pool, t.exp_d2, mass, V, Vmove, policy._probs, policy.find_cells, spent,
+                t.rowsum_off, t.rowsum_pool, t.exp_d2, mass, V, Vmove, policy.root_probs, policy.find_cells, spent,
                 belief.cdf_array, belief.cells_array, mt_b, mt_o, tree.counts, tree.v_visits, tree.v_obs,
                 tree.v_next, tree.v_firstq, tree.v_nq, tree.q_kind, tree.q_arg, tree.q_n, tree.q_val, tree.q_child,
                 w, pos,
@@ -406,7 +406,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         post = None  # the rollout's belief over candidate cells, after its first detection
         total, disc = 0.0, 1.0
         track = self._policy.track_looks
-        spent = set(self._policy._spent) | set(state.looked) if track else None
+        spent = set(self._policy.spent_views) | set(state.looked) if track else None
         while depth < horizon:
             if last_z >= 0 or (post is not None and last_z == -1):
                 post, cell = detect(post, pose, last_z)

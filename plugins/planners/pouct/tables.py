@@ -40,9 +40,9 @@ class SearchTables:
         self._indptr = fan.indptr.tolist()
         self.max_view = int(np.diff(fan.indptr).max(initial=0))  # the largest |V(p)|
         self._indices = fan.indices
-        self._views: dict[int, tuple[int, ...]] = {}
-        self._pos: dict[int, dict[int, int]] = {}
-        self._cdf: dict[tuple[int, int], list[float]] = {}
+        self.views_cache: dict[int, tuple[int, ...]] = {}
+        self.pos_cache: dict[int, dict[int, int]] = {}
+        self.cdf_cache: dict[tuple[int, int], list[float]] = {}
         self._lik: dict[tuple[int, int], list[float]] = {}
         self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         # exp(-d² / 2σ) for every integer squared cell distance d² of the map: the Gaussian's
@@ -86,17 +86,17 @@ class SearchTables:
 
     # ------------------------------------------------------------ fan region
     def view(self, p: int) -> tuple[int, ...]:
-        v = self._views.get(p)
+        v = self.views_cache.get(p)
         if v is None:
             v = tuple(self._indices[self._indptr[p] : self._indptr[p + 1]].tolist())
-            self._views[p] = v
+            self.views_cache[p] = v
         return v
 
     def view_pos(self, p: int) -> dict[int, int]:
-        pos = self._pos.get(p)
+        pos = self.pos_cache.get(p)
         if pos is None:
             pos = {c: j for j, c in enumerate(self.view(p))}
-            self._pos[p] = pos
+            self.pos_cache[p] = pos
         return pos
 
     def gauss_block(self, p: int) -> tuple[np.ndarray, np.ndarray]:
@@ -138,13 +138,13 @@ class SearchTables:
     def gauss_cdf(self, p: int, j: int) -> list[float]:
         """Cumulative η'·N(z | μ = V[j], σI) over z ∈ V(p), ending at exactly 1."""
         key = (p, j)
-        cdf = self._cdf.get(key)
+        cdf = self.cdf_cache.get(key)
         if cdf is None:
             g, rs = self.gauss_block(p)
             c = np.cumsum(g[j] / rs[j])
             c[-1] = 1.0
             cdf = c.tolist()
-            self._cdf[key] = cdf
+            self.cdf_cache[key] = cdf
         return cdf
 
     def det_lik(self, p: int, k: int) -> list[float]:

@@ -38,7 +38,7 @@ class BeliefValues:
         here = t.pose_index(pose)
         if skip_here:
             u[here] = -np.inf
-        for q in self._spent:  # deterministic detector: those views are spent
+        for q in self.spent_views:  # deterministic detector: those views are spent
             u[q] = -np.inf
         q = int(np.argmax(u))
         if q == here or first[q] < 0:
@@ -62,8 +62,8 @@ class BeliefValues:
         mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
         S = self.leaf_scale * (g * rl + g * g * rf)
         L = rl + g * mass * t.tpr * S
-        if self._spent:  # a spent view gives nothing: V walks to the unspent ones
-            L[np.fromiter(self._spent, np.int64)] = -np.inf
+        if self.spent_views:  # a spent view gives nothing: V walks to the unspent ones
+            L[np.fromiter(self.spent_views, np.int64)] = -np.inf
         nxt = t.next_pose_array
         V = L.copy()
         for _ in range(t.n_poses + 1):
@@ -71,7 +71,7 @@ class BeliefValues:
             if np.array_equal(nv, V):
                 break
             V = nv
-        if self._spent and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
+        if self.spent_views and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
             V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
         self._S = S
         vmove = (rm + g * V[nxt]).max(axis=1)
@@ -124,7 +124,7 @@ class BeliefValues:
         p = state.pose
         walk = self._Vmove[p]
         if self.track_looks:
-            if p in self._spent or p in state.looked:
+            if p in self.spent_views or p in state.looked:
                 return walk  # a look here would repeat an earlier one: walk on
             look = self.r_look + self.gamma * self._mass[p] * self.t.tpr * self._S
             return look if look > walk else walk
@@ -150,7 +150,7 @@ class BeliefValues:
                 moves = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
             self._move_q[p] = moves
         out = list(moves)
-        spent = self.track_looks and (p in self._spent or p in state.looked)
+        spent = self.track_looks and (p in self.spent_views or p in state.looked)
         if spent and self._prune:
             pass  # the node does not offer the Look (get_all_actions)
         elif spent:
@@ -263,7 +263,7 @@ class BeliefValues:
         out = self._wcache.get(key)
         if out is None:
             if not looks:
-                w = self._probs[np.asarray(self.t.view(q0))]
+                w = self.root_probs[np.asarray(self.t.view(q0))]
                 out = (w, 1.0, float(w.sum()))
             else:  # numpy: a view holds up to ~100 cells, where a list product costs ~5x more
                 w0, rest_lik, _ = self._weights(q0, looks[:-1])
@@ -310,7 +310,7 @@ class BeliefValues:
             wts = [b for *_, b in self._cands]
             if z not in cells:
                 cells.append(z)
-                wts.append(max(float(self._probs[z]), 1e-12))
+                wts.append(max(float(self.root_probs[z]), 1e-12))
         else:
             cells, wts = post
         t = self.t
