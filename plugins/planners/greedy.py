@@ -23,7 +23,7 @@ Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 
 from __future__ import annotations
 
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,20 +31,34 @@ from lcom import hookimpl
 from lcom.actions import LOOK, Find, Move
 from lcom.interfaces import Planner
 from lcom.navigation import bfs
-from lcom.plugins import load_config
+
+
+@dataclass
+class GreedyConfig:
+    """``planner=greedy``'s options: type, default, meaning and check in one place (its structured config)."""
+
+    name: str = "greedy"
+    find_threshold: float = 0.5  # Find the MAP cell once it holds at least this much of the belief
+    max_look_repeats: int = 3  # looks in a row from one pose before moving on (repeat_looks informative)
+    utility: str = "rate"  # rate: b(V(p)) / (d + 1); gain: b(V(p)) ε_TPR R_find + R_move d
+
+    def __post_init__(self) -> None:
+        if self.utility not in ("rate", "gain"):
+            raise ValueError(f"utility must be 'rate' or 'gain', got {self.utility!r}")
+        if not 0.0 < self.find_threshold <= 1.0:
+            raise ValueError(f"find_threshold must be in (0, 1], got {self.find_threshold}")
+        if self.max_look_repeats < 1:
+            raise ValueError(f"max_look_repeats must be >= 1, got {self.max_look_repeats}")
 
 
 class GreedyPlanner(Planner):
-    def __init__(self, find_threshold: float = 0.5, max_look_repeats: int = 3, utility: str = "rate"):
-        if utility not in ("rate", "gain"):
-            raise ValueError(f"utility must be 'rate' or 'gain', got {utility!r}")
-        self.utility = utility
-        if not 0.0 < find_threshold <= 1.0:
-            raise ValueError(f"find_threshold must be in (0, 1], got {find_threshold}")
-        if max_look_repeats < 1:
-            raise ValueError(f"max_look_repeats must be >= 1, got {max_look_repeats}")
-        self.find_threshold = float(find_threshold)
-        self.max_look_repeats = int(max_look_repeats)
+    def __init__(self, **options):
+        """Keyword options: the fields of :class:`GreedyConfig` (their defaults and checks live there)."""
+        options.pop("name", None)
+        cfg = GreedyConfig(**options)
+        self.utility = cfg.utility
+        self.find_threshold = float(cfg.find_threshold)
+        self.max_look_repeats = int(cfg.max_look_repeats)
 
     def reset(self, problem, seed: int) -> None:
         self.problem = problem
@@ -90,4 +104,4 @@ class GreedyPlanner(Planner):
 @hookimpl
 def lcom_register_planners(register):
     register("greedy", GreedyPlanner, description="one-step lookahead: walk to the best view, look, find the MAP cell",
-             config=load_config(Path(__file__).resolve().parent / "greedy.yaml"))
+             config=GreedyConfig)
