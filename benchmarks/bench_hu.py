@@ -3,11 +3,10 @@
     python benchmarks/bench_hu.py [--checkpoint PATH] [--threads 2] [--frames 50]
 
 Prints ms/frame, in one run, of:
-  * ``segment``: HuDetector.segment (tokenise, network, mask, component, confidence)
+  * ``segment``: HuDetector.segment (cached sentence embedding, network, mask, component, confidence head)
   * ``network``: the network's forward pass alone
-  * ``tiled``: the baseline — the same network with Hu et al.'s fusion written
-    literally, the text vector tiled over the feature map and concatenated
-    (identical output, checked), which our split fusion avoids
+  * ``uncached``: the baseline — the same segment with the expression re-embedded by MiniLM at
+    every frame, which the detector's per-expression cache avoids (a search repeats one expression)
   * ``matmul``: a fixed 512×512 float32 matmul, a yardstick of how busy the
     shared CPU was during this run
 Target: segment ≤ 20 ms/frame on 2 CPU cores.
@@ -42,10 +41,9 @@ def main() -> None:
 
     import numpy as np
     import torch
-    import torch.nn.functional as F
 
     from lcom_plugins.detectors.hu import HuDetector
-    from lcom_plugins.detectors.hu.model import coordinate_channels, images_to_tensor, pad_tokens
+    from lcom_plugins.detectors.hu.model import images_to_tensor
 
     torch.set_num_threads(a.threads)
     det = HuDetector(checkpoint=a.checkpoint)
@@ -55,36 +53,25 @@ def main() -> None:
     depth = np.full((a.height, a.width), 2.0, np.float32)
     expr = "find the red mug on the table on your left"
     x = images_to_tensor(rgb[None])
-    tok, lengths = pad_tokens([det.tokens(expr)])
+    text = torch.from_numpy(det.text_embedding(expr))
 
-    def tiled():
-        v = F.normalize(m.encode_image(x), dim=1)
-        t = F.normalize(m.encode_text(tok, lengths), dim=1)
-        b, _, fh, fw = v.shape
-        parts = [v, coordinate_channels(fh, fw).expand(b, -1, -1, -1)]
-        if m.cfg.fusion == "concat_mul":
-            parts.append(v * m.text_to_visual(t)[:, :, None, None])
-        cat = torch.cat([parts[0], t[:, :, None, None].expand(-1, -1, fh, fw), *parts[1:]], 1)
-        wp = m.fuse_pixel.weight
-        w = torch.cat([wp[:, : v.shape[1]], m.fuse_text.weight[:, :, None, None], wp[:, v.shape[1]:]], 1)
-        hidden = F.conv2d(cat, w, m.fuse_pixel.bias)
-        s = m.score(F.relu(hidden))
-        return F.interpolate(s, size=(a.height, a.width), mode="bilinear", align_corners=False)[:, 0]
+    def uncached():
+        det._text.clear()
+        return det.segment(rgb, depth, expr)
 
     with torch.inference_mode():
-        torch.testing.assert_close(tiled(), m(x, tok, lengths), rtol=1e-4, atol=1e-4)
         A = torch.rand(512, 512)
         res = {
             "matmul": _time(lambda: A @ A, a.frames),
-            "tiled": _time(tiled, a.frames),
-            "network": _time(lambda: m(x, tok, lengths), a.frames),
+            "uncached": _time(uncached, a.frames),
+            "network": _time(lambda: m(x, text), a.frames),
             "segment": _time(lambda: det.segment(rgb, depth, expr), a.frames),
         }
     n_params = sum(p.numel() for p in m.parameters())
     print(f"detector=hu {a.width}x{a.height}, {a.threads} threads, {n_params} parameters, checkpoint {det.path.name}")
     for k, v in res.items():
         print(f"  {k:<8} {v:7.2f} ms/frame (median of {a.frames})")
-    print(f"  tiled / network = {res['tiled'] / res['network']:.2f}x;  segment target 20 ms: "
+    print(f"  uncached / segment = {res['uncached'] / res['segment']:.2f}x;  segment target 20 ms: "
           f"{'met' if res['segment'] <= 20 else 'NOT met'}")
 
 

@@ -1,7 +1,5 @@
 """detector=hu: checkpoints, bad input, the mask → (mask, confidence) rule, the plugin."""
 
-import logging
-
 import numpy as np
 import pytest
 
@@ -11,16 +9,17 @@ from lcom.mask_detector import FrameError  # noqa: E402
 from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
 from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter  # noqa: E402
-from lcom_plugins.detectors.hu.vocab import Vocabulary  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def tiny_ckpt(tmp_path_factory):
     torch.manual_seed(0)
-    vocab = Vocabulary.build(["the red mug", "the blue bowl on your left"])
-    model = HuSegmenter(HuConfig(vocab_size=len(vocab), widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8))
+    model = HuSegmenter(HuConfig(widths=(4, 8, 8, 8), dim=8, hidden=8, text_hidden=16))
+    with torch.no_grad():  # an untrained net's scores are nearly flat; spread them like a trained one's
+        for p in model.parameters():
+            p.normal_(0.0, 0.6)
     path = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
-    ck.save(path, model, vocab, (24, 32), {"note": "test"})
+    ck.save(path, model, (24, 32), {"note": "test"})
     return path
 
 
@@ -35,7 +34,7 @@ def _rgb(h=24, w=32):
 
 def test_checkpoint_loads_with_weights_only(tiny_ckpt):
     raw = torch.load(tiny_ckpt, weights_only=True)
-    assert raw["format"] == ck.FORMAT and raw["vocab"][:2] == ["<pad>", "<unk>"]
+    assert raw["format"] == ck.FORMAT and raw["image_size"] == [24, 32]
 
 
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
@@ -66,7 +65,7 @@ def test_foreign_checkpoint_is_refused(tmp_path):
 
 def test_mismatched_weights_are_refused(tiny_ckpt, tmp_path):
     raw = torch.load(tiny_ckpt, weights_only=True)
-    raw["config"]["fuse_dim"] = 16
+    raw["config"]["hidden"] = 16
     p = tmp_path / "mismatch.pt"
     torch.save(raw, p)
     with pytest.raises(ck.CheckpointError, match="does not match the model"):
@@ -92,15 +91,17 @@ def test_same_aspect_other_size_is_resized(det):
 def test_empty_expression_is_an_error(det):
     with pytest.raises(ValueError, match="empty"):
         det.segment(_rgb(), None, "   ")
-    with pytest.raises(ValueError, match="no words"):
-        det.segment(_rgb(), None, "?!")
 
 
-def test_unknown_words_are_graceful(det, caplog):
-    with caplog.at_level(logging.WARNING):
-        mask, c = det.segment(_rgb(), None, "the chartreuse teapot")
-    assert np.isfinite(c)
-    assert "chartreuse" in caplog.text and "<unk>" in caplog.text
+def test_any_phrasing_is_embedded_once_by_the_sentence_encoder(det):
+    # open vocabulary: no word list; the MiniLM embedding of an expression is computed once per expression
+    from lcom.text import minilm_encode
+
+    mask, c = det.segment(_rgb(), None, "the chartreuse teapot")
+    assert np.isfinite(c) and mask.shape == (24, 32)
+    e = det.text_embedding("the chartreuse teapot")
+    np.testing.assert_allclose(e, minilm_encode(["the chartreuse teapot"]), atol=1e-6)
+    assert det.text_embedding("the chartreuse teapot") is e
 
 
 def test_confidence_is_mean_over_mask_or_max_when_empty(det):
@@ -206,8 +207,8 @@ def test_operating_point_sweep_matches_the_detector(tiny_ckpt, tmp_path):
     samples = list(iter_samples(data, "val"))
     scores = [det.scores(s.rgb, s.expression) for s in samples]
     lo, hi = float(min(x.min() for x in scores)), float(max(x.max() for x in scores))
-    taus = [lo + (hi - lo) * f for f in (0.3, 0.6)]
-    confs = [-np.inf, lo + (hi - lo) * 0.7]
+    taus = [lo + (hi - lo) * f for f in (0.3, 0.97)]
+    confs = [-np.inf, lo + (hi - lo) * 0.5]
     rows = sweep(det, samples, taus, min_pixels=[1, 30], min_confidence=confs)
     assert len(rows) == 8 and (det.threshold, det.min_pixels) == (0.0, 2)  # restored
     assert len({r["tnr"] for r in rows}) > 1  # the filters change the outcome on these samples
@@ -221,3 +222,100 @@ def test_operating_point_sweep_matches_the_detector(tiny_ckpt, tmp_path):
             {"threshold": 0.5, "min_pixels": 2, "min_confidence": -np.inf, "tpr": 0.5, "tnr": 0.95},
             {"threshold": 0.0, "min_pixels": 2, "min_confidence": -np.inf, "tpr": 0.8, "tnr": 0.6}]
     assert choose(rows, 0.9) == rows[0]  # the most positives among the points that reach the TNR
+
+
+# ------------------------------------------------------------------ the trained confidence head
+def test_logistic_fit_recovers_the_generating_weights():
+    from lcom_plugins.detectors.hu.confidence import Logistic
+
+    rng = np.random.default_rng(0)
+    X = rng.normal([1.0, -2.0], [2.0, 0.5], size=(20000, 2))
+    z = 1.5 * X[:, 0] - 3.0 * X[:, 1] - 4.0
+    y = rng.random(len(X)) < 1 / (1 + np.exp(-z))
+    f = Logistic.fit(X, y, l2=1e-6)
+    # back from standardised to raw coefficients
+    np.testing.assert_allclose(f.w / f.scale, [1.5, -3.0], rtol=0.08)
+    np.testing.assert_allclose(f.b - (f.w / f.scale) @ f.mean, -4.0, atol=0.3)
+    assert f(np.array([[0.0, 0.0]]))[0] == pytest.approx(1 / (1 + np.exp(4.0)), abs=0.01)
+    g = Logistic.from_dict(f.to_dict())
+    np.testing.assert_allclose(g(X[:5]), f(X[:5]))
+
+
+def test_auroc_equals_the_pairwise_count():
+    from lcom_plugins.detectors.hu.confidence import auroc
+
+    rng = np.random.default_rng(1)
+    s = rng.integers(0, 5, 60).astype(float)  # many ties
+    y = rng.random(60) < 0.4
+    pos, neg = s[y], s[~y]
+    brute = np.mean([(p > n) + 0.5 * (p == n) for p in pos for n in neg])
+    assert auroc(s, y) == pytest.approx(brute)
+    assert auroc([1, 2, 3], [False, False, True]) == 1.0 and np.isnan(auroc([1, 2], [True, True]))
+
+
+def test_confidence_features_by_hand():
+    from lcom_plugins.detectors.hu.confidence import features
+
+    s = np.full((40, 40), -4.0, np.float32)
+    s[5:7, 5:7] = [[1.0, 2.0], [3.0, 4.0]]
+    s[30, 30] = 0.5  # a rival blob far from the mask
+    mask = s > 0.75
+    depth = np.full((40, 40), 2.0, np.float32)
+    f = features(s, mask, depth)
+    np.testing.assert_allclose(f, [2.5, 4.0, np.log1p(4), 0.5, np.log(2.0)], rtol=1e-6)
+    f0 = features(s, np.zeros_like(mask), depth)  # NULL: image max and the mean of its 16 highest
+    top16 = np.sort(s.ravel())[-16:].mean()
+    np.testing.assert_allclose(f0, [4.0, top16], rtol=1e-6)
+
+
+def test_segment_reports_the_checkpoints_head_or_the_raw_score(tiny_ckpt, tmp_path):
+    from lcom_plugins.detectors.hu.confidence import ConfidenceHead, Logistic, features
+
+    head = ConfidenceHead(Logistic([0, 0, 0, 0, 0], [1, 1, 1, 1, 1], [0.5, 0, 0, 0, 0], -0.25),
+                          Logistic([0, 0], [1, 1], [1.0, 0.0], 0.0))
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"]["confidence_head"] = head.to_dict()
+    p = tmp_path / "head.pt"
+    torch.save(raw, p)
+    det = HuDetector(checkpoint=str(p))
+    plain = HuDetector(checkpoint=str(p), confidence="raw")
+    rgb, depth = _rgb(), np.full((24, 32), 1.5)
+    s = det.scores(rgb, "the red mug")
+    mask, c = det.segment(rgb, depth, "the red mug")
+    expected = 1 / (1 + np.exp(-(0.5 * features(s, mask, depth)[0] - 0.25))) if mask.any() else \
+        1 / (1 + np.exp(-features(s, mask, depth)[0]))
+    assert c == pytest.approx(expected) and 0 < c < 1
+    assert plain.segment(rgb, depth, "the red mug")[1] == pytest.approx(det.mask_from_scores(s)[1])
+    with pytest.raises(ValueError, match="confidence must be"):
+        HuDetector(checkpoint=str(p), confidence="bogus")
+
+
+def test_the_hit_probability_filter_sweep_by_hand():
+    from lcom_plugins.detectors.hu.confidence import ConfidenceHead, Logistic, filter_sweep
+
+    # P(hit) = σ(f0): detections with f0 = 2 (0.88), 0 (0.5), −2 (0.12); one NULL
+    head = ConfidenceHead(Logistic([0, 0, 0, 0, 0], [1, 1, 1, 1, 1], [1, 0, 0, 0, 0], 0.0),
+                          Logistic([0, 0], [1, 1], [0, 0], 0.0))
+    f = lambda x: np.array([x, 0, 0, 0, 0.0])  # noqa: E731
+    rows = [(f(2.0), True, True, True),    # a positive, hit, P 0.88
+            (f(0.0), True, False, True),   # a positive, wrong place, P 0.5
+            (f(-2.0), True, False, False),  # a negative's false positive, P 0.12
+            (np.zeros(2), False, False, False)]  # a negative's NULL
+    got = {r["min_hit_probability"]: (r["tpr"], r["tnr"]) for r in filter_sweep(head, rows, [0.0, 0.3, 0.9])}
+    assert got[0.0] == (0.5, 0.5) and got[0.3] == (0.5, 1.0) and got[0.9] == (0.0, 1.0)
+
+
+def test_min_hit_probability_makes_unlikely_masks_null(tiny_ckpt, tmp_path):
+    from lcom_plugins.detectors.hu.confidence import ConfidenceHead, Logistic
+
+    head = ConfidenceHead(Logistic([0, 0, 0, 0, 0], [1, 1, 1, 1, 1], [0, 0, 0, 0, 0], 0.0),  # P(hit) = 0.5 always
+                          Logistic([0, 0], [1, 1], [0, 0], -1.0))  # a NULL's confidence σ(−1)
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"].update(confidence_head=head.to_dict(), min_hit_probability=0.6, threshold=-1e9)
+    p = tmp_path / "filtered.pt"
+    torch.save(raw, p)
+    rgb, depth = _rgb(), np.full((24, 32), 1.5)
+    mask, c = HuDetector(checkpoint=str(p)).segment(rgb, depth, "the red mug")  # every pixel > τ, but P 0.5 < 0.6
+    assert not mask.any() and c == pytest.approx(1 / (1 + np.e))
+    mask, c = HuDetector(checkpoint=str(p), min_hit_probability=0.4).segment(rgb, depth, "the red mug")
+    assert mask.any() and c == pytest.approx(0.5)

@@ -1,4 +1,4 @@
-"""Hu-style segmenter: tokenizer, model shapes, and that a tiny model can learn."""
+"""Hu-style segmenter: model shapes, the many-captions-per-image trick, mirroring, and that a tiny model learns."""
 
 import numpy as np
 import pytest
@@ -6,36 +6,27 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from lcom_plugins.detectors.hu.model import (  # noqa: E402
+    TEXT_DIM,
     HuConfig,
     HuSegmenter,
     coordinate_channels,
     images_to_tensor,
-    pad_tokens,
+    upsample,
 )
 from lcom_plugins.detectors.hu.synthetic import make_samples  # noqa: E402
-from lcom_plugins.detectors.hu.train import loss_fn, mirror_ids  # noqa: E402
-from lcom_plugins.detectors.hu.vocab import UNK, Vocabulary, words  # noqa: E402
+from lcom_plugins.detectors.hu.train import loss_fn, mirror  # noqa: E402
+
+TINY = HuConfig(widths=(4, 8, 8, 8), dim=8, hidden=8, text_hidden=16)
 
 
-def test_tokenizer_lowercases_and_maps_unknown_words_to_unk():
-    v = Vocabulary.build(["the red mug", "The blue bowl, on the LEFT"])
-    assert v.tokens[:2] == ["<pad>", UNK]
-    assert words("The blue bowl, on the LEFT!") == ["the", "blue", "bowl", "on", "the", "left"]
-    ids = v.encode("the purple mug")
-    assert ids[0] == v.index["the"] and ids[1] == 1 and ids[2] == v.index["mug"]
-    assert v.unknown_words("the purple mug") == ["purple"]
-    with pytest.raises(ValueError, match="no words"):
-        v.encode("  ,, ")
+def _text(n, seed=0):
+    return torch.nn.functional.normalize(torch.randn(n, TEXT_DIM, generator=torch.Generator().manual_seed(seed)), dim=1)
 
 
-def test_vocabulary_rejects_a_malformed_token_list():
-    with pytest.raises(ValueError):
-        Vocabulary(["mug", "cup"])
-
-
-def test_mirroring_swaps_left_and_right():
-    v = Vocabulary.build(["the mug on the left", "the cup on the right"])
-    assert mirror_ids(v.encode("the mug on the left"), v) == v.encode("the mug on the right")
+def test_mirroring_swaps_left_and_right_words_only():
+    assert mirror("the mug on your left") == "the mug on your right"
+    assert mirror("the leftmost cup, right of the bowl") == "the rightmost cup, left of the bowl"
+    assert mirror("the lefty bright mug") == "the lefty bright mug"  # whole words only
 
 
 def test_coordinate_channels_by_hand():
@@ -47,32 +38,35 @@ def test_coordinate_channels_by_hand():
     np.testing.assert_allclose(c[6:, 0, 0].numpy(), [0.25, 0.5])
 
 
-@pytest.mark.parametrize("fusion,bow", [("concat", False), ("concat_mul", False), ("concat_mul", True)])
-def test_scores_have_the_image_size_for_odd_sizes(fusion, bow):
-    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8, fusion=fusion,
-                             text_bow=bow)).eval()
-    tok, lengths = pad_tokens([[2, 3], [4, 5, 6]])
+@pytest.mark.parametrize("h,w", [(30, 50), (24, 32), (17, 23)])
+def test_scores_have_the_image_size_for_odd_sizes(h, w):
+    m = HuSegmenter(TINY).eval()
     with torch.no_grad():
-        s = m(torch.rand(2, 3, 30, 50), tok, lengths)
-    assert s.shape == (2, 30, 50)
-
-
-def test_bag_of_words_padding_does_not_change_the_text_vector():
-    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8, text_bow=True)).eval()
-    with torch.no_grad():
-        a = m.encode_text(*pad_tokens([[2, 3]]))
-        b = m.encode_text(*pad_tokens([[2, 3], [4, 5, 6, 7, 8]]))[:1]
-    torch.testing.assert_close(a, b)
+        s = m(torch.rand(2, 3, h, w), _text(2))
+    assert s.shape == (2, h, w)
 
 
 def test_the_text_changes_the_scores():
     torch.manual_seed(0)
-    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8)).eval()
+    m = HuSegmenter(TINY).eval()
+    torch.nn.init.normal_(m.film[-1].weight, std=0.5)  # past initialisation, the FiLM head depends on the text
     x = torch.rand(1, 3, 24, 32)
     with torch.no_grad():
-        a = m(x, *pad_tokens([[2, 3]]))
-        b = m(x, *pad_tokens([[4, 5]]))
+        a, b = m(x, _text(1, 1)), m(x, _text(1, 2))
     assert not torch.allclose(a, b)
+
+
+def test_scoring_many_captions_per_image_equals_one_pass_each():
+    # training encodes an image once and gathers its W1·ê for every caption (train.py)
+    torch.manual_seed(0)
+    m = HuSegmenter(TINY).eval()
+    torch.nn.init.normal_(m.film[-1].weight, std=0.5)
+    x, t = torch.rand(2, 3, 24, 32), _text(5)
+    img = torch.tensor([0, 0, 1, 1, 1])
+    with torch.no_grad():
+        a = upsample(m.head(m.pre_head(m.features(x))[img], t), (24, 32))
+        b = torch.cat([m(x[i: i + 1], t[k: k + 1]) for k, i in enumerate(img.tolist())])
+    torch.testing.assert_close(a, b)
 
 
 @pytest.fixture
@@ -87,17 +81,18 @@ def one_thread():
 def test_tiny_model_overfits_a_few_samples(one_thread):
     torch.manual_seed(0)
     d = make_samples(6, seed=1, negatives=0.34)
-    vocab = Vocabulary.build(d["expression"])
-    m = HuSegmenter(HuConfig(vocab_size=len(vocab), widths=(8, 16, 16, 16), visual_dim=16, fuse_dim=32))
+    phrases = sorted(set(d["expression"]))
+    table = _text(len(phrases), seed=3)  # any fixed embedding per phrase stands in for MiniLM here
+    text = table[[phrases.index(e) for e in d["expression"]]]
+    m = HuSegmenter(HuConfig(widths=(8, 16, 16, 16), dim=16, hidden=32, text_hidden=32))
     opt = torch.optim.Adam(m.parameters(), lr=1e-2)
     rgb = images_to_tensor(d["rgb"])
-    tok, lengths = pad_tokens([vocab.encode(e) for e in d["expression"]])
     mask, pos = torch.from_numpy(d["mask"]), torch.from_numpy(d["positive"])
 
     def iou():
         m.eval()
         with torch.no_grad():
-            pred = m(rgb, tok, lengths) > 0
+            pred = m(rgb, text) > 0
         m.train()
         p = pos.numpy()
         inter = (pred & mask).sum((1, 2)).numpy()[p]
@@ -106,8 +101,8 @@ def test_tiny_model_overfits_a_few_samples(one_thread):
 
     iou0, _ = iou()
     losses = []
-    for _ in range(100):
-        loss, _ = loss_fn(m(rgb, tok, lengths), mask, pos, 1.0, 1.0, 4)
+    for _ in range(120):
+        loss, _ = loss_fn(m(rgb, text), mask, pos, 1.0, 1.0, 4)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -117,25 +112,3 @@ def test_tiny_model_overfits_a_few_samples(one_thread):
     assert iou1 > 0.5 and iou1 > iou0 + 0.3
     # and the negatives (target absent) come out empty
     assert not pred[~pos].any()
-
-
-def test_split_fusion_equals_hu_tiling():
-    # W·[v̂; tile(t̂); xy; v̂⊙u] computed literally must equal the model's split form.
-    import torch.nn.functional as F
-
-    torch.manual_seed(0)
-    m = HuSegmenter(HuConfig(vocab_size=10, widths=(4, 8, 8, 8), visual_dim=8, fuse_dim=8)).eval()
-    x = torch.rand(2, 3, 24, 32)
-    tok, lengths = pad_tokens([[2, 3], [4, 5, 6]])
-    with torch.no_grad():
-        v = F.normalize(m.encode_image(x), dim=1)
-        t = F.normalize(m.encode_text(tok, lengths), dim=1)
-        b, d, fh, fw = v.shape
-        tiled = torch.cat([v, t[:, :, None, None].expand(-1, -1, fh, fw),
-                           coordinate_channels(fh, fw).expand(b, -1, -1, -1),
-                           v * m.text_to_visual(t)[:, :, None, None]], 1)
-        wp = m.fuse_pixel.weight
-        w = torch.cat([wp[:, :d], m.fuse_text.weight[:, :, None, None], wp[:, d:]], 1)
-        s = m.score(F.relu(F.conv2d(tiled, w, m.fuse_pixel.bias)))
-        s = F.interpolate(s, size=(24, 32), mode="bilinear", align_corners=False)[:, 0]
-        torch.testing.assert_close(s, m(x, tok, lengths))

@@ -19,7 +19,7 @@ from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
 from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 
 pytestmark = pytest.mark.render
-N_SCENES = 12  # 3 of each room type; a close-up hit is a coin flip at best for this model
+N_SCENES = 12  # 3 of each room type
 
 
 def _renderer():
@@ -102,8 +102,10 @@ def test_shipped_weights_exist_and_load_weights_only():
     path = ck.resolve(None)
     assert path.name == "hu_negatives.pt" and path.stat().st_size < 5_000_000
     raw = torch.load(path, weights_only=True)
-    assert raw["meta"]["negatives"] is True and raw["image_size"] == [240, 320]
-    assert HuDetector().threshold == raw["meta"]["threshold"]  # the threshold tuned on validation scenes
+    assert raw["format"] == ck.FORMAT and raw["meta"]["negatives"] is True and raw["image_size"] == [240, 320]
+    det = HuDetector()
+    assert det.threshold == raw["meta"]["threshold"]  # the threshold tuned on validation scenes
+    assert det.confidence_head is not None  # the trained confidence ships with the weights
 
 
 def _problem(scene):
@@ -111,17 +113,16 @@ def _problem(scene):
 
 
 def test_detects_a_plainly_visible_target(cases, det):
-    # The shipped model is weak (test-split TPR 0.26, 0.30 at 0.5-1.5 m; MODEL_CARD.md): this
-    # checks that it finds plainly visible targets at the right cell in a fair share of unseen
-    # scenes (4 of these 12 at the shipped operating point; the previous weights found 3), and
-    # that its confidence separates the visible targets from absent objects in the same frames.
+    # Held-out test TPR 0.475 (MODEL_CARD.md); a plainly visible target 1-2 m ahead is found at the
+    # right cell in most of these unseen scenes, and the trained confidence P(hit) separates the
+    # visible targets from absent objects in the same frames.
     hits, c_visible, c_absent = 0, [], []
     for scene, _pose, frame, cell, expr, absent in cases:
         d = det.detect(frame, expr, _problem(scene))
         hits += d.cell is not None and math.dist(d.cell, cell) <= 1.5
         c_visible.append(d.confidence)
         c_absent.append(det.detect(frame, absent, _problem(scene)).confidence)
-    assert hits >= 3, f"only {hits} of {N_SCENES} plainly visible targets found"
+    assert hits >= 6, f"only {hits} of {N_SCENES} plainly visible targets found"  # 7 measured (previous weights: 4)
     assert np.mean(c_visible) > np.mean(c_absent)
 
 
@@ -147,8 +148,6 @@ def test_passes_the_conformance_checker(det):
 
     env = HouseholdEnv(suite="smoke")
     try:
-        # the smoke task's expression is one the weak shipped weights (TPR 0.13) never detect, from any of 20
-        # views; their detections are exercised by test_detects_a_plainly_visible_target above
-        check_detector(det, env=env, looks=24, require_detection=False)
+        check_detector(det, env=env, looks=24)
     finally:
         env.close()

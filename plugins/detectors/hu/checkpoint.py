@@ -1,7 +1,7 @@
 """Checkpoints of the Hu-style segmenter: save, load, and clear errors.
 
 A checkpoint is a plain dict that ``torch.load(weights_only=True)`` reads:
-``format``, ``config`` (architecture, primitives), ``vocab`` (token list),
+``format``, ``config`` (architecture, primitives),
 ``image_size`` ([H, W] it was trained at), ``state_dict`` (tensors) and
 ``meta`` (how it was made: data, seed, command; primitives). Training
 checkpoints add ``optimizer`` and ``progress``.
@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Union
 
-FORMAT = "lcom-hu/1"
+FORMAT = "lcom-hu/2"  # /2: MiniLM-conditioned FiLM head, no vocabulary (/1: LSTM)
 SHIPPED_DIR = Path(__file__).resolve().parent
 DEFAULT = "hu_negatives"
 
@@ -47,14 +47,13 @@ def _primitive(obj):
     return json.loads(json.dumps(obj, default=str))
 
 
-def save(path: Union[str, os.PathLike], model, vocab, image_size, meta: dict, **extra) -> None:
+def save(path: Union[str, os.PathLike], model, image_size, meta: dict, **extra) -> None:
     """Write ``model``'s weights with everything needed to rebuild it (atomic rename)."""
     import torch
 
     ckpt = {
         "format": FORMAT,
         "config": model.cfg.to_dict(),
-        "vocab": list(vocab.tokens),
         "image_size": [int(image_size[0]), int(image_size[1])],
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
         "meta": _primitive(meta),
@@ -85,27 +84,24 @@ def load_raw(path: Union[str, os.PathLike]) -> dict:
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
         raise CheckpointError(
-            f"{str(path)!r} is not an lcom Hu checkpoint (format {found!r}, expected {FORMAT!r})"
+            f"{str(path)!r} is not an lcom Hu checkpoint (format {found!r}, expected {FORMAT!r}); "
+            "retrain it with `python -m lcom.train detector=hu` or use the shipped weights (detector.checkpoint=null)"
         )
-    for key in ("config", "vocab", "image_size", "state_dict"):
+    for key in ("config", "image_size", "state_dict"):
         if key not in ckpt:
             raise CheckpointError(f"Hu checkpoint {str(path)!r} lacks {key!r}")
     return ckpt
 
 
 def load(path: Union[str, os.PathLike]):
-    """(model in eval mode, Vocabulary, (H, W), meta) from a checkpoint file."""
+    """(model in eval mode, (H, W), meta) from a checkpoint file."""
     from .model import HuConfig, HuSegmenter
-    from .vocab import Vocabulary
 
     ckpt = load_raw(path)
     try:
-        vocab = Vocabulary(ckpt["vocab"])
         model = HuSegmenter(HuConfig.from_dict(ckpt["config"]))
         model.load_state_dict(ckpt["state_dict"])
     except (TypeError, ValueError, RuntimeError, KeyError) as e:
         raise CheckpointError(f"Hu checkpoint {str(path)!r} does not match the model: {str(e)[:300]}") from None
-    if model.cfg.vocab_size != len(vocab):
-        raise CheckpointError(f"Hu checkpoint {str(path)!r}: vocab has {len(vocab)} words, model {model.cfg.vocab_size}")
     model.eval()
-    return model, vocab, tuple(ckpt["image_size"]), dict(ckpt.get("meta", {}))
+    return model, tuple(ckpt["image_size"]), dict(ckpt.get("meta", {}))

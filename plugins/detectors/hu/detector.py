@@ -3,9 +3,14 @@
 segment(rgb, language) → per-pixel raw scores s (logits) → mask = {s > threshold},
 kept to one connected component (so that the centroid the core projects is
 one object's, not the midpoint of two blobs) and dropped if it
-has fewer than ``min_pixels`` pixels. The confidence is the paper's: the
+has fewer than ``min_pixels`` pixels or its mean raw score is below
+``min_confidence``. The confidence (``confidence: head``, default when the
+checkpoint has one) is the trained head of ``confidence.py``: P(hit) for a
+mask, P(target in view) for a NULL. ``confidence: raw`` is the paper's: the
 mean raw score over the mask; for an empty mask, the maximum raw score over
 the image (docs/design.md §6), so a near miss reads differently from a clear null.
+With the head, a mask whose P(hit) is below ``min_hit_probability`` (tuned on
+validation scenes for the target TNR) is NULL.
 """
 
 from __future__ import annotations
@@ -37,6 +42,11 @@ class HuDetector(MaskDetector):
         component: which connected component of the mask to keep: ``total``
             (the highest total score), ``peak`` (the one holding the image's
             highest score) or ``all`` (keep every component).
+        confidence: ``head`` (the checkpoint's trained confidence head,
+            ``raw`` if it has none), ``raw`` (mean raw score over the mask).
+        min_hit_probability: with the head, a mask whose P(hit) is below this
+            is NULL; None → the checkpoint's tuned value
+            (``meta.min_hit_probability``, else none).
         num_threads: torch CPU threads (None leaves torch's setting).
         device: torch device for inference.
     """
@@ -48,6 +58,8 @@ class HuDetector(MaskDetector):
         min_pixels: int | None = None,
         min_confidence: float | None = None,
         component: str = "total",
+        confidence: str = "head",
+        min_hit_probability: float | None = None,
         num_threads: int | None = None,
         device: str = "cpu",
     ):
@@ -58,7 +70,7 @@ class HuDetector(MaskDetector):
         if num_threads:
             torch.set_num_threads(int(num_threads))
         self.path = ckpt_mod.resolve(checkpoint)
-        self.model, self.vocab, self.image_size, self.meta = ckpt_mod.load(self.path)
+        self.model, self.image_size, self.meta = ckpt_mod.load(self.path)
         self.device = torch.device(device)
         self.model.to(self.device)
         if threshold is None:
@@ -73,7 +85,17 @@ class HuDetector(MaskDetector):
         if component not in ("total", "peak", "all"):
             raise ValueError(f"component must be 'total', 'peak' or 'all', got {component!r}")
         self.component = component
-        self._warned: set[str] = set()
+        if confidence not in ("head", "raw"):
+            raise ValueError(f"confidence must be 'head' or 'raw', got {confidence!r}")
+        self.confidence_head = None
+        if confidence == "head" and self.meta.get("confidence_head"):
+            from .confidence import ConfidenceHead
+
+            self.confidence_head = ConfidenceHead.from_dict(self.meta["confidence_head"])
+        if min_hit_probability is None:
+            min_hit_probability = self.meta.get("min_hit_probability", 0.0) if self.confidence_head else 0.0
+        self.min_hit_probability = float(min_hit_probability)
+        self._text: dict[str, np.ndarray] = {}
 
     def __repr__(self) -> str:
         return f"HuDetector(checkpoint={os.fspath(self.path)!r}, threshold={self.threshold})"
@@ -94,25 +116,26 @@ class HuDetector(MaskDetector):
             )
         return rgb
 
-    def tokens(self, language: str) -> list[int]:
-        """Token ids of ``language``; unknown words become <unk> (logged once each)."""
+    def text_embedding(self, language: str) -> np.ndarray:
+        """The expression's MiniLM sentence embedding [1, 384] (cached: a search repeats one expression)."""
         if not isinstance(language, str) or not language.strip():
             raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
-        for w in self.vocab.unknown_words(language):
-            if w not in self._warned:
-                self._warned.add(w)
-                log.warning("hu detector: word %r is not in the vocabulary; it is read as <unk>", w)
-        return self.vocab.encode(language)
+        e = self._text.get(language)
+        if e is None:
+            from .text import encode
+
+            e = self._text[language] = encode([language])
+        return e
 
     def scores(self, rgb: np.ndarray, language: str) -> np.ndarray:
         """Raw per-pixel scores (float32 H×W, logits) of ``language`` in ``rgb``."""
         import torch
         import torch.nn.functional as F
 
-        from .model import images_to_tensor, pad_tokens
+        from .model import images_to_tensor
 
         rgb = self._check_rgb(rgb)
-        ids = self.tokens(language)
+        text = torch.from_numpy(self.text_embedding(language)).to(self.device)
         h, w = rgb.shape[:2]
         th, tw = self.image_size
         img = rgb
@@ -120,15 +143,14 @@ class HuDetector(MaskDetector):
             import cv2
 
             img = cv2.resize(rgb, (tw, th), interpolation=cv2.INTER_AREA)
-        tok, lengths = pad_tokens([ids])
         with torch.inference_mode():
-            s = self.model(images_to_tensor(img[None]).to(self.device), tok.to(self.device), lengths)
+            s = self.model(images_to_tensor(img[None]).to(self.device), text)
             if (h, w) != (th, tw):
                 s = F.interpolate(s[:, None], size=(h, w), mode="bilinear", align_corners=False)[:, 0]
         return s[0].float().cpu().numpy()
 
     def mask_from_scores(self, s: np.ndarray) -> tuple[np.ndarray, float]:
-        """(mask, confidence) from raw scores: threshold, strongest component, min size."""
+        """(mask, raw confidence) from raw scores: threshold, strongest component, min size, min mean score."""
         mask = s > self.threshold
         if mask.any() and self.component != "all":
             import cv2
@@ -152,11 +174,18 @@ class HuDetector(MaskDetector):
         return mask, float(s.max())
 
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
-        """Mask of ``language``'s object in ``rgb`` and the confidence (mean raw score over the mask)."""
+        """Mask of ``language``'s object in ``rgb`` and the confidence (module docstring)."""
         s = self.scores(rgb, language)
         if depth is not None and np.asarray(depth).shape != s.shape:
             raise FrameError(f"depth shape {np.asarray(depth).shape} does not match rgb {s.shape}")
-        return self.mask_from_scores(s)
+        mask, raw = self.mask_from_scores(s)
+        if self.confidence_head is None:
+            return mask, raw
+        c = self.confidence_head(s, mask, depth)
+        if mask.any() and c < self.min_hit_probability:  # an unlikely hit: NULL, with a NULL's confidence
+            mask = np.zeros_like(mask)
+            c = self.confidence_head(s, mask, depth)
+        return mask, c
 
     # ---------------------------------------------------------------- training
     @staticmethod

@@ -1,51 +1,58 @@
 """The Hu-style referring-expression segmenter (Hu et al. 2016), scaled for CPU.
 
-    image (3×H×W) ─► fully convolutional encoder ─► visual map v  (C_v × H/s × W/s, s = stride)
-    expression    ─► word embeddings ─► LSTM ─► text vector t (C_t)
-                     (``text_bow``: t += W · mean word embedding, so that a word's
-                     meaning reaches t without the LSTM having to carry it)
-    fused(p) = [ v̂(p) ; t̂ ; xy(p) ; v̂(p) ⊙ W t̂ ]      (̂ = L2-normalised, xy = 8 coordinate channels)
-    score(p) = 1×1 conv ∘ ReLU ∘ 1×1 conv (fused(p))     raw per-pixel score (a logit)
-    scores    = bilinear upsampling ×s to H×W
+    image (3×H×W) ─► encoder (stride 2 … 16) ─► top-down pyramid ─► pixel features e  (D × H/4 × W/4)
+    expression    ─► frozen all-MiniLM-L6-v2 sentence embedding u (384, unit) ─► MLP ─► FiLM (γ₁, β₁, γ₂, β₂)
 
-Hu et al. concatenate v̂, t̂ and the spatial coordinates and apply 1×1
-convolutions; ``fusion="concat_mul"`` (default) also concatenates the
-element-wise product of v̂ with a projection of t̂, which lets a small model
-learn "red AND mug" with fewer hidden units. ``fusion="concat"`` is Hu's.
+    h₁(p) = ReLU(γ₁ ⊙ W₁ ê(p) + β₁)          ê = [e ; xy]  (Hu's 8 coordinate channels)
+    h₂(p) = ReLU(γ₂ ⊙ W₂ h₁(p) + β₂)
+    s(p)  = w₃ · h₂(p) + b₃                  raw per-pixel score (a logit); bilinear ×4 to H×W
 
-Stride: the default encoder keeps a stride-4 map. At 320×240 with a 90°
-field of view, f = 160 px, so a 10 cm mug at 4 m spans 4 px: one feature cell
-at stride 4, nothing at stride 8 (docs/design.md §6). Coarser stride-8 and
-stride-16 maps give context (furniture, "on the left") and are added back
-at stride 4 (a feature pyramid), which is cheap.
+Hu et al. concatenate the visual map, the tiled LSTM state and the
+coordinates and apply 1×1 convolutions: the tiled text is a per-image bias
+(β here) and nothing else. FiLM (Perez et al. 2018) also scales every
+channel by the text (γ), so "red AND mug" is a product the head can form,
+at two depths. The text side is the frozen MiniLM sentence encoder that
+``detector=vild`` uses: words the training captions never used ("crimson",
+"teacup") still land near their synonyms, and no vocabulary is shipped.
+
+Every 1×1 layer of the head is per pixel, and W₁ ê does not depend on the
+text: a training image is encoded once and scored against many captions
+(its target, every other visible object's expression, absent ones), which
+is where most of the supervision comes from (``train.py``).
+
+Auxiliary dense heads on e (training only, ``aux_*``): per-pixel category,
+colour and size of the object a pixel belongs to. They teach the encoder
+what the expressions talk about faster than the referring loss alone.
+
+Stride: the pixel features are at stride 4. At 320×240 with a 90° field of
+view, f = 160 px, so a 10 cm mug at 4 m spans 4 px: one feature cell at
+stride 4, nothing at stride 8 (docs/design.md §6); the stride-8 and -16
+maps give context (furniture, "on the shelf") through the pyramid.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence
 
 # ImageNet statistics are a fine normaliser for rendered RGB too.
 _MEAN = (0.485, 0.456, 0.406)
 _STD = (0.229, 0.224, 0.225)
+TEXT_DIM = 384  # all-MiniLM-L6-v2
 
 
 @dataclass
 class HuConfig:
     """Architecture hyper-parameters: plain values, saved in every checkpoint."""
 
-    vocab_size: int
-    embed_dim: int = 32
-    text_dim: int = 64
-    widths: tuple = (16, 32, 64, 96)  # stride 2, 4, 8, 16
-    visual_dim: int = 48
-    fuse_dim: int = 64
-    fusion: str = "concat_mul"
-    text_bow: bool = False  # add a projection of the mean word embedding to the LSTM state
+    widths: tuple = (24, 48, 96, 128)  # stride 2, 4, 8, 16
+    dim: int = 64  # pixel feature channels at stride 4
+    hidden: int = 64  # FiLM head width
+    text_hidden: int = 256
+    aux_classes: dict = field(default_factory=dict)  # {"category": n, "colour": n, "size": n} (training heads)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -67,6 +74,16 @@ def _conv(cin: int, cout: int, stride: int = 1, dilation: int = 1) -> nn.Sequent
     )
 
 
+def _sep(c: int) -> nn.Sequential:
+    """Depthwise-separable 3×3 (refines the merged pyramid level cheaply)."""
+    return nn.Sequential(
+        nn.Conv2d(c, c, 3, 1, 1, groups=c, bias=False),
+        nn.Conv2d(c, c, 1, bias=False),
+        nn.BatchNorm2d(c),
+        nn.ReLU(inplace=True),
+    )
+
+
 def coordinate_channels(h: int, w: int, device=None) -> torch.Tensor:
     """Hu et al.'s 8 spatial channels per feature cell: x/y min, centre, max in [−1, 1], and 1/w, 1/h."""
     xs = torch.arange(w, device=device, dtype=torch.float32)
@@ -80,82 +97,68 @@ def coordinate_channels(h: int, w: int, device=None) -> torch.Tensor:
 
 
 class HuSegmenter(nn.Module):
-    """Image + token ids → per-pixel raw scores (logits) at image size."""
+    """Image + sentence embedding → per-pixel raw scores (logits) at image size."""
+
+    stride = 4
 
     def __init__(self, cfg: HuConfig):
         super().__init__()
-        if cfg.fusion not in ("concat", "concat_mul"):
-            raise ValueError(f"fusion must be 'concat' or 'concat_mul', got {cfg.fusion!r}")
         self.cfg = cfg
         w2, w4, w8, w16 = cfg.widths
+        d, hd = cfg.dim, cfg.hidden
         self.register_buffer("mean", torch.tensor(_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(_STD).view(1, 3, 1, 1), persistent=False)
         self.stem = _conv(3, w2, 2)
         self.s4 = nn.Sequential(_conv(w2, w4, 2), _conv(w4, w4))
         self.s8 = nn.Sequential(_conv(w4, w8, 2), _conv(w8, w8))
         self.s16 = nn.Sequential(_conv(w8, w16, 2), _conv(w16, w16, dilation=2))
-        d = cfg.visual_dim
         self.lat4, self.lat8, self.lat16 = nn.Conv2d(w4, d, 1), nn.Conv2d(w8, d, 1), nn.Conv2d(w16, d, 1)
-        self.embed = nn.Embedding(cfg.vocab_size, cfg.embed_dim, padding_idx=0)
-        self.lstm = nn.LSTM(cfg.embed_dim, cfg.text_dim, batch_first=True)
-        if cfg.text_bow:
-            self.bow = nn.Linear(cfg.embed_dim, cfg.text_dim)
-        # The first 1×1 convolution over [v̂; t̂; xy; v̂⊙Wt̂] is split into its per-pixel
-        # part (fuse_pixel) and the text part, which is the same at every pixel:
-        # W·[v̂; t̂; …] = W_pix·[v̂; xy; …] + W_t·t̂, a per-image bias. Identical to
-        # tiling t̂ over the map (Hu et al.), without materialising the tiled map.
-        pixel_in = d + 8
-        if cfg.fusion == "concat_mul":
-            self.text_to_visual = nn.Linear(cfg.text_dim, d)
-            pixel_in += d
-        self.fuse_pixel = nn.Conv2d(pixel_in, cfg.fuse_dim, 1)
-        self.fuse_text = nn.Linear(cfg.text_dim, cfg.fuse_dim, bias=False)
-        self.score = nn.Conv2d(cfg.fuse_dim, 1, 1)
-        self.stride = 4
+        self.ref8, self.ref4 = _sep(d), _sep(d)
+        self.w1 = nn.Conv2d(d + 8, hd, 1)
+        self.w2 = nn.Conv2d(hd, hd, 1)
+        self.w3 = nn.Conv2d(hd, 1, 1)
+        self.film = nn.Sequential(nn.Linear(TEXT_DIM, cfg.text_hidden), nn.ReLU(inplace=True),
+                                  nn.Linear(cfg.text_hidden, 4 * hd))
+        # start as an unconditioned head: γ = 1 + Δγ, β = 0 + Δβ with small Δ
+        nn.init.normal_(self.film[-1].weight, std=1e-3)
+        nn.init.zeros_(self.film[-1].bias)
+        self.aux = nn.ModuleDict({k: nn.Conv2d(d, int(n), 1) for k, n in cfg.aux_classes.items()})
 
-    def encode_text(self, tokens: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-        """[B, L] token ids (0-padded) and [B] lengths → [B, text_dim] final LSTM state."""
-        emb = self.embed(tokens)
-        packed = pack_padded_sequence(emb, lengths.cpu(), batch_first=True, enforce_sorted=False)
-        _, (h, _) = self.lstm(packed)
-        if not self.cfg.text_bow:
-            return h[-1]
-        mean = emb.sum(1) / lengths.clamp(min=1).to(emb.dtype)[:, None]  # padding embeds to 0
-        return h[-1] + self.bow(mean)
-
-    def encode_image(self, rgb: torch.Tensor) -> torch.Tensor:
-        """[B, 3, H, W] floats in [0, 1] → [B, visual_dim, ⌈H/4⌉, ⌈W/4⌉]."""
+    def features(self, rgb: torch.Tensor) -> torch.Tensor:
+        """[B, 3, H, W] floats in [0, 1] → pixel features e [B, dim, ⌈H/4⌉, ⌈W/4⌉]."""
         x = (rgb - self.mean) / self.std
         f4 = self.s4(self.stem(x))
         f8 = self.s8(f4)
         f16 = self.s16(f8)
-        p8 = self.lat8(f8) + F.interpolate(self.lat16(f16), size=f8.shape[-2:], mode="nearest")
-        return self.lat4(f4) + F.interpolate(p8, size=f4.shape[-2:], mode="nearest")
+        p8 = self.ref8(self.lat8(f8) + F.interpolate(self.lat16(f16), size=f8.shape[-2:], mode="nearest"))
+        return self.ref4(self.lat4(f4) + F.interpolate(p8, size=f4.shape[-2:], mode="nearest"))
 
-    def forward(self, rgb: torch.Tensor, tokens: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+    def pre_head(self, e: torch.Tensor) -> torch.Tensor:
+        """W₁ ê: the head's text-independent first layer [B, hidden, h, w]."""
+        b, _, fh, fw = e.shape
+        xy = coordinate_channels(fh, fw, e.device).expand(b, -1, -1, -1)
+        return self.w1(torch.cat([e, xy], 1))
+
+    def head(self, a: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
+        """FiLM head: ``a`` = W₁ê of each pair [N, hidden, h, w], ``text`` [N, 384] → logits [N, h, w]."""
+        g1, b1, g2, b2 = self.film(text).chunk(4, dim=1)
+        h = F.relu((1 + g1)[:, :, None, None] * a + b1[:, :, None, None])
+        h = F.relu((1 + g2)[:, :, None, None] * self.w2(h) + b2[:, :, None, None])
+        return self.w3(h)[:, 0]
+
+    def forward(self, rgb: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
         """Raw per-pixel scores [B, H, W] (logits; > 0 means "the expression's object")."""
         h, w = rgb.shape[-2:]
-        v = F.normalize(self.encode_image(rgb), dim=1)
-        t = F.normalize(self.encode_text(tokens, lengths), dim=1)
-        b, _, fh, fw = v.shape
-        parts = [v, coordinate_channels(fh, fw, v.device).expand(b, -1, -1, -1)]
-        if self.cfg.fusion == "concat_mul":
-            parts.append(v * self.text_to_visual(t)[:, :, None, None])
-        hidden = self.fuse_pixel(torch.cat(parts, 1)) + self.fuse_text(t)[:, :, None, None]
-        scores = self.score(F.relu(hidden))
-        return F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False)[:, 0]
+        s = self.head(self.pre_head(self.features(rgb)), text)
+        return upsample(s, (h, w))
+
+
+def upsample(s: torch.Tensor, size) -> torch.Tensor:
+    """Stride-4 logits [N, h, w] → [N, H, W] (bilinear)."""
+    return F.interpolate(s[:, None], size=tuple(size), mode="bilinear", align_corners=False)[:, 0]
 
 
 def images_to_tensor(rgb) -> torch.Tensor:
     """uint8 [B, H, W, 3] (numpy or tensor) → float [B, 3, H, W] in [0, 1]."""
     t = torch.as_tensor(rgb)
     return t.permute(0, 3, 1, 2).float().div_(255.0)
-
-
-def pad_tokens(batch: list[list[int]]) -> tuple[torch.Tensor, torch.Tensor]:
-    """Token-id lists → ([B, L] zero-padded ids, [B] lengths)."""
-    lengths = torch.tensor([len(b) for b in batch], dtype=torch.long)
-    out = torch.zeros(len(batch), int(lengths.max()), dtype=torch.long)
-    for i, b in enumerate(batch):
-        out[i, : len(b)] = torch.tensor(b, dtype=torch.long)
-    return out, lengths

@@ -1,7 +1,8 @@
 """Tiny synthetic referring-expression data: coloured blocks and balls on grey.
 
 For tests and smoke runs of the training and statistics commands without a
-renderer. Samples are geometrically consistent: a pinhole camera at a known
+renderer. Like the household dataset, a sample also carries its instance
+segmentation and the list of visible objects with their expressions. Samples are geometrically consistent: a pinhole camera at a known
 pose, objects at known world points, metric depth, so that the core's
 projection recovers each target's cell. Written in the
 :mod:`lcom.detection_data` shard format.
@@ -57,7 +58,8 @@ def make_samples(n: int, seed: int, width: int = 64, height: int = 48, negatives
     rng = np.random.default_rng(seed)
     cam = camera(width, height)
     kinds = [(c, s) for c in COLOURS for s in SHAPES]
-    out = {k: [] for k in ("rgb", "depth", "mask", "positive", "expression", "K", "T_world_cam", "target_xyz")}
+    out = {k: [] for k in ("rgb", "depth", "mask", "positive", "expression", "K", "T_world_cam", "target_xyz",
+                           "segmentation", "objects", "target_id")}
     for _ in range(n):
         chosen = [kinds[i] for i in rng.choice(len(kinds), size=int(rng.integers(1, 4)), replace=False)]
         objects = []
@@ -74,8 +76,18 @@ def make_samples(n: int, seed: int, width: int = 64, height: int = 48, negatives
             c, s = chosen[t]
             mask, xyz = masks[t], objects[t]["xyz"]
         else:
+            t = -1
             c, s = [kk for kk in kinds if kk not in chosen][int(rng.integers(len(kinds) - len(chosen)))]
             mask, xyz = np.zeros((height, width), bool), np.array([np.nan, np.nan, np.nan])
+        seg = np.full((height, width), -1, np.int16)
+        for j, m in enumerate(masks):
+            seg[m] = j
+        visible = [{"id": j, "category": kk[1], "colour": kk[0], "size": "medium",
+                    "expression": f"the {kk[0]} {kk[1]}", "pixels": int(m.sum())}
+                   for j, (kk, m) in enumerate(zip(chosen, masks)) if m.any()]
+        out["segmentation"].append(seg)
+        out["objects"].append(json.dumps(visible))
+        out["target_id"].append(t)
         out["rgb"].append(rgb)
         out["depth"].append(depth.astype(np.float16))
         out["mask"].append(mask)
@@ -84,7 +96,7 @@ def make_samples(n: int, seed: int, width: int = 64, height: int = 48, negatives
         out["K"].append(cam.intrinsics.K)
         out["T_world_cam"].append(cam.T_world_cam)
         out["target_xyz"].append(xyz)
-    return {k: np.stack(v) if k != "expression" else np.array(v, dtype=str) for k, v in out.items()}
+    return {k: np.array(v, dtype=str) if k in ("expression", "objects") else np.stack(v) for k, v in out.items()}
 
 
 def write_dataset(root, n_train: int = 64, n_val: int = 16, n_test: int = 16, seed: int = 0, **kw) -> Path:

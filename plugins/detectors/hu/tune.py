@@ -46,7 +46,7 @@ def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float 
             for sc, s in cached:
                 mask, conf = det.mask_from_scores(sc)
                 n = int(mask.sum())
-                p = mask_to_point(mask, s.depth, s.camera) if n else None
+                p = mask_to_point(mask, s.depth, s.camera, resolution) if n else None
                 hit, e = False, 0.0
                 if s.positive and p is not None:
                     dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)

@@ -1,0 +1,280 @@
+"""A trained confidence for the Hu segmenter: c ≈ P(the look's answer is right).
+
+The paper's confidence is the mean raw score over the mask; its future work
+asks to "train the detector's output confidence scores to represent its
+detection accuracy". This head does that with two logistic regressions on
+a few statistics of the score map ``s`` and the mask (``features``):
+
+* a **detection** (non-empty mask): c = P(hit) = σ(w_d · f_d + b_d), a hit
+  being a projected cell within ``hit_radius`` cells of the target's, with
+  f_d = [mean s on the mask, max s on the mask, log(1 + area),
+  rival = max s outside the mask dilated by 9 px, log median depth of the
+  mask (m)]: far, small or contested masks land in the wrong cell more often;
+* a **NULL** (empty mask): c = P(target in view | NULL) = σ(w_n · f_n + b_n),
+  f_n = [max s, mean of the 16 highest s]: a near miss reads higher than a
+  clear null.
+
+Fitted on search looks of the *training* scenes (``--looks search`` dataset,
+the POMDP's event "target in the fan region"), by Newton's method with a
+small L2 penalty on standardised features::
+
+    python -m lcom_plugins.detectors.hu.confidence --data data/household_looks_train --split train \\
+        --checkpoint runs/hu/model.pt --write
+
+``--write`` stores the head in the checkpoint's meta (``confidence_head``);
+the detector then reports it as its confidence (``detector.confidence=raw``
+keeps the paper's mean raw score).
+
+The head also makes a better NULL rule than a threshold on the raw score:
+``--tune-filter`` (on the *validation* split of a detector dataset) picks
+the ``min_hit_probability`` with the highest TPR among those whose TNR
+reaches ``--target-tnr``, and ``--write`` stores it (``meta.min_hit_probability``)::
+
+    python -m lcom_plugins.detectors.hu.confidence --data data/household_large --split val \
+        --checkpoint runs/hu/model.pt --tune-filter --target-tnr 0.92 --write Validation and test looks only report:
+AUROC among detections (hit vs not), AUROC over all looks (in view vs not),
+and a reliability table (``--report``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+DETECTION_FEATURES = ("mean_score", "max_score", "log_area", "rival_score", "log_depth")
+NULL_FEATURES = ("max_score", "top16_score")
+
+
+def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None) -> np.ndarray:
+    """f_d of a non-empty mask, or f_n of an empty one (see the module docstring)."""
+    import cv2
+
+    if not mask.any():
+        flat = s.ravel()
+        top = np.partition(flat, flat.size - 16)[-16:] if flat.size > 16 else flat
+        return np.array([float(flat.max()), float(top.mean())])
+    m = s[mask]
+    grown = cv2.dilate(mask.astype(np.uint8), np.ones((19, 19), np.uint8)) > 0
+    rival = float(s[~grown].max()) if (~grown).any() else float(s.min())
+    z = 1.0
+    if depth is not None:
+        d = np.asarray(depth, np.float32)[mask]
+        d = d[np.isfinite(d) & (d > 0)]
+        if d.size:
+            z = float(np.median(d))
+    return np.array([float(m.mean()), float(m.max()), math.log1p(int(mask.sum())), rival, math.log(max(z, 0.05))])
+
+
+class Logistic:
+    """σ(w · (f − μ)/σ_f + b), a plain-number model that lives in checkpoint meta."""
+
+    def __init__(self, mean, scale, w, b: float):
+        self.mean, self.scale = np.asarray(mean, float), np.asarray(scale, float)
+        self.w, self.b = np.asarray(w, float), float(b)
+
+    def __call__(self, f: np.ndarray) -> np.ndarray:
+        z = ((np.asarray(f, float) - self.mean) / self.scale) @ self.w + self.b
+        return 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
+
+    def to_dict(self) -> dict:
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(), "w": self.w.tolist(), "b": self.b}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Logistic:
+        return cls(d["mean"], d["scale"], d["w"], d["b"])
+
+    @classmethod
+    def fit(cls, X: np.ndarray, y: np.ndarray, l2: float = 1e-2, iters: int = 50) -> Logistic:
+        """Maximum a-posteriori logistic regression (Newton / IRLS) on standardised features."""
+        X, y = np.asarray(X, float), np.asarray(y, float)
+        if len(y) == 0:
+            raise ValueError("no looks to fit the confidence head on")
+        mean = X.mean(0)
+        scale = X.std(0)
+        scale[scale < 1e-9] = 1.0
+        Z = np.hstack([(X - mean) / scale, np.ones((len(X), 1))])
+        w = np.zeros(Z.shape[1])
+        w[-1] = math.log((y.mean() + 1e-3) / (1 - y.mean() + 1e-3))
+        reg = np.full(Z.shape[1], l2 * len(y))
+        reg[-1] = 0.0
+        for _ in range(iters):
+            p = 1 / (1 + np.exp(-np.clip(Z @ w, -30, 30)))
+            g = Z.T @ (p - y) + reg * w
+            H = (Z * (p * (1 - p))[:, None]).T @ Z + np.diag(reg + 1e-9)
+            step = np.linalg.solve(H, g)
+            w -= step
+            if np.abs(step).max() < 1e-8:
+                break
+        return cls(mean, scale, w[:-1], w[-1])
+
+
+class ConfidenceHead:
+    """The two regressions; ``__call__(s, mask, depth)`` → c in (0, 1)."""
+
+    def __init__(self, detection: Logistic, null: Logistic):
+        self.detection, self.null = detection, null
+
+    def __call__(self, s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None) -> float:
+        f = features(s, mask, depth)
+        return float((self.detection if mask.any() else self.null)(f))
+
+    def to_dict(self) -> dict:
+        return {"detection": self.detection.to_dict(), "null": self.null.to_dict(),
+                "detection_features": list(DETECTION_FEATURES), "null_features": list(NULL_FEATURES)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ConfidenceHead:
+        return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]))
+
+
+def auroc(score, label) -> float:
+    """Area under the ROC curve (Mann–Whitney U, ties counted half); NaN with one class."""
+    score, label = np.asarray(score, float), np.asarray(label, bool)
+    pos, neg = score[label], score[~label]
+    if len(pos) == 0 or len(neg) == 0:
+        return math.nan
+    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
+    allv = np.concatenate([pos, neg])[order]
+    ranks = np.empty(len(allv))
+    i = 0
+    while i < len(allv):  # average ranks over ties
+        j = i
+        while j + 1 < len(allv) and allv[j + 1] == allv[i]:
+            j += 1
+        ranks[i: j + 1] = (i + j) / 2 + 1
+        i = j + 1
+    r = np.empty(len(allv))
+    r[order] = ranks
+    return float((r[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def reliability(p, y, bins: int = 10) -> list[dict]:
+    """Per equal-width bin of predicted p: count, mean predicted, observed rate."""
+    p, y = np.asarray(p, float), np.asarray(y, float)
+    out = []
+    for k in range(bins):
+        lo, hi = k / bins, (k + 1) / bins
+        m = (p >= lo) & ((p < hi) if k < bins - 1 else (p <= hi))
+        if m.any():
+            out.append({"bin": f"{lo:.1f}–{hi:.1f}", "n": int(m.sum()), "predicted": float(p[m].mean()),
+                        "observed": float(y[m].mean())})
+    return out
+
+
+def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5):
+    """Per look: (features, detected, hit, in view) with the detector's operating point."""
+    from lcom.projection import mask_to_point
+
+    rows = []
+    for s in samples:
+        sc = det.scores(s.rgb, s.expression)
+        mask, _ = det.mask_from_scores(sc)
+        p = mask_to_point(mask, s.depth, s.camera, resolution) if mask.any() else None
+        if p is None:
+            mask = np.zeros_like(mask)
+        hit = False
+        if p is not None and s.positive:
+            dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
+            dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
+            hit = math.hypot(dx, dy) <= hit_radius
+        rows.append((features(sc, mask, s.depth), p is not None, bool(hit), bool(s.positive)))
+    return rows
+
+
+def fit(rows) -> ConfidenceHead:
+    det = [r for r in rows if r[1]]
+    nul = [r for r in rows if not r[1]]
+    return ConfidenceHead(Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det])),
+                          Logistic.fit(np.stack([r[0] for r in nul]), np.array([r[3] for r in nul])))
+
+
+def report(head: ConfidenceHead, rows) -> dict:
+    """AUROC among detections (hit vs not), over all looks (target in view vs not), reliability of P(hit)."""
+    c = np.array([float((head.detection if r[1] else head.null)(r[0])) for r in rows])
+    detected = np.array([r[1] for r in rows])
+    hit = np.array([r[2] for r in rows])
+    view = np.array([r[3] for r in rows])
+    return {
+        "n_looks": len(rows), "n_detections": int(detected.sum()),
+        "auroc_detections_hit": auroc(c[detected], hit[detected]),
+        "auroc_all_in_view": auroc(c, view),
+        "reliability_detections": reliability(c[detected], hit[detected]),
+    }
+
+
+def filter_sweep(head: ConfidenceHead, rows, thresholds) -> list[dict]:
+    """TPR / TNR of the detector with masks of P(hit) < p made NULL, for each p (a detector dataset's rows)."""
+    p_hit = np.array([float(head.detection(r[0])) if r[1] else -1.0 for r in rows])
+    hit, positive = np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
+    out = []
+    for p in thresholds:
+        kept = p_hit >= p  # a NULL's p_hit is −1: never kept
+        out.append({"min_hit_probability": float(p),
+                    "tpr": float((kept & hit & positive).sum() / max(positive.sum(), 1)),
+                    "tnr": float((~kept & ~positive).sum() / max((~positive).sum(), 1))})
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lcom_plugins.detectors.hu.confidence", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", required=True, help="a --looks search dataset")
+    p.add_argument("--split", default="train", help="split to fit on (train) or to report on (--report)")
+    p.add_argument("--checkpoint", default=None)
+    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--write", action="store_true", help="store the fitted head in the checkpoint's meta")
+    p.add_argument("--report", action="store_true", help="only report the checkpoint's head on --split")
+    p.add_argument("--tune-filter", action="store_true",
+                   help="choose min_hit_probability on --split (validation) for --target-tnr")
+    p.add_argument("--target-tnr", type=float, default=0.92)
+    a = p.parse_args(argv)
+
+    import torch
+
+    from lcom.detection_data import iter_samples
+
+    from . import checkpoint as ck
+    from .detector import HuDetector
+
+    torch.set_num_threads(a.threads)
+    det = HuDetector(checkpoint=a.checkpoint, min_hit_probability=0.0)
+    rows = collect(det, iter_samples(a.data, a.split, a.limit))
+    if a.tune_filter:
+        if det.confidence_head is None:
+            raise SystemExit(f"{det.path} has no confidence head; fit one first (--write on a training split)")
+        sweep = filter_sweep(det.confidence_head, rows, [round(x, 3) for x in np.linspace(0.0, 0.9, 91)])
+        ok = [r for r in sweep if r["tnr"] >= a.target_tnr]
+        best = max(ok, key=lambda r: (r["tpr"], -r["min_hit_probability"])) if ok else max(sweep, key=lambda r: r["tnr"])
+        for r in sweep[::5]:
+            print(f"  min_hit_probability {r['min_hit_probability']:.2f}: TPR {r['tpr']:.3f} TNR {r['tnr']:.3f}")
+        print("chosen:", json.dumps(best))
+        if a.write:
+            raw = ck.load_raw(det.path)
+            raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
+            raw["meta"]["filter_tuning"] = {"data": a.data, "split": a.split, "target_tnr": a.target_tnr, **best}
+            torch.save(raw, det.path)
+            print(f"wrote min_hit_probability = {best['min_hit_probability']} into {det.path}")
+        return 0
+    if a.report:
+        if det.confidence_head is None:
+            raise SystemExit(f"{det.path} has no confidence head; fit one with --write on a training split")
+        head = det.confidence_head
+    else:
+        head = fit(rows)
+    out = report(head, rows)
+    print(json.dumps({"split": a.split, **out}, indent=1))
+    if a.write and not a.report:
+        raw = ck.load_raw(det.path)
+        raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {"data": a.data, "split": a.split,
+                                                                          "n_looks": len(rows)}}
+        torch.save(raw, det.path)
+        print(f"wrote the confidence head into {det.path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
