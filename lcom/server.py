@@ -171,15 +171,7 @@ class SearchServer:
         return {"sessions": len(self.sessions)}, []
 
     def op_start(self, header, arrays):
-        from lcom.agent import SearchAgent
-        from lcom.app import _section, noise_model
-        from lcom.config import compose
-        from lcom.episode import repeats_informative
-        from lcom.fan import FanParams, FanTable
         from lcom.grid import GridMap, Pose
-        from lcom.interfaces import Task
-        from lcom.plugins import build, get_plugin_host
-        from lcom.problem import Rewards, SearchProblem
 
         if len(self.sessions) >= self.max_sessions:
             raise RequestError(f"the server holds {self.max_sessions} sessions; end one first")
@@ -202,32 +194,21 @@ class SearchServer:
         from hydra.errors import HydraException
         from omegaconf.errors import OmegaConfBaseException
 
+        from lcom.agent import agent_from_config
         from lcom.cli import _composition_message
 
-        try:
-            cfg = compose(["env=grid", *overrides])
-        except (HydraException, OmegaConfBaseException) as e:
-            raise RequestError(_composition_message(e)) from None
-        det_name, det_kw = _section(cfg, "detector")
-        plan_name, plan_kw = _section(cfg, "planner")
-        noise = noise_model(cfg, det_name, det_kw)
-        detector = build(get_plugin_host().detectors.get(det_name), det_kw)
-        if callable(getattr(detector, "set_calibration", None)):
-            detector.set_calibration(noise.calibration)
-        planner = build(get_plugin_host().planners.get(plan_name), plan_kw)
         start = header.get("start")
         if not (isinstance(start, list) and len(start) == 3 and all(isinstance(v, int) for v in start)):
             raise RequestError("start must be the robot's grid pose [x, y, heading 0-3]")
         target = header.get("target_cell")  # ground truth, for simulated robots only
-        task = Task(str(header.get("task_id", "robot")), grid, Pose(*start),
-                    tuple(target) if target is not None else None, language)
-        problem = SearchProblem(grid, FanTable(grid, FanParams(**cfg.fan)), noise.planning_params,
-                                Rewards(**cfg.rewards), float(cfg.discount), float(cfg.delta),
-                                repeats_informative(detector, cfg.repeat_looks), noise.evidence)
-        agent = SearchAgent(problem, task, detector, planner, noise, seed=int(header.get("seed", 0)))
+        try:
+            agent = agent_from_config(grid, language, Pose(*start), overrides, int(header.get("seed", 0)), target,
+                                      str(header.get("task_id", "robot")))
+        except (HydraException, OmegaConfBaseException) as e:
+            raise RequestError(_composition_message(e)) from None
         sid = uuid.uuid4().hex
-        self.sessions[sid] = Session(agent, task, time.monotonic())
-        return {"session": sid, "detector": det_name, "planner": plan_name, "noise": noise.mode}, []
+        self.sessions[sid] = Session(agent, agent.task, time.monotonic())
+        return {"session": sid, **agent.names}, []
 
     def op_act(self, header, arrays):
         from lcom.actions import Find, Move

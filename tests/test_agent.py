@@ -111,3 +111,15 @@ def test_an_empty_expression_is_refused():
     bad = Task(task.task_id, task.grid, task.start, task.target_cell, "  ")
     with pytest.raises(ValueError, match="empty language"):
         SearchAgent(problem, bad, det, GreedyPlanner(), NoiseModel(CAL, "dynamic_both"))
+
+
+def test_an_agent_is_built_from_a_map_an_expression_and_the_usual_overrides():
+    from lcom.agent import agent_from_config
+
+    grid = GridMap.from_text("......\n..==..\n......\n......", resolution=0.6)  # Spot-sized cells
+    agent = agent_from_config(grid, "the red mug", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",
+                                                                    "noise=static", "fan.max_range=3.0"], seed=2,
+                              target_cell=(5, 3))
+    assert agent.names == {"detector": "simulated", "planner": "greedy", "noise": "static"}
+    assert agent.problem.grid.resolution == 0.6 and agent.problem.fan.params.max_range == 3.0
+    assert isinstance(agent.act(), (Move, Look, Find))
