@@ -51,7 +51,7 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
     marks: list[list] = []  # [start of a plan() call, the action it returned]
     run_episode = app.run_episode
 
-    def instrumented(task, env, det, planner, noise, problem, seed, limits, trace, lcom, prior):
+    def instrumented(task, env, det, planner, noise, problem, seed, limits, trace, lcom, prior, *rest):
         # the objects of this episode, wrapped per instance (the built classes stay untouched)
         plan = planner.plan
 
@@ -71,7 +71,7 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
         noise_call = _timed(noise.__call__, "g_L", times)
         try:
             return run_episode(task, env, det, planner, _NoiseProxy(noise, noise_call), problem, seed, limits,
-                               trace, lcom, prior)
+                               trace, lcom, prior, *rest)
         finally:
             marks.append([time.perf_counter(), "end"])
             for obj, name in ((planner, "plan"), (planner, "update"), (env, "observe"), (det, "detect"),
