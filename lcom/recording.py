@@ -32,7 +32,6 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -271,7 +270,3 @@ def log_paths(args: list[str]) -> list[Path]:
         else:
             out.append(p)
     return out
-
-
-def as_jsonable(x: Any) -> Any:
-    return json.loads(json.dumps(x, default=float))

@@ -5,29 +5,16 @@ import math
 import numpy as np
 import pytest
 
+# the episode tests' grid task, calibration and simulated sensor (tests/test_episode.py)
+from test_episode import CAL, setup  # noqa: E402
+
 from lcom.actions import Find, Look, Move
 from lcom.agent import AgentError, SearchAgent, snap_pose
 from lcom.episode import run_episode
-from lcom.fan import FanParams, FanTable
 from lcom.grid import WALL, GridMap, Pose
 from lcom.interfaces import Task
-from lcom.noise import Calibration, NoiseModel
-from lcom.problem import SearchProblem
-from lcom_plugins.detectors.simulated import SimulatedDetector
-from lcom_plugins.environments.grid import GridEnvironment
+from lcom.noise import NoiseModel
 from lcom_plugins.planners.greedy import GreedyPlanner
-
-CAL = Calibration.from_config({"static": {"sigma": 0.827, "tpr": 0.6, "tnr": 0.918}, "threshold": 1.0,
-                               "high": {"sigma": 0.6, "tpr": 0.7}, "low": {"sigma": 1.0, "tpr": 0.5}})
-
-
-def setup(seed=0):
-    env = GridEnvironment(n_tasks=3)
-    task = env.tasks(3, seed)[1]
-    problem = SearchProblem(task.grid, FanTable(task.grid, FanParams()), CAL.static)
-    det = SimulatedDetector()
-    det.set_calibration(CAL)
-    return env, task, problem, det
 
 
 def test_driving_the_agent_by_hand_is_run_episode():
