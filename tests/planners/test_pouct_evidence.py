@@ -248,6 +248,58 @@ def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, d
         assert "NOT_FOUND" in text
 
 
+COMPILED_CONFIGS = {k: CONFIGS[k] for k in ("default", "five_bins", "no_prior")} | {"prior_bonus": dict(prior_bonus=20.0)}
+
+
+def searched_tree(planner):
+    return planner._pouct.compiled_tree() if planner.search == "compiled" else planner._agent.tree
+
+
+@pytest.mark.parametrize("name", sorted(COMPILED_CONFIGS))
+@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
+def test_compiled_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
+    """The numba loop with the evidence model (binned looks, their posteriors, futile Looks pruned):
+    pomdp_py's tree, bit for bit, and the random streams left where pomdp_py leaves them."""
+    if deterministic:
+        problem = dataclasses.replace(problem, repeat_looks_informative=False)
+    out = {}
+    for search in ("pomdp_py", "compiled"):
+        planner = PouctPlanner(num_sims=600, search=search, planning_model="evidence", **COMPILED_CONFIGS[name])
+        planner.reset(problem, 3)
+        assert (planner.model, planner.search) == ("evidence", search)
+        belief = peaked_belief(problem.grid)
+        if deterministic:
+            belief.looked[Pose(5, 5, 0)] = 1
+        action = planner.plan(belief, Pose(5, 5, 0))
+        out[search] = (action, tree_signature(searched_tree(planner)), planner._root.rng.getstate(),
+                       planner._pouct._O.rng.getstate(), planner.last_num_sims)
+    assert out["compiled"] == out["pomdp_py"]
+    text = str(out["compiled"][1])
+    assert "|b" in text and "NULL|b" in text
+    if name == "default" and not deterministic:
+        assert "NOT_FOUND" in text and "FOUND" in text.replace("NOT_FOUND", "")
+    if deterministic:
+        assert "NONE" in text
+
+
+def test_compiled_loop_prunes_futile_looks_as_the_python_policy(problem):
+    """A belief with almost no mass in the start views: the Look is futile at the root and in the tree."""
+    grid = problem.grid
+    prior = np.zeros(grid.n_cells)
+    prior[grid.flat(1, 1)] = 1.0  # far behind the robot: its views hold ~1e-5
+    prior += 1e-6 * grid.candidate_mask
+    out = {}
+    for search in ("fast", "compiled"):
+        planner = PouctPlanner(num_sims=300, search=search, planning_model="evidence")
+        planner.reset(problem, 1)
+        action = planner.plan(Belief(grid, prior / prior.sum()), Pose(5, 5, 0))
+        out[search] = (action, tree_signature(searched_tree(planner)))
+        assert planner._policy.futile_mass > 0
+    assert out["compiled"] == out["fast"]
+    root_actions = [a for a, *_ in out["compiled"][1][1]]
+    assert "Look" not in root_actions and any(a.startswith("Move") for a in root_actions)
+
+
 def test_same_trees_over_an_episode_with_tree_reuse_and_real_confidences(problem):
     """Real looks map to (cell, bin of the real confidence); the reused trees stay identical."""
     grid = problem.grid
@@ -287,10 +339,11 @@ def test_auto_resolves_the_model_and_the_search(problem):
     planner = PouctPlanner()
     assert planner.search == "compiled"
     planner.reset(problem, 0)
-    assert (planner.model, planner.search) == ("evidence", "fast")
+    assert (planner.model, planner.search) == ("evidence", "compiled")
     planner.reset(static_problem, 0)
     assert (planner.model, planner.search) == ("static", "compiled")
-    assert PouctPlanner(planning_model="evidence").search == "fast"
+    assert PouctPlanner(planning_model="evidence").search == "compiled"
+    assert PouctPlanner(planning_model="evidence", leaf="rollout").search == "fast"
 
 
 def test_planning_model_errors(problem):
@@ -299,11 +352,8 @@ def test_planning_model_errors(problem):
         PouctPlanner(planning_model="dynamic")
     with pytest.raises(ValueError, match="noise=evidence"):
         PouctPlanner(planning_model="evidence").reset(static_problem, 0)
-    with pytest.raises(ValueError, match="search: fast"):
-        PouctPlanner(planning_model="evidence", search="compiled")
-    with pytest.raises(ValueError, match="search: fast"):  # auto resolves to evidence on this problem
-        PouctPlanner(search="compiled").reset(problem, 0)
-    PouctPlanner(search="compiled").reset(static_problem, 0)  # fine without evidence
+    PouctPlanner(planning_model="evidence", search="compiled").reset(problem, 0)  # the compiled loop runs it
+    PouctPlanner(search="compiled").reset(static_problem, 0)
     with pytest.raises(ValueError, match="confidence_bins"):
         PouctPlanner(confidence_bins=0)
     with pytest.raises(ValueError, match="confidence_binning"):

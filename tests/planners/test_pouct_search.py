@@ -250,21 +250,27 @@ def test_compiled_pairwise_sum_is_numpys_sum():
         assert K.pairwise_sum(a, 0, n) == float(a.sum()), n
 
 
+@pytest.mark.parametrize("model", ["static", "evidence"])
 @pytest.mark.parametrize("big", [False, True], ids=["room", "large_views"])
-def test_compiled_find_posteriors_equal_the_policys(problem, big):
-    """b(c | looks, failed Finds) and the view masses, compiled vs SearchPolicyModel, exactly (float64).
+def test_compiled_find_posteriors_equal_the_policys(problem, big, model):
+    """b(c | looks, failed Finds) and the view masses, compiled vs the Python policy, exactly (float64).
 
     The trees store values as float32, which can hide a one-ulp difference; this compares the raw numbers
-    for random look sequences (detections, NULLs, repeated poses) and failed Finds.
+    for random look sequences (detections, NULLs, repeated poses; under the evidence model each with a
+    confidence bin, and markers that carry no information) and failed Finds.
     """
+    from test_pouct_evidence import hand_made_evidence
+
     from lcom_plugins.environments.grid import generate_room
     from lcom_plugins.planners.pouct import compiled as K
 
     if big:
         grid = generate_room(48, 48, np.random.default_rng(4), furniture=6)
         problem = SearchProblem(grid, FanTable(grid, FanParams(max_range=8.0)), NoiseParams(0.827, 0.8, 0.9))
+    if model == "evidence":
+        problem = dataclasses.replace(problem, delta=0.02, evidence=hand_made_evidence())
     grid, fan = problem.grid, problem.fan
-    planner = PouctPlanner(num_sims=20, search="compiled")
+    planner = PouctPlanner(num_sims=20, search="compiled", planning_model=model)
     planner.reset(problem, 0)
     rng = np.random.default_rng(1)
     prior = rng.random(grid.n_cells) ** 4 * grid.candidate_mask
@@ -272,11 +278,12 @@ def test_compiled_find_posteriors_equal_the_policys(problem, big):
     pose = next(iter(grid.free_poses()))
     planner.plan(belief, pose)
     policy, t = planner._policy, planner._tables
+    M = planner._pouct._sensor(t)
+    assert M.binned == (model == "evidence")
     sizes = np.diff(fan.indptr)
     poses = rng.choice(np.flatnonzero(sizes > (128 if big else 0)), 24, replace=False)
     t.ensure_rowsums(poses.tolist())
-    fp = np.zeros(16)
-    fp[K.F_TPR], fp[K.F_TNR], fp[K.F_DELTA] = t.tpr, t.tnr, t.delta
+    M = planner._pouct._sensor(t)  # the row sums just pooled
     mass = policy.value_arrays[0]
     w, pos = np.empty(sizes.max()), np.full(grid.n_cells, -1, dtype=np.int64)
     checked = 0
@@ -285,21 +292,24 @@ def test_compiled_find_posteriors_equal_the_policys(problem, big):
         for _ in range(rng.integers(1, 4)):
             q = int(rng.choice(poses[:5])) if rng.random() < 0.5 else int(rng.choice(poses))
             view = t.view(q)
-            looks.append((q, int(view[rng.integers(len(view))]) if rng.random() < 0.6 else -1))
-        cells = sorted({z for _, z in looks if z >= 0} | {int(c) for c in rng.choice(grid.n_cells, 4)})
+            z = int(view[rng.integers(len(view))]) if rng.random() < 0.6 else -1
+            b = int(rng.integers(M.n_bins))
+            if model == "evidence" and rng.random() < 0.15:
+                z, b = -2, -1  # a marker: a Look after the Find succeeded
+            looks.append((q, z, b) if model == "evidence" else (q, z))
+        cells = sorted({lk[1] for lk in looks if lk[1] >= 0} | {int(c) for c in rng.choice(grid.n_cells, 4)})
         failed = [int(c) for c in rng.choice(cells, rng.integers(0, 3))]
-        lq = np.array([q for q, _ in looks], dtype=np.int64)
-        lz = np.array([z for _, z in looks], dtype=np.int64)
+        lq = np.array([lk[0] for lk in looks], dtype=np.int64)
+        lz = np.array([lk[1] for lk in looks], dtype=np.int64)
+        lb = np.array([lk[2] if model == "evidence" else 0 for lk in looks], dtype=np.int64)
         fa = np.array(failed, dtype=np.int64)
-        post = K._posterior(lq, lz, len(looks), policy.root_probs, mass, fan.indptr, fan.indices, t.rowsum_off,
-                            t.rowsum_pool, t.exp_d2, t.width, fp, w, pos)
+        post = K._posterior(M, lq, lz, lb, len(looks), policy.root_probs, mass, w, pos)
         assert (pos == -1).all()
         for c in cells:
             want = policy._find_prob(c, looks, failed)
-            got = K._find_prob(c, *post, lq, lz, fa, len(failed), policy.root_probs, fan.indptr, fan.indices,
-                               t.rowsum_off, t.rowsum_pool, t.exp_d2, t.width, fp, w)
+            got = K._find_prob(M, c, *post, lq, lz, lb, fa, len(failed), policy.root_probs, w)
             assert got == want, (looks, failed, c)
             checked += want > 0
-        for q, _ in looks:
-            assert K._view_mass(q, mass, lq, lz, len(looks), t.tpr, t.tnr) == policy._view_mass_from(q, looks)
+        for lk in looks:
+            assert K._view_mass(M, lk[0], mass, lq, lz, lb, len(looks)) == policy._view_mass_from(lk[0], looks)
     assert checked > 100

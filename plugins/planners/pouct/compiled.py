@@ -5,9 +5,17 @@ is pomdp_py 1.3.5's POUCT step for step (tests/planners/test_pouct_search.py
 checks that all three grow the same tree, bit for bit): UCB1
 ``Q + c·√(ln(N + 1) / n)`` with pomdp_py's float32 running best, unvisited
 actions first, ties to the first child; the generative step of the search
-POMDP (docs/design.md §2) with the fixed fan sensor (§4 at the static noise);
-node expansion with the HeuristicPrior; the belief-based leaf value; the
-backups ``Q ← Q + (G − Q) / n`` stored as pomdp_py stores them (C float).
+POMDP (docs/design.md §2) with the planning sensor model of :mod:`.sensor`
+(the paper's static fan sensor, §4, or the evidence model with binned
+confidence, §4b); node expansion with the HeuristicPrior; the belief-based
+leaf value; the backups ``Q ← Q + (G − Q) / n`` stored as pomdp_py stores
+them (C float).
+
+The kernel's inputs are named structures, not positional vectors:
+:class:`SearchConsts` (the tree search's settings and R),
+:class:`BeliefTables` (the policy's values of one plan),
+:class:`.sensor.PlanningSensor` (everything about the sensor) and
+:class:`Tree` (the arrays the tree lives in).
 
 What it changes is where the tree lives: flat numpy arrays instead of
 pomdp_py ``VNode``/``QNode`` objects, so that one simulation is a few
@@ -32,7 +40,9 @@ microseconds of machine code instead of tens of Python calls.
 
 Supported: ``leaf="value"``, with or without the action prior (any
 ``prior_bonus``: the root is expanded in Python), simulated or deterministic
-detectors (``track_looks``), budget by simulations or time. Not supported:
+detectors (``track_looks``), the static and the evidence planning model
+(futile Looks pruned as :class:`.evidence.EvidencePolicyModel` prunes them),
+budget by simulations or time. Not supported:
 rollouts (``leaf="rollout"``) and tree reuse; the planner refuses them with
 ``search=compiled`` and names ``search=fast``.
 
@@ -44,17 +54,13 @@ listing plugins stays fast. The first plan of a process compiles the kernel
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 MOVE, LOOK, FIND = 0, 1, 2
 NULL, NONE, NOT_FOUND, FOUND = -1, -2, -3, -4
-
-# int parameters (ip) and float parameters (fp) of the kernel, by position
-I_ROOT_POSE, I_MAX_DEPTH, I_TRACK, I_PRUNE, I_PRIOR, I_PRIOR_VISITS, I_NVI, I_WIDTH = range(8)
-(F_C, F_GAMMA_TREE, F_GAMMA, F_RM, F_RL, F_RF, F_RFAIL, F_R_MOVE, F_R_LOOK, F_R_WIN, F_R_LOSE,
- F_TPR, F_TNR, F_DELTA, F_S, F_VI) = range(16)
 
 
 # ---------------------------------------------------------------- CPython's Mersenne Twister
@@ -174,63 +180,160 @@ def pairwise_sum(a, lo, n):
     return ret
 
 
+# ---------------------------------------------------------------- the plan's constants, by name
+class SearchConsts(NamedTuple):
+    """The constants of one plan's tree search (pomdp_py's POUCT settings and the problem's R)."""
+
+    root_pose: int
+    max_depth: int
+    track: bool  # deterministic detector: a Look from a pose looked from before observes NONE
+    prune: bool  # no Look at a spent pose, no Move that leaves the pose unchanged
+    prior: bool  # the HeuristicPrior expands new nodes (else every action at visits_init, value_init)
+    prior_visits: int
+    visits_init: int
+    value_init: float
+    c: float  # the UCB1 exploration constant, as pomdp_py's C float
+    gamma_tree: float  # the discount pomdp_py's backups multiply by (a C float)
+    r_move: float  # R(s, a) of the problem (reward.py)
+    r_look: float
+    r_win: float
+    r_lose: float
+
+
+class BeliefTables(NamedTuple):
+    """The policy's belief values of one plan (:meth:`.policy.SearchPolicyModel.set_root`)."""
+
+    gamma: float  # the policy's γ (heuristic values)
+    move: float  # the rewards its heuristic values use
+    look: float
+    find: float
+    fail: float
+    S: float  # the value of a true detection (values.py)
+    next_pose: np.ndarray  # int64 (n_poses · 4,): T(p, d)
+    mass: np.ndarray  # float64 (n_poses,): m(q) = b(V(q))
+    V: np.ndarray  # value of walking to the best view and looking there
+    Vmove: np.ndarray  # the best Move's value
+    probs: np.ndarray  # float64 (n_cells,): the root belief b(c)
+    base_cells: np.ndarray  # int64: the root's Find candidates, in action order
+    spent: np.ndarray  # bool (n_poses,): poses the real belief has looked from (track)
+
+
+class Tree(NamedTuple):
+    """The search tree in flat arrays (see :class:`.search._ArrayTree`)."""
+
+    counts: np.ndarray  # [V-nodes used, Q-nodes used]
+    v_visits: np.ndarray
+    v_obs: np.ndarray  # the observation key of the edge into the node (obs_key)
+    v_next: np.ndarray  # the next sibling V-node under the same Q-node (−1: none)
+    v_firstq: np.ndarray
+    v_nq: np.ndarray
+    q_kind: np.ndarray
+    q_arg: np.ndarray
+    q_n: np.ndarray
+    q_val: np.ndarray  # float32, as pomdp_py's cdef float
+    q_child: np.ndarray  # the first child V-node (−1: none)
+
+
+# observation keys of the tree's edges: z itself under the static model; (z, b) → z·B + b for a
+# detection and NULL_BIN0 − b for a NULL of bin b under the evidence model; the markers as they are
+NULL_BIN0 = -5
+
+
+@njit(cache=True, nogil=True)
+def obs_key(z, b, binned, n_bins):
+    if not binned or z < NULL:
+        return z
+    if z == NULL:
+        return NULL_BIN0 - b
+    return z * n_bins + b
+
+
+def decode_obs(key: int, binned: bool, n_bins: int) -> tuple[int, int]:
+    """(z, b) of an edge's observation key (b = −1 for the markers and under the static model)."""
+    if not binned:
+        return key, -1
+    if key >= 0:
+        return key // n_bins, key % n_bins
+    if key <= NULL_BIN0:
+        return NULL, NULL_BIN0 - key
+    return key, -1
+
+
 # ---------------------------------------------------------------- the fan sensor
 @njit(cache=True, nogil=True)
-def _gauss(indices, lo, j, k, width, exp_d2):
+def _gauss(M, lo, j, k):
     """exp(−|V[k] − V[j]|² / 2σ): the unnormalised true-positive Gaussian (tables.gauss_block's G[j, k])."""
-    a, b = indices[lo + j], indices[lo + k]
-    dx = a % width - b % width
-    dy = a // width - b // width
-    return exp_d2[dx * dx + dy * dy]
+    a, b = M.indices[lo + j], M.indices[lo + k]
+    dx = a % M.width - b % M.width
+    dy = a // M.width - b // M.width
+    return M.exp_d2[dx * dx + dy * dy]
 
 
 @njit(cache=True, nogil=True)
-def _sample_look(p, target, mt, indptr, indices, rs_off, rs_pool, exp_d2, width, tpr, tnr, delta):
-    """FanObservationModel.sample_look: z for a Look from pose p with the object at ``target``."""
-    lo = indptr[p]
-    nv = indptr[p + 1] - lo
-    if nv == 0:
-        return NULL
+def _sample_look(M, p, target, mt):
+    """(z, b) of a Look from pose p with the object at ``target``: FanObservationModel.sample_look (static,
+    b = 0) or EvidenceObservationModel.sample_look (binned), drawing the same numbers in the same order."""
+    lo = M.indptr[p]
+    nv = M.indptr[p + 1] - lo
+    if nv == 0 and not M.binned:
+        return NULL, 0
     j = -1
     for i in range(nv):
-        if indices[lo + i] == target:
+        if M.indices[lo + i] == target:
             j = i
             break
     u = _random(mt)
+    z = NULL
     if j >= 0:
-        if u < tpr:  # event A: true positive, Gaussian around o_d restricted to V
+        if u < M.tpr:  # TP: the Gaussian around o_d restricted to V
+            e = 0
             u2 = _random(mt)
-            rsj = rs_pool[rs_off[p] + j]
+            rsj = M.rs_pool[M.rs_off[p] + j]
             # bisect_right on the cdf cumsum(G[j] / rowsum[j]) whose last entry is set to 1
             acc = 0.0
             k = 0
             while k < nv - 1:
-                acc += _gauss(indices, lo, j, k, width, exp_d2) / rsj
+                acc += _gauss(M, lo, j, k) / rsj
                 if acc > u2:
                     break
                 k += 1
-            return indices[lo + k]
-    elif u < 1.0 - tnr:  # event B: false positive, uniform over V
-        return indices[lo + int(_random(mt) * nv)]
-    if _random(mt) < delta:  # event C with the δ smoothing
-        return indices[lo + int(_random(mt) * nv)]
-    return NULL
+            z = M.indices[lo + k]
+        elif u < M.tpr + M.wp:  # WP: a uniform cell of V (never under the static model: wp = 0)
+            e = 1
+            z = M.indices[lo + int(_random(mt) * nv)]
+        else:
+            e = 2  # MISS
+    elif u < M.fpr:  # FP: a uniform cell of V
+        e = 3
+        if nv:
+            z = M.indices[lo + int(_random(mt) * nv)]
+    else:
+        e = 4  # TN
+    if z == NULL and nv and (e == 2 or e == 4) and _random(mt) < M.delta:  # the nulls' δ smoothing
+        z = M.indices[lo + int(_random(mt) * nv)]
+    if not M.binned:
+        return z, 0
+    u = _random(mt)
+    b = 0
+    while b < M.n_bins and M.bin_cdf[e, b] <= u:  # bisect_right on P(b | e)'s cumulative
+        b += 1
+    return z, (b if b < M.n_bins else M.n_bins - 1)
 
 
 # ---------------------------------------------------------------- the policy's values
 @njit(cache=True, nogil=True)
-def _view_mass(p, mass, looks_q, looks_z, n_looks, tpr, tnr):
-    """SearchPolicyModel._view_mass_from: m(p) after the looks from p since the root."""
+def _view_mass(M, p, mass, looks_q, looks_z, looks_b, n_looks):
+    """m(p) after the looks from p since the root (values.py / evidence.py ``_view_mass_from``)."""
     m = mass[p]
-    fp = 1.0 - tnr
     for i in range(n_looks):
-        if looks_q[i] == p:
+        b = looks_b[i]
+        if looks_q[i] == p and b >= 0:
             if looks_z[i] >= 0:
-                num = m * tpr
-                den = num + (1.0 - m) * fp
+                num = m * M.vm_det_in[b]
+                den = num + (1.0 - m) * M.vm_det_out[b]
             else:
-                num = m * (1.0 - tpr)
-                den = num + (1.0 - m) * (1.0 - fp)
+                num = m * M.vm_null_in[b]
+                den = num + (1.0 - m) * M.vm_null_out[b]
             if den > 0:
                 m = num / den
     return m
@@ -245,24 +348,26 @@ def _contains(arr, n, x):
 
 
 @njit(cache=True, nogil=True)
-def _leaf_value(p, found, spent, mass, Vmove, looks_q, looks_z, n_looks, track, fp):
+def _look_value(M, H, p, track, looks_q, looks_z, looks_b, n_looks):
+    """R_look + γ m'(p) ε_TPR S: the value of looking from p (track: the root's m(p), the view being unspent)."""
+    m = H.mass[p] if track else _view_mass(M, p, H.mass, looks_q, looks_z, looks_b, n_looks)
+    return H.look + H.gamma * m * M.tpr * H.S
+
+
+@njit(cache=True, nogil=True)
+def _leaf_value(M, H, p, found, spent, track, looks_q, looks_z, looks_b, n_looks):
     """SearchPolicyModel.leaf_value_from: max(look here, walk on); 0 once found."""
     if found:
         return 0.0
-    walk = Vmove[p]
-    if track:
-        if spent:
-            return walk
-        look = fp[F_RL] + fp[F_GAMMA] * mass[p] * fp[F_TPR] * fp[F_S]
-    else:
-        look = fp[F_RL] + fp[F_GAMMA] * _view_mass(p, mass, looks_q, looks_z, n_looks, fp[F_TPR], fp[F_TNR]) \
-            * fp[F_TPR] * fp[F_S]
+    walk = H.Vmove[p]
+    if track and spent:
+        return walk
+    look = _look_value(M, H, p, track, looks_q, looks_z, looks_b, n_looks)
     return look if look > walk else walk
 
 
 @njit(cache=True, nogil=True)
-def _posterior(looks_q, looks_z, n_looks, probs, mass, indptr, indices, rs_off, rs_pool, exp_d2, width, fp,
-               w, pos):
+def _posterior(M, looks_q, looks_z, looks_b, n_looks, probs, mass, w, pos):
     """SearchPolicyModel._looks_posterior: (mode, q0, rest likelihood, normaliser).
 
     mode 0: no look detected anything (b(c) unchanged); 1: one look, a
@@ -276,58 +381,59 @@ def _posterior(looks_q, looks_z, n_looks, probs, mass, indptr, indices, rs_off, 
             break
     if q0 < 0:
         return 0, -1, 0.0, 0.0
-    tpr, tnr, d = fp[F_TPR], fp[F_TNR], fp[F_DELTA]
     rest = 1.0 - mass[q0]
     if rest < 0.0:
         rest = 0.0
     if n_looks == 1:
-        q, z = looks_q[0], looks_z[0]
-        lo = indptr[q]
-        nv = indptr[q + 1] - lo
+        q, z, b = looks_q[0], looks_z[0], looks_b[0]
+        lo = M.indptr[q]
+        nv = M.indptr[q + 1] - lo
         k = 0
-        while indices[lo + k] != z:
+        while M.indices[lo + k] != z:
             k += 1
-        fpos = ((1.0 - tnr) + tnr * d) / nv
-        sm = (1.0 - tpr) * d / nv
-        off = rs_off[q]
+        fpos = M.det_out[b] / nv
+        sm = M.flat_in[b] / nv
+        off = M.rs_off[q]
         tot = 0.0
         for j in range(nv):
-            lik = tpr * (_gauss(indices, lo, j, k, width, exp_d2) / rs_pool[off + j]) + sm
-            tot += probs[indices[lo + j]] * lik
+            lik = M.tp_w[b] * (_gauss(M, lo, j, k) / M.rs_pool[off + j]) + sm
+            tot += probs[M.indices[lo + j]] * lik
         tot = tot + rest * fpos
         if not tot > 0:
             return 0, -1, 0.0, 0.0
         return 1, q0, fpos, tot
-    lo0 = indptr[q0]
-    nv0 = indptr[q0 + 1] - lo0
+    lo0 = M.indptr[q0]
+    nv0 = M.indptr[q0 + 1] - lo0
     for j in range(nv0):
-        w[j] = probs[indices[lo0 + j]]
+        w[j] = probs[M.indices[lo0 + j]]
     rest_lik = 1.0
     for i in range(n_looks):
-        q, z = looks_q[i], looks_z[i]
-        lo = indptr[q]
-        nv = indptr[q + 1] - lo
+        q, z, b = looks_q[i], looks_z[i], looks_b[i]
+        if b < 0:  # a marker (a look after the Find succeeded): no information
+            continue
+        lo = M.indptr[q]
+        nv = M.indptr[q + 1] - lo
         for j in range(nv):
-            pos[indices[lo + j]] = j
+            pos[M.indices[lo + j]] = j
         if z >= 0:
-            fpos = ((1.0 - tnr) + tnr * d) / nv
-            sm = (1.0 - tpr) * d / nv
+            fpos = M.det_out[b] / nv
+            sm = M.flat_in[b] / nv
             k = pos[z]
-            off = rs_off[q]
+            off = M.rs_off[q]
             for j in range(nv0):
-                jj = pos[indices[lo0 + j]]
+                jj = pos[M.indices[lo0 + j]]
                 if jj < 0:
                     w[j] = w[j] * fpos
                 else:
-                    w[j] = w[j] * (tpr * (_gauss(indices, lo, jj, k, width, exp_d2) / rs_pool[off + jj]) + sm)
+                    w[j] = w[j] * (M.tp_w[b] * (_gauss(M, lo, jj, k) / M.rs_pool[off + jj]) + sm)
             rest_lik = rest_lik * fpos
         else:
-            inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+            inside, outside = M.null_in[b], M.null_out[b]
             for j in range(nv0):
-                w[j] = w[j] * (inside if pos[indices[lo0 + j]] >= 0 else outside)
+                w[j] = w[j] * (inside if pos[M.indices[lo0 + j]] >= 0 else outside)
             rest_lik = rest_lik * outside
         for j in range(nv):
-            pos[indices[lo + j]] = -1
+            pos[M.indices[lo + j]] = -1
     tot = pairwise_sum(w, 0, nv0) + rest * rest_lik
     if not tot > 0:
         return 0, -1, 0.0, 0.0
@@ -335,101 +441,94 @@ def _posterior(looks_q, looks_z, n_looks, probs, mass, indptr, indices, rs_off, 
 
 
 @njit(cache=True, nogil=True)
-def _looks_prob(c, mode, q0, rest_lik, tot, looks_q, looks_z, probs, indptr, indices, rs_off, rs_pool, exp_d2,
-                width, fp, w):
+def _looks_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs, w):
     """SearchPolicyModel._looks_prob: b(c | the looks since the root), from :func:`_posterior`."""
     bc = probs[c]
     if mode == 0:
         return bc
     if mode == 1:
-        q, z = looks_q[0], looks_z[0]
-        lo = indptr[q]
-        nv = indptr[q + 1] - lo
+        q, z, b = looks_q[0], looks_z[0], looks_b[0]
+        lo = M.indptr[q]
+        nv = M.indptr[q + 1] - lo
         i = -1
         k = 0
         for j in range(nv):
-            cell = indices[lo + j]
+            cell = M.indices[lo + j]
             if cell == c:
                 i = j
             if cell == z:
                 k = j
         if i >= 0:
-            sm = (1.0 - fp[F_TPR]) * fp[F_DELTA] / nv
-            lik = fp[F_TPR] * (_gauss(indices, lo, i, k, width, exp_d2) / rs_pool[rs_off[q] + i]) + sm
+            lik = M.tp_w[b] * (_gauss(M, lo, i, k) / M.rs_pool[M.rs_off[q] + i]) + M.flat_in[b] / nv
             return bc * lik / tot
         return bc * rest_lik / tot
-    lo0 = indptr[q0]
-    for j in range(indptr[q0 + 1] - lo0):
-        if indices[lo0 + j] == c:
+    lo0 = M.indptr[q0]
+    for j in range(M.indptr[q0 + 1] - lo0):
+        if M.indices[lo0 + j] == c:
             return w[j] / tot
     return bc * rest_lik / tot
 
 
 @njit(cache=True, nogil=True)
-def _find_prob(c, mode, q0, rest_lik, tot, looks_q, looks_z, failed, n_failed, probs, indptr, indices, rs_off,
-               rs_pool, exp_d2, width, fp, w):
+def _find_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, failed, n_failed, probs, w):
     """SearchPolicyModel._find_prob: b(c) after the looks and the failed Finds since the root."""
     if _contains(failed, n_failed, c):
         return 0.0
-    b = _looks_prob(c, mode, q0, rest_lik, tot, looks_q, looks_z, probs, indptr, indices, rs_off, rs_pool, exp_d2,
-                    width, fp, w)
+    b = _looks_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs, w)
     if n_failed:
         gone = 0.0
         for i in range(n_failed):
             if not _contains(failed, i, failed[i]):  # each distinct cell once, in first-seen order
-                gone += _looks_prob(failed[i], mode, q0, rest_lik, tot, looks_q, looks_z, probs, indptr, indices,
-                                    rs_off, rs_pool, exp_d2, width, fp, w)
+                gone += _looks_prob(M, failed[i], mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs, w)
         b = b / (1.0 - gone) if gone < 1.0 else 0.0
     return b
 
 
 # ---------------------------------------------------------------- node expansion
 @njit(cache=True, nogil=True)
-def _add_q(tree_i, q_kind, q_arg, q_n, q_val, q_child, kind, arg, n, val):
-    i = tree_i[1]
-    q_kind[i], q_arg[i], q_n[i], q_val[i], q_child[i] = kind, arg, n, val, -1
-    tree_i[1] = i + 1
+def _add_q(T, kind, arg, n, val):
+    i = T.counts[1]
+    T.q_kind[i], T.q_arg[i], T.q_n[i], T.q_val[i], T.q_child[i] = kind, arg, n, val, -1
+    T.counts[1] = i + 1
 
 
 @njit(cache=True, nogil=True)
-def _expand(v, p, spent, looks_q, looks_z, n_looks, failed, n_failed, ip, fp, next_pose, V, Vmove, mass, probs,
-            base_cells, indptr, indices, rs_off, rs_pool, exp_d2, tree_i, v_firstq, v_nq, q_kind, q_arg, q_n, q_val,
-            q_child, w, pos):
-    """_expand_vnode for a new node at pose p: its actions (SearchPolicyModel.actions_from) at their
-    prior values (prior_values_from) or at (num_visits_init, value_init)."""
-    prior, pv, nvi, vi = ip[I_PRIOR] != 0, ip[I_PRIOR_VISITS], ip[I_NVI], fp[F_VI]
-    prune, track = ip[I_PRUNE] != 0, ip[I_TRACK] != 0
-    g = fp[F_GAMMA]
-    width = ip[I_WIDTH]
-    v_firstq[v] = tree_i[1]
-    n = pv if prior else nvi
+def _expand(S, H, M, T, v, p, spent, looks_q, looks_z, looks_b, n_looks, failed, n_failed, w, pos):
+    """_expand_vnode for a new node at pose p: its actions (SearchPolicyModel.actions_from, the evidence
+    model's futile Looks left out) at their prior values (prior_values_from) or at (visits_init, value_init)."""
+    prior, vi = S.prior, S.value_init
+    g = H.gamma
+    T.v_firstq[v] = T.counts[1]
+    n = S.prior_visits if prior else S.visits_init
     for d in range(4):
-        nxt = next_pose[p * 4 + d]
-        if prune and nxt == p:
+        nxt = H.next_pose[p * 4 + d]
+        if S.prune and nxt == p:
             continue
-        _add_q(tree_i, q_kind, q_arg, q_n, q_val, q_child, MOVE, d, n, fp[F_RM] + g * V[nxt] if prior else vi)
-    if not (spent and prune):
-        if not prior:
-            val = vi
-        elif spent:
-            val = fp[F_RL] + g * Vmove[p]
-        elif track:
-            val = fp[F_RL] + g * mass[p] * fp[F_TPR] * fp[F_S]
-        else:
-            val = fp[F_RL] + g * _view_mass(p, mass, looks_q, looks_z, n_looks, fp[F_TPR], fp[F_TNR]) * fp[F_TPR] \
-                * fp[F_S]
-        _add_q(tree_i, q_kind, q_arg, q_n, q_val, q_child, LOOK, -1, n, val)
+        _add_q(T, MOVE, d, n, H.move + g * H.V[nxt] if prior else vi)
+    if not (spent and S.prune):
+        look_ok = True
+        if M.futile_mass > 0.0:  # no Look where even its best case cannot repay its cost (evidence.py)
+            m = H.mass[p] if S.track else _view_mass(M, p, H.mass, looks_q, looks_z, looks_b, n_looks)
+            look_ok = m >= M.futile_mass
+        if look_ok:
+            if not prior:
+                val = vi
+            elif spent:
+                val = H.look + g * H.Vmove[p]
+            else:
+                val = _look_value(M, H, p, S.track, looks_q, looks_z, looks_b, n_looks)
+            _add_q(T, LOOK, -1, n, val)
     mode, q0, rest_lik, tot = 0, -1, 0.0, 0.0
     if prior:
-        mode, q0, rest_lik, tot = _posterior(looks_q, looks_z, n_looks, probs, mass, indptr, indices, rs_off,
-                                             rs_pool, exp_d2, width, fp, w, pos)
-    nb = base_cells.size
+        mode, q0, rest_lik, tot = _posterior(M, looks_q, looks_z, looks_b, n_looks, H.probs, H.mass, w, pos)
+    base = H.base_cells
+    nb = base.size
     for i in range(nb + n_looks):
         if i < nb:
-            c = base_cells[i]
+            c = base[i]
         else:
             c = looks_z[i - nb]
-            if c < 0 or _contains(base_cells, nb, c):
+            if c < 0 or _contains(base, nb, c):
                 continue
             dup = False
             for j in range(i - nb):
@@ -440,28 +539,24 @@ def _expand(v, p, spent, looks_q, looks_z, n_looks, failed, n_failed, ip, fp, ne
                 continue
         val = vi
         if prior:
-            b = _find_prob(c, mode, q0, rest_lik, tot, looks_q, looks_z, failed, n_failed, probs, indptr, indices,
-                           rs_off, rs_pool, exp_d2, width, fp, w)
-            val = b * fp[F_RF] + (1.0 - b) * fp[F_RFAIL]
-        _add_q(tree_i, q_kind, q_arg, q_n, q_val, q_child, FIND, c, n, val)
-    v_nq[v] = tree_i[1] - v_firstq[v]
+            b = _find_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, failed, n_failed, H.probs, w)
+            val = b * H.find + (1.0 - b) * H.fail
+        _add_q(T, FIND, c, n, val)
+    T.v_nq[v] = T.counts[1] - T.v_firstq[v]
 
 
 # ---------------------------------------------------------------- the simulations
 @njit(cache=True, nogil=True)
-def simulate(n_todo, max_children, ip, fp, next_pose, indptr, indices, rs_off, rs_pool, exp_d2, mass, V, Vmove,
-             probs, base_cells, root_spent, belief_cdf, belief_cells, mt_belief, mt_obs, tree_i, v_visits, v_obs,
-             v_next, v_firstq, v_nq, q_kind, q_arg, q_n, q_val, q_child, w, pos):
+def simulate(n_todo, max_children, S, H, M, T, belief_cdf, belief_cells, mt_belief, mt_obs, w, pos):
     """Run up to ``n_todo`` simulations from the root (V-node 0); returns how many ran.
 
-    Stops early when the next simulation might not fit the arrays (the caller grows them and calls again).
-    ``tree_i`` = [V-nodes used, Q-nodes used].
+    ``S`` the search constants, ``H`` the policy's belief tables, ``M`` the
+    planning sensor model (:mod:`.sensor`), ``T`` the tree. Stops early when
+    the next simulation might not fit the arrays (the caller grows them and
+    calls again).
     """
-    max_depth, track = ip[I_MAX_DEPTH], ip[I_TRACK] != 0
-    c, gamma = fp[F_C], fp[F_GAMMA_TREE]
-    root_pose = ip[I_ROOT_POSE]
-    width = ip[I_WIDTH]
-    tpr, tnr, delta = fp[F_TPR], fp[F_TNR], fp[F_DELTA]
+    max_depth, track, c, gamma = S.max_depth, S.track, S.c, S.gamma_tree
+    marker_b = -1 if M.binned else 0  # the bin a NONE look is recorded with (static: a null, as values.py does)
     n_cells = belief_cells.size
     L = max_depth + 2
     path_v = np.empty(L, np.int64)
@@ -469,11 +564,12 @@ def simulate(n_todo, max_children, ip, fp, next_pose, indptr, indices, rs_off, r
     path_r = np.empty(L, np.float64)
     looks_q = np.empty(L, np.int64)
     looks_z = np.empty(L, np.int64)
+    looks_b = np.empty(L, np.int64)
     failed = np.empty(L, np.int64)
     looked = np.empty(L, np.int64)
     done = 0
     while done < n_todo:
-        if tree_i[0] + 1 > v_visits.size or tree_i[1] + max_children > q_kind.size:
+        if T.counts[0] + 1 > T.v_visits.size or T.counts[1] + max_children > T.q_kind.size:
             break
         # s ~ b: bisect_right on the root belief's CDF (RootBelief.random)
         u = _random(mt_belief)
@@ -485,60 +581,58 @@ def simulate(n_todo, max_children, ip, fp, next_pose, indptr, indices, rs_off, r
             else:
                 lo = mid + 1
         target = belief_cells[lo if lo < n_cells else n_cells - 1]
-        pose, found, repeat = root_pose, False, False
+        pose, found, repeat = S.root_pose, False, False
         n_looked = n_looks = n_failed = 0
         node, depth = 0, 0
         value = 0.0
         while True:
             # UCB1 exactly as pomdp_py's _ucb, with its float32 running best
-            first, nq = v_firstq[node], v_nq[node]
-            ln = math.log(v_visits[node] + 1)
+            first, nq = T.v_firstq[node], T.v_nq[node]
+            ln = math.log(T.v_visits[node] + 1)
             best_i = -1
             best = -np.inf
             for i in range(first, first + nq):
-                nv = q_n[i]
+                nv = T.q_n[i]
                 if nv == 0:
                     best_i = i
                     break
-                val = q_val[i] + c * math.sqrt(ln / nv)
+                val = T.q_val[i] + c * math.sqrt(ln / nv)
                 if val > best:
                     best_i = i
                     best = np.float64(np.float32(val))
-            kind, arg = q_kind[best_i], q_arg[best_i]
+            kind, arg = T.q_kind[best_i], T.q_arg[best_i]
             # R(s, a) of .reward (on the state before the step), then T and O
             if found:
                 r = 0.0
             elif kind == MOVE:
-                r = fp[F_R_MOVE]
+                r = S.r_move
             elif kind == LOOK:
-                r = fp[F_R_LOOK]
+                r = S.r_look
             else:
-                r = fp[F_R_WIN] if arg == target else fp[F_R_LOSE]
+                r = S.r_win if arg == target else S.r_lose
             if kind == MOVE:
                 if not found:
-                    pose = next_pose[pose * 4 + arg]
+                    pose = H.next_pose[pose * 4 + arg]
                     repeat = False
                 obs = NONE
             elif kind == LOOK:
+                z, zb = NONE, marker_b
                 if found:
-                    obs = NONE
+                    pass
                 elif track:
                     if repeat:
-                        obs = NONE
-                    elif root_spent[pose] or _contains(looked, n_looked, pose):
+                        pass
+                    elif H.spent[pose] or _contains(looked, n_looked, pose):
                         repeat = True
-                        obs = NONE
                     else:
                         looked[n_looked] = pose
                         n_looked += 1
-                        obs = _sample_look(pose, target, mt_obs, indptr, indices, rs_off, rs_pool, exp_d2, width,
-                                           tpr, tnr, delta)
+                        z, zb = _sample_look(M, pose, target, mt_obs)
                 else:
-                    obs = _sample_look(pose, target, mt_obs, indptr, indices, rs_off, rs_pool, exp_d2, width,
-                                       tpr, tnr, delta)
-                if not (track and obs == NONE):
-                    looks_q[n_looks] = pose
-                    looks_z[n_looks] = obs
+                    z, zb = _sample_look(M, pose, target, mt_obs)
+                obs = obs_key(z, zb, M.binned, M.n_bins)
+                if not (track and z == NONE):
+                    looks_q[n_looks], looks_z[n_looks], looks_b[n_looks] = pose, z, zb
                     n_looks += 1
             else:
                 if found:
@@ -552,30 +646,29 @@ def simulate(n_todo, max_children, ip, fp, next_pose, indptr, indices, rs_off, r
                     n_failed += 1
             path_v[depth], path_q[depth], path_r[depth] = node, best_i, r
             depth += 1
-            spent = track and (root_spent[pose] or _contains(looked, n_looked, pose))
+            spent = track and (H.spent[pose] or _contains(looked, n_looked, pose))
             if depth > max_depth:
-                value = _leaf_value(pose, found, spent, mass, Vmove, looks_q, looks_z, n_looks, track, fp)
+                value = _leaf_value(M, H, pose, found, spent, track, looks_q, looks_z, looks_b, n_looks)
                 break
-            child = q_child[best_i]
-            while child >= 0 and v_obs[child] != obs:
-                child = v_next[child]
+            child = T.q_child[best_i]
+            while child >= 0 and T.v_obs[child] != obs:
+                child = T.v_next[child]
             if child < 0:  # a new node: expand it with the prior, value it by the leaf heuristic
-                child = tree_i[0]
-                tree_i[0] = child + 1
-                v_visits[child], v_obs[child], v_next[child] = ip[I_NVI], obs, q_child[best_i]
-                q_child[best_i] = child
-                _expand(child, pose, spent, looks_q, looks_z, n_looks, failed, n_failed, ip, fp, next_pose, V,
-                        Vmove, mass, probs, base_cells, indptr, indices, rs_off, rs_pool, exp_d2, tree_i, v_firstq,
-                        v_nq, q_kind, q_arg, q_n, q_val, q_child, w, pos)
-                value = _leaf_value(pose, found, spent, mass, Vmove, looks_q, looks_z, n_looks, track, fp)
+                child = T.counts[0]
+                T.counts[0] = child + 1
+                T.v_visits[child], T.v_obs[child], T.v_next[child] = S.visits_init, obs, T.q_child[best_i]
+                T.q_child[best_i] = child
+                _expand(S, H, M, T, child, pose, spent, looks_q, looks_z, looks_b, n_looks, failed, n_failed, w,
+                        pos)
+                value = _leaf_value(M, H, pose, found, spent, track, looks_q, looks_z, looks_b, n_looks)
                 break
             node = child
         for k in range(depth - 1, -1, -1):
             value = path_r[k] + gamma * value
-            v_visits[path_v[k]] += 1
+            T.v_visits[path_v[k]] += 1
             i = path_q[k]
-            n = q_n[i] + 1
-            q_n[i] = n
-            q_val[i] = q_val[i] + (value - q_val[i]) / n
+            n = T.q_n[i] + 1
+            T.q_n[i] = n
+            T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / n
         done += 1
     return done

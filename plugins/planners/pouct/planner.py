@@ -68,12 +68,10 @@ class PouctPlanner(Planner):
         for f in fields(cfg):
             if f.name != "name":
                 setattr(self, f.name, getattr(cfg, f.name))
-        search, planning_model, leaf, tree_reuse = cfg.search, cfg.planning_model, cfg.leaf, cfg.tree_reuse
-        self._search_auto = search == "auto"
-        if search == "auto":
-            search = "fast" if planning_model == "evidence" else ("compiled" if leaf == "value" and not tree_reuse else "fast")
-        self.search = search  # for planning_model=auto, reset() may switch compiled to fast (evidence)
-        self._search_static = search
+        search, leaf, tree_reuse = cfg.search, cfg.leaf, cfg.tree_reuse
+        if search == "auto":  # the compiled loop runs both planning models; rollouts and tree reuse need the fast one
+            search = "compiled" if leaf == "value" and not tree_reuse else "fast"
+        self.search = search
         self.model = None  # the planning model in use, resolved by reset(): static | evidence
         self.evidence_look = None  # the evidence model's bins and per-bin numbers (planning model evidence)
         self.problem = None
@@ -102,14 +100,7 @@ class PouctPlanner(Planner):
                 "(problem.evidence is None); run with noise=evidence, or set planning_model: static (or auto, which "
                 "also lets the SPL reference episodes, a perfect sensor without evidence model, plan statically)"
             )
-        search = self._search_static
-        if model == "evidence" and search == "compiled":
-            if not self._search_auto:
-                raise ValueError("search='compiled' supports the static planning model only, and the problem has "
-                                 "noise=evidence (planning_model auto -> evidence): set search: fast (or auto), "
-                                 "or planning_model: static")
-            search = "fast"
-        self.search, self.model = search, model
+        self.model = model
         self.problem = problem
         random.seed(seed)  # pomdp_py draws from the global stream
         master = random.Random(seed)

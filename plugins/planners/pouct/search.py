@@ -93,8 +93,6 @@ class LeanPOUCT(pomdp_py.POUCT):
         self._track = bool(policy.track_looks)
         # the evidence planning model (.evidence): looks are (pose, z, b), the confidence bin b included
         self._ev = bool(getattr(observation, "evidence", False))
-        if search == "compiled" and self._ev:
-            raise ValueError("search='compiled' supports the static planning model only; use search='fast'")
         self._T, self._O, self._R, self._policy = transition, observation, reward, policy
         self._max_depth_ = int(max_depth)
         self._horizon = int(max_depth) + int(rollout_depth)
@@ -181,26 +179,27 @@ class LeanPOUCT(pomdp_py.POUCT):
         if policy.track_looks and policy.spent_views:
             spent[list(policy.spent_views)] = True
         Rm = self._R
-        ip = np.array([belief.pose, self._max_depth_, policy.track_looks, policy._prune, prior is not None,
-                       0 if prior is None else prior.visits, self._nvi, t.width], dtype=np.int64)
-        fp = np.array([self._c, self._gamma, policy.gamma, policy.r_move, policy.r_look, policy.r_find,
-                       policy.r_fail, Rm.move, Rm.look, Rm.success, Rm.failure, t.tpr, t.tnr, t.delta, policy._S,
-                       self._vi], dtype=np.float64)
+        S = K.SearchConsts(
+            root_pose=int(belief.pose), max_depth=self._max_depth_, track=bool(policy.track_looks),
+            prune=bool(policy._prune), prior=prior is not None, prior_visits=0 if prior is None else int(prior.visits),
+            visits_init=self._nvi, value_init=self._vi, c=self._c, gamma_tree=self._gamma, r_move=float(Rm.move),
+            r_look=float(Rm.look), r_win=float(Rm.success), r_lose=float(Rm.failure),
+        )
+        H = K.BeliefTables(
+            gamma=policy.gamma, move=policy.r_move, look=policy.r_look, find=policy.r_find, fail=policy.r_fail,
+            S=float(policy._S), next_pose=t.next_pose_array.ravel(), mass=mass, V=V, Vmove=Vmove,
+            probs=policy.root_probs, base_cells=policy.find_cells, spent=spent,
+        )
+        M = self._sensor(t)
         mt_b, mt_o = K.mt_state(belief.rng), K.mt_state(obs_model.rng)
-        fan = t.problem.fan
         w = np.empty(max(t.max_view, 1))
         pos = np.full(t.n_cells, -1, dtype=np.int64)
         count, elapsed = 1, clock() - start
         while todo > 0 and (by_sims or elapsed <= budget):
             if tree.counts[0] + 1 > tree.v_visits.size or tree.counts[1] + max_children > tree.q_kind.size:
                 tree.grow(max_children)
-            ran = K.simulate(
-                min(chunk, todo), max_children, ip, fp, t.next_pose_array.ravel(), fan.indptr, fan.indices,
-                t.rowsum_off, t.rowsum_pool, t.exp_d2, mass, V, Vmove, policy.root_probs, policy.find_cells, spent,
-                belief.cdf_array, belief.cells_array, mt_b, mt_o, tree.counts, tree.v_visits, tree.v_obs,
-                tree.v_next, tree.v_firstq, tree.v_nq, tree.q_kind, tree.q_arg, tree.q_n, tree.q_val, tree.q_child,
-                w, pos,
-            )
+            ran = K.simulate(min(chunk, todo), max_children, S, H, M, tree.arrays(), belief.cdf_array,
+                             belief.cells_array, mt_b, mt_o, w, pos)
             if ran <= 0:  # cannot happen with the arrays grown above; never spin on it
                 raise RuntimeError(f"the compiled search made no progress (tree counts {tree.counts.tolist()})")
             count += ran
@@ -210,9 +209,18 @@ class LeanPOUCT(pomdp_py.POUCT):
         K.set_mt_state(obs_model.rng, mt_o)
         tree.root_actions = [a for a, _, _ in root]
         tree.history = history
+        tree.binned, tree.n_bins = bool(M.binned), int(M.n_bins)
         self._ctree = tree
         best = int(np.argmax(tree.q_val[: len(root)]))  # pomdp_py's argmax: the first of the largest values
         return tree.root_actions[best], elapsed, count
+
+    def _sensor(self, t):
+        """The planning sensor model in array form (:mod:`.sensor`): the evidence model's bins, or the static one."""
+        from .sensor import evidence_sensor, static_sensor
+
+        if self._ev:
+            return evidence_sensor(t, self._O.ev, getattr(self._policy, "futile_mass", 0.0))
+        return static_sensor(t)
 
     def compiled_tree(self):
         """The last compiled plan's tree as pomdp_py nodes (``RootVNode``/``VNode``/``QNode``), or None.
@@ -222,8 +230,18 @@ class LeanPOUCT(pomdp_py.POUCT):
         tree = self._ctree
         if tree is None:
             return None
+        from .compiled import decode_obs
+
         acts, space = self._policy.actions, self._O.space
-        markers = {-1: space.null, -2: space.none, -3: space.not_found, -4: space.found}
+        markers = {-2: space.none, -3: space.not_found, -4: space.found}
+
+        def observation(key):
+            z, b = decode_obs(key, tree.binned, tree.n_bins)
+            if z < -1:
+                return markers[z]
+            if tree.binned:
+                return space.of_detection(None if z < 0 else z, b)
+            return space.null if z < 0 else space.cells[z]
 
         def action(i):
             kind, arg = int(tree.q_kind[i]), int(tree.q_arg[i])
@@ -241,7 +259,7 @@ class LeanPOUCT(pomdp_py.POUCT):
                 for c in reversed(kids):  # creation order, as the Python loops insert them
                     z = int(tree.v_obs[c])
                     child = VNode(int(tree.v_visits[c]))
-                    q.children[space.cells[z] if z >= 0 else markers[z]] = child
+                    q.children[observation(z)] = child
                     fill(child, c)
 
         root = RootVNode(int(tree.v_visits[0]), tree.history)
@@ -469,6 +487,14 @@ class _ArrayTree:
         self.q_val = np.zeros(cap_q, dtype=np.float32)  # pomdp_py keeps Q values as C floats
         self.root_actions: list = []
         self.history: tuple = ()
+        self.binned, self.n_bins = False, 1  # how the observation keys of v_obs read (compiled.decode_obs)
+
+    def arrays(self):
+        """The arrays as the kernel's :class:`.compiled.Tree` (rebuilt after each grow)."""
+        from .compiled import Tree
+
+        return Tree(self.counts, self.v_visits, self.v_obs, self.v_next, self.v_firstq, self.v_nq, self.q_kind,
+                    self.q_arg, self.q_n, self.q_val, self.q_child)
 
     def grow(self, max_children: int) -> None:
         """Double the V-node arrays and add room for as many new V-nodes' children to the Q-node arrays."""

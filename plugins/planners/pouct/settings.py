@@ -79,7 +79,7 @@ class PouctConfig:
     # planning_model evidence: no Look where m'(q)·tpr·γ(γR_look + γ²R_find) < |R_look| (docs/pouct.md)
     prune_futile_looks: bool = True
     confidence_binning: str = "info"  # info: cuts maximising I(event; bin | detected) | quantile: equal-mass cuts
-    # auto (fast with planning_model evidence): compiled where it applies (leaf=value, no tree reuse), else fast |
+    # auto: compiled where it applies (leaf=value, no tree reuse; either planning model), else fast |
     # compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (same tree)
     search: str = "auto"
     tree_reuse: bool = False  # the real belief is updated with the dynamic-noise LCOM: a fresh tree per step
@@ -113,9 +113,6 @@ class PouctConfig:
         _choice("planning_model", self.planning_model, PLANNING_MODELS)
         _int("confidence_bins", self.confidence_bins, 1)
         _choice("confidence_binning", self.confidence_binning, BINNINGS)
-        if self.search == "compiled" and self.planning_model == "evidence":
-            raise ValueError("search='compiled' supports planning_model='static' only; "
-                             "set search: fast (or auto) for planning_model: evidence")
         if self.search == "compiled" and (self.leaf != "value" or self.tree_reuse):
             raise ValueError(
                 "search='compiled' supports leaf='value' without tree_reuse; "
