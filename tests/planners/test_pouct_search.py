@@ -293,15 +293,15 @@ def test_compiled_find_posteriors_equal_the_policys(problem, big, model):
             q = int(rng.choice(poses[:5])) if rng.random() < 0.5 else int(rng.choice(poses))
             view = t.view(q)
             z = int(view[rng.integers(len(view))]) if rng.random() < 0.6 else -1
-            b = int(rng.integers(M.n_bins))
+            b = int(rng.integers(M.n_bins))  # static: one bin, b = 0
             if model == "evidence" and rng.random() < 0.15:
                 z, b = -2, -1  # a marker: a Look after the Find succeeded
-            looks.append((q, z, b) if model == "evidence" else (q, z))
+            looks.append((q, z, b))
         cells = sorted({lk[1] for lk in looks if lk[1] >= 0} | {int(c) for c in rng.choice(grid.n_cells, 4)})
         failed = [int(c) for c in rng.choice(cells, rng.integers(0, 3))]
         lq = np.array([lk[0] for lk in looks], dtype=np.int64)
         lz = np.array([lk[1] for lk in looks], dtype=np.int64)
-        lb = np.array([lk[2] if model == "evidence" else 0 for lk in looks], dtype=np.int64)
+        lb = np.array([lk[2] for lk in looks], dtype=np.int64)
         fa = np.array(failed, dtype=np.int64)
         post = K._posterior(M, lq, lz, lb, len(looks), policy.root_probs, mass, w, pos)
         assert (pos == -1).all()

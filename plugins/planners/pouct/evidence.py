@@ -20,10 +20,12 @@ and reason with the same model, the confidence discretised into B bins:
 * :class:`EvidenceObservationModel` samples and scores (z, b) (interned
   :class:`EvidenceObservation` objects: one per (cell, bin), NULL per bin);
 * :class:`EvidencePolicyModel` is :class:`.policy.SearchPolicyModel` with
-  every belief quantity from simulated looks — the view mass m'(q) of the
-  leaf value and the Look prior, the Find priors b(c | h) — computed with
-  the likelihoods above. A look in the simulated history is a (pose, z, b)
-  triple here (a (pose, z) pair under the static model).
+  futile Looks left out; every belief quantity from simulated looks — the
+  view mass m'(q) of the leaf value and the Look prior, the Find priors
+  b(c | h) — is :mod:`.values`' own, computed with the per-bin likelihoods
+  above through the planning sensor model of :mod:`.sensor`
+  (:func:`.sensor.evidence_sensor`). A look in the simulated history is a
+  (pose, z, b) triple, as under the static model (there b = 0).
 
 The tables (:class:`.tables.SearchTables`) are those of a planning noise
 (σ, ε_TPR, ε_TNR) = (evidence σ, tpr, tnr): the TP Gaussian at the evidence
@@ -42,9 +44,10 @@ import numpy as np
 from lcom.evidence import EVENTS, EvidenceParams
 from lcom.noise import NoiseParams
 
-from .actions import FIND, LOOK
+from .actions import LOOK
 from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel
 from .policy import SearchPolicyModel
+from .sensor import evidence_sensor
 from .settings import BINNINGS  # the one list, checked by PouctConfig
 from .tables import SearchTables, tables_for
 
@@ -229,7 +232,6 @@ class EvidenceObservationSpace:
 class EvidenceObservationModel(FanObservationModel):
     """Pr(z, b | s', a) of the evidence model with binned confidence (see the module docstring)."""
 
-    evidence = True  # the search loops record looks as (pose, z, b)
 
     def __init__(self, tables: SearchTables, space: EvidenceObservationSpace, rng: random.Random, ev: EvidenceLook):
         super().__init__(tables, space, rng)
@@ -301,13 +303,13 @@ class EvidencePolicyModel(SearchPolicyModel):
     def __init__(self, *args, ev: EvidenceLook, prune_futile_looks: bool = True, **kw):
         super().__init__(*args, **kw)
         self.ev = ev
-        self._elik: dict = {}
         # a Look is futile where even its best case, the object in view (m') seen (tpr) and found next
         # (γ R_look + γ² R_find), cannot repay its cost: m'(p) · tpr · γ (γ R_look + γ² R_find) < |R_look|
         g = self.gamma
         best = self.t.tpr * g * (g * self.r_look + g * g * self.r_find)
         self.futile_mass = abs(self.r_look) / best if (prune_futile_looks and best > 0) else 0.0
         self._no_futile: dict = {}
+        self.set_sensor(evidence_sensor(self.t, ev, self.futile_mass))
 
     # ------------------------------------------------------------ futile Looks (no Look where m' is ~0)
     def _look_ok(self, p: int, looks) -> bool:
@@ -339,73 +341,6 @@ class EvidencePolicyModel(SearchPolicyModel):
         if self._look_ok(state.pose, looks):
             return out
         return [(a, q) for a, q in out if a.kind != LOOK]
-
-    def _view_mass_from(self, p: int, looks) -> float:
-        m = self._mass[p]
-        if not looks:
-            return m
-        ev = self.ev
-        for q, z, b in looks:
-            if q == p and b >= 0:
-                if z >= 0:
-                    num = m * ev.det_in[b]
-                    den = num + (1.0 - m) * ev.det_out[b]
-                else:
-                    num = m * ev.null_in[b]
-                    den = num + (1.0 - m) * ev.null_out[b]
-                if den > 0:
-                    m = num / den
-        return m
-
-    def _replay_looks(self, history) -> tuple[list, list]:
-        nxt = self._next
-        looks, failed = [], []
-        q = self._root_pose
-        for i in range(self._root_len, len(history)):
-            a, o = history[i]
-            if a.kind == LOOK:
-                if o.z == NONE and self.track_looks:
-                    continue
-                looks.append((q, o.z, o.b))
-            elif a.kind == FIND:
-                if o.z == NOT_FOUND:
-                    failed.append(a.arg)
-            else:
-                q = nxt[q * 4 + a.arg]
-        return looks, failed
-
-    def ev_det_lik(self, p: int, k: int, b: int) -> list:
-        """p(z = V(p)[k], b | o = V(p)[j]) for every j: tpr P(b|TP) η'N + (wp P(b|WP) + miss δ P(b|MISS)) / |V|."""
-        key = (p, k, b)
-        lik = self._elik.get(key)
-        if lik is None:
-            g, rs = self.t.gauss_block(p)
-            ev = self.ev
-            lik = self._elik[key] = (ev.tp_w[b] * (g[:, k] / rs) + ev.flat_in[b] / len(rs)).tolist()
-        return lik
-
-    def _detection_lik(self, look, pos):
-        q, z, b = look
-        return self.ev_det_lik(q, pos[z], b), self.ev.det_out[b] / len(pos)
-
-    def _look_factors(self, q0: int, q: int, z: int, b: int = -1):
-        key = (q0, q, z, b)
-        out = self._factors.get(key)
-        if out is None:
-            t, ev = self.t, self.ev
-            pos = t.view_pos(q)
-            cells = t.view(q0)
-            if b < 0:  # a marker (a look after the Find succeeded): no information
-                out = (np.ones(len(cells)), 1.0)
-            elif z >= 0:
-                fp = ev.det_out[b] / len(pos)
-                lik = self.ev_det_lik(q, pos[z], b)
-                out = (np.asarray([fp if (j := pos.get(o)) is None else lik[j] for o in cells]), fp)
-            else:
-                inside, outside = ev.null_in[b], ev.null_out[b]
-                out = (np.asarray([inside if o in pos else outside for o in cells]), outside)
-            self._factors[key] = out
-        return out
 
     def _rollout_rates(self, nv: int) -> tuple:  # nv = 0 (an empty view) only ever sees a NULL
         """The heuristic rollout's look (``leaf: rollout``) under the evidence model's z-likelihood,

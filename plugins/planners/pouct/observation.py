@@ -37,6 +37,7 @@ class FanObservation(pomdp_py.Observation):
     """One interned observation; identity equality and hashing at C speed (see :mod:`.actions`)."""
 
     __slots__ = ("z",)
+    b = 0  # the confidence bin: one bin under the static model (EvidenceObservation has its own)
 
     __hash__ = object.__hash__
     __eq__ = object.__eq__

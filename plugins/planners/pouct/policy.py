@@ -64,6 +64,7 @@ import pomdp_py
 
 from .actions import LOOK, MOVE, ActionSpace
 from .rollout import HeuristicRollout
+from .sensor import static_sensor
 from .tables import ROLLOUTS, SearchTables
 from .values import BeliefValues
 
@@ -116,6 +117,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self._toward: list[int] = []
         self._cands: list[tuple[int, int, int, float]] = []
         self.root_probs = np.zeros(0)
+        self.set_sensor(static_sensor(tables))  # the paper's fixed sensor; EvidencePolicyModel sets its own
 
     # ------------------------------------------------------------ per plan
     def set_root(

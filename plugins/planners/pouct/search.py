@@ -91,8 +91,6 @@ class LeanPOUCT(pomdp_py.POUCT):
         self._leaf_value = policy.leaf_value if leaf == "value" else None
         self._leaf_from = policy.leaf_value_from if leaf == "value" else None
         self._track = bool(policy.track_looks)
-        # the evidence planning model (.evidence): looks are (pose, z, b), the confidence bin b included
-        self._ev = bool(getattr(observation, "evidence", False))
         self._T, self._O, self._R, self._policy = transition, observation, reward, policy
         self._max_depth_ = int(max_depth)
         self._horizon = int(max_depth) + int(rollout_depth)
@@ -215,12 +213,8 @@ class LeanPOUCT(pomdp_py.POUCT):
         return tree.root_actions[best], elapsed, count
 
     def _sensor(self, t):
-        """The planning sensor model in array form (:mod:`.sensor`): the evidence model's bins, or the static one."""
-        from .sensor import evidence_sensor, static_sensor
-
-        if self._ev:
-            return evidence_sensor(t, self._O.ev, getattr(self._policy, "futile_mass", 0.0))
-        return static_sensor(t)
+        """The policy's planning sensor model (:mod:`.sensor`) with the Gaussian row sums pooled so far."""
+        return self._policy.sensor._replace(rs_off=t.rowsum_off, rs_pool=t.rowsum_pool)
 
     def compiled_tree(self):
         """The last compiled plan's tree as pomdp_py nodes (``RootVNode``/``VNode``/``QNode``), or None.
@@ -294,10 +288,10 @@ class LeanPOUCT(pomdp_py.POUCT):
         r_move, r_look, r_win, r_lose = Rm.move, Rm.look, Rm.success, Rm.failure
         c, gamma, max_depth = self._c, self._gamma, self._max_depth_
         log, sqrt, inf = math.log, math.sqrt, math.inf
-        f32, track, ev = self._f32, self._track, self._ev
+        f32, track = self._f32, self._track
         obs_none = self._O.space.none
         path = []  # (vnode, qnode, reward, action, observation) per tree level
-        looks, failed = [], []  # what the policy's _replay_looks would find in root_history + pairs
+        looks, failed = [], []  # what the policy's _replay_looks would find in root_history + pairs: (pose, z, b)
         depth = 0
         while True:
             # UCB1 over the node's children, exactly as pomdp_py's _ucb.
@@ -334,7 +328,7 @@ class LeanPOUCT(pomdp_py.POUCT):
             elif kind == LOOK:
                 r = r_look
                 if not (track and obs.z == NONE):
-                    looks.append((nxt.pose, obs.z, obs.b) if ev else (nxt.pose, obs.z))
+                    looks.append((nxt.pose, obs.z, obs.b))
             else:
                 r = r_win if best_a.arg == state.target else r_lose
                 if obs.z == NOT_FOUND:

@@ -43,7 +43,6 @@ class SearchTables:
         self.views_cache: dict[int, tuple[int, ...]] = {}
         self.pos_cache: dict[int, dict[int, int]] = {}
         self.cdf_cache: dict[tuple[int, int], list[float]] = {}
-        self._lik: dict[tuple[int, int], list[float]] = {}
         self._blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         # exp(-d² / 2σ) for every integer squared cell distance d² of the map: the Gaussian's
         # values come from this one table, in the Python paths and in the compiled search alike
@@ -146,20 +145,6 @@ class SearchTables:
             cdf = c.tolist()
             self.cdf_cache[key] = cdf
         return cdf
-
-    def det_lik(self, p: int, k: int) -> list[float]:
-        """p(z = V(p)[k] | o = V(p)[j], r = p) for every j (list over V(p)): ε_TPR η'N + (1 − ε_TPR) δ/|V|.
-
-        The LCOM likelihood of a detection at V[k] for each cell of V, at the
-        planning noise (cached per (p, k); used for the Find priors).
-        """
-        key = (p, k)
-        lik = self._lik.get(key)
-        if lik is None:
-            g, rs = self.gauss_block(p)
-            sm = (1.0 - self.tpr) * self.delta / len(rs)
-            lik = self._lik[key] = (self.tpr * (g[:, k] / rs) + sm).tolist()
-        return lik
 
     def gauss_prob(self, p: int, j: int, k: int) -> float:
         """p(z = V[k] | A, o = V[j]) (for probability queries, not the hot path)."""

@@ -3,10 +3,15 @@
 :class:`BeliefValues` is the part of :class:`.policy.SearchPolicyModel` that
 turns the real belief (the root) and the looks simulated on the way to a
 node into numbers: the posterior over the object's cell given those looks
-(``_looks_posterior``: the fixed fan sensor, or the evidence model's binned
-likelihood in :mod:`.evidence` through ``_detection_lik``), the view masses
-and the value of a leaf, the heuristic Q of each action (the ActionPrior),
-and the Find probabilities. See :mod:`.policy` for the whole policy.
+(``_looks_posterior``), the view masses and the value of a leaf, the
+heuristic Q of each action (the ActionPrior), and the Find probabilities.
+See :mod:`.policy` for the whole policy.
+
+A simulated look is a (pose, z, b) triple, b the confidence bin (always 0
+under the static model), and every likelihood comes from the planning
+sensor model of :mod:`.sensor` (:meth:`BeliefValues.set_sensor`) — the
+same numbers the compiled search (:mod:`.compiled`) reads, so the static
+and the evidence model, in Python and in numba, are one model.
 """
 
 from __future__ import annotations
@@ -18,6 +23,16 @@ from .actions import LOOK, MOVE
 
 class BeliefValues:
     """Mixin of :class:`.policy.SearchPolicyModel`: belief-derived values (it sets the tables these read)."""
+
+    def set_sensor(self, sensor) -> None:
+        """Plan with ``sensor`` (a :class:`.sensor.PlanningSensor`): its per-bin numbers as Python floats."""
+        self.sensor = sensor
+        self._tp_w, self._flat_in = sensor.tp_w.tolist(), sensor.flat_in.tolist()
+        self._det_out, self._null_in, self._null_out = (sensor.det_out.tolist(), sensor.null_in.tolist(),
+                                                        sensor.null_out.tolist())
+        self._vm = (sensor.vm_det_in.tolist(), sensor.vm_det_out.tolist(), sensor.vm_null_in.tolist(),
+                    sensor.vm_null_out.tolist())
+        self._dlik: dict = {}
 
     def rate_action(self, probs: np.ndarray, pose, skip_here: bool = False):
         """The greedy planner's rate heuristic at the root: argmax_q b(V(q)) / (d(r, q) + 1).
@@ -92,19 +107,23 @@ class BeliefValues:
         return self._view_mass_from(p, self._replay_looks(history)[0])
 
     def _view_mass_from(self, p: int, looks) -> float:
-        """:meth:`_view_mass` given the looks since the root as (pose, z) pairs."""
+        """:meth:`_view_mass` given the looks since the root as (pose, z, b) triples.
+
+        m ← m·P(z, b | o ∈ V) / (m·P(z, b | o ∈ V) + (1 − m)·P(z, b | o ∉ V)) with the sensor's view-mass
+        factors (static: ε_TPR against 1 − ε_TNR for a detection); a marker (b < 0) carries nothing.
+        """
         m = self._mass[p]
         if not looks:
             return m
-        tpr, fp = self.t.tpr, 1.0 - self.t.tnr
-        for q, z in looks:
-            if q == p:
+        det_in, det_out, null_in, null_out = self._vm
+        for q, z, b in looks:
+            if q == p and b >= 0:
                 if z >= 0:
-                    num = m * tpr
-                    den = num + (1.0 - m) * fp
+                    num = m * det_in[b]
+                    den = num + (1.0 - m) * det_out[b]
                 else:
-                    num = m * (1.0 - tpr)
-                    den = num + (1.0 - m) * (1.0 - fp)
+                    num = m * null_in[b]
+                    den = num + (1.0 - m) * null_out[b]
                 if den > 0:
                     m = num / den
         return m
@@ -118,7 +137,7 @@ class BeliefValues:
         return self.leaf_value_from(state, self._replay_looks(history)[0])
 
     def leaf_value_from(self, state, looks) -> float:
-        """:meth:`leaf_value` given the looks since the root as (pose, z) pairs."""
+        """:meth:`leaf_value` given the looks since the root as (pose, z, b) triples."""
         if state.found:
             return 0.0
         p = state.pose
@@ -138,7 +157,7 @@ class BeliefValues:
         return self.prior_values_from(state, *self._replay_looks(history))
 
     def prior_values_from(self, state, looks, failed, root: bool = False) -> list:
-        """:meth:`prior_values` given the looks ((pose, z) pairs) and failed Finds since the root."""
+        """:meth:`prior_values` given the looks ((pose, z, b) triples) and failed Finds since the root."""
         p = state.pose
         g = self.gamma
         moves = self._move_q.get(p)  # the Moves' Q depend on the pose only (per plan)
@@ -195,7 +214,7 @@ class BeliefValues:
         return b
 
     def _replay_looks(self, history) -> tuple[list, list]:
-        """([(pose, z)] of the informative looks since the root, [cells of failed Finds]), poses by T."""
+        """([(pose, z, b)] of the informative looks since the root, [cells of failed Finds]), poses by T."""
         nxt = self._next
         looks, failed = [], []
         q = self._root_pose
@@ -206,7 +225,7 @@ class BeliefValues:
             elif a.kind == LOOK:
                 if o.z == -2 and self.track_looks:
                     continue  # a repeated look (NONE): no information
-                looks.append((q, o.z))
+                looks.append((q, o.z, o.b))
             elif o.z == -3:  # NOT_FOUND: a failed Find is perfect information (docs/design.md §2)
                 failed.append(a.arg)
         return looks, failed
@@ -249,11 +268,19 @@ class BeliefValues:
             return None
         return t.view_pos(q0), w, rest_lik, tot
 
+    def det_lik(self, p: int, k: int, b: int) -> list:
+        """p(z = V(p)[k], b | o = V(p)[j]) for every j of V(p): tp_w[b] η'N(z | o, σ) + flat_in[b] / |V| (cached)."""
+        key = (p, k, b)
+        lik = self._dlik.get(key)
+        if lik is None:
+            g, rs = self.t.gauss_block(p)
+            lik = self._dlik[key] = (self._tp_w[b] * (g[:, k] / rs) + self._flat_in[b] / len(rs)).tolist()
+        return lik
+
     def _detection_lik(self, look, pos):
-        """(p(z | o) for every o of V(q), p(z | o outside V(q))) of one detecting look (q, z, ...)."""
-        t = self.t
-        q, z = look[0], look[1]
-        return t.det_lik(q, pos[z]), ((1.0 - t.tnr) + t.tnr * t.delta) / len(pos)
+        """(p(z, b | o) for every o of V(q), p(z, b | o outside V(q))) of one detecting look (q, z, b)."""
+        q, z, b = look
+        return self.det_lik(q, pos[z], b), self._det_out[b] / len(pos)
 
     def _weights(self, q0: int, looks: tuple):
         """(b(o) · Π p(z | o, r) over V(q0), Π of the outside likelihoods, Σ of the weights) for a
@@ -273,22 +300,22 @@ class BeliefValues:
             self._wcache[key] = out
         return out
 
-    def _look_factors(self, q0: int, q: int, z: int):
-        """(p(z | o, r = q) for each cell o of V(q0), the same for a cell outside every view), cached per plan."""
-        key = (q0, q, z)
+    def _look_factors(self, q0: int, q: int, z: int, b: int):
+        """(p(z, b | o, r = q) for each cell o of V(q0), the same for a cell outside every view), cached per plan."""
+        key = (q0, q, z, b)
         out = self._factors.get(key)
         if out is None:
             t = self.t
-            tpr, tnr, d = t.tpr, t.tnr, t.delta
             pos = t.view_pos(q)
             cells = t.view(q0)
-            if z >= 0:
-                fp = ((1.0 - tnr) + tnr * d) / len(pos)
-                lik = t.det_lik(q, pos[z])
-                f = [fp if (j := pos.get(o)) is None else lik[j] for o in cells]
-                out = (np.asarray(f), fp)
+            if b < 0:  # a marker (a look after the Find succeeded): no information
+                out = (np.ones(len(cells)), 1.0)
+            elif z >= 0:
+                fp = self._det_out[b] / len(pos)
+                lik = self.det_lik(q, pos[z], b)
+                out = (np.asarray([fp if (j := pos.get(o)) is None else lik[j] for o in cells]), fp)
             else:
-                inside, outside = (1.0 - tpr) * (1.0 - d), tnr * (1.0 - d)
+                inside, outside = self._null_in[b], self._null_out[b]
                 out = (np.asarray([inside if o in pos else outside for o in cells]), outside)
             self._factors[key] = out
         return out
