@@ -225,22 +225,33 @@ CONFIGS = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(CONFIGS))
-@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
-def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
+def searched_tree(planner):
+    """The planner's last tree as pomdp_py nodes, whichever loop grew it."""
+    return planner._pouct.compiled_tree() if planner.search == "compiled" else planner._agent.tree
+
+
+def grown_trees(problem, searches, kw, deterministic, num_sims=400) -> dict:
+    """search → (action, tree, both random streams, simulations run) of one evidence-model plan from (5, 5, N)."""
     if deterministic:
         problem = dataclasses.replace(problem, repeat_looks_informative=False)
     out = {}
-    for search in ("pomdp_py", "fast"):
-        planner = PouctPlanner(num_sims=400, search=search, planning_model="evidence", **CONFIGS[name])
+    for search in searches:
+        planner = PouctPlanner(num_sims=num_sims, search=search, planning_model="evidence", **kw)
         planner.reset(problem, 3)
         assert (planner.model, planner.search) == ("evidence", search)
         belief = peaked_belief(problem.grid)
         if deterministic:
             belief.looked[Pose(5, 5, 0)] = 1
         action = planner.plan(belief, Pose(5, 5, 0))
-        out[search] = (action, tree_signature(planner._agent.tree), planner._root.rng.getstate(),
-                       planner._pouct._O.rng.getstate())
+        out[search] = (action, tree_signature(searched_tree(planner)), planner._root.rng.getstate(),
+                       planner._pouct._O.rng.getstate(), planner.last_num_sims)
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+@pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
+def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
+    out = grown_trees(problem, ("pomdp_py", "fast"), CONFIGS[name], deterministic)
     assert out["fast"] == out["pomdp_py"]
     text = str(out["fast"][1])
     assert "|b" in text and "NULL|b" in text  # the tree holds binned observations
@@ -251,28 +262,12 @@ def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, d
 COMPILED_CONFIGS = {k: CONFIGS[k] for k in ("default", "five_bins", "no_prior")} | {"prior_bonus": dict(prior_bonus=20.0)}
 
 
-def searched_tree(planner):
-    return planner._pouct.compiled_tree() if planner.search == "compiled" else planner._agent.tree
-
-
 @pytest.mark.parametrize("name", sorted(COMPILED_CONFIGS))
 @pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
 def test_compiled_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
     """The numba loop with the evidence model (binned looks, their posteriors, futile Looks pruned):
     pomdp_py's tree, bit for bit, and the random streams left where pomdp_py leaves them."""
-    if deterministic:
-        problem = dataclasses.replace(problem, repeat_looks_informative=False)
-    out = {}
-    for search in ("pomdp_py", "compiled"):
-        planner = PouctPlanner(num_sims=600, search=search, planning_model="evidence", **COMPILED_CONFIGS[name])
-        planner.reset(problem, 3)
-        assert (planner.model, planner.search) == ("evidence", search)
-        belief = peaked_belief(problem.grid)
-        if deterministic:
-            belief.looked[Pose(5, 5, 0)] = 1
-        action = planner.plan(belief, Pose(5, 5, 0))
-        out[search] = (action, tree_signature(searched_tree(planner)), planner._root.rng.getstate(),
-                       planner._pouct._O.rng.getstate(), planner.last_num_sims)
+    out = grown_trees(problem, ("pomdp_py", "compiled"), COMPILED_CONFIGS[name], deterministic, num_sims=600)
     assert out["compiled"] == out["pomdp_py"]
     text = str(out["compiled"][1])
     assert "|b" in text and "NULL|b" in text
