@@ -332,7 +332,7 @@ class EvidencePolicyModel(SearchPolicyModel):
         acts = super().get_all_actions(state, history)
         if self.futile_mass <= 0.0:
             return acts
-        looks = () if history is None or len(history) <= self._root_len else self._replay_looks(history)[0]
+        looks = () if history is None or len(history) <= self.root_len else self._replay_looks(history)[0]
         p = state.pose if state is not None else self._node_spent(None, history)[0]
         return acts if self._look_ok(p, looks) else self._without_look(acts)
 

@@ -98,7 +98,8 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self.leaf_scale = float(leaf_scale)
         self.track_looks = bool(track_looks)
         self.spent_views: frozenset = frozenset()  # pose indices of the real belief's looked views (track_looks)
-        self._prune = self.track_looks and bool(prune_spent_looks)
+        # no Look at a spent pose and no Move that leaves the pose unchanged (deterministic detector only)
+        self.prune_noops = self.track_looks and bool(prune_spent_looks)
         self._no_look: dict[tuple, tuple] = {}
         from lcom.problem import Rewards
 
@@ -109,7 +110,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self._base = self._explore
         self._base_cells: frozenset = frozenset()
         self.find_cells = np.zeros(0, dtype=np.int64)  # the root's Find candidates, in action order
-        self._root_len = 0
+        self.root_len = 0  # length of the real history at the root: the tree's own steps come after it
         self._root_pose = 0
         self.root_preferred = None  # the rate heuristic's action at the root (HeuristicPrior)
         self._with_extra: dict[tuple, tuple] = {}
@@ -139,7 +140,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         self._base = self._explore + tuple(a.find(c) for c in find_cells)
         self._base_cells = frozenset(find_cells)
         self.find_cells = np.asarray(find_cells, dtype=np.int64)
-        self._root_len = history_len
+        self.root_len = history_len
         self._with_extra = {}
         self._no_look = {}
         self.root_probs = probs
@@ -157,7 +158,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         With ``prune_spent_looks`` and a deterministic detector, no Look at a spent pose.
         """
         acts = self._actions_of(history)
-        if self._prune:
+        if self.prune_noops:
             p, spent = self._node_spent(state, history)
             return self._pruned(acts, p, spent)
         return acts
@@ -165,7 +166,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
     def actions_from(self, state, looks):
         """:meth:`get_all_actions` at a node with ``state`` and the looks ((pose, z) pairs) since the root."""
         acts = self._actions_from(looks)
-        if self._prune:
+        if self.prune_noops:
             p = state.pose
             return self._pruned(acts, p, p in self.spent_views or p in state.looked)
         return acts
@@ -188,7 +189,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         q, looked = self._root_pose, set()
         if history is not None:
             nxt = self._next
-            for i in range(self._root_len, len(history)):
+            for i in range(self.root_len, len(history)):
                 a = history[i][0]
                 if a.kind == MOVE:
                     q = nxt[q * 4 + a.arg]
@@ -197,9 +198,9 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         return q, q in self.spent_views or q in looked
 
     def _actions_of(self, history):
-        if history is None or len(history) <= self._root_len:
+        if history is None or len(history) <= self.root_len:
             return self._base
-        return self._actions_from(tuple((None, o.z) for _, o in history[self._root_len :] if o.z >= 0))
+        return self._actions_from(tuple((None, o.z) for _, o in history[self.root_len :] if o.z >= 0))
 
     def _actions_from(self, looks):
         """The base actions plus Find at each detection (z ≥ 0) among ``looks``, in first-seen order.
@@ -242,7 +243,7 @@ class HeuristicPrior(pomdp_py.ActionPrior):
         n, policy = self.visits, self.policy
         out = [(a, n, q) for a, q in policy.prior_values(state, history)]
         pref = policy.root_preferred
-        if pref is not None and (history is None or len(history) <= policy._root_len):
+        if pref is not None and (history is None or len(history) <= policy.root_len):
             out = [(a, n, q + self.bonus if a is pref else q) for a, n, q in out]
         return out
 

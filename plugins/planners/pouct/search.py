@@ -179,13 +179,13 @@ class LeanPOUCT(pomdp_py.POUCT):
         Rm = self._R
         S = K.SearchConsts(
             root_pose=int(belief.pose), max_depth=self._max_depth_, track=bool(policy.track_looks),
-            prune=bool(policy._prune), prior=prior is not None, prior_visits=0 if prior is None else int(prior.visits),
+            prune=bool(policy.prune_noops), prior=prior is not None, prior_visits=0 if prior is None else int(prior.visits),
             visits_init=self._nvi, value_init=self._vi, c=self._c, gamma_tree=self._gamma, r_move=float(Rm.move),
             r_look=float(Rm.look), r_win=float(Rm.success), r_lose=float(Rm.failure),
         )
         H = K.BeliefTables(
             gamma=policy.gamma, move=policy.r_move, look=policy.r_look, find=policy.r_find, fail=policy.r_fail,
-            S=float(policy._S), next_pose=t.next_pose_array.ravel(), mass=mass, V=V, Vmove=Vmove,
+            S=float(policy.detection_value), next_pose=t.next_pose_array.ravel(), mass=mass, V=V, Vmove=Vmove,
             probs=policy.root_probs, base_cells=policy.find_cells, spent=spent,
         )
         M = self._sensor(t)

@@ -88,7 +88,7 @@ class BeliefValues:
             V = nv
         if self.spent_views and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
             V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
-        self._S = S
+        self.detection_value = S  # S: what a true detection is worth at a leaf
         vmove = (rm + g * V[nxt]).max(axis=1)
         self.value_arrays = (mass, V, vmove)  # the same numbers as numpy arrays, for the compiled search
         self._mass = mass.tolist()
@@ -102,7 +102,7 @@ class BeliefValues:
         The poses along the simulated history are replayed from the root pose
         with T, so a look from p counts also after walking away and back.
         """
-        if history is None or len(history) <= self._root_len:
+        if history is None or len(history) <= self.root_len:
             return self._mass[p]
         return self._view_mass_from(p, self._replay_looks(history)[0])
 
@@ -132,7 +132,7 @@ class BeliefValues:
         """Value estimate at a leaf: max(look here, walk on), from the root belief and the looks since the last Move."""
         if state.found:
             return 0.0
-        if self.track_looks or history is None or len(history) <= self._root_len:
+        if self.track_looks or history is None or len(history) <= self.root_len:
             return self.leaf_value_from(state, ())
         return self.leaf_value_from(state, self._replay_looks(history)[0])
 
@@ -145,14 +145,14 @@ class BeliefValues:
         if self.track_looks:
             if p in self.spent_views or p in state.looked:
                 return walk  # a look here would repeat an earlier one: walk on
-            look = self.r_look + self.gamma * self._mass[p] * self.t.tpr * self._S
+            look = self.r_look + self.gamma * self._mass[p] * self.t.tpr * self.detection_value
             return look if look > walk else walk
-        look = self.r_look + self.gamma * self._view_mass_from(p, looks) * self.t.tpr * self._S
+        look = self.r_look + self.gamma * self._view_mass_from(p, looks) * self.t.tpr * self.detection_value
         return look if look > walk else walk
 
     def prior_values(self, state, history) -> list:
         """(action, heuristic Q) for Moves, Look and the root's Finds at this node (for the ActionPrior)."""
-        if history is None or len(history) <= self._root_len:
+        if history is None or len(history) <= self.root_len:
             return self.prior_values_from(state, (), (), root=True)
         return self.prior_values_from(state, *self._replay_looks(history))
 
@@ -163,21 +163,21 @@ class BeliefValues:
         moves = self._move_q.get(p)  # the Moves' Q depend on the pose only (per plan)
         if moves is None:
             rm, V, nxt = self.r_move, self._V, self._next
-            if self._prune:  # no Move that leaves the pose as it is (same state, cost R_move)
+            if self.prune_noops:  # no Move that leaves the pose as it is (same state, cost R_move)
                 moves = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves if nxt[p * 4 + m.arg] != p]
             else:
                 moves = [(m, rm + g * V[nxt[p * 4 + m.arg]]) for m in self.actions.moves]
             self._move_q[p] = moves
         out = list(moves)
         spent = self.track_looks and (p in self.spent_views or p in state.looked)
-        if spent and self._prune:
+        if spent and self.prune_noops:
             pass  # the node does not offer the Look (get_all_actions)
         elif spent:
             out.append((self.actions.look, self.r_look + g * self._Vmove[p]))  # pure cost, then walk on
         elif self.track_looks:
-            out.append((self.actions.look, self.r_look + g * self._mass[p] * self.t.tpr * self._S))
+            out.append((self.actions.look, self.r_look + g * self._mass[p] * self.t.tpr * self.detection_value))
         else:
-            out.append((self.actions.look, self.r_look + g * self._view_mass_from(p, looks) * self.t.tpr * self._S))
+            out.append((self.actions.look, self.r_look + g * self._view_mass_from(p, looks) * self.t.tpr * self.detection_value))
         rf, rl_ = self.r_find, self.r_fail
         acts = self._base if root else self._actions_from(looks)  # Moves, Look, then the Finds
         if len(acts) <= 5:
@@ -218,7 +218,7 @@ class BeliefValues:
         nxt = self._next
         looks, failed = [], []
         q = self._root_pose
-        for i in range(self._root_len, len(history)):
+        for i in range(self.root_len, len(history)):
             a, o = history[i]
             if a.kind == MOVE:
                 q = nxt[q * 4 + a.arg]
