@@ -47,7 +47,9 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
 
     Hydra reports a composition error (an unknown key, a value of the wrong
     type, an unknown group option) itself, on several lines with exit code 1,
-    before any task function runs. Composing first turns it into :func:`fail`.
+    before any task function runs. Composing first turns it into :func:`fail`;
+    so does a bad value that a plugin's structured config refuses
+    (:func:`lcom.config.check_sections`).
     Multiruns (``-m``) and Hydra's own flags (``--help``, ``--cfg`` ...) are
     left to Hydra: their arguments are not one run's overrides.
     """
@@ -56,12 +58,18 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from lcom.config import compose
+    from lcom.config import check_sections, compose
 
     try:
-        compose(argv, config_name=config_name)
+        cfg = compose(argv, config_name=config_name)
     except (HydraException, OmegaConfBaseException) as e:
         fail(ValueError(_composition_message(e) + " (python -m lcom --help lists the groups and keys)"))
+    try:
+        check_sections(cfg)  # the plugins' value checks (their structured configs' __post_init__)
+    except OmegaConfBaseException as e:
+        fail(ValueError(_composition_message(e)))
+    except user_errors() as e:
+        fail(e)
 
 
 def _composition_message(e: BaseException) -> str:

@@ -131,6 +131,24 @@ def compose(overrides: list[str] | None = None, config_name: str = "config", ret
                              return_hydra_config=return_hydra_config)
 
 
+def check_sections(cfg) -> None:
+    """Run the value checks of every plugin section that has a structured config, on a composed config.
+
+    Hydra checks each key's type as it composes; a plugin's dataclass checks
+    the values in ``__post_init__`` (``env.width=-5``, ``env.suite=nope``).
+    Building the dataclass from the composed section runs those checks before
+    any run starts; a ``ValueError`` names the key.
+    """
+    import dataclasses
+
+    from omegaconf import DictConfig, OmegaConf
+
+    for key in ("env", "detector", "planner"):
+        node = cfg.get(key) if isinstance(cfg, DictConfig) else None
+        if isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node)):
+            OmegaConf.to_object(node)
+
+
 def detector_calibration(name: str) -> dict:
     """The ``calibration`` section of detector ``name``'s default config (its YAML, or its plugin's config).
 

@@ -8,7 +8,9 @@ lists what is loaded and where each component comes from.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import importlib.metadata
 import os
 from dataclasses import dataclass
@@ -58,7 +60,7 @@ class Registry:
         self._items: dict[str, Registration] = {}
 
     def register(
-        self, name: str, factory: Callable[..., Any], description: str = "", config: dict | None = None, *,
+        self, name: str, factory: Callable[..., Any], description: str = "", config: dict | type | None = None, *,
         source: str, train_config: dict | None = None,
     ) -> None:
         if not isinstance(name, str) or not name.isidentifier():
@@ -187,6 +189,34 @@ def load_config(path) -> dict:
     if not isinstance(data, dict):
         raise PluginError(f"the plugin config {str(path)!r} must be a mapping, got {type(data).__name__}")
     return data
+
+
+@functools.cache
+def _read_yaml(path: str) -> dict:
+    return load_config(path)
+
+
+def yaml_default(path, key: str = "calibration"):
+    """A dataclass field whose default is section ``key`` of the YAML file at ``path``.
+
+    For data a tool writes rather than options a person chooses: a detector's
+    structured config holds its options (types, defaults, checks) and takes
+    its ``calibration`` — fitted by ``python -m lcom.stats`` — from the YAML
+    beside the plugin, so each value is defined in one place::
+
+        calibration: Any = yaml_default(HERE / "config.yaml")
+
+    The file is read once; every instance gets its own copy.
+    """
+    path = str(path)
+
+    def factory():
+        data = _read_yaml(path)
+        if key not in data:
+            raise PluginError(f"the plugin config {path!r} has no {key!r} section")
+        return copy.deepcopy(data[key])
+
+    return dataclasses.field(default_factory=factory)
 
 
 _HOST: PluginHost | None = None

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from lcom.config import FanConfig, LimitsConfig, RewardsConfig, compose, detector_calibration
+from lcom.config import FanConfig, LimitsConfig, RewardsConfig, check_sections, compose, detector_calibration
 from lcom.episode import Limits
 from lcom.fan import FanParams
 from lcom.problem import Rewards
@@ -65,9 +65,64 @@ def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
     ("lcom", ["env=grid", "planner.bogus=1"], "planner.bogus"),
     ("lcom.stats", ["detector=nope"], "Available options in 'detector'"),
     ("lcom.train", ["train.nokey=1"], "train.nokey"),
+    # a plugin's structured config: a wrong type fails at compose time naming the key ...
+    ("lcom", ["env.width=abc"], "full_key: env.width"),
+    ("lcom", ["env=grid", "env.n_tasks=many"], "full_key: env.n_tasks"),
+    ("lcom", ["env=grid", "detector=simulated", "detector.p_high=abc"], "full_key: detector.p_high"),
+    ("lcom", ["detector.proposals.min_area=tiny"], "full_key: detector.proposals.min_area"),
+    ("lcom.stats", ["detector.min_pixels=few"], "full_key: detector.min_pixels"),
+    # ... and a bad value when its dataclass checks it (lcom.config.check_sections), before the run starts
+    ("lcom", ["env.width=-5"], "env.width must be an integer >= 1 (image width in pixels), got -5"),
+    ("lcom", ["env.suite=nope"], "unknown env.suite 'nope'; choose one of paper, large, big, smoke"),
+    ("lcom", ["env=grid", "detector=simulated", "detector.p_high=2"], "detector.p_high must be a probability"),
+    ("lcom", ["detector.backend=clip4"], "unknown ViLD embedding backend detector.backend='clip4'"),
+    ("lcom.stats", ["detector.component=biggest"], "detector.component must be 'total', 'peak' or 'all'"),
+    ("lcom", ["-m", "env=grid", "detector=simulated", "planner=greedy", "env.width=-5", "hydra.sweep.dir=__TMP__"],
+     "env.width must be an integer >= 6"),  # a multirun's job: the same line when the plugin is built
 ])
-def test_the_command_line_reports_a_composition_error_on_one_line(module, args, needle):
-    r = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=120)
+def test_the_command_line_reports_a_composition_error_on_one_line(module, args, needle, tmp_path):
+    args = [a.replace("__TMP__", str(tmp_path / "sweep")) for a in args]
+    r = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=120,
+                       cwd=tmp_path)
     assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
+    lines = [ln for ln in r.stderr.strip().splitlines() if "[HYDRA]" not in ln]  # a multirun logs its jobs
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.stderr
+
+
+def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(monkeypatch, tmp_path):
+    """The pattern of the built-in detectors, for a third party: options in a dataclass, data in a YAML."""
+    from dataclasses import dataclass
+    from typing import Any
+
+    from omegaconf import OmegaConf
+
+    from lcom import hookimpl
+    from lcom import plugins as plugins_mod
+    from lcom.plugins import PluginError, PluginHost, yaml_default
+
+    (tmp_path / "blob.yaml").write_text("calibration:\n  static: {sigma: 1.0, tpr: 0.7, tnr: 0.8}\n  threshold: 0.5\n")
+
+    @dataclass
+    class BlobConfig:
+        name: str = "blob"
+        threshold: float = 0.5
+        calibration: Any = yaml_default(tmp_path / "blob.yaml")
+
+        def __post_init__(self):
+            if not 0 <= self.threshold <= 1:
+                raise ValueError(f"detector.threshold must be in [0, 1], got {self.threshold}")
+
+    class Blob:
+        @hookimpl
+        def lcom_register_detectors(self, register):
+            register("blob", object, config=BlobConfig)
+
+    monkeypatch.setattr(plugins_mod, "_HOST", PluginHost(extra=[("blob", Blob())]))
+    cfg = compose(["detector=blob", "detector.threshold=0.25"])
+    assert OmegaConf.to_container(cfg.detector) == {"name": "blob", "threshold": 0.25, "calibration": {
+        "static": {"sigma": 1.0, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.5}}
+    assert detector_calibration("blob")["threshold"] == 0.5
+    with pytest.raises(ValueError, match="detector.threshold must be in"):
+        check_sections(compose(["detector=blob", "detector.threshold=2"]))
+    with pytest.raises(PluginError, match="has no 'evidence' section"):
+        yaml_default(tmp_path / "blob.yaml", "evidence").default_factory()

@@ -23,8 +23,9 @@ V and NULL otherwise.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -33,8 +34,52 @@ from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detection, Detector, Frame, Task
 from lcom.noise import Calibration, NoiseModel
 from lcom.observation_model import LCOM
-from lcom.plugins import load_config
+from lcom.plugins import yaml_default
 from lcom.reference import PerfectDetector
+
+from ..checks import number, number_list
+
+HERE = Path(__file__).resolve().parent
+
+
+def _range(key: str, v) -> list[float]:
+    r = number_list(key, v, 2, what="numbers [low, high]")
+    if not r[0] <= r[1]:
+        raise ValueError(f"{key} must be [low, high] with low <= high, got {v!r}")
+    return r
+
+
+@dataclass
+class SimulatedConfig:
+    """``detector=simulated``'s options (``detector.<key>=value``): type, default, meaning and check in one place.
+
+    ``calibration`` (the sensor's true noise, and g_L's) is data, not an option: the paper's two Hu-style bins,
+    kept in ``simulated.yaml`` beside this file.
+    """
+
+    name: str = "simulated"
+    p_high: float = 0.5  # probability that a look is "good": c in high_range, the high bin's noise
+    # null: the paper's two-bin sensor of the calibration; hu | vild: imitate that detector (its fitted calibration
+    # replaces this one; (z, c) drawn from its evidence model, docs/design.md §4b)
+    profile: str | None = None
+    high_range: list[float] = field(default_factory=lambda: [1.0, 2.0])  # c of a good look: uniform in [low, high]
+    low_range: list[float] = field(default_factory=lambda: [0.0, 1.0])  # c of a poor look
+    calibration: Any = yaml_default(HERE / "simulated.yaml")
+
+    def __post_init__(self) -> None:
+        number("detector.p_high", self.p_high, 0.0, 1.0, "a probability in [0, 1]")
+        if self.profile is not None and not (isinstance(self.profile, str) and self.profile.isidentifier()):
+            raise ValueError(f"detector.profile must be a detector's name (e.g. vild, hu) or null, got {self.profile!r}")
+        self.high_range = _range("detector.high_range", self.high_range)
+        self.low_range = _range("detector.low_range", self.low_range)
+
+
+@dataclass
+class PerfectConfig:
+    """``detector=perfect``: no options; its ``calibration`` (σ 0.05, TPR = TNR = 1) is in ``perfect.yaml``."""
+
+    name: str = "perfect"
+    calibration: Any = yaml_default(HERE / "perfect.yaml")
 
 
 class SimulatedDetector(Detector):
@@ -43,18 +88,14 @@ class SimulatedDetector(Detector):
     needs_images = False
     independent_repeats = True  # every look is a fresh sample
 
-    def __init__(
-        self,
-        p_high: float = 0.5,
-        high_range: Sequence[float] = (1.0, 2.0),
-        low_range: Sequence[float] = (0.0, 1.0),
-        profile: str | None = None,
-    ):
-        if not 0.0 <= p_high <= 1.0:
-            raise ValueError(f"p_high must be a probability, got {p_high}")
-        self.p_high = float(p_high)
-        self.high_range, self.low_range = tuple(high_range), tuple(low_range)
-        self.profile = profile
+    def __init__(self, **options):
+        """Keyword options: the fields of :class:`SimulatedConfig` (their defaults and checks live there)."""
+        options.pop("name", None)
+        options.setdefault("calibration", None)  # set by the runner through set_calibration, not read here
+        cfg = SimulatedConfig(**options)
+        self.p_high = float(cfg.p_high)
+        self.high_range, self.low_range = tuple(cfg.high_range), tuple(cfg.low_range)
+        self.profile = cfg.profile
         self._evidence = None  # EvidenceParams when imitating a detector's fitted statistics
         self._ev_model: EvidenceModel | None = None
         self._true_noise: NoiseModel | None = None
@@ -111,8 +152,8 @@ class SimulatedDetector(Detector):
 
 @hookimpl
 def lcom_register_detectors(register):
-    here = Path(__file__).resolve().parent
+    # structured configs: types checked at compose time, values by the dataclasses; calibrations from the YAMLs
     register("simulated", SimulatedDetector, description="samples (z, c) from the LCOM model given the true cell",
-             config=load_config(here / "simulated.yaml"))
+             config=SimulatedConfig)
     register("perfect", PerfectDetector, description="noise-free: the target's cell whenever it is in V",
-             config=load_config(here / "perfect.yaml"))
+             config=PerfectConfig)

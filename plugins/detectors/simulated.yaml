@@ -1,11 +1,7 @@
-# Samples (z, c) from the LCOM itself; its true noise is this calibration
-# read with dynamic_both semantics, so noise=dynamic_both is the upper bound.
-name: simulated
-p_high: 0.5
-profile: null      # null: the paper's two-bin sensor below; hu | vild: imitate that detector (its fitted
-                   # calibration replaces this one; (z, c) drawn from its evidence model, docs/design.md §4b)
-high_range: [1.0, 2.0]
-low_range: [0.0, 1.0]
+# detector=simulated's calibration (its options, with their types and defaults, are SimulatedConfig in
+# simulated.py). The sensor samples (z, c) from the LCOM itself; its true noise is this calibration
+# read with dynamic_both semantics, so noise=dynamic_both is the upper bound. With detector.profile=<name>
+# the named detector's fitted calibration replaces this one.
 calibration:   # the Hu-style bins of the paper (docs/design.md §5)
   static: {sigma: 0.827, tpr: 0.6, tnr: 0.918}
   threshold: 1.0

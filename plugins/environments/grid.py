@@ -9,8 +9,8 @@ or ``detector=perfect``: the core runs end to end without a renderer.
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -19,7 +19,8 @@ from lcom.fan import FanParams, FanTable
 from lcom.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
 from lcom.interfaces import Environment, Frame, Task
 from lcom.navigation import bfs, poses_seeing
-from lcom.plugins import load_config
+
+from ..checks import RUN_FAN, fan_option, integer
 
 _OBJECTS = ("red mug", "green mug", "blue bowl", "yellow banana", "black remote", "white vase")
 
@@ -43,23 +44,40 @@ def generate_room(width: int, height: int, rng: np.random.Generator, furniture: 
     return GridMap(c)
 
 
+@dataclass
+class GridConfig:
+    """``env=grid``'s options (``env.<key>=value``): type, default, meaning and check in one place."""
+
+    name: str = "grid"
+    maps: list[str] | None = field(default_factory=list)  # text map files (lcom.grid's format); empty: seeded rooms
+    width: int = 16  # generated rooms: cells across (>= 6)
+    height: int = 16  # generated rooms: cells down (>= 6)
+    n_tasks: int = 30  # tasks in the suite (tasks=null runs them all)
+    furniture: int = 4  # furniture blocks per generated room
+    fan: Any = RUN_FAN  # the fan the core plans with, to pick targets some reachable pose can see
+
+    def __post_init__(self) -> None:
+        if isinstance(self.maps, str):
+            raise ValueError(f"env.maps must be a list of map files, e.g. env.maps=[{self.maps}], got {self.maps!r}")
+        integer("env.width", self.width, 6, " (cells of a generated room)")
+        integer("env.height", self.height, 6, " (cells of a generated room)")
+        integer("env.n_tasks", self.n_tasks, 1, " (tasks in the suite)")
+        integer("env.furniture", self.furniture, 0, " (furniture blocks per room)")
+
+
 class GridEnvironment(Environment):
     """Tasks on grids; rendering returns pose + privileged target only."""
 
     renders_images = False
 
-    def __init__(
-        self,
-        maps: Sequence[str] | None = None,
-        width: int = 16,
-        height: int = 16,
-        n_tasks: int = 30,
-        furniture: int = 4,
-        fan: dict | None = None,
-    ):
-        self.map_files = list(maps or [])
-        self.width, self.height, self.n_tasks, self.furniture = int(width), int(height), int(n_tasks), int(furniture)
-        self.fan_params = FanParams(**(fan or {}))
+    def __init__(self, **options):
+        """Keyword options: the fields of :class:`GridConfig` (their defaults and checks live there)."""
+        options.pop("name", None)
+        cfg = GridConfig(**options)
+        self.map_files = list(cfg.maps or [])
+        self.width, self.height, self.n_tasks, self.furniture = int(cfg.width), int(cfg.height), int(cfg.n_tasks), \
+            int(cfg.furniture)
+        self.fan_params = fan_option("env.fan", cfg.fan) or FanParams()
         self._task: Task | None = None
         for path in self.map_files:
             GridMap.from_file(path)  # fail at construction, naming the file
@@ -108,4 +126,4 @@ class GridEnvironment(Environment):
 @hookimpl
 def lcom_register_environments(register):
     register("grid", GridEnvironment, description="occupancy-grid tasks without images (files or seeded rooms)",
-             config=load_config(Path(__file__).resolve().parent / "grid.yaml"))
+             config=GridConfig)  # a structured config: types checked at compose time, values by GridConfig

@@ -10,6 +10,7 @@ from lcom import hookimpl
 from lcom.plugins import load_config
 
 from .detector import HuDetector
+from .settings import HuConfig
 
 HERE = Path(__file__).resolve().parent
 
@@ -22,6 +23,6 @@ def lcom_register_detectors(register):
         "hu",
         HuDetector,
         description="Hu-style referring-expression segmenter (CNN encoder-decoder, MiniLM-conditioned FiLM head)",
-        config=load_config(HERE / "config.yaml"),  # defaults and the calibration fitted to the shipped weights
+        config=HuConfig,  # a structured config (types checked at compose time); its calibration from config.yaml
         train_config=load_config(HERE / "train.yaml"),
     )

@@ -1,14 +1,5 @@
-# detector=hu: the Hu-style referring-expression segmenter (plugins/detectors/hu).
-name: hu
-checkpoint: null          # null → shipped hu_negatives.pt; also hu_no_negatives, or a path
-threshold: null           # raw-score (logit) mask threshold; null → the checkpoint's tuned one (meta.threshold)
-min_pixels: null          # smaller masks are NULL; null → the checkpoint's tuned value (meta.min_pixels, else 2)
-min_confidence: null      # masks with a lower mean raw score are NULL; null → the checkpoint's (meta.min_confidence, else none)
-component: total          # blob to project: total (highest total score) | peak | all
-confidence: head          # head: the checkpoint's trained P(hit) (confidence.py) | raw: mean raw score over the mask
-min_hit_probability: null # with the head: masks with a lower P(hit) are NULL; null → the checkpoint's tuned value
-num_threads: null
-device: cpu
+# detector=hu: the Hu-style referring-expression segmenter (plugins/detectors/hu). Its options, with their
+# types, defaults and checks, are HuConfig in settings.py; this file holds the data fitted to the shipped weights.
 # g_L values (docs/design.md §5) and the evidence densities of noise=evidence (§4b), fitted by
 # `python -m lcom.stats detector=hu data=data/household_looks split=val` on *search looks* of
 # the held-out validation scenes: looks from poses whose fan region contains the target's cell

@@ -23,53 +23,40 @@ import numpy as np
 
 from lcom.mask_detector import FrameError, MaskDetector
 
+from .settings import HuConfig
+
 log = logging.getLogger(__name__)
 
 
 class HuDetector(MaskDetector):
     """Referring-expression segmentation (Hu et al. 2016, scaled down) + the core's projection.
 
-    Args:
-        checkpoint: a checkpoint path, a shipped name (``hu_negatives``,
-            ``hu_no_negatives``) or None for the shipped default.
-        threshold: raw-score threshold of the mask (0 = probability ½);
-            None → the checkpoint's tuned one (``meta.threshold``, else 0).
-        min_pixels: masks smaller than this are treated as empty; None → the
-            checkpoint's tuned value (``meta.min_pixels``, else 2).
-        min_confidence: masks whose mean raw score (the confidence) is below
-            this are treated as empty; None → the checkpoint's tuned value
-            (``meta.min_confidence``, else none).
-        component: which connected component of the mask to keep: ``total``
-            (the highest total score), ``peak`` (the one holding the image's
-            highest score) or ``all`` (keep every component).
-        confidence: ``head`` (the checkpoint's trained confidence head,
-            ``raw`` if it has none), ``raw`` (mean raw score over the mask).
-        min_hit_probability: with the head, a mask whose P(hit) is below this
-            is NULL; None → the checkpoint's tuned value
-            (``meta.min_hit_probability``, else none).
-        num_threads: torch CPU threads (None leaves torch's setting).
-        device: torch device for inference.
+    Keyword options: the fields of :class:`~.settings.HuConfig` (``detector.<key>=value``; their types,
+    defaults, meanings and checks live there). ``checkpoint``: a path, a shipped name (``hu_negatives``,
+    ``hu_no_negatives``) or None for the shipped default. ``threshold`` (raw-score mask threshold, 0 =
+    probability ½), ``min_pixels``, ``min_confidence`` (a lower mean raw score is NULL) and
+    ``min_hit_probability`` (with the head, a lower P(hit) is NULL): None → the checkpoint's tuned values
+    (``meta``; else 0, 2, none, none). ``component``: the connected component of the mask to keep, ``total``
+    (the highest total score), ``peak`` (the one holding the image's highest score) or ``all``.
+    ``confidence``: ``head`` (the checkpoint's trained confidence head, ``raw`` if it has none) or ``raw``
+    (mean raw score over the mask). ``num_threads``: torch CPU threads (None leaves torch's setting);
+    ``device``: torch device for inference.
     """
 
-    def __init__(
-        self,
-        checkpoint: str | None = None,
-        threshold: float | None = None,
-        min_pixels: int | None = None,
-        min_confidence: float | None = None,
-        component: str = "total",
-        confidence: str = "head",
-        min_hit_probability: float | None = None,
-        num_threads: int | None = None,
-        device: str = "cpu",
-    ):
+    def __init__(self, **options):
         import torch
 
         from . import checkpoint as ckpt_mod
 
-        if num_threads:
-            torch.set_num_threads(int(num_threads))
-        self.path = ckpt_mod.resolve(checkpoint)
+        options.pop("name", None)
+        options.setdefault("calibration", None)  # g_L's section: the core reads it, the detector does not
+        cfg = HuConfig(**options)
+        threshold, min_pixels, min_confidence = cfg.threshold, cfg.min_pixels, cfg.min_confidence
+        component, confidence, min_hit_probability = cfg.component, cfg.confidence, cfg.min_hit_probability
+        if cfg.num_threads:
+            torch.set_num_threads(int(cfg.num_threads))
+        device = cfg.device
+        self.path = ckpt_mod.resolve(cfg.checkpoint)
         self.model, self.image_size, self.meta = ckpt_mod.load(self.path)
         self.device = torch.device(device)
         self.model.to(self.device)
@@ -82,11 +69,7 @@ class HuDetector(MaskDetector):
         if min_confidence is None:
             min_confidence = self.meta.get("min_confidence", -math.inf)
         self.min_confidence = float(min_confidence)
-        if component not in ("total", "peak", "all"):
-            raise ValueError(f"component must be 'total', 'peak' or 'all', got {component!r}")
         self.component = component
-        if confidence not in ("head", "raw"):
-            raise ValueError(f"confidence must be 'head' or 'raw', got {confidence!r}")
         self.confidence_head = None
         if confidence == "head" and self.meta.get("confidence_head"):
             from .confidence import ConfidenceHead

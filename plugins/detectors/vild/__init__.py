@@ -19,9 +19,8 @@ detector is built.
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from pathlib import Path
-from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -30,60 +29,42 @@ from lcom.mask_detector import MaskDetector
 from lcom.plugins import load_config
 
 from .proposals import ProposalConfig, Region, propose
+from .settings import VildConfig
 
 #: Confidence of a look with no proposals: below every cosine score.
 NO_REGION_CONFIDENCE = -1.0
 
 
-def _threshold(value: Any) -> float | None:
-    if value is None or (isinstance(value, str) and value.strip().lower() in ("none", "null", "-inf", "")):
-        return None
-    t = float(value)
-    if math.isnan(t):
-        raise ValueError("threshold must be a number or null (always return the best region)")
-    return None if t == -math.inf else t
-
-
 class VildDetector(MaskDetector):
     """Highest-scoring proposal for L, or NULL when its score is below ``threshold``.
 
-    Parameters (the keys of ``plugins/detectors/vild/config.yaml``): ``backend``
-    (``minilm`` | ``open_clip``), ``threshold`` (None = always return a region),
-    ``proposals`` (:class:`ProposalConfig` keys), ``weights`` (minilm region
-    encoder), ``model`` / ``pretrained`` / ``templates`` / ``crop_scales``
-    (open_clip), ``device``, ``num_threads`` (torch threads, 0 = torch's default).
-    ``calibration`` is g_L's section; the core reads it, the detector ignores it.
+    Keyword options: the fields of :class:`~.settings.VildConfig` (``detector.<key>=value``; their types,
+    defaults, meanings and checks live there): ``backend`` (``minilm`` | ``open_clip``), ``threshold``
+    (None = always return a region), ``proposals`` (:class:`~.proposals.ProposalConfig` keys), ``weights``
+    (minilm region encoder), ``model`` / ``pretrained`` / ``templates`` / ``crop_scales`` (open_clip),
+    ``device``, ``num_threads`` (torch threads, 0 = torch's default). ``calibration`` is g_L's section;
+    the core reads it, the detector ignores it.
     """
 
-    def __init__(
-        self,
-        backend: str = "minilm",
-        threshold: Any = None,
-        proposals: Mapping | None = None,
-        weights: str | None = None,
-        model: str = "ViT-B-32",
-        pretrained: str | None = None,
-        templates: Sequence[str] | None = None,
-        crop_scales: Sequence[float] = (1.0, 1.5),
-        device: str = "cpu",
-        num_threads: int = 0,
-        calibration: Mapping | None = None,
-    ):
+    def __init__(self, **options):
         from .backends import DEFAULT_TEMPLATES, make_backend
 
-        self.threshold = _threshold(threshold)
-        self.proposal_config = ProposalConfig.from_dict(dict(proposals) if proposals else None)
+        options.pop("name", None)
+        options.setdefault("calibration", None)
+        cfg = VildConfig(**options)
+        self.threshold = cfg.threshold
+        self.proposal_config = ProposalConfig.from_dict(dataclasses.asdict(cfg.proposals))
         self.backend = make_backend(
-            str(backend),
-            weights=weights,
-            model=model,
-            pretrained=pretrained,
-            templates=tuple(templates) if templates else DEFAULT_TEMPLATES,
-            crop_scales=tuple(crop_scales),
-            device=device,
-            num_threads=num_threads,
+            cfg.backend,
+            weights=cfg.weights,
+            model=cfg.model,
+            pretrained=cfg.pretrained,
+            templates=tuple(cfg.templates) if cfg.templates else DEFAULT_TEMPLATES,
+            crop_scales=tuple(cfg.crop_scales),
+            device=cfg.device,
+            num_threads=cfg.num_threads,
         )
-        self.calibration = calibration
+        self.calibration = cfg.calibration
 
     def score_regions(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[list[Region], np.ndarray]:
         """All proposals of the frame and their scores s(r, L) (for statistics and debugging)."""
@@ -124,6 +105,6 @@ def lcom_register_detectors(register) -> None:
         VildDetector,
         description="ViLD-style: OpenCV region proposals scored by region·text embedding "
         "(offline MiniLM + trained region encoder, or open_clip)",
-        config=load_config(_HERE / "config.yaml"),  # defaults and the calibration fitted to the shipped weights
+        config=VildConfig,  # a structured config (types checked at compose time); its calibration from config.yaml
         train_config=load_config(_HERE / "train.yaml"),
     )

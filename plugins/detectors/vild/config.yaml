@@ -1,22 +1,6 @@
 # detector=vild: ViLD-style CLIP scoring (plugins/detectors/vild): OpenCV region proposals,
-# score = region embedding · text embedding, the best region returned.
-name: vild
-backend: minilm           # minilm (offline default: frozen MiniLM text + trained region encoder) | open_clip
-threshold: null           # null → always return the best region (the paper's ViLD); a score → NULL below it
-weights: null             # minilm: null → shipped weights/region_encoder_minilm.pt, or a path
-model: ViT-B-32           # open_clip: model name, or a model-config .json
-pretrained: null          # open_clip: local checkpoint path, a pretrained tag (needs network), null = random
-templates: null           # open_clip: prompt templates with {} (null → ViLD-style ensemble)
-crop_scales: [1.0, 1.5]   # open_clip: crops per region, embeddings averaged
-device: cpu
-num_threads: 1            # torch threads (1: fastest on a shared 2-core box, measured; 0 → torch default)
-proposals:                # plugins/detectors/vild/proposals.py ProposalConfig
-  color_edges: [10.0, 22.0]
-  depth_edges: [0.03, 0.08]
-  min_area: 6
-  max_area: 0.25
-  nms_iou: 0.8
-  max_proposals: 64
+# score = region embedding · text embedding, the best region returned. Its options, with their types,
+# defaults and checks, are VildConfig in settings.py; this file holds the data fitted to the shipped weights.
 # g_L values (docs/design.md §5) and the evidence densities of noise=evidence (§4b), fitted by
 # `python -m lcom.stats detector=vild data=data/household_looks split=val` on *search looks* of
 # the held-out validation scenes: looks from poses whose fan region contains the target's cell

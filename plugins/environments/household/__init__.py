@@ -12,12 +12,10 @@ stays fast.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from lcom import hookimpl
-from lcom.plugins import load_config
 
 from .env import HouseholdEnv
+from .settings import HouseholdConfig
 
 __all__ = ["HouseholdEnv"]
 
@@ -28,6 +26,5 @@ def lcom_register_environments(register):
         "household",
         HouseholdEnv,
         description="procedural household rooms rendered RGB-D with MuJoCo; referring expressions; paper/large/big suites",
-
-        config=load_config(Path(__file__).resolve().parent / "config.yaml"),
+        config=HouseholdConfig,  # a structured config: types checked at compose time, values by HouseholdConfig
     )

@@ -12,70 +12,57 @@ from lcom.camera import Camera, robot_camera_pose
 from lcom.grid import Pose
 from lcom.interfaces import Environment, Frame, Task
 
+from ...checks import fan_option
 from .scene import Scene, SceneError
-from .suites import build_suite, derive_seed, scene_tasks, suite_spec
+from .settings import HouseholdConfig
+from .suites import build_suite, derive_seed, scene_tasks
 
 
 class HouseholdEnv(Environment):
     """Procedural household rooms rendered RGB-D + instance masks with MuJoCo.
 
-    Parameters (the keys of ``plugins/environments/household/config.yaml``):
-
-    * ``suite``: ``paper`` | ``large`` | ``big`` | ``smoke`` (see :mod:`.suites`).
-    * ``scene_files``: JSON scene files (or one directory of them) to use
-      instead of a suite; ``targets_per_scene`` tasks each.
-    * ``width``, ``height``, ``hfov_deg``: image size and horizontal FOV
-      (default 320×240, 90° = the fan's FOV).
-    * ``camera_height`` (m), ``pitch_deg`` (down): the robot camera
-      (:func:`lcom.camera.robot_camera_pose`).
-    * ``depth_noise``: Gaussian depth noise, std = ``depth_noise · z`` (m);
-      ``rgb_noise``: Gaussian pixel noise std (0–255 units). Seeded per task.
-    * ``segmentation``: render the ground-truth instance masks (a second pass,
-      ~40 % of the frame time); image detectors do not need them.
-    * ``fan``: the core's fan parameters; when given, targets are only those
-      some reachable pose can see.
-    * ``depth_camera``: null (depth from the RGB camera), or a separate depth
-      camera as on a robot: ``{width, height, hfov_deg, offset}``, offset
-      ``[right, down, forward]`` metres in the RGB camera's frame. Frames then
-      carry that camera's depth and ``depth_camera``; detectors register it
-      into the RGB image (:mod:`lcom.registration`).
+    Keyword options: the fields of :class:`~.settings.HouseholdConfig`
+    (``env.<key>=value``; their types, defaults, meanings and checks live
+    there, docs/household.md explains them). In short: ``suite`` or
+    ``scene_files`` (+ ``targets_per_scene``) choose the tasks; ``width``,
+    ``height``, ``hfov_deg``, ``camera_height``, ``pitch_deg`` the robot
+    camera (:func:`lcom.camera.robot_camera_pose`); ``depth_noise`` (std =
+    ``depth_noise · z`` m) and ``rgb_noise`` (0–255 units) are seeded per
+    task; ``segmentation`` renders ground-truth instance masks (a second
+    pass, ~40 % of the frame time; image detectors do not need them);
+    ``fan``: the core's fan parameters, so that targets are only those some
+    reachable pose can see (null: any target); ``depth_camera``: null (depth
+    from the RGB camera), or a separate depth camera as on a robot
+    (``{width, height, hfov_deg, offset}``, offset ``[right, down, forward]``
+    metres in the RGB camera's frame): frames then carry that camera's depth
+    and ``depth_camera``; detectors register it into the RGB image
+    (:mod:`lcom.registration`).
     """
 
     renders_images = True
 
-    def __init__(self, suite: str = "paper", scene_files: Sequence[str] | str | None = None,
-                 targets_per_scene: int = 2, width: int = 320, height: int = 240, hfov_deg: float = 90.0,
-                 camera_height: float = 1.1, pitch_deg: float = 20.0, depth_noise: float = 0.0,
-                 rgb_noise: float = 0.0, segmentation: bool = True, fan: dict | None = None,
-                 depth_camera: dict | None = None):
-        self.suite = suite
-        suite_spec(suite)  # fail early, listing the valid suites
+    def __init__(self, **options):
+        options.pop("name", None)
+        cfg = HouseholdConfig(**options)
+        self.suite = cfg.suite
+        scene_files = cfg.scene_files
         if isinstance(scene_files, str):
             scene_files = ([os.path.join(scene_files, f) for f in sorted(os.listdir(scene_files))
                             if f.endswith(".json")] if os.path.isdir(scene_files) else [scene_files])
         self.scene_files = list(scene_files or [])
-        self.targets_per_scene = int(targets_per_scene)
-        self.width, self.height, self.hfov_deg = int(width), int(height), float(hfov_deg)
-        self.camera_height, self.pitch_deg = float(camera_height), float(pitch_deg)
-        self.depth_noise, self.rgb_noise = float(depth_noise), float(rgb_noise)
-        self.segmentation = bool(segmentation)
-        self.fan_params = None
-        if fan is not None:
-            from lcom.fan import FanParams
-
-            self.fan_params = fan if isinstance(fan, FanParams) else FanParams(**dict(fan))
+        self.targets_per_scene = int(cfg.targets_per_scene)
+        self.width, self.height, self.hfov_deg = int(cfg.width), int(cfg.height), float(cfg.hfov_deg)
+        self.camera_height, self.pitch_deg = float(cfg.camera_height), float(cfg.pitch_deg)
+        self.depth_noise, self.rgb_noise = float(cfg.depth_noise), float(cfg.rgb_noise)
+        self.segmentation = bool(cfg.segmentation)
+        self.fan_params = fan_option("env.fan", cfg.fan)  # None: no visibility filter on the targets
         self.depth_camera = None
-        if depth_camera is not None:  # a separate depth camera: {width, height, hfov_deg, offset: [right, down, forward] m}
-            dc = dict(depth_camera)
-            unknown = set(dc) - {"width", "height", "hfov_deg", "offset"}
-            if unknown:
-                raise ValueError(f"env.depth_camera has unknown keys {sorted(unknown)}; "
-                                 "use width, height, hfov_deg, offset ([right, down, forward] metres)")
-            offset = [float(x) for x in dc.get("offset", (0.0, 0.0, 0.0))]
-            if len(offset) != 3:
-                raise ValueError(f"env.depth_camera.offset must be [right, down, forward] metres, got {offset}")
-            self.depth_camera = {"width": int(dc.get("width", self.width)), "height": int(dc.get("height", self.height)),
-                                 "hfov_deg": float(dc.get("hfov_deg", self.hfov_deg)), "offset": offset}
+        dc = cfg.depth_camera
+        if dc is not None:  # a separate depth camera; its null keys take the RGB camera's
+            self.depth_camera = {"width": int(self.width if dc.width is None else dc.width),
+                                 "height": int(self.height if dc.height is None else dc.height),
+                                 "hfov_deg": float(self.hfov_deg if dc.hfov_deg is None else dc.hfov_deg),
+                                 "offset": list(dc.offset)}
         self._renderer = None
         self._depth_renderer = None
         self._task: Task | None = None
