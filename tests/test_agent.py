@@ -110,3 +110,116 @@ def test_an_agent_is_built_from_a_map_an_expression_and_the_usual_overrides():
     assert agent.names == {"detector": "simulated", "planner": "greedy", "noise": "static"}
     assert agent.problem.grid.resolution == 0.6 and agent.problem.fan.params.max_range == 3.0
     assert isinstance(agent.act(), (Move, Look, Find))
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+class _Rec(GreedyPlanner):
+    """Greedy, recording every update it is given."""
+
+    def reset(self, problem, seed):
+        super().reset(problem, seed)
+        self.updates = []
+
+    def update(self, action, detection, belief, pose):
+        self.updates.append((action, detection, pose))
+
+
+def test_each_report_updates_the_belief_and_tells_the_planner():
+    from lcom.belief import Belief
+    from lcom.interfaces import Detection, Frame
+    from lcom.observation_model import LCOM
+
+    env, task, problem, det = setup()
+    noise = NoiseModel(CAL, "dynamic_both", "low_bin")
+    planner = _Rec()
+    agent = SearchAgent(problem, task, det, planner, noise, seed=3)
+    ref = Belief(problem.grid)
+    agent.pending = Look()
+
+    class Fixed:
+        def __init__(self, d):
+            self.d = d
+
+        def detect(self, frame, language, problem):
+            return self.d
+
+    agent.detector = Fixed(Detection(None, 5.0))  # a NULL with a high confidence: low_bin → the low bin
+    rec = agent.observe(Frame(pose=agent.pose, target_cell=task.target_cell))
+    low = noise(0.0)
+    assert rec == {"z": None, "c": 5.0, "sigma": low.sigma, "tpr": low.tpr, "tnr": low.tnr, "repeat": False}
+    ref.update(LCOM(problem).likelihood(agent.pose, None, low))
+    assert np.allclose(agent.belief.probs, ref.probs)
+    assert agent.belief.looked == {agent.pose: 1} and agent.last_detection == Detection(None, 5.0)
+    assert planner.updates[-1] == (Look(), Detection(None, 5.0), agent.pose)
+    agent.pending = Look()
+    assert agent.observe(Frame(pose=agent.pose, target_cell=task.target_cell))["repeat"] is True
+    assert agent.belief.looked == {agent.pose: 2}
+    agent.pending = Move(1)
+    agent.moved(agent.pose)
+    assert agent.last_detection is None and planner.updates[-1] == (Move(1), None, agent.pose)
+    cell = next(c for c in problem.grid.candidate_cells() if c != tuple(task.target_cell))
+    agent.pending = Find(*cell)
+    agent.declared(False)
+    assert agent.finds == 1 and agent.belief.prob(cell) == 0.0 and planner.updates[-1][0] == Find(*cell)
+
+
+def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
+    from dataclasses import replace
+
+    from lcom.interfaces import Detection, Frame
+
+    env, task, problem, det = setup()
+    problem = replace(problem, repeat_looks_informative=False)
+    agent = SearchAgent(problem, task, det, GreedyPlanner(), NoiseModel(CAL, "static"), seed=0)
+    agent.detector = type("D", (), {"detect": lambda self, f, lang, p: Detection(None, 0.0)})()
+    agent.pending = Look()
+    agent.observe(Frame(pose=agent.pose))
+    once = agent.belief.probs.copy()
+    agent.pending = Look()
+    assert agent.observe(Frame(pose=agent.pose))["repeat"] is True
+    assert np.array_equal(agent.belief.probs, once)  # the second look changed nothing
+
+
+def test_evidence_mode_updates_with_the_evidence_model():
+    from lcom.belief import Belief
+    from lcom.evidence import ConfidenceDensities, EvidenceModel, EvidenceParams
+    from lcom.interfaces import Detection, Frame
+    from lcom.noise import Calibration
+
+    env, task, problem, det = setup()
+    ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, ConfidenceDensities([0.0, 1.0], np.array([[1, 3], [2, 2], [3, 1],
+                                                                                       [2, 1], [1, 2]], float)))
+    noise = NoiseModel(Calibration(CAL.static, 1.0, evidence=ev), "evidence")
+    agent = SearchAgent(problem, task, det, GreedyPlanner(), noise, seed=0)
+    assert agent.evidence is not None and agent.evidence.lcom is agent.lcom
+    agent.detector = type("D", (), {"detect": lambda self, f, lang, p: Detection(None, 0.3)})()
+    agent.pending = Look()
+    rec = agent.observe(Frame(pose=agent.pose))
+    ref = Belief(problem.grid)
+    ref.update(EvidenceModel(problem, ev).likelihood(agent.pose, None, 0.3))
+    assert np.allclose(agent.belief.probs, ref.probs)
+    assert (rec["sigma"], rec["tpr"], rec["tnr"]) == (CAL.static.sigma, CAL.static.tpr, CAL.static.tnr)
+
+
+def test_a_target_in_a_wall_is_refused():
+    env, task, problem, det = setup()
+    wall = next((x, y) for y in range(task.grid.height) for x in range(task.grid.width)
+                if task.grid.cells[y, x] == WALL)
+    bad = Task(task.task_id, task.grid, task.start, wall, task.language)
+    with pytest.raises(ValueError, match="cannot hold an object \\(wall\\)"):
+        SearchAgent(problem, bad, det, GreedyPlanner(), NoiseModel(CAL, "static"))
+
+
+def test_agent_from_config_passes_the_config_to_the_problem():
+    from lcom.agent import agent_from_config
+
+    grid = GridMap.from_text("......\n......\n......")
+    agent = agent_from_config(grid, "a cup", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",
+                                                           "noise=static", "discount=0.8", "delta=0.01",
+                                                           "rewards.move=-3", "repeat_looks=skip"])
+    p = agent.problem
+    assert (p.discount, p.delta, p.rewards.move, p.rewards.look, p.repeat_looks_informative) == (0.8, 0.01, -3.0,
+                                                                                                -1.0, False)
+    assert p.planning_noise == agent.noise.planning_params and p.evidence is None
+    assert agent.detector._true_noise.calibration is agent.noise.calibration  # set_calibration was called
+    assert agent.task.target_cell is None and agent.task.task_id == "robot" and agent.task.language == "a cup"

@@ -126,3 +126,80 @@ def test_impossible_observation_is_a_clear_error(problem):
         b.update(np.zeros(g.n_cells))
     with pytest.raises(BeliefError, match="no mass"):
         Belief(g, np.zeros(g.n_cells))
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+OPEN = """
+...
+...
+"""
+
+
+@pytest.mark.parametrize("bad", [np.ones(5), -np.ones(6), np.array([1, 1, 1, 1, 1, np.nan])],
+                         ids=["wrong-length", "negative", "nan"])
+def test_a_bad_prior_is_refused_with_what_is_wrong(bad):
+    with pytest.raises(BeliefError, match="6 finite non-negative values"):
+        Belief(GridMap.from_text(OPEN), bad)
+
+
+def test_a_prior_of_total_mass_below_one_is_normalised():
+    p = np.zeros(6)
+    p[2], p[4] = 0.1, 0.3  # sums to 0.4: a valid (unnormalised) prior
+    b = Belief(GridMap.from_text(OPEN), p)
+    assert b.probs[2] == pytest.approx(0.25) and b.probs[4] == pytest.approx(0.75)
+
+
+def test_prior_mass_on_walls_is_dropped():
+    g = GridMap.from_text(ROOM)
+    p = np.ones(g.n_cells)
+    b = Belief(g, p)
+    assert (b.probs[~g.candidate_mask] == 0).all()
+    assert b.probs[g.candidate_mask] == pytest.approx(1 / g.candidate_mask.sum())
+
+
+def test_sampling_follows_the_belief_after_an_update_and_a_failed_find():
+    g = GridMap.from_text(OPEN)  # no walls: the last flat cell (2, 1) can hold the object
+    rng = np.random.default_rng(0)
+    b = Belief(g)
+    b.sample(rng, 10)  # builds the cached CDF
+    like = np.zeros(6)
+    like[g.flat(2, 1)] = 1.0
+    like[g.flat(0, 0)] = 1.0
+    b.update(like)  # only (0, 0) and (2, 1) are left, half each
+    draws = b.sample(rng, 400)
+    assert set(draws) == {(0, 0), (2, 1)}
+    assert 150 < draws.count((2, 1)) < 250
+    b.zero((0, 0))  # a failed Find: all mass on the last cell, which sampling must reach
+    assert b.sample(rng, 50) == [(2, 1)] * 50
+    assert b.sample(rng) == (2, 1)  # size=None: one cell, not a list
+
+
+def test_a_failed_find_where_all_the_mass_is_is_an_error():
+    g = GridMap.from_text(OPEN)
+    p = np.zeros(6)
+    p[3] = 1.0
+    b = Belief(g, p)
+    with pytest.raises(BeliefError, match=r"Find at \(0, 1\) failed"):
+        b.zero((0, 1))
+
+
+def test_top_k_by_hand():
+    g = GridMap.from_text(OPEN)
+    b = Belief(g, np.array([0.1, 0.0, 0.4, 0.0, 0.3, 0.2]))
+    assert b.top_k(1) == [(2, 0)]
+    assert b.top_k(3) == [(2, 0), (1, 1), (2, 1)]
+    assert b.top_k(10) == [(2, 0), (1, 1), (2, 1), (0, 0)]  # never a cell of zero probability
+    assert b.map_cell() == (2, 0)
+
+
+def test_copy_is_independent():
+    g = GridMap.from_text(OPEN)
+    b = Belief(g)
+    b.looked[Pose(0, 0, 1)] = 1
+    c = b.copy()
+    assert c.grid is g and np.array_equal(c.probs, b.probs) and c.looked == b.looked
+    c.zero((0, 0))
+    c.looked[Pose(1, 0, 1)] = 2
+    assert b.prob((0, 0)) == pytest.approx(1 / 6) and Pose(1, 0, 1) not in b.looked
+    rng = np.random.default_rng(1)
+    assert (0, 0) not in c.sample(rng, 200)

@@ -40,3 +40,37 @@ def test_intrinsics_from_fov_by_hand():
     assert k.vfov_deg == pytest.approx(math.degrees(2 * math.atan(120 / 160)))
     with pytest.raises(ValueError, match="field of view"):
         Intrinsics.from_fov(320, 240, 180.0)
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+def test_intrinsics_from_fov_fields_and_bounds():
+    k = Intrinsics.from_fov(640, 480, 90.0)  # tan(45°) = 1: f = half the width
+    assert (k.fx, k.fy, k.cx, k.cy, k.width, k.height) == (pytest.approx(320.0), pytest.approx(320.0), 319.5,
+                                                           239.5, 640, 480)
+    assert k.vfov_deg == pytest.approx(math.degrees(2 * math.atan(240 / 320)))
+    assert Intrinsics.from_fov(1, 1, 60.0).width == 1
+    for w, h in ((0, 10), (10, 0), (-1, 10)):
+        with pytest.raises(ValueError, match=f"image size must be positive, got {w}x{h}"):
+            Intrinsics.from_fov(w, h, 60.0)
+    for fov in (0.0, 180.0):
+        with pytest.raises(ValueError, match="horizontal field of view must be in \\(0, 180\\)"):
+            Intrinsics.from_fov(10, 10, fov)
+    assert Intrinsics.from_fov(10, 10, 0.5).fx > 0
+
+
+def test_a_point_in_the_camera_plane_does_not_project():
+    cam = Camera(Intrinsics(100.0, 100.0, 50.0, 40.0, 100, 80), np.eye(4))
+    u, v, z = cam.project([1.0, 0.0, 0.0])  # z = 0 exactly
+    assert np.isnan(u) and np.isnan(v) and z == 0.0
+    assert cam.project([0.0, 0.0, 2.0]) == (50.0, 40.0, 2.0)
+
+
+def test_the_robot_camera_by_hand():
+    g = GridMap.from_text("...\n...")
+    T = robot_camera_pose(Pose(1, 0, 1), g)  # facing east; defaults: 1 m high, 20° down
+    p = math.radians(20.0)
+    assert np.allclose(T[:3, 3], (0.375, 0.125, 1.0))
+    assert np.allclose(T[:3, 2], (math.cos(p), 0.0, -math.sin(p)))  # optical axis: east and down
+    assert np.allclose(T[:3, 0], (0.0, -1.0, 0.0))  # image x (right): south when facing east
+    assert np.allclose(T[:3, 1], np.cross(T[:3, 2], T[:3, 0]))
+    assert np.allclose(robot_camera_pose(Pose(1, 0, 0), g)[:3, 0], (1.0, 0.0, 0.0))  # facing north: right is east

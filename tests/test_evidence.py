@@ -210,3 +210,86 @@ def test_noise_model_evidence_mode_round_trips_a_config():
     assert nm.evidence is not None and nm.evidence.wrong_place == 0.15
     assert nm(0.3) == nm.calibration.static  # traces and planners see the static noise
     assert NoiseModel(Calibration.from_config(cfg), "static").evidence is None
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+FLAT = np.ones((5, 2))
+
+
+def test_density_tables_are_checked():
+    ConfidenceDensities([0.0, 1.0], FLAT)  # two knots are enough
+    ConfidenceDensities([0.0, 1.0], np.array([[0.0, 1.0]] * 5))  # zeros are allowed, not a zero row
+    for knots, table, msg in (([0.0], np.ones((5, 1)), "at least two strictly increasing knots"),
+                              ([[0.0, 1.0]], FLAT, "at least two"), ([1.0, 1.0], FLAT, "strictly increasing"),
+                              ([0.0, 1.0], np.ones((4, 2)), "5 rows"),
+                              ([0.0, 1.0], np.array([[1.0, -0.1]] * 5), "non-negative"),
+                              ([0.0, 1.0], np.array([[1.0, math.inf]] * 5), "finite"),
+                              ([0.0, 1.0], np.vstack([np.zeros((1, 2)), np.ones((4, 2))]), "not all zero per event")):
+        with pytest.raises(EvidenceError, match=msg):
+            ConfidenceDensities(knots, table)
+
+
+def test_density_lookup_by_hand():
+    dens = ConfidenceDensities([0.0, 1.0, 3.0], np.array([[1.0, 3.0, 5.0]] * 5))
+    assert dens.pdf("tp", -1.0) == 1.0 and dens.pdf("tn", 0.0) == 1.0 and dens.pdf("wp", 9.0) == 5.0
+    assert dens.pdf("miss", 3.0) == 5.0 and dens.pdf("fp", 1.0) == 3.0 and dens.pdf("fp", 2.0) == 4.0
+    assert dens.pdf("tp", 0.25) == 1.5
+    rows = ConfidenceDensities([0.0, 1.0], np.arange(10.0).reshape(5, 2))
+    assert [rows.pdf(e, 0.5) for e in EVENTS] == [0.5, 2.5, 4.5, 6.5, 8.5]
+
+
+def test_sampling_a_linear_and_a_flat_density():
+    rng = np.random.default_rng(0)
+    lin = ConfidenceDensities([0.0, 1.0], np.array([[0.0, 2.0]] * 5))  # p(c) = 2c: CDF c², mean 2/3
+    draws = np.array([lin.sample("tp", rng) for _ in range(4000)])
+    assert draws.min() >= 0.0 and draws.max() <= 1.0
+    assert draws.mean() == pytest.approx(2 / 3, abs=0.015) and np.mean(draws < 0.5) == pytest.approx(0.25, abs=0.02)
+    flat = ConfidenceDensities([1.0, 3.0], 2.0 * FLAT)  # uniform on [1, 3]
+    draws = np.array([flat.sample("fp", rng) for _ in range(4000)])
+    assert draws.min() >= 1.0 and draws.max() <= 3.0 and draws.mean() == pytest.approx(2.0, abs=0.03)
+    two = ConfidenceDensities([0.0, 1.0, 2.0], np.array([[1.0, 1.0, 0.0]] * 5))  # mass 1 on [0, 1], ½ on [1, 2]
+    draws = np.array([two.sample("wp", rng) for _ in range(6000)])
+    assert np.mean(draws > 1.0) == pytest.approx(1 / 3, abs=0.02)
+
+
+def test_evidence_rates_bounds():
+    d = ConfidenceDensities([0.0, 1.0], FLAT)
+    EvidenceParams(0.5, 0.5, 0.0, 1.0, d)  # tnr = 1 and wrong_place = 0 are allowed
+    EvidenceParams(0.5, 0.5, 0.5 - 0.0025, 0.0025, d)  # both floors exactly: allowed
+    for args, msg in (((0.0, 0.5, 0.1, 0.5), "sigma must be a positive variance"),
+                      ((math.inf, 0.5, 0.1, 0.5), "sigma"),
+                      ((0.5, 1.5, 0.1, 0.5), "tpr=1.5 must be a probability"),
+                      ((0.5, 0.5, 0.1, 1.01), "tnr=1.01 must be a probability"),
+                      ((0.5, 0.5, 0.1, 0.0024), "tnr=0.0024 is below 0.0025"),
+                      ((0.5, 0.5, 0.4976, 0.5), "leave no room for a miss \\(below 0.0025\\)")):
+        with pytest.raises(EvidenceError, match=msg):
+            EvidenceParams(*args, d)
+
+
+def test_a_malformed_config_is_named():
+    cfg = {"sigma": "wide", "rates": {"tpr": 0.5, "wrong_place": 0.1, "tnr": 0.5}, "confidence": [0, 1],
+           "density": {e: [1, 1] for e in EVENTS}}
+    with pytest.raises(EvidenceError, match="detector 'hu' is malformed"):
+        EvidenceParams.from_config(cfg, "hu")
+    ok = EvidenceParams.from_config(dict(cfg, sigma=0.7))
+    assert (ok.sigma, ok.tpr, ok.wrong_place, ok.tnr) == (0.7, 0.5, 0.1, 0.5)
+    assert ok.densities.knots.tolist() == [0.0, 1.0] and ok.densities.table.shape == (5, 2)
+
+
+def test_the_model_shares_the_lcom_it_is_given(problem):
+    lc = LCOM(problem)
+    assert EvidenceModel(problem, params(), lc).lcom is lc
+    assert isinstance(EvidenceModel(problem, params()).lcom, LCOM)
+
+
+def test_sampling_with_an_empty_view_or_the_target_past_it(problem):
+    g = problem.grid
+    m = EvidenceModel(problem, params(tpr=0.9, wp=0.05, tnr=0.5))
+    rng = np.random.default_rng(0)
+    empty = next(p for p in g.free_poses() if problem.view(p).size == 0)
+    for _ in range(20):
+        z, c, e = m.sample(empty, g.candidate_cells()[0], rng)
+        assert z is None and e in ("fp", "tn")  # nothing in view: the target is not in V
+    last = g.candidate_cells()[-1]
+    pose = next(p for p in g.free_poses() if 0 < problem.view(p).size and problem.view(p).max() < g.flat(*last))
+    assert {m.sample(pose, last, rng)[2] for _ in range(50)} <= {"fp", "tn"}  # past the end of V: not in view

@@ -94,3 +94,48 @@ def test_non_free_poses_have_empty_views_and_views_are_sorted():
     assert fan.size(Pose(0, 0, 1)) == 0
     v = fan.cells(Pose(1, 1, 1))
     assert list(v) == sorted(v) and len(v) == 2  # (2,1), (3,1)
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+def test_fan_params_bounds():
+    for ok in (dict(fov_deg=0.5), dict(fov_deg=360), dict(min_range=0.0, max_range=0.1)):
+        FanParams(**ok)
+    for bad, msg in ((dict(fov_deg=0), "fov_deg must be in \\(0, 360\\], got 0"), (dict(fov_deg=360.5), "fov_deg"),
+                     (dict(min_range=-0.1), "need 0 <= min_range < max_range"),
+                     (dict(min_range=1.0, max_range=1.0), "min_range=1.0, max_range=1.0")):
+        with pytest.raises(ValueError, match=msg):
+            FanParams(**bad)
+
+
+def test_a_range_shorter_than_a_cell_sees_nothing():
+    g = GridMap(np.zeros((3, 3), dtype=np.int8))
+    fan = FanTable(g, FanParams(min_range=0.0, max_range=0.1))
+    assert all(fan.size(p) == 0 for p in g.free_poses())
+    assert fan.view_counts().tolist() == [0] * 9
+
+
+def test_tables_are_read_only_and_pose_indices_round_trip():
+    g = GridMap.from_text("....\n.#..\n....")
+    fan = FanTable(g, FanParams(min_range=0.2, max_range=0.8))
+    with pytest.raises(ValueError):
+        fan.indices[0] = 0
+    with pytest.raises(ValueError):
+        fan.indptr[1] = 0
+    for i in range(g.n_cells * 4):
+        assert fan.pose_index(fan.pose_of(i)) == i
+    assert fan.pose_of(fan.pose_index(Pose(3, 2, 1))) == Pose(3, 2, 1)
+
+
+def test_contains_and_view_counts_agree_with_the_cells():
+    g = GridMap.from_text("....\n.#..\n....")
+    fan = FanTable(g, FanParams(min_range=0.2, max_range=0.8))
+    counts = np.zeros(g.n_cells, dtype=int)
+    for pose in g.free_poses():
+        v = set(fan.cells(pose).tolist())
+        for y in range(g.height):
+            for x in range(g.width):
+                assert fan.contains(pose, (x, y)) == (g.flat(x, y) in v)
+        for i in v:
+            counts[i] += 1
+    assert fan.view_counts().tolist() == counts.tolist()
+    assert counts[g.flat(1, 1)] == 0 and counts.sum() > 0  # a wall is never seen

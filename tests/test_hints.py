@@ -62,3 +62,14 @@ def test_runner_uses_hints_when_trusted(tmp_path):
     # the uniform prior's entropy is log |C|; the hinted one is lower
     grid_cells = 64 * 64
     assert ent0 < np.log(grid_cells) - 1.0
+
+
+def test_a_hint_of_confidence_zero_or_one():
+    g = GridMap.from_text("....\n....")
+    h = [Hint("left", tuple(g.flat(0, y) for y in range(2)))]
+    assert hint_prior(g, h, 0.0) == pytest.approx(np.full(8, 1 / 8))  # κ = 0: the hint is ignored
+    one = hint_prior(g, h, 1.0)
+    assert one[g.flat(0, 0)] == pytest.approx(0.5) and one[g.flat(1, 0)] == 0.0
+    for bad in (-0.1, 1.1):
+        with pytest.raises(ValueError, match="hint confidence must be a probability"):
+            hint_prior(g, h, bad)

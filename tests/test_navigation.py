@@ -40,3 +40,32 @@ def test_geometric_lower_bound_is_moves_to_the_nearest_seeing_pose_plus_look_and
     assert geometric_lower_bound(fan, Pose(4, 1, 3), (5, 1)) == 4
     with pytest.raises(ValueError, match="min_range < max_range"):
         FanParams(min_range=1.0, max_range=0.5)
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+ROOM = """
+#####
+#...#
+#...#
+#...#
+#####
+"""
+
+
+def test_bfs_first_moves_by_hand():
+    g = GridMap.from_text(ROOM)
+    dist, first = bfs(g, Pose(2, 2, 1))  # the centre, facing east
+    assert len(dist) == len(first) == g.n_cells * 4
+    assert (dist[idx(g, 2, 3, 0)], first[idx(g, 2, 3, 0)]) == (1, 0)  # one Move(N)
+    assert (dist[idx(g, 2, 1, 2)], first[idx(g, 2, 1, 2)]) == (1, 2)  # one Move(S)
+    assert (dist[idx(g, 1, 2, 3)], first[idx(g, 1, 2, 3)]) == (1, 3)  # one Move(W)
+    # (3, 3) facing east: only Move(N) then Move(E) ends there (E then N ends facing north): first N = 0
+    assert (dist[idx(g, 3, 3, 1)], first[idx(g, 3, 3, 1)]) == (2, 0)
+    assert (dist[idx(g, 1, 1, 2)], first[idx(g, 1, 1, 2)]) == (2, 3)  # W then S
+
+
+def test_no_reachable_pose_sees_the_target():
+    g = GridMap.from_text("#######\n#..#..#\n#######")
+    fan = FanTable(g, FanParams(fov_deg=90, min_range=0.2, max_range=0.3))
+    assert geometric_lower_bound(fan, Pose(1, 1, 1), (5, 1)) == -1  # behind the wall, never seen
+    assert geometric_lower_bound(fan, Pose(1, 1, 1), (2, 1)) == 2

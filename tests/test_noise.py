@@ -87,3 +87,97 @@ def test_calibrated_needs_a_valid_curve():
     bad = dict(HU, curve={"confidence": [1.0, 0.5], "sigma": [1, 1], "tpr": [0.5, 0.5], "tnr": [0.5, 0.5]})
     with pytest.raises(ValueError, match="increase strictly"):
         Calibration.from_config(bad)
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+@pytest.mark.parametrize("sigma", [0.0, -1.0, math.inf, math.nan])
+def test_sigma_must_be_a_positive_finite_variance(sigma):
+    with pytest.raises(ValueError, match="sigma must be a positive variance"):
+        NoiseParams(sigma, 0.5, 0.5)
+
+
+@pytest.mark.parametrize("k", ["tpr", "tnr"])
+def test_rates_must_be_probabilities_and_the_ends_are_allowed(k):
+    for ok in (0.0, 1.0):
+        NoiseParams(**dict({"sigma": 1.0, "tpr": 0.5, "tnr": 0.5}, **{k: ok}))
+    for bad in (-0.01, 1.01):
+        with pytest.raises(ValueError, match=f"{k} must be a probability in \\[0, 1\\], got {bad}"):
+            NoiseParams(**dict({"sigma": 1.0, "tpr": 0.5, "tnr": 0.5}, **{k: bad}))
+
+
+def test_calibration_from_config_keeps_every_field():
+    cal = Calibration.from_config(CURVE)
+    assert cal.static == NoiseParams(0.827, 0.6, 0.918) and cal.threshold == 1.0
+    assert dict(cal.high) == {"sigma": 0.6, "tpr": 0.7} and dict(cal.low) == {"sigma": 1.0, "tpr": 0.5}
+    assert cal.curve == {"confidence": [0.0, 1.0, 2.0], "sigma": [2.0, 1.0, 0.5], "tpr": [0.4, 0.6, 0.9],
+                         "tnr": [0.5, 0.7, 0.9]}
+    assert cal.evidence is None
+    bare = Calibration.from_config({"static": HU["static"], "threshold": 0.5})  # no bins: every mode is static
+    assert bare.high == {} and bare.low == {} and bare.curve is None
+    assert NoiseModel(bare, "dynamic_both")(1.0) == bare.static
+
+
+def test_calibration_errors_name_what_is_missing_or_extra():
+    with pytest.raises(ValueError, match="missing 'static'"):
+        Calibration.from_config({"threshold": 1.0})
+    with pytest.raises(ValueError, match=r"only sigma/tpr/tnr, got \['tpx'\]"):
+        Calibration.from_config(dict(HU, high={"tpx": 0.5}))
+    with pytest.raises(ValueError, match=r"only sigma/tpr/tnr, got \['sgima'\]"):
+        Calibration.from_config(dict(HU, low={"sgima": 0.5}))
+
+
+@pytest.mark.parametrize("curve, msg", [
+    ({"confidence": [0.5], "sigma": [1], "tpr": [0.5], "tnr": [0.5]}, "at least two 'confidence' knots"),
+    ({"sigma": [1, 1], "tpr": [0.5, 0.5], "tnr": [0.5, 0.5]}, "at least two 'confidence' knots"),
+    ({"confidence": [0.5, 0.5], "sigma": [1, 1], "tpr": [0.5, 0.5], "tnr": [0.5, 0.5]}, "increase strictly"),
+    ({"confidence": [0.0, 1.0], "sigma": [1, 1], "tpr": [0.5, 0.5]}, r"curve.tnr needs one value per .* \(2\)"),
+    ({"confidence": [0.0, 1.0], "sigma": [1], "tpr": [0.5, 0.5], "tnr": [0.5, 0.5]}, r"curve.sigma needs one"),
+])
+def test_bad_curves_are_refused(curve, msg):
+    with pytest.raises(ValueError, match=msg):
+        Calibration.from_config(dict(HU, curve=curve))
+
+
+def test_a_valid_curve_of_two_knots_is_accepted():
+    cal = Calibration.from_config(dict(HU, curve={"confidence": [0, 1], "sigma": [2, 1], "tpr": [0.4, 0.6],
+                                                  "tnr": [0.5, 0.7]}))
+    p = NoiseModel(cal, "calibrated")(0.25)
+    assert (p.sigma, p.tpr, p.tnr) == (1.75, pytest.approx(0.45), pytest.approx(0.55))
+
+
+def test_model_errors_name_the_choices():
+    cal = Calibration.from_config(HU)
+    with pytest.raises(ValueError, match="unknown null_policy 'never'; choose one of low_bin, reported, static"):
+        NoiseModel(cal, "static", "never")
+    with pytest.raises(ValueError, match="choose one of static, dynamic_sigma"):
+        NoiseModel(cal, "dynamic")
+    from lcom.evidence import EvidenceError
+
+    with pytest.raises(EvidenceError, match="detector 'hu'"):
+        NoiseModel(cal, "evidence", detector="hu")
+
+
+def test_calibrated_nulls_by_policy():
+    # a NULL at c = 1.5: low_bin reads the curve at its first knot, reported at 1.5, static ignores the curve
+    assert nm(CURVE, "calibrated", "low_bin")(1.5, is_null=True) == NoiseParams(2.0, 0.4, 0.5)
+    assert nm(CURVE, "calibrated", "reported")(1.5, is_null=True) == NoiseParams(0.75, 0.75, 0.8)
+    assert nm(CURVE, "calibrated", "static")(1.5, is_null=True) == NoiseParams(0.827, 0.6, 0.918)
+    assert nm(CURVE, "calibrated", "low_bin")(1.5) == NoiseParams(0.75, 0.75, 0.8)  # not a NULL: read at c
+
+
+def test_static_null_policy_and_evidence_mode_and_planning_params():
+    g = nm(HU, "dynamic_both", "static")
+    assert g(0.0, is_null=True) == g.calibration.static and g(0.0) == NoiseParams(1.0, 0.5, 0.918)
+    assert g.planning_params == NoiseParams(0.827, 0.6, 0.918)
+    assert g.evidence is None
+    # a non-NULL low confidence under low_bin still bins by c (only NULLs are forced low)
+    assert nm(HU, "dynamic_both", "low_bin")(5.0) == NoiseParams(0.6, 0.7, 0.918)
+
+
+def test_make_noise_model_defaults_to_the_reported_null_policy():
+    from lcom.noise import DEFAULT_NULL_POLICY, make_noise_model
+
+    g = make_noise_model(HU, "dynamic_both")
+    assert g.null_policy == DEFAULT_NULL_POLICY == "reported" and g.mode == "dynamic_both"
+    assert g(5.0, is_null=True) == NoiseParams(0.6, 0.7, 0.918)
+    assert make_noise_model(HU, "static", "low_bin").null_policy == "low_bin"

@@ -114,3 +114,73 @@ def test_empty_view_leaves_belief_unchanged(problem):
     with pytest.raises(ObservationError):
         LCOM(problem).likelihood(pose, (1, 2), NoiseParams(1.0, 0.7, 0.8))
     assert g.n_cells == lik.size
+
+
+# ---------------------------------------------------------------- mutation testing (issue 15.10)
+LINE = """
+######
+#....#
+######
+"""
+
+
+def _line_problem(max_range=0.3):
+    g = GridMap.from_text(LINE)  # from (1, 1) facing east V is one cell ahead (max_range 0.3) or more
+    return SearchProblem(g, FanTable(g, FanParams(fov_deg=90, min_range=0.2, max_range=max_range)),
+                         NoiseParams(0.5, 0.6, 0.9))
+
+
+def test_observations_outside_v_are_refused_wherever_they_are():
+    p = _line_problem(0.55)  # V(1, 1, E) = {(2, 1), (3, 1)}
+    m = LCOM(p)
+    pose = Pose(1, 1, 1)
+    for z in [(-1, 1), (6, 1), (1, 1), (4, 1), (0, 0)]:
+        with pytest.raises(ObservationError, match="not in the fan region V of pose \\(1, 1, 1\\) \\(\\|V\\|=2\\)"):
+            m.likelihood(pose, z, NoiseParams(0.5, 0.6, 0.9))
+    with pytest.raises(ObservationError, match="\\|V\\|=0"):
+        m.likelihood(Pose(1, 1, 3), (2, 1), NoiseParams(0.5, 0.6, 0.9))  # facing the wall: V is empty
+
+
+def test_a_one_cell_view_by_hand():
+    p = _line_problem()
+    m = LCOM(p)
+    pose, noise, d = Pose(1, 1, 1), NoiseParams(0.5, 0.6, 0.9), p.delta
+    lz = m.likelihood(pose, (2, 1), noise)  # V = {(2, 1)}: the Gaussian over one cell is 1
+    g = p.grid
+    assert lz[g.flat(2, 1)] == pytest.approx(0.6 + 0.4 * d)
+    assert lz[g.flat(4, 1)] == pytest.approx(0.1 + 0.9 * d)
+    rng = np.random.default_rng(0)
+    draws = [m.sample(pose, (2, 1), NoiseParams(0.5, 1.0, 0.9), rng) for _ in range(20)]
+    assert draws == [(2, 1)] * 20  # ε_TPR = 1 and the target in a one-cell V: always detected there
+    assert m.sample(Pose(1, 1, 3), (2, 1), noise, rng) is None  # empty V: always NULL
+
+
+def test_caches_are_keyed_by_pose_and_noise():
+    p = _line_problem(0.8)
+    m = LCOM(p)
+    g, d = p.grid, p.delta
+    a, b = NoiseParams(0.5, 0.6, 0.9), NoiseParams(2.0, 0.3, 0.7)
+    for pose in (Pose(1, 1, 1), Pose(4, 1, 3), Pose(1, 1, 1)):
+        v = p.view(pose)
+        for n in (a, b, a):
+            null = m.likelihood(pose, None, n)
+            assert null[v].tolist() == pytest.approx([(1 - n.tpr) * (1 - d)] * v.size)
+            out = np.delete(null, v)
+            assert out.tolist() == pytest.approx([n.tnr * (1 - d)] * out.size)
+            assert not null.flags.writeable
+            view, gm = m.gauss(pose, n.sigma)
+            assert np.array_equal(view, v) and gm.shape == (v.size, v.size)
+            xy = np.array([[i % g.width, i // g.width] for i in v], float)
+            ref = np.exp(-((xy[:, None] - xy[None]) ** 2).sum(-1) / (2 * n.sigma))
+            assert gm == pytest.approx(ref / ref.sum(axis=0))
+
+
+def test_the_cache_keeps_the_most_recent_entries_up_to_its_size():
+    p = _line_problem(0.8)
+    m = LCOM(p, cache_size=2)
+    pose = Pose(1, 1, 1)
+    m.gauss(pose, 1.0)
+    m.gauss(pose, 2.0)
+    m.gauss(pose, 1.0)  # 1.0 is now the most recent
+    m.gauss(pose, 3.0)  # evicts 2.0, the least recently used
+    assert len(m._cache) == 2 and set(m._cache) == {(p.fan.pose_index(pose), 1.0), (p.fan.pose_index(pose), 3.0)}
