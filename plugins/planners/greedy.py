@@ -44,11 +44,11 @@ class GreedyConfig:
 
     def __post_init__(self) -> None:
         if self.utility not in ("rate", "gain"):
-            raise ValueError(f"utility must be 'rate' or 'gain', got {self.utility!r}")
+            raise ValueError(f"planner.utility must be 'rate' or 'gain', got {self.utility!r}")
         if not 0.0 < self.find_threshold <= 1.0:
-            raise ValueError(f"find_threshold must be in (0, 1], got {self.find_threshold}")
+            raise ValueError(f"planner.find_threshold must be in (0, 1], got {self.find_threshold}")
         if self.max_look_repeats < 1:
-            raise ValueError(f"max_look_repeats must be >= 1, got {self.max_look_repeats}")
+            raise ValueError(f"planner.max_look_repeats must be >= 1, got {self.max_look_repeats}")
 
 
 class GreedyPlanner(Planner):

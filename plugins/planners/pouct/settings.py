@@ -27,25 +27,26 @@ PLANNING_MODELS = ("auto", "static", "evidence")
 BINNINGS = ("info", "quantile")
 
 
+# every message names the key as the command line spells it (planner.<key>), like the other plugins' configs
 def _int(name: str, v, lo: int, hint: str = "") -> None:
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}{hint}, got {v!r}")
+        raise ValueError(f"planner.{name} must be an integer >= {lo}{hint}, got {v!r}")
 
 
 def _in(name: str, v, lo: float, hi: float, what: str, lo_open: bool = False) -> None:
     ok = (lo < float(v) if lo_open else lo <= float(v)) and float(v) <= hi
     if not ok:
-        raise ValueError(f"{name} must be {what}, got {v!r}")
+        raise ValueError(f"planner.{name} must be {what}, got {v!r}")
 
 
 def _finite_nonneg(name: str, v) -> None:
     if not (float(v) >= 0 and math.isfinite(float(v))):
-        raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        raise ValueError(f"planner.{name} must be a finite number >= 0, got {v!r}")
 
 
 def _choice(name: str, v, options) -> None:
     if v not in options:
-        raise ValueError(f"unknown {name} {v!r}; choose one of {', '.join(options)}")
+        raise ValueError(f"unknown planner.{name} {v!r}; choose one of {', '.join(options)}")
 
 
 @dataclass
@@ -87,16 +88,18 @@ class PouctConfig:
     def __post_init__(self) -> None:
         _int("max_depth", self.max_depth, 1, " (the paper uses 3)")
         if self.num_sims is None and self.planning_time is None:
-            raise ValueError("the planner needs a budget: set num_sims (reproducible) or planning_time (seconds)")
+            raise ValueError("the planner needs a budget: set planner.num_sims (reproducible) or planner.planning_time "
+                             "(seconds)")
         if self.num_sims is not None and (isinstance(self.num_sims, bool) or not isinstance(self.num_sims, int)
                                           or self.num_sims < 1):
-            raise ValueError(f"num_sims must be a positive integer or null, got {self.num_sims!r}")
+            raise ValueError(f"planner.num_sims must be a positive integer or null, got {self.num_sims!r}")
         if self.planning_time is not None and not (float(self.planning_time) > 0
                                                    and math.isfinite(float(self.planning_time))):
-            raise ValueError(f"planning_time must be a positive number of seconds or null, got {self.planning_time!r}")
+            raise ValueError(f"planner.planning_time must be a positive number of seconds or null, "
+                             f"got {self.planning_time!r}")
         _finite_nonneg("exploration_const", self.exploration_const)
         if self.discount is not None and not 0.0 < float(self.discount) <= 1.0:
-            raise ValueError(f"discount must be in (0, 1] or null (take the problem's), got {self.discount!r}")
+            raise ValueError(f"planner.discount must be in (0, 1] or null (take the problem's), got {self.discount!r}")
         _int("find_top_k", self.find_top_k, 1)
         _in("find_min_prob", self.find_min_prob, 0.0, 1.0, "a probability in [0, 1]")
         _choice("rollout", self.rollout, ROLLOUTS)
