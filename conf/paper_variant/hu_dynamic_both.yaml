@@ -3,3 +3,5 @@
 defaults:
   - override /detector: hu
   - override /noise: dynamic_both
+detector:
+  num_threads: 1  # one torch thread per job: the sweep runs two jobs on two cores (and the results are those of 1 thread)
