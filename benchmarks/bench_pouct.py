@@ -12,8 +12,19 @@
    and pouct at 500 / 2,000 / 10,000 simulations per step on the same tasks
    and seeds; completion and SPL (the reference is the same planner with the
    perfect sensor, paper definition) ± standard error.
+3. Quality at a time budget per action (``--times 0.02 0.1 1``): the
+   defaults with ``planning_time`` instead of a simulation count (the paper
+   planned 10 s per action); ``--paper-times`` the same for the paper preset.
+   Time budgets follow the machine's speed: run them on an idle machine.
+4. The paper preset taken apart (``--paper-ablation``): the preset (depth 3,
+   c = 10000, heuristic rollouts, no action prior, tree reuse, 10 Finds) at
+   2,000 and 10,000 simulations, and with one change at a time — the
+   belief-based leaf value instead of rollouts, the action prior, c = 100,
+   no tree reuse — to find the smallest change that makes it find objects.
 
     .venv/bin/python benchmarks/bench_pouct.py --tasks 10 --out benchmarks/results/pouct.json
+    .venv/bin/python benchmarks/bench_pouct.py --skip-speed --tasks 10 --budgets --times 0.02 0.1 1 \
+        --paper-ablation --key budget_quality
 """
 
 from __future__ import annotations
@@ -125,7 +136,19 @@ SPEED_VARIANTS = {
 }
 
 
-def quality(n_tasks: int, budgets: list[int], seed: int = 0, paper_budgets: list[int] = ()) -> list[dict]:
+#: the paper preset with one change at a time (``--paper-ablation``), each at 2,000 simulations per step
+PAPER_ABLATION = {
+    "paper-10000": dict(PAPER, num_sims=10000),
+    "paper+leaf_value": dict(PAPER, leaf="value"),
+    "paper+prior": dict(PAPER, prior_visits=10),
+    "paper+c100": dict(PAPER, exploration_const=100.0),
+    "paper-no_reuse": dict(PAPER, tree_reuse=False),
+    "paper+leaf_value+prior": dict(PAPER, leaf="value", prior_visits=10),
+}
+
+
+def quality(n_tasks: int, budgets: list[int], seed: int = 0, paper_budgets: list[int] = (), times: list[float] = (),
+            paper_times: list[float] = (), paper_ablation: bool = False) -> list[dict]:
     cal = Calibration(STATIC, 1.0, {"sigma": 0.6, "tpr": 0.7}, {"sigma": 1.0, "tpr": 0.5})
     env = GridEnvironment(n_tasks=n_tasks)
     det, perfect = SimulatedDetector(), PerfectDetector()
@@ -136,6 +159,12 @@ def quality(n_tasks: int, budgets: list[int], seed: int = 0, paper_budgets: list
     fans = {}
     configs = [("greedy", GreedyPlanner)] + [(f"pouct-{n}", lambda n=n: PouctPlanner(num_sims=n)) for n in budgets]
     configs += [(f"pouct-paper-{n}", lambda n=n: PouctPlanner(num_sims=n, **PAPER)) for n in paper_budgets]
+    configs += [(f"pouct-{t:g}s", lambda t=t: PouctPlanner(num_sims=None, planning_time=t)) for t in times]
+    configs += [(f"pouct-paper-{t:g}s", lambda t=t: PouctPlanner(**dict(PAPER, num_sims=None, planning_time=t)))
+                for t in paper_times]
+    if paper_ablation:
+        configs += [(name, lambda kw=kw: PouctPlanner(**dict({"num_sims": 2000}, **kw)))
+                    for name, kw in PAPER_ABLATION.items()]
     rows = []
     for name, make in configs:
         planner = make()
@@ -154,11 +183,12 @@ def quality(n_tasks: int, budgets: list[int], seed: int = 0, paper_budgets: list
                 else:
                     ref[(task.task_id, 0)] = r
         summ = summarise(recs, ref)
-        summ.update(config=name, wall_s=time.perf_counter() - t0)
+        summ.update(config=name, wall_s=time.perf_counter() - t0,
+                    ends={e: sum(r["end"] == e for r in recs) for e in sorted({r["end"] for r in recs})})
         rows.append(summ)
-        print(f"  {name:>12}: completion {summ['completion']:.3f}±{summ['completion_se']:.3f}  "
+        print(f"  {name:>22}: completion {summ['completion']:.3f}±{summ['completion_se']:.3f}  "
               f"SPL {summ['spl']:.3f}±{summ['spl_se']:.3f}  actions {summ['actions']:.1f}  "
-              f"({summ['wall_s']:.0f} s)", flush=True)
+              f"ends {summ['ends']} ({summ['wall_s']:.0f} s)", flush=True)
     return rows
 
 
@@ -166,8 +196,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--tasks", type=int, default=10)
-    ap.add_argument("--budgets", type=int, nargs="+", default=[500, 2000, 10000])
+    ap.add_argument("--budgets", type=int, nargs="*", default=[500, 2000, 10000])
     ap.add_argument("--paper-budgets", type=int, nargs="*", default=[], help="also run the paper preset at these budgets")
+    ap.add_argument("--times", type=float, nargs="*", default=[], help="the defaults at these seconds per action")
+    ap.add_argument("--paper-times", type=float, nargs="*", default=[], help="the paper preset at these seconds per action")
+    ap.add_argument("--paper-ablation", action="store_true", help="the paper preset with one change at a time")
     ap.add_argument("--key", default="quality", help="JSON key for the quality rows (e.g. quality_10000 for a run on fewer tasks)")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-quality", action="store_true")
@@ -197,7 +230,8 @@ def main() -> None:
                   "further simulation", flush=True)
     if not args.skip_quality:
         print(f"quality on {args.tasks} env=grid 16x16 tasks (detector=simulated, noise=dynamic_both):", flush=True)
-        result[args.key] = quality(args.tasks, args.budgets, paper_budgets=args.paper_budgets)
+        result[args.key] = quality(args.tasks, args.budgets, paper_budgets=args.paper_budgets, times=args.times,
+                                   paper_times=args.paper_times, paper_ablation=args.paper_ablation)
         result[args.key + "_setup"] = {"tasks": args.tasks, "env": "grid 16x16", "detector": "simulated",
                                    "noise": "dynamic_both", "seed": 0, "max_steps": Limits().max_steps}
     out = Path(args.out)
