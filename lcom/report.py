@@ -68,11 +68,16 @@ def detector_stats(episodes_path: Path) -> dict | None:
     return {k: float(st[k]) for k in ("tpr", "tnr", "sigma") if k in st} or None
 
 
+def _job_order(path: Path):
+    """Sort key of a run's episodes.jsonl: a multirun's numbered job folders in numeric order (2 before 10)."""
+    return [(0, int(part), "") if part.isdigit() else (1, 0, part) for part in path.parts]
+
+
 def find_runs(dirs: list[str]) -> list[dict]:
     runs = []
     for d in dirs:
         p = Path(d)
-        files = [p] if p.is_file() else sorted(p.rglob("episodes.jsonl"))
+        files = [p] if p.is_file() else sorted(p.rglob("episodes.jsonl"), key=_job_order)
         if not files:
             raise ReportError(f"no episodes.jsonl in {d}; pass a run directory of `python -m lcom` (or a multirun folder)")
         runs += [load_run(f) for f in files]

@@ -70,3 +70,12 @@ def test_csv_has_the_tables_numbers_and_the_detector_statistics(tmp_path):
     assert float(ev["d_completion"]) == pytest.approx(0.5) and float(ev["d_actions"]) == pytest.approx(-32.5)
     assert float(st["seconds"]) == pytest.approx(0.1)
     assert "0.600/0.900/0.800" in report.report(report.find_runs([str(tmp_path / "runs")]))
+
+
+def test_a_multiruns_jobs_are_listed_in_numeric_order(tmp_path):
+    """Job folders 0, 2, 10 (Hydra's numbering) come in that order, not as strings sort (0, 10, 2)."""
+    noises = {0: "static", 2: "dynamic_sigma", 10: "evidence"}
+    for job, noise in noises.items():
+        write_run(tmp_path / "runs" / str(job), noise, [True], [10])
+    runs = report.find_runs([str(tmp_path / "runs")])
+    assert [r["meta"]["noise"] for r in runs] == ["static", "dynamic_sigma", "evidence"]

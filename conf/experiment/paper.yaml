@@ -5,7 +5,7 @@
 # and confidence as evidence, and the simulated sensor of each detector as its upper bound. SPL's
 # shortest path l_i comes from the perfect sensor, run beside every job (spl_reference).
 #   python -m lcom -m +experiment=paper hydra.sweep.dir=runs/paper
-#   python -m lcom.report runs/paper --baseline static --plot --markdown
+#   python -m lcom.report runs/paper --markdown runs/paper/table.md --plot runs/paper/bars.png
 # (+experiment=paper_large: the same on the 300-task `large` suite.)
 defaults:
   - override /env: household
