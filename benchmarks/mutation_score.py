@@ -86,13 +86,14 @@ json.dump(out, sys.stdout)
 
 # Generate the mutants without testing them (for --sample): mutmut's own first phase of `run`.
 _GENERATE = r"""
-import json, sys
+import contextlib, json, sys
 from mutmut.__main__ import copy_also_copy_files, copy_src_dir, create_mutants, setup_source_paths
 from mutmut.mutation.data import SourceFileMutationData
 from mutmut.mutation.trampoline import set_mutant_under_test
-set_mutant_under_test("mutant_generation")
-copy_src_dir(); copy_also_copy_files(); setup_source_paths(); create_mutants(1)
-m = SourceFileMutationData(path=sys.argv[1]); m.load()
+with contextlib.redirect_stdout(sys.stderr):  # mutmut reports its copying on stdout; stdout carries the JSON
+    set_mutant_under_test("mutant_generation")
+    copy_src_dir(); copy_also_copy_files(); setup_source_paths(); create_mutants(1)
+    m = SourceFileMutationData(path=sys.argv[1]); m.load()
 json.dump(sorted(m.exit_code_by_key), sys.stdout)
 """
 
