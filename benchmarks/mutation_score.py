@@ -58,6 +58,7 @@ TESTS: dict[str, list[str]] = {
     "hookspecs": ["tests/test_plugins.py"],
     "cli": ["tests/test_app.py"],
     "__main__": ["tests/test_app.py"],
+    "replay": ["tests/test_recording.py", "tests/test_rosbag.py"],  # replay is tested with the logs it reads
 }
 ALWAYS = ["tests/test_mutations.py"]
 SKIP = {"__init__"}
@@ -222,7 +223,9 @@ def run_module(module: str, args) -> dict:
     finally:
         log.close()
     seconds = time.perf_counter() - t0
-    if r.returncode:
+    # mutmut stops with rc 1 when no mapped test calls any (sampled) mutant: those survive as "no tests"
+    no_tests = "could not find any test case" in (work / "mutmut.log").read_text(errors="replace")
+    if r.returncode and not no_tests:
         tail = (work / "mutmut.log").read_text(errors="replace")[-3000:]
         raise SystemExit(f"{module}: mutmut run failed (rc {r.returncode}); see {work}/mutmut.log\n{tail}")
     col = subprocess.run([sys.executable, "-c", _COLLECT, rel], cwd=work, env=_env(), capture_output=True,
@@ -230,6 +233,10 @@ def run_module(module: str, args) -> dict:
     if col.returncode:
         raise SystemExit(f"{module}: reading mutmut's results failed\n{col.stderr[-2000:]}")
     rows = json.loads(col.stdout)
+    if no_tests:
+        for row in rows:
+            if row["status"] == "not checked":
+                row["status"] = "no tests"
     population = len(rows)
     if names:
         rows = [r for r in rows if r["name"] in set(names)]
