@@ -79,7 +79,7 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
                 obj.__dict__.pop(name, None)
 
     from lcom.belief import Belief
-    from lcom.evidence import EvidenceModel
+    from lcom.observation_model import EvidenceModel
 
     patched = [(Belief, "update", "belief_update"), (EvidenceModel, "likelihood", "belief")]
     saved = [(cls, name, getattr(cls, name)) for cls, name, _ in patched]

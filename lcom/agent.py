@@ -26,11 +26,10 @@ import numpy as np
 
 from lcom.actions import Action, Find, Look, Move
 from lcom.belief import Belief
-from lcom.evidence import EvidenceModel
 from lcom.grid import GridMap, Pose
 from lcom.interfaces import Detection, Detector, Frame, Planner, Task
 from lcom.noise import NoiseModel
-from lcom.observation_model import LCOM
+from lcom.observation_model import LCOM, EvidenceModel
 from lcom.problem import SearchProblem
 
 
@@ -165,33 +164,19 @@ class SearchAgent:
         return {}
 
 
-def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list[str] | tuple = (), seed: int = 0,
-                      target_cell=None, task_id: str = "robot") -> SearchAgent:
-    """A SearchAgent from a map, an expression, a start pose and the usual overrides (``detector=hu``,
-    ``planner=pouct``, ``noise=evidence``, ``fan.max_range=3`` ...), composed as ``python -m lcom`` composes them.
+class ScriptedPlanner:
+    """A planner that returns the recorded actions in order (replay re-detects; it does not re-plan)."""
 
-    The grid's resolution (e.g. 0.6 m for Spot's steps) is the map's; the fan comes from the config.
-    """
-    from lcom.app import _section, noise_model
-    from lcom.config import compose
-    from lcom.episode import repeats_informative
-    from lcom.fan import FanParams, FanTable
-    from lcom.plugins import build, get_plugin_host
-    from lcom.problem import Rewards
+    def __init__(self, actions):
+        self.actions, self.i = list(actions), 0
 
-    cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
-    det_name, det_kw = _section(cfg, "detector")
-    plan_name, plan_kw = _section(cfg, "planner")
-    noise = noise_model(cfg, det_name, det_kw)
-    detector = build(get_plugin_host().detectors.get(det_name), det_kw)
-    if callable(getattr(detector, "set_calibration", None)):
-        detector.set_calibration(noise.calibration)
-    planner = build(get_plugin_host().planners.get(plan_name), plan_kw)
-    task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None, language)
-    problem = SearchProblem(grid, FanTable(grid, FanParams(**cfg.fan)), noise.planning_params, Rewards(**cfg.rewards),
-                            float(cfg.discount), float(cfg.delta), repeats_informative(detector, cfg.repeat_looks),
-                            noise.evidence)
-    agent = SearchAgent(problem, task, detector, planner, noise, seed=seed)
-    agent.names = {"detector": det_name, "planner": plan_name, "noise": noise.mode}
-    return agent
+    def reset(self, problem, seed) -> None:
+        self.i = 0
 
+    def plan(self, belief, pose):
+        a = self.actions[self.i]
+        self.i += 1
+        return a
+
+    def update(self, *args) -> None:
+        pass

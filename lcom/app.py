@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from lcom.agent import SearchAgent
 from lcom.episode import Limits, repeats_informative, run_episode
 from lcom.fan import FanParams, FanTable
+from lcom.grid import GridMap, Pose
 from lcom.hints import hint_prior
-from lcom.interfaces import Environment, Frame
+from lcom.interfaces import Environment, Frame, Task
 from lcom.metrics import format_table, summarise
 from lcom.navigation import geometric_lower_bound
 from lcom.noise import Calibration, NoiseModel
@@ -136,6 +138,33 @@ def noise_model(cfg: DictConfig, det_name: str, det_kw: dict) -> NoiseModel:
     if mode == "auto":  # the evidence model where the detector has fitted densities, else the paper's g_L
         mode = "evidence" if calibration.evidence is not None else "dynamic_both"
     return NoiseModel(calibration, mode, cfg.noise.null_policy, det_name)
+
+
+
+def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list[str] | tuple = (), seed: int = 0,
+                      target_cell=None, task_id: str = "robot") -> SearchAgent:
+    """A SearchAgent from a map, an expression, a start pose and the usual overrides (``detector=hu``,
+    ``planner=pouct``, ``noise=evidence``, ``fan.max_range=3`` ...), composed as ``python -m lcom`` composes them.
+
+    The grid's resolution (e.g. 0.6 m for Spot's steps) is the map's; the fan comes from the config.
+    """
+    from lcom.config import compose  # config imports the structured configs of the plugins' owners
+
+    cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
+    det_name, det_kw = _section(cfg, "detector")
+    plan_name, plan_kw = _section(cfg, "planner")
+    noise = noise_model(cfg, det_name, det_kw)
+    detector = build(get_plugin_host().detectors.get(det_name), det_kw)
+    if callable(getattr(detector, "set_calibration", None)):
+        detector.set_calibration(noise.calibration)
+    planner = build(get_plugin_host().planners.get(plan_name), plan_kw)
+    task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None, language)
+    problem = SearchProblem(grid, FanTable(grid, FanParams(**cfg.fan)), noise.planning_params, Rewards(**cfg.rewards),
+                            float(cfg.discount), float(cfg.delta), repeats_informative(detector, cfg.repeat_looks),
+                            noise.evidence)
+    agent = SearchAgent(problem, task, detector, planner, noise, seed=seed)
+    agent.names = {"detector": det_name, "planner": plan_name, "noise": noise.mode}
+    return agent
 
 
 def run(cfg: DictConfig, output_dir: str | None = None) -> dict:

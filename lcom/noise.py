@@ -23,7 +23,7 @@ low-confidence bin), ``reported`` (bin the reported confidence like any
 other) or ``static`` (use the static values).
 
 ``evidence`` is not a g_L: the observation is the pair (z, c), and the
-belief update uses :class:`lcom.evidence.EvidenceModel` with the densities
+belief update uses :class:`lcom.observation_model.EvidenceModel` with the densities
 p(c | e) fitted in ``calibration.evidence`` (docs/design.md §4b). The noise
 it reports per look (for traces and planners that need one) is the static one.
 """
@@ -36,7 +36,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from lcom.evidence import EvidenceParams
+from lcom.evidence import ConfidenceError, EvidenceParams  # ConfidenceError: also lcom.noise's
 
 #: what g_L does with a NULL's confidence unless told otherwise: the one default (NoiseConfig reads it)
 DEFAULT_NULL_POLICY = "reported"
@@ -46,10 +46,6 @@ MODES = ("static", "dynamic_sigma", "dynamic_eps", "dynamic_tpr", "dynamic_tnr",
 DYNAMIC_KEYS = {"dynamic_sigma": ("sigma",), "dynamic_eps": ("tpr", "tnr"), "dynamic_tpr": ("tpr",),
                 "dynamic_tnr": ("tnr",), "dynamic_both": ("sigma", "tpr", "tnr")}
 NULL_POLICIES = ("low_bin", "reported", "static")
-
-
-class ConfidenceError(ValueError):
-    """A detector reported a confidence that is not a finite number."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""The LCOM observation model p(z | o, r, c) of docs/design.md §4, vectorised over o.
+"""The observation models, vectorised over o: the LCOM p(z | o, r, c) of docs/design.md §4, and
+the evidence model p(z, c | o, r) of §4b (:class:`EvidenceModel`, at the end).
 
 Given a look from pose r whose confidence c gave g_L(c) = (σ, ε_TPR, ε_TNR),
 three exclusive events explain the observation z ∈ V(r) ∪ {NULL}:
@@ -24,10 +25,12 @@ For every o the probabilities over z ∈ V ∪ {NULL} sum to one.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 
 import numpy as np
 
+from lcom.evidence import ConfidenceError, EvidenceParams
 from lcom.grid import Pose
 from lcom.noise import NoiseParams
 from lcom.problem import SearchProblem
@@ -129,3 +132,56 @@ class LCOM:
         if rng.random() < d:
             return grid.unflat(view[int(rng.integers(view.size))])
         return None
+
+
+class EvidenceModel:
+    """The evidence model of docs/design.md §4b: p(z, c | o, r) over every cell o at once, for one search problem.
+
+    p(z, c | o, r) = Σ_e P(e | o) p(z | e, o) p(c | e) with the events and the
+    fitted densities of :class:`lcom.evidence.EvidenceParams`; shares the
+    Gaussian tables of :class:`LCOM` (the same η'·N for the true-positive event).
+    """
+
+    def __init__(self, problem, params: EvidenceParams, lcom=None):
+        self.problem, self.params = problem, params
+        self.lcom = lcom if lcom is not None else LCOM(problem)
+        self.delta = float(problem.delta)
+
+    def likelihood(self, pose, z, c: float) -> np.ndarray:
+        """p(z, c | o, r) for every cell o (flat over the map), up to one common factor."""
+        if not math.isfinite(float(c)):
+            raise ConfidenceError(f"detector confidence must be a finite number, got {c!r}; fix the detector's scoring")
+        ev, d, grid = self.params, self.delta, self.problem.grid
+        q_tp, q_wp, q_miss, q_fp, q_tn = self.params.densities.at(float(c))
+        if z is None:
+            out = np.full(grid.n_cells, ev.tnr * (1.0 - d) * q_tn)
+            out[self.problem.view(pose)] = ev.miss * (1.0 - d) * q_miss
+            return out
+        view, j = view_position(self.problem, pose, z)
+        nv = view.size
+        out = np.full(grid.n_cells, ((1.0 - ev.tnr) * q_fp + ev.tnr * d * q_tn) / nv)
+        _, g = self.lcom.gauss(pose, ev.sigma)
+        out[view] = ev.tpr * q_tp * g[j, :] + (ev.wrong_place * q_wp + ev.miss * d * q_miss) / nv
+        return out
+
+    def sample(self, pose, target, rng: np.random.Generator) -> tuple[tuple[int, int] | None, float, str]:
+        """Draw (z, c, event) ~ p(z, c | o = target, r): the event by its rate, z and c given it."""
+        ev, grid = self.params, self.problem.grid
+        view = self.problem.view(pose)
+        ti = grid.flat(*target)
+        j = int(np.searchsorted(view, ti)) if view.size else 0
+        in_view = view.size > 0 and j < view.size and view[j] == ti
+        u = rng.random()
+        if in_view:
+            event = "tp" if u < ev.tpr else ("wp" if u < ev.tpr + ev.wrong_place else "miss")
+        else:
+            event = "fp" if u < 1.0 - ev.tnr else "tn"
+        c = ev.densities.sample(event, rng)
+        z = None
+        if view.size:
+            if event == "tp":
+                _, g = self.lcom.gauss(pose, ev.sigma)
+                z = grid.unflat(view[int(rng.choice(view.size, p=g[:, j]))])
+            elif event in ("wp", "fp") or rng.random() < self.delta:  # the null events' δ smoothing
+                z = grid.unflat(view[int(rng.integers(view.size))])
+        return z, c, event

@@ -60,11 +60,10 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     from lcom.app import noise_model
     from lcom.belief import Belief
     from lcom.episode import repeats_informative
-    from lcom.evidence import EvidenceModel
     from lcom.fan import FanParams, FanTable
     from lcom.hints import hint_prior
     from lcom.noise import NoiseParams
-    from lcom.observation_model import LCOM
+    from lcom.observation_model import LCOM, EvidenceModel
     from lcom.plugins import build, get_plugin_host
     from lcom.problem import SearchProblem
 

@@ -39,27 +39,9 @@ def parse_action(text: str):
     raise ValueError(f"unknown action {text!r} in the log")
 
 
-class ScriptedPlanner:
-    """A planner that returns the recorded actions in order (replay re-detects; it does not re-plan)."""
-
-    def __init__(self, actions):
-        self.actions, self.i = list(actions), 0
-
-    def reset(self, problem, seed) -> None:
-        self.i = 0
-
-    def plan(self, belief, pose):
-        a = self.actions[self.i]
-        self.i += 1
-        return a
-
-    def update(self, *args) -> None:
-        pass
-
-
 def replay(log, detector, noise, cfg) -> dict:
     """Re-run ``log``'s actions with ``detector`` and ``noise``; per-step masses on the true cell and the diff."""
-    from lcom.agent import SearchAgent
+    from lcom.agent import ScriptedPlanner, SearchAgent
     from lcom.episode import repeats_informative
     from lcom.fan import FanParams, FanTable
     from lcom.grid import Pose

@@ -161,12 +161,11 @@ def replay_frames(frames, grid, language: str, detector, noise, cfg, target=None
     from dataclasses import replace
 
     from lcom.actions import LOOK, Move
-    from lcom.agent import SearchAgent
+    from lcom.agent import ScriptedPlanner, SearchAgent
     from lcom.episode import repeats_informative
     from lcom.fan import FanParams, FanTable
     from lcom.interfaces import Task
     from lcom.problem import Rewards, SearchProblem
-    from lcom.replay import ScriptedPlanner
 
     poses = [camera_grid_pose(grid, f.camera) for f in frames]
     if not poses:

@@ -194,7 +194,7 @@ class SearchServer:
         from hydra.errors import HydraException
         from omegaconf.errors import OmegaConfBaseException
 
-        from lcom.agent import agent_from_config
+        from lcom.app import agent_from_config
         from lcom.cli import _composition_message
 
         start = header.get("start")

@@ -101,7 +101,7 @@ def test_an_empty_expression_is_refused():
 
 
 def test_an_agent_is_built_from_a_map_an_expression_and_the_usual_overrides():
-    from lcom.agent import agent_from_config
+    from lcom.app import agent_from_config
 
     grid = GridMap.from_text("......\n..==..\n......\n......", resolution=0.6)  # Spot-sized cells
     agent = agent_from_config(grid, "the red mug", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",
@@ -182,9 +182,10 @@ def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
 
 def test_evidence_mode_updates_with_the_evidence_model():
     from lcom.belief import Belief
-    from lcom.evidence import ConfidenceDensities, EvidenceModel, EvidenceParams
+    from lcom.evidence import ConfidenceDensities, EvidenceParams
     from lcom.interfaces import Detection, Frame
     from lcom.noise import Calibration
+    from lcom.observation_model import EvidenceModel
 
     env, task, problem, det = setup()
     ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, ConfidenceDensities([0.0, 1.0], np.array([[1, 3], [2, 2], [3, 1],
@@ -211,7 +212,7 @@ def test_a_target_in_a_wall_is_refused():
 
 
 def test_agent_from_config_passes_the_config_to_the_problem():
-    from lcom.agent import agent_from_config
+    from lcom.app import agent_from_config
 
     grid = GridMap.from_text("......\n......\n......")
     agent = agent_from_config(grid, "a cup", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from lcom.evidence import EVENTS, ConfidenceDensities, EvidenceError, EvidenceModel, EvidenceParams
+from lcom.evidence import EVENTS, ConfidenceDensities, EvidenceError, EvidenceParams
 from lcom.fan import FanParams, FanTable
 from lcom.grid import GridMap
 from lcom.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
-from lcom.observation_model import LCOM, ObservationError
+from lcom.observation_model import LCOM, EvidenceModel, ObservationError
 from lcom.problem import SearchProblem
 
 ROOM = """

@@ -30,10 +30,9 @@ from typing import Any
 import numpy as np
 
 from lcom import hookimpl
-from lcom.evidence import EvidenceModel
 from lcom.interfaces import Detection, Detector, Frame, Task
 from lcom.noise import Calibration, NoiseModel
-from lcom.observation_model import LCOM
+from lcom.observation_model import LCOM, EvidenceModel
 from lcom.plugins import yaml_default
 from lcom.reference import PerfectDetector
 

@@ -2,7 +2,7 @@
 
 References are brute force and independent of the planner's code: the
 probability of (z, b) is the numerical integral over the bin of
-``lcom.evidence.EvidenceModel.likelihood`` (exact for its piecewise-linear
+``lcom.observation_model.EvidenceModel.likelihood`` (exact for its piecewise-linear
 densities with the knots on the grid), and the Find priors are checked
 against a core ``Belief`` updated with those binned likelihoods.
 """
@@ -17,11 +17,12 @@ from pouct_trees import peaked_belief, tree_signature
 
 from lcom.actions import Look, Move
 from lcom.belief import Belief
-from lcom.evidence import ConfidenceDensities, EvidenceModel, EvidenceParams
+from lcom.evidence import ConfidenceDensities, EvidenceParams
 from lcom.fan import FanParams, FanTable
 from lcom.grid import GridMap, Pose
 from lcom.interfaces import Detection
 from lcom.noise import NoiseParams
+from lcom.observation_model import EvidenceModel
 from lcom.problem import SearchProblem
 from lcom_plugins.planners.pouct import PouctPlanner
 

@@ -72,7 +72,7 @@ class HuDetector(MaskDetector):
         self.component = component
         self.confidence_head = None
         if confidence == "head" and self.meta.get("confidence_head"):
-            from .confidence import ConfidenceHead
+            from .head import ConfidenceHead
 
             self.confidence_head = ConfidenceHead.from_dict(self.meta["confidence_head"])
         if min_hit_probability is None:

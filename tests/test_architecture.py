@@ -1,0 +1,96 @@
+"""Dependencies point one way (issue 15.5): the core imports no built-in plugin, and no import cycle.
+
+Read from the source with ``ast`` (no module is imported), so a test fails the day someone adds
+``from lcom_plugins ...`` to the core or an import that closes a loop — also one inside a function.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {"lcom": ROOT / "lcom", "lcom_plugins": ROOT / "plugins"}
+
+
+def module_name(path: Path) -> str:
+    for pkg, folder in PACKAGES.items():
+        if folder in path.parents:
+            parts = list(path.relative_to(folder).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            return ".".join([pkg, *parts])
+    raise ValueError(path)
+
+
+def imports_of(path: Path) -> set[str]:
+    """Every module of our two packages that ``path`` imports, anywhere in the file (absolute and relative)."""
+    me = module_name(path)
+    package = me if path.name == "__init__.py" else me.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")
+                anchor = anchor[: len(anchor) - (node.level - 1)]
+                base = ".".join(anchor + ([base] if base else []))
+            names = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        out |= {n for n in names if n.split(".")[0] in PACKAGES}
+    return out
+
+
+def graph() -> dict[str, set[str]]:
+    files = [p for folder in PACKAGES.values() for p in folder.rglob("*.py") if "__pycache__" not in p.parts]
+    mods = {module_name(p): p for p in files}
+    g = {}
+    for m, p in mods.items():
+        # an import of a.b.c names the module a.b.c if it exists, else its package a.b (``from a.b import c``)
+        g[m] = {n if n in mods else n.rpartition(".")[0] for n in imports_of(p)} & set(mods) - {m}
+    return g
+
+
+def test_the_core_imports_no_built_in_plugin():
+    offenders = {m: sorted(d for d in deps if d.startswith("lcom_plugins")) for m, deps in graph().items()
+                 if m.startswith("lcom.") or m == "lcom"}
+    assert not {m: d for m, d in offenders.items() if d}
+
+
+def _cycle(g: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of ``g`` (a module list ending where it starts), or None: depth-first search."""
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(g.get(m, ())):
+            if state.get(d) == 1:
+                return stack[stack.index(d):] + [d]
+            if d not in state and (found := visit(d)):
+                return found
+        stack.pop()
+        state[m] = 2
+        return None
+
+    for m in sorted(g):
+        if m not in state and (found := visit(m)):
+            return found
+    return None
+
+
+def test_no_import_cycle_between_modules():
+    # a package's __init__ re-exporting its own modules is not a cycle between modules: leave packages out
+    g = graph()
+    packages = {m for m in g if (PACKAGES[m.split(".")[0]] / Path(*m.split(".")[1:]) / "__init__.py").exists()}
+    modules = {m: {d for d in deps if d not in packages} for m, deps in g.items() if m not in packages}
+    assert _cycle(modules) is None, _cycle(modules)
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
