@@ -18,9 +18,7 @@ tasks: null     # the whole suite
 repeats: 3
 quiet: true
 
-hydra:
-  launcher:
-    n_jobs: 2
+hydra:  # joblib runs a job per core (its n_jobs -1); hydra/launcher=ray (or submitit_*) works the same
   sweeper:
     params:
       +paper_variant: >-
