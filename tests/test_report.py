@@ -79,3 +79,95 @@ def test_a_multiruns_jobs_are_listed_in_numeric_order(tmp_path):
         write_run(tmp_path / "runs" / str(job), noise, [True], [10])
     runs = report.find_runs([str(tmp_path / "runs")])
     assert [r["meta"]["noise"] for r in runs] == ["static", "dynamic_sigma", "evidence"]
+
+
+def write_episodes(path, noise, episodes, planner="greedy", ref_success=None):
+    """A run folder from (task_id, success, actions) triples; the perfect reference takes 5 actions and
+    succeeds unless ``ref_success`` says otherwise for that task."""
+    path.mkdir(parents=True)
+    with (path / "episodes.jsonl").open("w") as f:
+        for task, s, a in episodes:
+            base = {"task_id": task, "repeat": 0, "env": "grid", "detector": "simulated", "planner": planner,
+                    "noise": noise, "lower_bound": 4}
+            f.write(json.dumps({**base, "role": "main", "success": s, "actions": a, "seconds": 0.1}) + "\n")
+            ok = True if ref_success is None else ref_success.get(task, True)
+            f.write(json.dumps({**base, "role": "perfect", "success": ok, "actions": 5, "seconds": 0.1}) + "\n")
+    return path
+
+
+def table_rows(text):
+    return [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()[2:]]
+
+
+def test_an_explicit_baseline_pairs_every_run_against_it(tmp_path, capsys):
+    a = write_episodes(tmp_path / "a", "static", [("t0", True, 10), ("t1", False, 100)])
+    write_episodes(tmp_path / "runs" / "0", "evidence", [("t0", True, 5), ("t1", True, 40)])
+    write_episodes(tmp_path / "runs" / "1", "calibrated", [("t0", True, 10), ("t1", True, 20)])
+    csv_path = tmp_path / "t.csv"
+    assert report.main([str(tmp_path / "runs"), "--baseline", str(a), "--csv", str(csv_path)]) == 0
+    rows = table_rows(capsys.readouterr().out)
+    assert [r[0].split(" ")[0] for r in rows] == ["simulated/greedy/evidence", "simulated/greedy/calibrated"]
+    assert all(r[8] == "simulated/greedy/static (2 pairs)" for r in rows)
+    # Δ actions by hand: evidence (5 − 10, 40 − 100) → −32.5; calibrated (0, −80) → −40
+    assert rows[0][12].startswith("-32.500") and rows[1][12].startswith("-40.000")
+    import csv
+
+    table = {r["run"].split(" ")[0]: r for r in csv.DictReader(csv_path.open())}
+    assert {k: float(r["d_actions"]) for k, r in table.items()} == {"simulated/greedy/evidence": -32.5,
+                                                                     "simulated/greedy/calibrated": -40.0}
+    ev = table["simulated/greedy/evidence"]
+    assert ev["episodes"] == "2" and float(ev["actions"]) == 22.5 and float(ev["actions_se"]) == pytest.approx(17.5)
+    assert ev["vs"] == "simulated/greedy/static (2 pairs)"
+
+
+def test_the_default_baseline_is_the_static_run_of_the_same_detector_and_planner(tmp_path):
+    write_episodes(tmp_path / "runs" / "0", "static", [("t0", True, 10)], planner="greedy")
+    write_episodes(tmp_path / "runs" / "1", "static", [("t0", True, 30)], planner="pouct")
+    write_episodes(tmp_path / "runs" / "2", "evidence", [("t0", True, 6)], planner="greedy")
+    write_episodes(tmp_path / "runs" / "3", "evidence", [("t0", True, 20)], planner="pouct")
+    rows = {r["run"].split(" ")[0]: r for r in report.rows(report.find_runs([str(tmp_path / "runs")]))}
+    assert rows["simulated/greedy/evidence"]["vs"].startswith("simulated/greedy/static")
+    assert rows["simulated/greedy/evidence"]["d_actions"] == -4
+    assert rows["simulated/pouct/evidence"]["vs"].startswith("simulated/pouct/static")
+    assert rows["simulated/pouct/evidence"]["d_actions"] == -10
+    assert rows["simulated/greedy/static"]["vs"] is None  # a static run has no baseline of its own
+
+
+def test_only_the_episodes_both_runs_finished_are_paired_and_a_failed_reference_drops_spl(tmp_path):
+    a = report.load_run(write_episodes(tmp_path / "a", "static", [("t0", True, 10), ("t1", True, 10), ("t2", True, 8)],
+                                       ref_success={"t1": False}) / "episodes.jsonl")
+    b = report.load_run(write_episodes(tmp_path / "b", "evidence", [("t0", True, 5), ("t1", True, 20)])
+                        / "episodes.jsonl")
+    d = report.paired(b, a)
+    assert d["pairs"] == 2  # t2 only in a
+    assert d["actions"] == pytest.approx(((5 - 10) + (20 - 10)) / 2)
+    # SPL: a's reference for t1 failed (no l_i there): only t0 pairs, S·l/max(p, l) = 5/5 − 5/10
+    assert d["spl"] == pytest.approx(0.5)
+
+
+def test_every_table_row_has_the_headers_cells_and_several_folders_or_a_file_are_read(tmp_path):
+    a = write_episodes(tmp_path / "a", "static", [("t0", True, 10), ("t1", False, 100)])
+    b = write_episodes(tmp_path / "b", "evidence", [("t0", True, 5), ("t1", True, 40)])
+    runs = report.find_runs([str(a), str(b / "episodes.jsonl")])
+    assert [r["meta"]["noise"] for r in runs] == ["static", "evidence"]
+    text = report.report(runs)
+    rows = table_rows(text)
+    assert all(len(r) == len(report.HEADER) for r in rows)
+    static, evidence = rows
+    assert static[1] == "2" and static[2] == "0.500 ± 0.500" and static[8:] == ["–"] * 5
+    assert static[3] == "0.250 ± 0.250"  # SPL: (5/10 + 0) / 2, with the perfect-sensor references
+    assert evidence[2] == "1.000 ± 0.000" and evidence[8] == "simulated/greedy/static (2 pairs)"
+    c = write_episodes(tmp_path / "c", "dynamic_sigma", [("t0", True, 10)], ref_success={"t0": False})
+    (c / "run_config.json").write_text(json.dumps({"detector": {"calibration": {"static": {"tpr": 0.6}}}}))
+    no_ref = table_rows(report.report(report.find_runs([str(c)])))[0]
+    assert no_ref[3] == "–" and no_ref[7] == "0.600/?/?"  # no SPL without a reference; a missing statistic
+
+
+def test_a_simulated_sensor_imitating_a_detector_reports_that_detectors_statistics(tmp_path):
+    from lcom.config import detector_calibration
+
+    a = write_episodes(tmp_path / "a", "evidence", [("t0", True, 10)])
+    (a / "run_config.json").write_text(json.dumps({"detector": {"name": "simulated", "profile": "vild"}}))
+    st = report.load_run(a / "episodes.jsonl")["detector_stats"]
+    want = detector_calibration("vild")["static"]
+    assert st == {k: float(want[k]) for k in ("tpr", "tnr", "sigma")}
