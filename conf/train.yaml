@@ -1,5 +1,5 @@
 # python -m lcom.train detector=<name> [train.<key>=...]
-# Trains a detector's model; each detector ships its own the plugin's train.yaml.
+# Trains a detector's model; each trainable detector registers its training options (train_config).
 defaults:
   - detector: hu
   - train: ${detector}

@@ -114,7 +114,8 @@ def register_schema(host=None) -> None:
                 node = reg.config if isinstance(reg.config, type) else {"name": reg.name, **(reg.config or {})}
                 cs.store(group=group, name=reg.name, node=node)
             if reg.train_config is not None and not (root / "train" / f"{reg.name}.yaml").exists():
-                cs.store(group="train", name=reg.name, node=dict(reg.train_config))
+                tc = reg.train_config
+                cs.store(group="train", name=reg.name, node=tc if isinstance(tc, type) else dict(tc))
 
 
 def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):
@@ -143,7 +144,7 @@ def check_sections(cfg) -> None:
 
     from omegaconf import DictConfig, OmegaConf
 
-    for key in ("env", "detector", "planner"):
+    for key in ("env", "detector", "planner", "train"):
         node = cfg.get(key) if isinstance(cfg, DictConfig) else None
         if isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node)):
             OmegaConf.to_object(node)

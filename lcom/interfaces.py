@@ -136,7 +136,7 @@ class Detector(abc.ABC):
 
     #: Optional: ``train_from_config(train_cfg, out_dir) -> str`` as a static method makes the
     #: detector trainable with ``python -m lcom.train detector=<name>`` (its options in
-    #: ``the plugin's train.yaml`` or the plugin's config); it returns the path of the model it wrote.
+    #: the ``train_config`` the plugin registers, a dataclass or a dict); it returns the model's path.
     train_from_config: ClassVar[Callable[[Any, str], str] | None] = None
 
     def reset(self, task: Task, seed: int) -> None:

@@ -49,7 +49,7 @@ class Registration:
     # the component's default config section: a dict (e.g. read from a YAML beside it) or a dataclass type
     # (a structured config: Hydra checks types at compose time)
     config: dict | type | None = None
-    train_config: dict | None = None  # a trainable detector's ``train.*`` section (python -m lcom.train)
+    train_config: dict | type | None = None  # a trainable detector's ``train.*`` section (a dict or a dataclass)
 
 
 class Registry:
@@ -61,7 +61,7 @@ class Registry:
 
     def register(
         self, name: str, factory: Callable[..., Any], description: str = "", config: dict | type | None = None, *,
-        source: str, train_config: dict | None = None,
+        source: str, train_config: dict | type | None = None,
     ) -> None:
         if not isinstance(name, str) or not name.isidentifier():
             raise PluginError(f"{source}: {self.kind} name {name!r} must be an identifier (letters, digits, _)")
@@ -77,7 +77,7 @@ class Registry:
             if value is not None and not (isinstance(value, dict) or structured):
                 raise PluginError(f"{source}: {self.kind} {name!r} {key} must be a dict or a dataclass (a structured "
                                   f"config), got {type(value).__name__}")
-            if structured and "name" not in {f.name for f in dataclasses.fields(value)}:
+            if structured and key == "config" and "name" not in {f.name for f in dataclasses.fields(value)}:
                 raise PluginError(f"{source}: {self.kind} {name!r}: the structured config {value.__name__} needs a "
                                   f"field `name: str = {name!r}`")
         self._items[name] = Registration(self.kind, name, factory, description, source, config, train_config)

@@ -3,8 +3,10 @@
 A thin Hydra app. The detector is found by name in the plugin registry; a
 trainable detector's factory has a ``train_from_config(train_cfg, out_dir)``
 static method that returns the path of the model it wrote. Its training
-options live in ``the plugin's train.yaml`` (chosen automatically from the
-``detector`` choice) and are overridden as ``train.<key>=value``::
+options are the plugin's ``train_config`` (a dataclass such as
+``HuTrainConfig``, or a dict; chosen automatically from the ``detector``
+choice) and are overridden as ``train.<key>=value`` (a wrong type or value:
+one line, exit 2)::
 
     python -m lcom.train detector=hu train.negatives=false train.out=runs/hu_noneg
 """

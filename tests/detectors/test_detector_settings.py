@@ -122,3 +122,49 @@ def test_vild_thresholds_that_mean_always_return_a_region():
     for value in (None, "-inf", "none", float("-inf")):
         assert VildConfig(threshold=value, calibration=None).threshold is None
     assert VildConfig(threshold=0.3, calibration=None).threshold == 0.3
+
+
+# the training options the plugins' train.yaml files held before their structured configs (HuTrainConfig,
+# VildTrainConfig), written out: python -m lcom.train must compose exactly these by default
+OLD_TRAIN = {
+    "hu": {"data": "data/household", "out": None, "negatives": True, "seed": 0, "epochs": 6, "max_minutes": 0,
+           "batch_size": 12, "lr": 0.002, "weight_decay": 0.0001, "pixel_loss": "balanced", "fg_weight": 1.0,
+           "image_loss_weight": 1.0, "topk": 8, "margin_px": 4, "other_objects": 3, "cross_negatives": 2,
+           "min_object_pixels": 4, "swap_captions": 2, "swap_from_step": 0, "aux_weight": 1.0, "flip": True,
+           "num_threads": 2, "resume": True, "checkpoint_every": 100, "limit_train": None, "limit_val": 256,
+           "val_split": "val", "progress_interval": 5, "export": None,
+           "model": {"widths": [16, 40, 80, 128], "dim": 64, "hidden": 64, "text_hidden": 256}},
+    "vild": {"data": "data/household", "synthetic": 0, "out": None, "limit": None, "epochs": 8, "batch": 256,
+             "lr": 0.003, "width": 32, "crop": 32, "max_bg": 6, "threads": 2, "seed": 0, "max_minutes": 0,
+             "extra_text": []},
+}
+
+
+@pytest.mark.parametrize("name", sorted(OLD_TRAIN))
+def test_the_composed_training_defaults_are_the_old_train_yaml_values(name):
+    cfg = compose([f"detector={name}"], config_name="train")
+    assert OmegaConf.to_container(cfg.train, resolve=True) == OLD_TRAIN[name]
+
+
+@pytest.mark.parametrize("detector, override, key", [
+    ("hu", "train.epochs=many", "train.epochs"),
+    ("hu", "train.model.dim=wide", "train.model.dim"),
+    ("vild", "train.batch=big", "train.batch"),
+])
+def test_a_wrong_training_type_fails_at_compose_time_naming_the_key(detector, override, key):
+    with pytest.raises((HydraException, OmegaConfBaseException), match=key.replace(".", r"\.")):
+        compose([f"detector={detector}", override], config_name="train")
+
+
+@pytest.mark.parametrize("detector, override, message", [
+    ("hu", "train.epochs=0", "train.epochs must be an integer >= 1"),
+    ("hu", "train.pixel_loss=l2", "unknown train.pixel_loss 'l2'"),
+    ("hu", "train.model.widths=[8,16]", "train.model.widths must be 4"),
+    ("hu", "train.lr=0", "train.lr must be a learning rate > 0"),
+    ("vild", "train.crop=2", "train.crop must be an integer >= 4"),
+    ("vild", "train.limit=0", "train.limit must be an integer >= 1"),
+])
+def test_a_bad_training_value_fails_when_the_config_is_checked_naming_the_key(detector, override, message):
+    cfg = compose([f"detector={detector}", override], config_name="train")
+    with pytest.raises(ValueError, match=message):
+        check_sections(cfg)

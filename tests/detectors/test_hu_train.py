@@ -116,7 +116,7 @@ def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
     cfg = compose(config_name="train", overrides=["detector=hu", f"train.data={data}", "train.epochs=1",
                                                   "train.batch_size=8", "train.num_threads=1", "train.limit_val=8",
                                                   *[f"train.model.{k}={v}" for k, v in TINY.items()]])
-    assert cfg.train.negatives is True  # the hu plugin's train.yaml was chosen from detector=hu
+    assert cfg.train.negatives is True  # the hu plugin's training config was chosen from detector=hu
     path = app.run(cfg, out_dir=str(tmp_path / "app"))
     assert ck.load(path)[2]["n_train"] == 24
 

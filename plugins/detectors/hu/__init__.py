@@ -7,10 +7,10 @@ See MODEL_CARD.md for the shipped weights.
 from pathlib import Path
 
 from lcom import hookimpl
-from lcom.plugins import load_config
 
 from .detector import HuDetector
 from .settings import HuConfig
+from .settings import HuTrainConfig as TRAIN_CONFIG  # python -m lcom.train detector=hu: train.*
 
 HERE = Path(__file__).resolve().parent
 
@@ -24,5 +24,5 @@ def lcom_register_detectors(register):
         HuDetector,
         description="Hu-style referring-expression segmenter (CNN encoder-decoder, MiniLM-conditioned FiLM head)",
         config=HuConfig,  # a structured config (types checked at compose time); its calibration from config.yaml
-        train_config=load_config(HERE / "train.yaml"),
+        train_config=TRAIN_CONFIG,
     )

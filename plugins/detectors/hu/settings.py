@@ -1,4 +1,6 @@
-"""``detector=hu``'s options: one dataclass holds each option's type, default, meaning and check.
+"""``detector=hu``'s options and its training's: one dataclass each holds every option's type, default,
+meaning and check (:class:`HuConfig` for ``detector.*``, :class:`HuTrainConfig` for ``python -m lcom.train``'s
+``train.*``).
 
 It is the detector's structured config: the plugin registers it (Hydra then
 rejects a wrong type at compose time, naming the key), and
@@ -14,13 +16,13 @@ there too) and is typed loosely here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from lcom.plugins import yaml_default
 
-from ...checks import number, optional_integer
+from ...checks import choice, integer, number, optional_integer
 
 COMPONENTS = ("total", "peak", "all")
 CONFIDENCES = ("head", "raw")
@@ -60,3 +62,74 @@ class HuConfig:
         optional_integer("detector.num_threads", self.num_threads, 0, " (0 or null: torch's setting)")
         if not isinstance(self.device, str) or not self.device:
             raise ValueError(f"detector.device must be a torch device such as cpu or cuda, got {self.device!r}")
+
+
+PIXEL_LOSSES = ("balanced", "weighted")
+
+
+@dataclass
+class HuModelOptions:
+    """The network's size (``train.model.<key>``); the model itself is :class:`.model.HuConfig`."""
+
+    widths: list[int] = field(default_factory=lambda: [16, 40, 80, 128])  # encoder channels at stride 2, 4, 8, 16
+    dim: int = 64  # pixel features at stride 4
+    hidden: int = 64  # FiLM head width
+    text_hidden: int = 256
+
+    def __post_init__(self) -> None:
+        if len(self.widths) != 4:
+            raise ValueError(f"train.model.widths must be 4 channel counts (stride 2, 4, 8, 16), got {list(self.widths)}")
+        for i, w in enumerate(self.widths):
+            integer(f"train.model.widths[{i}]", w, 1)
+        for key in ("dim", "hidden", "text_hidden"):
+            integer(f"train.model.{key}", getattr(self, key), 1)
+
+
+@dataclass
+class HuTrainConfig:
+    """Every option of ``python -m lcom.train detector=hu`` (``train.<key>=value``; plugins/detectors/hu/train.py)."""
+
+    data: str = "data/household"  # dataset folder (train-*/val-* shards), relative to where you run
+    out: str | None = None  # null → the Hydra run directory; a folder here makes runs resumable
+    negatives: bool = True  # false: the paper's ablation, trained without negative examples
+    seed: int = 0
+    epochs: int = 6
+    max_minutes: float = 0  # > 0: stop (and save) after this much training time
+    batch_size: int = 12  # images per step; each is scored against several captions (train.py)
+    lr: float = 0.002
+    weight_decay: float = 0.0001
+    pixel_loss: str = "balanced"  # balanced (target mean vs background mean) | weighted (pos_weight)
+    fg_weight: float = 1.0  # weight of the target pixels (balanced: vs the background mean; weighted: pos_weight)
+    image_loss_weight: float = 1.0  # weight of the top-k hard-negative / target terms
+    topk: int = 8  # pixels in the top-k terms
+    margin_px: int = 4  # band around the target the hard-negative term ignores
+    other_objects: int = 3  # captions of other visible objects per image (their masks as targets)
+    cross_negatives: int = 2  # captions borrowed from other images whose category no visible object has
+    min_object_pixels: int = 4  # other objects smaller than this give no caption
+    swap_captions: int = 2  # attribute swaps per image: a visible category in another colour (hard negatives)
+    swap_from_step: int = 0  # ... from this global step on (a curriculum: categories first)
+    aux_weight: float = 1.0  # weight of the auxiliary dense heads (category / colour / size per pixel); 0: none
+    flip: bool = True  # mirror images (and swap left/right in the expression)
+    num_threads: int = 2
+    resume: bool = True  # continue from <out>/last.pt when it exists
+    checkpoint_every: int = 100
+    limit_train: int | None = None
+    limit_val: int | None = 256
+    val_split: str = "val"
+    progress_interval: float = 5
+    export: str | None = None  # also copy the final model.pt to this path
+    model: HuModelOptions = field(default_factory=HuModelOptions)
+
+    def __post_init__(self) -> None:
+        for key, lo in (("epochs", 1), ("batch_size", 1), ("topk", 1), ("margin_px", 0), ("other_objects", 0),
+                        ("cross_negatives", 0), ("min_object_pixels", 0), ("swap_captions", 0),
+                        ("swap_from_step", 0), ("num_threads", 0), ("checkpoint_every", 1), ("seed", 0)):
+            integer(f"train.{key}", getattr(self, key), lo)
+        optional_integer("train.limit_train", self.limit_train, 1)
+        optional_integer("train.limit_val", self.limit_val, 1)
+        number("train.lr", self.lr, 0.0, what="a learning rate > 0")
+        if not self.lr > 0:
+            raise ValueError(f"train.lr must be a learning rate > 0, got {self.lr!r}")
+        for key in ("weight_decay", "fg_weight", "image_loss_weight", "aux_weight", "max_minutes", "progress_interval"):
+            number(f"train.{key}", getattr(self, key), 0.0, what="a finite number >= 0")
+        choice("train.pixel_loss", self.pixel_loss, PIXEL_LOSSES)

@@ -26,10 +26,10 @@ import numpy as np
 
 from lcom import hookimpl
 from lcom.mask_detector import MaskDetector
-from lcom.plugins import load_config
 
 from .proposals import ProposalConfig, Region, propose
 from .settings import VildConfig
+from .settings import VildTrainConfig as TRAIN_CONFIG  # python -m lcom.train detector=vild: train.*
 
 #: Confidence of a look with no proposals: below every cosine score.
 NO_REGION_CONFIDENCE = -1.0
@@ -106,5 +106,5 @@ def lcom_register_detectors(register) -> None:
         description="ViLD-style: OpenCV region proposals scored by region·text embedding "
         "(offline MiniLM + trained region encoder, or open_clip)",
         config=VildConfig,  # a structured config (types checked at compose time); its calibration from config.yaml
-        train_config=load_config(_HERE / "train.yaml"),
+        train_config=TRAIN_CONFIG,
     )

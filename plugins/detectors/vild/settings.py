@@ -20,7 +20,7 @@ from typing import Any
 
 from lcom.plugins import yaml_default
 
-from ...checks import integer, number, number_list
+from ...checks import integer, number, number_list, optional_integer
 from .proposals import ProposalConfig
 
 BACKENDS = ("minilm", "open_clip")
@@ -112,3 +112,33 @@ def threshold_option(value: Any) -> float | None:
     if math.isnan(t):
         raise ValueError("detector.threshold must be a number or null (always return the best region), got nan")
     return None if t == -math.inf else t
+
+
+@dataclass
+class VildTrainConfig:
+    """Every option of ``python -m lcom.train detector=vild`` (``train.<key>=value``; the offline region encoder,
+    plugins/detectors/vild/train.py)."""
+
+    data: str = "data/household"  # dataset folder (train-* shards with segmentation + objects)
+    synthetic: int = 0  # > 0: train on N synthetic frames instead of data
+    out: str | None = None  # null → <Hydra run dir>/region_encoder_minilm.pt; a .pt path here
+    limit: int | None = None  # at most this many training frames
+    epochs: int = 8
+    batch: int = 256
+    lr: float = 0.003
+    width: int = 32  # CNN width (channels of the first block)
+    crop: int = 32  # crop side in pixels
+    max_bg: int = 6  # background proposals per frame
+    threads: int = 2
+    seed: int = 0
+    max_minutes: float = 0  # > 0: stop training after this many minutes
+    extra_text: list[str] = field(default_factory=list)  # expressions whose embeddings are cached in the weights
+
+    def __post_init__(self) -> None:
+        for key, lo in (("synthetic", 0), ("epochs", 1), ("batch", 1), ("width", 1), ("crop", 4), ("max_bg", 0),
+                        ("threads", 0), ("seed", 0)):
+            integer(f"train.{key}", getattr(self, key), lo)
+        optional_integer("train.limit", self.limit, 1)
+        if not (isinstance(self.lr, (int, float)) and not isinstance(self.lr, bool) and self.lr > 0):
+            raise ValueError(f"train.lr must be a learning rate > 0, got {self.lr!r}")
+        number("train.max_minutes", self.max_minutes, 0.0, what="a finite number >= 0")
