@@ -12,9 +12,12 @@ from lcom import recording, replay
 
 
 def _run(out, *args):
-    r = subprocess.run([sys.executable, "-m", "lcom", *args, "record=true", "quiet=true", f"hydra.run.dir={out}"],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
+    """``python -m lcom <args> record=true``, in this process (so that the recorder's code runs where the tests,
+    and a mutation test's mutants, can see it)."""
+    from lcom.app import run
+    from lcom.config import compose
+
+    run(compose([*args, "record=true", "quiet=true"]), output_dir=str(out))
     return sorted((out / "recordings").glob("*.mcap"))
 
 
@@ -108,3 +111,19 @@ def test_foreign_and_old_logs_are_refused_by_name(tmp_path, monkeypatch, grid_lo
     r = subprocess.run([sys.executable, "-m", "lcom.replay", str(tmp_path / "none.mcap")], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.startswith("error: cannot open the log")
+
+
+def test_main_replays_a_folder_of_logs_with_their_own_detector_and_writes_the_results(grid_logs, tmp_path, capsys):
+    """python -m lcom.replay DIR --out F, in process: every log of the folder, its own detector and noise from the
+    log's config (simulated / the run's noise), an override replacing only what it names."""
+    out, paths = grid_logs
+    dest = tmp_path / "replayed.jsonl"
+    assert replay.main([str(out / "recordings"), "--out", str(dest)]) == 0
+    rows = [json.loads(line) for line in dest.open()]
+    assert len(rows) == len(paths) == 3
+    assert all(r["detector"] == "simulated" and r["max_belief_diff"] == 0.0 for r in rows)  # its own detector
+    printed = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in printed] == [p.name for p in paths]
+    assert replay.main([str(paths[0]), "noise=static", "--out", str(dest)]) == 0
+    (row,) = [json.loads(line) for line in dest.open()]
+    assert (row["detector"], row["noise"]) == ("simulated", "static") and row["max_belief_diff"] > 0

@@ -111,17 +111,19 @@ def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(househo
 
 
 @pytest.mark.render
-def test_the_replay_command_reads_a_bag_with_millimetre_depth(household_looks, tmp_path):
+def test_the_replay_command_reads_a_bag_with_millimetre_depth(household_looks, tmp_path, capsys):
+    from lcom import replay
+
     task, _, frames = household_looks
     write_bag(tmp_path / "bag", frames, depth_mm=True)
     (tmp_path / "map.txt").write_text(task.grid.to_text())
     x, y = task.target_cell
-    r = subprocess.run([sys.executable, "-m", "lcom.replay", "--bag", str(tmp_path / "bag"), "--map",
-                        str(tmp_path / "map.txt"), "--resolution", str(task.grid.resolution), "--language",
-                        task.language, "--target", f"{x},{y}", "detector=vild"], capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert f"{len(frames)} looks through vild" in r.stdout and "mass on the target" in r.stdout
+    # in process (the command's own code, where a mutation test sees it); the error case below as a command
+    assert replay.main(["--bag", str(tmp_path / "bag"), "--map", str(tmp_path / "map.txt"), "--resolution",
+                        str(task.grid.resolution), "--language", task.language, "--target", f"{x},{y}",
+                        "detector=vild"]) == 0
+    out = capsys.readouterr().out
+    assert f"{len(frames)} looks through vild" in out and "mass on the target" in out
     bad = subprocess.run([sys.executable, "-m", "lcom.replay", "--bag", str(tmp_path / "bag"), "--map",
                           str(tmp_path / "map.txt"), "--language", "x", "--rgb-topic", "/nope"],
                          capture_output=True, text=True, timeout=300)
