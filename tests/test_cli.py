@@ -1,0 +1,86 @@
+"""lcom.cli in process: a user error is one line on stderr and exit code 2 (the commands' own tests, in
+tests/test_app.py and tests/test_config.py, run them as subprocesses)."""
+
+import pytest
+
+from lcom import cli
+from lcom.plugins import PluginNotFoundError
+
+
+def exits_with(capsys, fn, *args):
+    with pytest.raises(SystemExit) as e:
+        fn(*args)
+    err = capsys.readouterr().err
+    return e.value.code, err
+
+
+def test_fail_prints_one_line_and_exits_2(capsys, monkeypatch):
+    monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
+    code, err = exits_with(capsys, cli.fail, ValueError("bad value\n  on two lines"))
+    assert code == 2 and err == "error: bad value on two lines\n"
+    code, err = exits_with(capsys, cli.fail, ValueError(""))
+    assert err == "error: ValueError\n"  # no message: the type names the problem
+
+
+def test_lcom_traceback_re_raises(monkeypatch):
+    monkeypatch.setenv("LCOM_TRACEBACK", "1")
+    with pytest.raises(ValueError, match="boom"):
+        cli.fail(ValueError("boom"))
+
+
+def test_one_line_errors_turns_user_errors_into_fail_and_passes_the_rest(capsys, monkeypatch):
+    monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
+
+    @cli.one_line_errors
+    def task(exc=None, value=7):
+        if exc is not None:
+            raise exc
+        return value
+
+    assert task(value=3) == 3
+    for exc in (ValueError("v"), TypeError("t"), FileNotFoundError("f"), PluginNotFoundError("p")):
+        code, err = exits_with(capsys, task, exc)
+        assert code == 2 and err.startswith("error: ")
+    with pytest.raises(KeyError):  # a bug, not a user error: a traceback
+        task(KeyError("k"))
+    assert task.__name__ == "task"
+
+
+def test_check_overrides_fails_on_a_bad_key_type_or_value_and_passes_good_ones(capsys, monkeypatch):
+    monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
+    cli.check_overrides(["env=grid", "detector=simulated", "planner=greedy", "seed=3"])  # fine: returns
+    cli.check_overrides(["--help"])  # Hydra's flags are Hydra's
+    cli.check_overrides(["-m", "seed=0,1"])  # and so is a multirun
+    code, err = exits_with(capsys, cli.check_overrides, ["nope=1"])
+    assert code == 2 and "nope" in err and err.count("\n") == 1 and "--help lists the groups" in err
+    code, err = exits_with(capsys, cli.check_overrides, ["detector=nope"])
+    assert code == 2 and "nope" in err and "simulated" in err and err.count("\n") == 1  # the installed ones
+    code, err = exits_with(capsys, cli.check_overrides, ["env=grid", "env.width=-5"])
+    assert code == 2 and "env.width must be an integer" in err
+    code, err = exits_with(capsys, cli.check_overrides, ["detector=hu", "train.epochs=0"], "train")
+    assert code == 2 and "train.epochs must be an integer >= 1" in err
+
+
+def test_composition_messages_become_one_line_with_the_options_as_a_list():
+    class E(Exception):
+        pass
+
+    e = E("In 'config': Could not find 'detector/nope'\n\nAvailable options in 'detector':\n\thu\n\tvild\n"
+          "Config search path:\n\tprovider=hydra")
+    assert cli._composition_message(e) == ("In 'config': Could not find 'detector/nope'; "
+                                           "Available options in 'detector': hu, vild")
+    inner = E("Value 'x' could not be converted to Integer\n    full_key: env.width\n    object_type=GridConfig")
+    outer = E("Error merging override env.width=x")
+    outer.__cause__ = inner
+    assert cli._composition_message(outer) == ("Error merging override env.width=x; Value 'x' could not be "
+                                               "converted to Integer; full_key: env.width")
+
+
+def test_an_option_list_in_the_middle_and_hydras_hint_lines():
+    class E(Exception):
+        pass
+
+    e = E("Could not override 'planner'.\nAvailable options in 'planner':\n\tgreedy\n\tpouct\nUse +planner=x to add.\n"
+          "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace.")
+    assert cli._composition_message(e) == ("Could not override 'planner'; Available options in 'planner': greedy, "
+                                           "pouct; Use +planner=x to add")
