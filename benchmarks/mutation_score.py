@@ -339,11 +339,12 @@ def main(argv=None) -> int:
               f"{c.get('no tests', 0):9d} {c.get('timeout', 0):8d} {100 * p:7.1f}%"
               + (f" ± {100 * se:.1f}" if args.sample else "") + f" {100 * _code_share(r):9.1f}%")
     if args.sample:
-        # stratified: each module's estimate weighted by its number of mutants
-        pop = sum(r["population"] for r in results)
-        share = sum(r["population"] * estimate(r["killed"], r["mutants"], r["population"])[0] for r in results) / pop
+        # stratified: each module's estimate weighted by its number of mutants (modules without any left out)
+        strata = [r for r in results if r["mutants"]]
+        pop = sum(r["population"] for r in strata)
+        share = sum(r["population"] * estimate(r["killed"], r["mutants"], r["population"])[0] for r in strata) / pop
         se = math.sqrt(sum((r["population"] / pop) ** 2 * estimate(r["killed"], r["mutants"], r["population"])[1] ** 2
-                           for r in results))
+                           for r in strata))
         print(f"{'all (estimated)':18s} {n:8d} {killed:7d} {'':9s} {'':9s} {'':8s} {100 * share:7.1f}% ± {100 * se:.1f}"
               f"   (of {pop} mutants)")
     else:
