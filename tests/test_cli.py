@@ -61,26 +61,27 @@ def test_check_overrides_fails_on_a_bad_key_type_or_value_and_passes_good_ones(c
     assert code == 2 and "train.epochs must be an integer >= 1" in err
 
 
-def test_composition_messages_become_one_line_with_the_options_as_a_list():
-    class E(Exception):
-        pass
-
-    e = E("In 'config': Could not find 'detector/nope'\n\nAvailable options in 'detector':\n\thu\n\tvild\n"
-          "Config search path:\n\tprovider=hydra")
-    assert cli._composition_message(e) == ("In 'config': Could not find 'detector/nope'; "
-                                           "Available options in 'detector': hu, vild")
-    inner = E("Value 'x' could not be converted to Integer\n    full_key: env.width\n    object_type=GridConfig")
-    outer = E("Error merging override env.width=x")
-    outer.__cause__ = inner
-    assert cli._composition_message(outer) == ("Error merging override env.width=x; Value 'x' could not be "
-                                               "converted to Integer; full_key: env.width")
+class HydraLikeError(Exception):
+    pass
 
 
-def test_an_option_list_in_the_middle_and_hydras_hint_lines():
-    class E(Exception):
-        pass
+def _chained(outer: str, inner: str) -> Exception:
+    e = HydraLikeError(outer)
+    e.__cause__ = HydraLikeError(inner)
+    return e
 
-    e = E("Could not override 'planner'.\nAvailable options in 'planner':\n\tgreedy\n\tpouct\nUse +planner=x to add.\n"
-          "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace.")
-    assert cli._composition_message(e) == ("Could not override 'planner'; Available options in 'planner': greedy, "
-                                           "pouct; Use +planner=x to add")
+
+@pytest.mark.parametrize("error, line", [
+    (HydraLikeError("In 'config': Could not find 'detector/nope'\n\nAvailable options in 'detector':\n\thu\n\tvild\n"
+                    "Config search path:\n\tprovider=hydra"),
+     "In 'config': Could not find 'detector/nope'; Available options in 'detector': hu, vild"),
+    (_chained("Error merging override env.width=x",
+              "Value 'x' could not be converted to Integer\n    full_key: env.width\n    object_type=GridConfig"),
+     "Error merging override env.width=x; Value 'x' could not be converted to Integer; full_key: env.width"),
+    # an option list in the middle, a sentence's full stop, Hydra's hint line
+    (HydraLikeError("Could not override 'planner'.\nAvailable options in 'planner':\n\tgreedy\n\tpouct\n"
+                    "Use +planner=x to add.\nSet the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace."),
+     "Could not override 'planner'; Available options in 'planner': greedy, pouct; Use +planner=x to add"),
+])
+def test_composition_messages_become_one_line_with_the_options_as_a_list(error, line):
+    assert cli._composition_message(error) == line

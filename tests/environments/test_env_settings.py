@@ -32,24 +32,16 @@ def test_the_composed_defaults_are_the_old_yaml_values(name, old, schema):
         {**FAN, "max_range": 3.0}  # the env's fan is the run's
 
 
-@pytest.mark.parametrize("override,key", [
-    ("env.width=abc", "env.width"), ("env.n_tasks=1.5", "env.n_tasks"), ("env.maps=3", "env.maps"),
-    ("env.furniture=[1]", "env.furniture"), ("env.nokey=1", "nokey"),
+@pytest.mark.parametrize("env,override,key", [
+    ("grid", "env.width=abc", "env.width"), ("grid", "env.n_tasks=1.5", "env.n_tasks"), ("grid", "env.maps=3", "env.maps"),
+    ("grid", "env.furniture=[1]", "env.furniture"), ("grid", "env.nokey=1", "nokey"),
+    ("household", "env.width=wide", "env.width"), ("household", "env.hfov_deg=wide", "env.hfov_deg"),
+    ("household", "env.segmentation=maybe", "env.segmentation"),
+    ("household", "env.targets_per_scene=2.5", "env.targets_per_scene"), ("household", "env.bogus=1", "bogus"),
 ])
-def test_grid_a_wrong_type_fails_at_compose_time_naming_the_key(override, key):
+def test_a_wrong_type_fails_at_compose_time_naming_the_key(env, override, key):
     with pytest.raises((HydraException, OmegaConfBaseException)) as e:
-        compose(["env=grid", override])
-    assert key in str(e.value) + str(e.value.__cause__)
-
-
-@pytest.mark.parametrize("override,key", [
-    ("env.width=wide", "env.width"), ("env.hfov_deg=wide", "env.hfov_deg"), ("env.segmentation=maybe",
-                                                                             "env.segmentation"),
-    ("env.targets_per_scene=2.5", "env.targets_per_scene"), ("env.bogus=1", "bogus"),
-])
-def test_household_a_wrong_type_fails_at_compose_time_naming_the_key(override, key):
-    with pytest.raises((HydraException, OmegaConfBaseException)) as e:
-        compose(["env=household", override])
+        compose([f"env={env}", override])
     assert key in str(e.value) + str(e.value.__cause__)
 
 
