@@ -52,7 +52,7 @@ CORE = ["belief", "fan", "grid", "noise", "evidence", "observation_model", "proj
 # Modules whose tests live under another name than tests/test_<module>.py, or that need a neighbour's.
 TESTS: dict[str, list[str]] = {
     "mask_detector": ["tests/test_projection.py", "tests/test_registration.py", "tests/test_stats.py"],
-    "detection_data": ["tests/test_stats.py"],  # the dataset format is read by lcom.stats' tests
+    "detection_data": ["tests/test_detection_data.py", "tests/test_stats.py"],
     "reference": ["tests/test_episode.py"],
     "interfaces": ["tests/test_conformance.py"],
     "testing": ["tests/test_conformance.py"],

@@ -1,0 +1,79 @@
+"""lcom.detection_data: the detector dataset format, on hand-written shards (two shards of a split, a limit
+across them, the camera of each sample, and shards or folders that cannot be read)."""
+
+import numpy as np
+import pytest
+
+from lcom.detection_data import DatasetError, camera_of, iter_samples, load_split, manifest, shard_paths
+
+
+def write_shard(path, n, first, h=4, w=6):
+    """``n`` samples numbered from ``first``: every array encodes the sample's number, so order can be checked."""
+    idx = np.arange(first, first + n)
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 0], K[:, 1, 1], K[:, 0, 2], K[:, 1, 2], K[:, 2, 2] = 100.0 + idx, 200.0 + idx, 3.0, 2.0, 1.0
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, 0, 3] = idx
+    np.savez(path, rgb=np.full((n, h, w, 3), 1, np.uint8) * idx[:, None, None, None].astype(np.uint8),
+             depth=np.full((n, h, w), 1.5, np.float16), mask=np.zeros((n, h, w), bool) | (idx % 2 == 0)[:, None, None],
+             positive=idx % 2 == 0, expression=np.array([f"the mug {i}" for i in idx]), K=K, T_world_cam=T,
+             target_xyz=np.stack([idx, idx * 2, idx * 3], axis=1).astype(float))
+
+
+@pytest.fixture()
+def data(tmp_path):
+    write_shard(tmp_path / "val-0000.npz", 3, 0)
+    write_shard(tmp_path / "val-0001.npz", 2, 3)
+    write_shard(tmp_path / "test-0000.npz", 1, 9)
+    return tmp_path
+
+
+def test_samples_of_a_split_in_order_across_its_shards(data):
+    got = list(iter_samples(data, "val"))
+    assert [s.index for s in got] == [0, 1, 2, 3, 4]
+    assert [s.expression for s in got] == [f"the mug {i}" for i in range(5)]
+    assert [s.positive for s in got] == [True, False, True, False, True]
+    assert [int(s.rgb[0, 0, 0]) for s in got] == [0, 1, 2, 3, 4]
+    s = got[3]
+    assert s.depth.dtype == np.float32 and s.mask.dtype == bool and not s.mask.any()
+    assert s.target_xyz.tolist() == [3.0, 6.0, 9.0] and s.target_xyz.dtype == np.float64
+    # the camera: fx, fy, cx, cy from K (fx ≠ fy here), the image size from the arrays, the extrinsics
+    i = s.camera.intrinsics
+    assert (i.fx, i.fy, i.cx, i.cy, i.width, i.height) == (103.0, 203.0, 3.0, 2.0, 6, 4)
+    assert s.camera.T_world_cam[0, 3] == 3.0
+    assert [s.index for s in iter_samples(data, "val", limit=4)] == [0, 1, 2, 3]
+
+
+def test_load_split_concatenates_the_shards_and_stops_at_the_limit(data):
+    whole = load_split(data, "val", keys=("expression", "target_xyz"))
+    assert set(whole) == {"expression", "target_xyz"}
+    assert whole["expression"].tolist() == [f"the mug {i}" for i in range(5)]
+    assert whole["target_xyz"][:, 0].tolist() == [0, 1, 2, 3, 4]
+    part = load_split(data, "val", keys=("expression",), limit=4)
+    assert part["expression"].tolist() == [f"the mug {i}" for i in range(4)]
+    assert load_split(data, "test", keys=("K",))["K"].shape == (1, 3, 3)
+
+
+def test_camera_of_reads_fx_and_fy_from_their_own_entries():
+    K = np.array([[500.0, 0.0, 160.0], [0.0, 400.0, 120.0], [0.0, 0.0, 1.0]])
+    cam = camera_of(K, np.eye(4), height=240, width=320)
+    assert (cam.intrinsics.fx, cam.intrinsics.fy, cam.intrinsics.cx, cam.intrinsics.cy) == (500.0, 400.0, 160.0, 120.0)
+    assert (cam.intrinsics.width, cam.intrinsics.height) == (320, 240)
+
+
+def test_folders_and_shards_that_cannot_be_read_are_named(tmp_path, data):
+    with pytest.raises(DatasetError, match="does not exist; build one with"):
+        shard_paths(tmp_path / "nowhere", "val")
+    with pytest.raises(DatasetError, match="no train-"):
+        shard_paths(data, "train")
+    np.savez(tmp_path / "val-0002.npz", rgb=np.zeros((1, 2, 2, 3), np.uint8))
+    with pytest.raises(DatasetError, match=r"val-0002.npz.*lacks arrays \['depth'"):
+        list(iter_samples(tmp_path, "val"))
+    with pytest.raises(DatasetError, match=r"val-0002.npz.*lacks arrays \['mask'\]"):
+        load_split(tmp_path, "val", keys=("rgb", "mask"))
+    (tmp_path / "val-0003.npz").write_bytes(b"not a zip")
+    with pytest.raises(DatasetError, match="cannot read shard"):
+        load_split(tmp_path, "val", keys=("rgb",))
+    assert manifest(tmp_path) == {}
+    (tmp_path / "manifest.json").write_text('{"scenes": 3}')
+    assert manifest(tmp_path) == {"scenes": 3}
