@@ -227,9 +227,11 @@ def fit_curve(records: list[Record], n_bins: int = 5, prior: float = 4.0, sigma_
 
     for c in chunks:
         b = [records[i] for i in c]
-        k = float(np.median([r.confidence for r in b]))
+        # knots must increase strictly *as written* (4 decimals): medians of near-equal confidences can round
+        # to the same knot, which Calibration.from_config then refuses
+        k = round(float(np.median([r.confidence for r in b])), 4)
         if knots and k <= knots[-1]:
-            k = knots[-1] + 1e-3  # knots must increase strictly (ties in confidence)
+            k = round(knots[-1] + 1e-3, 4)
         pos = [r for r in b if r.positive]
         neg = [r for r in b if not r.positive]
         hits = [r for r in pos if r.hit]
@@ -238,7 +240,7 @@ def fit_curve(records: list[Record], n_bins: int = 5, prior: float = 4.0, sigma_
         s0 = overall["sigma"] if math.isfinite(overall["sigma"]) else 1.0
         err = sum((r.dx**2 + r.dy**2) / 2 for r in hits)
         sg = (err + prior * s0) / (len(hits) + prior) if len(hits) + prior > 0 else s0
-        knots.append(round(k, 4))
+        knots.append(k)
         sig.append(round(max(float(sg), sigma_floor), 4))
         tpr.append(round(float(t), 4))
         tnr.append(round(float(n), 4))
@@ -305,6 +307,10 @@ def fit_evidence(records: list[Record], n_knots: int = 96, prior: float = 5.0, s
     h_all = silverman(conf)
     h_all = h_all if math.isfinite(h_all) and h_all > 0 else span / 20
     lo, hi = q_lo - 2 * h_all, q_hi + 2 * h_all
+    min_span = (n_knots - 1) * 1e-4  # knots are written with 5 decimals: keep them distinct as written
+    if hi - lo < min_span:  # (a detector whose confidence barely varies)
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
     knots = np.linspace(lo, hi, n_knots)
     floor_h = (hi - lo) / (n_knots - 1)
     pooled = smoothed_density(conf, knots, max(h_all, floor_h))

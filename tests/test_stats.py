@@ -117,6 +117,14 @@ def test_stats_app_writes_table_plot_and_calibration(tmp_path):
     for f in ("stats.json", "stats.md", "calibration.yaml", "confidence.png", "records.jsonl"):
         assert (out / f).stat().st_size > 0
     assert "| tpr |" in (out / "stats.md").read_text()
+    # the written calibration is what a detector's config takes: it loads as a Calibration, curve included
+    from omegaconf import OmegaConf
+
+    from lcom.noise import Calibration
+
+    section = OmegaConf.to_container(OmegaConf.load(out / "calibration.yaml"))["calibration"]
+    cal = Calibration.from_config(section)
+    assert set(section) >= {"static", "threshold", "high", "low", "curve"} and cal.curve is not None
 
 
 def test_stats_refuses_a_detector_without_masks():
