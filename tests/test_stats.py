@@ -202,3 +202,50 @@ def test_fit_evidence_event_never_seen_falls_back_to_the_pooled_density():
     from lcom.evidence import EvidenceParams
 
     EvidenceParams.from_config(ev)  # valid despite the empty events
+
+
+def _rec(i, positive, detected, hit, c, dx=math.nan, dy=math.nan):
+    return stats.Record(i, positive, detected, hit, c, dx, dy, 5 if detected else 0, 1.0)
+
+
+def test_sigma_is_the_mean_per_axis_squared_error_of_the_hits_by_hand():
+    """σ over hits with Δx ≠ Δy and non-integer errors: ((0.5² + 1.5²)/2 + (2² + 0²)/2) / 2 = 1.625."""
+    recs = [_rec(0, True, True, True, 1.0, 0.5, 1.5), _rec(1, True, True, True, 1.0, 2.0, 0.0),
+            _rec(2, True, True, False, 1.0, 4.0, 4.0), _rec(3, False, False, False, 0.0)]
+    assert stats.summarize(recs)["sigma"] == pytest.approx(1.625)
+    # the curve's per-bin σ shrinks the same per-axis error towards the overall σ: one bin holding both hits
+    curve = stats.fit_curve(recs + [_rec(4, False, False, False, 0.1)], n_bins=2, prior=0.0)
+    assert curve["sigma"][-1] == pytest.approx(1.625)
+
+
+def test_the_evidence_fit_without_a_single_hit_falls_back_to_sigma_one():
+    recs = [_rec(i, True, False, False, 0.1 * i) for i in range(6)] + [_rec(6 + i, False, i % 2 == 0, False, 0.2 * i)
+                                                                       for i in range(6)]
+    assert stats.fit_evidence(recs)["sigma"] == 1.0
+
+
+class SlowRedOnly(RedOnly):
+    def segment(self, rgb, depth, language):
+        import time
+
+        time.sleep(0.003)  # at least 3 ms a frame
+        return super().segment(rgb, depth, language)
+
+
+def test_each_record_times_its_frame_in_milliseconds(tmp_path):
+    data = _write(tmp_path / "hand")
+    recs = stats.evaluate(SlowRedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    assert all(3.0 <= r.ms < 10_000 for r in recs)  # milliseconds: not seconds, not microseconds
+
+
+def test_a_calibration_with_nothing_to_split_on_is_the_static_one_in_both_bins():
+    """Every look at one confidence: no threshold separates anything, both bins are the static values."""
+    from lcom.noise import Calibration
+
+    recs = [_rec(0, True, True, True, 0.5, 0.0, 0.0), _rec(1, True, False, False, 0.5),
+            _rec(2, False, False, False, 0.5), _rec(3, False, True, False, 0.5, 1.0, 1.0)]
+    cal = stats.suggest_calibration(recs)
+    assert cal["threshold"] == 0.5 and cal["information_gain_bits"] == 0.0
+    assert cal["high"] == cal["low"] == cal["static"]
+    assert cal["static"]["tpr"] == 0.5 and cal["static"]["tnr"] == 0.5
+    Calibration.from_config(cal)
