@@ -148,7 +148,7 @@ def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list
 
     The grid's resolution (e.g. 0.6 m for Spot's steps) is the map's; the fan comes from the config.
     """
-    from lcom.config import compose  # config imports the structured configs of the plugins' owners
+    from lcom.config import compose
 
     cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
     det_name, det_kw = _section(cfg, "detector")

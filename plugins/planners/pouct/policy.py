@@ -164,7 +164,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         return acts
 
     def actions_from(self, state, looks):
-        """:meth:`get_all_actions` at a node with ``state`` and the looks ((pose, z) pairs) since the root."""
+        """:meth:`get_all_actions` at a node with ``state`` and the looks ((pose, z, b) triples) since the root."""
         acts = self._actions_from(looks)
         if self.prune_noops:
             p = state.pose
@@ -205,7 +205,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
     def _actions_from(self, looks):
         """The base actions plus Find at each detection (z ≥ 0) among ``looks``, in first-seen order.
 
-        A look is a tuple whose second item is z: (pose, z) here, (pose, z, bin) in the evidence model.
+        A look is a tuple whose second item is z ((pose, z, b); ``_actions_of`` passes (None, z)): only z is read.
         """
         if not looks:
             return self._base

@@ -272,7 +272,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         """One PO-UCT simulation from root state ``state``: descend by UCB1, expand, evaluate, back up.
 
         Below the root the policy is asked about a node through the looks
-        ((pose, z) pairs) and failed Finds since the root, kept as the path
+        ((pose, z, b) triples) and failed Finds since the root, kept as the path
         grows — what its history-based methods replay from the history
         (:mod:`.policy`) — so no history tuple is built on the way down.
         """
@@ -291,7 +291,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         f32, track = self._f32, self._track
         obs_none = self._O.space.none
         path = []  # (vnode, qnode, reward, action, observation) per tree level
-        looks, failed = [], []  # what the policy's _replay_looks would find in root_history + pairs: (pose, z, b)
+        looks, failed = [], []  # what the policy's _replay_looks would find: (pose, z, b) triples
         depth = 0
         while True:
             # UCB1 over the node's children, exactly as pomdp_py's _ucb.
