@@ -103,6 +103,35 @@ def test_resumed_run_equals_an_uninterrupted_one(data, tmp_path):
         assert torch.allclose(sa[k].float(), sb[k].float(), atol=1e-5), k
 
 
+def test_init_fine_tunes_a_trained_model_with_a_new_schedule(data, tmp_path):
+    first = train(_cfg(data, seed=1), str(tmp_path / "first"))
+    start = ck.load_raw(first)
+    # lr 1e-12: the fine-tune keeps the weights it starts from (a fresh model would differ everywhere;
+    # batch-norm running statistics still move)
+    path = train(_cfg(data, init=first, lr=1e-12), str(tmp_path / "ft"))
+    tuned = ck.load_raw(path)
+    for k, v in start["state_dict"].items():
+        if "running_" in k or "num_batches" in k:
+            continue
+        assert torch.allclose(v.float(), tuned["state_dict"][k].float(), atol=1e-6), k
+    meta = tuned["meta"]
+    assert meta["init"]["path"] == str(ck.resolve(first)) and meta["steps"] == 3  # its own 3 steps, not 3 + 3
+    assert meta["init"]["sha256"] == __import__("hashlib").sha256(open(first, "rb").read()).hexdigest()
+    assert meta["classes"] == start["meta"]["classes"]
+    # a resumed fine-tune keeps the record of where it started
+    train(_cfg(data, init=first, epochs=2), str(tmp_path / "ft"))
+    assert ck.load_raw(tmp_path / "ft" / "model.pt")["meta"]["init"]["sha256"] == meta["init"]["sha256"]
+
+
+def test_init_from_a_missing_checkpoint_or_other_image_size_is_refused(data, tmp_path):
+    with pytest.raises(ck.CheckpointError, match="not found"):
+        train(_cfg(data, init=str(tmp_path / "nope.pt")), str(tmp_path / "a"))
+    other = write_dataset(tmp_path / "big", n_train=8, n_val=4, n_test=4, seed=0, width=128, height=96)
+    first = train(_cfg(other), str(tmp_path / "b"))
+    with pytest.raises(ValueError, match=r"train.init .* \(96, 128\) images"):
+        train(_cfg(data, init=first), str(tmp_path / "c"))
+
+
 def test_without_negatives_trains_on_positives_only(data, tmp_path):
     path = train(_cfg(data, negatives=False), str(tmp_path / "noneg"))
     meta = ck.load(path)[2]

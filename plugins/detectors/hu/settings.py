@@ -112,6 +112,7 @@ class HuTrainConfig:
     flip: bool = True  # mirror images (and swap left/right in the expression)
     num_threads: int = 2
     resume: bool = True  # continue from <out>/last.pt when it exists
+    init: str | None = None  # start from this checkpoint's weights (a path or a shipped name); new optimizer and schedule
     checkpoint_every: int = 100
     limit_train: int | None = None
     limit_val: int | None = 256

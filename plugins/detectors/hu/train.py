@@ -61,6 +61,10 @@ BACKGROUND, FURNITURE = 0, 1
 FURNITURE_ID = 1000  # segmentation ids ≥ this are furniture (the household dataset's convention)
 
 
+def _sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def _get(cfg, key, default=None):
     try:
         v = cfg.get(key, default)
@@ -380,19 +384,27 @@ def train(cfg, out_dir: str) -> str:
     last = out / "last.pt"
     resume = bool(_get(cfg, "resume", True)) and last.is_file()
     state = ck.load_raw(last) if resume else None
+    # ``init``: fine-tune a trained segmenter (its architecture, weights and aux classes) with a new
+    # optimizer and learning-rate schedule; a resumed run already holds those weights in last.pt.
+    init_path = _get(cfg, "init")
+    init = ck.load_raw(ck.resolve(init_path)) if init_path and not state else None
+    start = state or init
     batches = Batches(train_data, int(_get(cfg, "batch_size", 12)), seed, bool(_get(cfg, "flip", True)),
                       negatives=negatives, other_objects=int(_get(cfg, "other_objects", 3)),
                       cross_negatives=int(_get(cfg, "cross_negatives", 2)),
                       min_object_pixels=int(_get(cfg, "min_object_pixels", 4)),
                       swap_captions=int(_get(cfg, "swap_captions", 0)),
                       swap_from_step=int(_get(cfg, "swap_from_step", 0)),
-                      classes=state["meta"].get("classes") if state else None, cache=out / "text_cache.npz")
+                      classes=start["meta"].get("classes") if start else None, cache=out / "text_cache.npz")
     val_emb = text_embeddings(list(val_data["expression"]), out / "val_text_cache.npz")
     log.info("loaded %d train / %d val samples %s, %d captions, in %.1fs", n, len(val_data["rgb"]), image_size,
              len(batches.texts), time.perf_counter() - t_load)
-    if state:
-        model = HuSegmenter(HuConfig.from_dict(state["config"]))
-        model.load_state_dict(state["state_dict"])
+    if start:
+        model = HuSegmenter(HuConfig.from_dict(start["config"]))
+        model.load_state_dict(start["state_dict"])
+        if tuple(start["image_size"]) != tuple(image_size):
+            raise ValueError(f"train.init {init_path!r} was trained on {tuple(start['image_size'])} images, "
+                             f"the data {data_dir!r} holds {tuple(image_size)}; use data of the same size")
     else:
         mcfg = dict(_get(cfg, "model", {}))
         if "widths" in mcfg:
@@ -423,6 +435,10 @@ def train(cfg, out_dir: str) -> str:
         "batch_size": batches.batch_size,
         "lr": base_lr,
         "command": " ".join(sys.argv),
+        "init": (state["meta"].get("init") if state else
+                 {"path": str(ck.resolve(init_path)), "sha256": _sha256(ck.resolve(init_path)),
+                  "meta": {k: v for k, v in init.get("meta", {}).items() if k in ("command", "data", "steps", "seed")}}
+                 if init else None),
         "torch": torch.__version__,
     }
     max_seconds = float(_get(cfg, "max_minutes", 0) or 0) * 60
