@@ -264,3 +264,396 @@ def test_stats_and_train_errors_are_one_line_too(tmp_path, module, args):
     assert out.returncode == 2, out.stderr
     lines = [x for x in out.stderr.splitlines() if x.startswith("error: ")]
     assert len(lines) == 1 and "/nonexistent/ds" in lines[0] and "Traceback" not in out.stderr
+
+
+# ----------------------------------------------------------------------------- in process, by hand (issue 15.10)
+ROOM = """
+#######
+#.....#
+#..=..#
+#.....#
+#######
+"""
+
+
+def tiny(*extra):
+    """One task on an 8x8 generated room, no SPL reference: the smallest batch run() makes."""
+    return small("tasks=1", "env.width=8", "env.height=8", "spl_reference=false", *extra)
+
+
+def _lines(path):
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def test_agent_from_config_builds_the_agent_the_overrides_describe():
+    from lcom.app import agent_from_config
+    from lcom.fan import FanParams
+    from lcom.grid import GridMap, Pose
+    from lcom.interfaces import Frame
+    from lcom.noise import NoiseParams
+    from lcom.problem import Rewards
+
+    grid = GridMap.from_text(ROOM, 0.5)
+    a = agent_from_config(grid, "the red mug", (1, 1, 1),
+                          ["detector=simulated", "planner=greedy", "fan.max_range=1.5", "discount=0.5", "delta=0.01",
+                           "repeat_looks=skip", "rewards.look=-3"], seed=4, target_cell=[4, 2], task_id=7)
+    assert a.names == {"detector": "simulated", "planner": "greedy", "noise": "dynamic_both"}  # auto: no densities
+    t = a.task
+    assert (t.task_id, t.language, t.start, t.target_cell) == ("7", "the red mug", Pose(1, 1, 1), (4, 2))
+    assert type(t.target_cell) is tuple and t.grid is grid and a.pose == Pose(1, 1, 1)
+    p = a.problem
+    assert p.grid is grid and p.fan.grid is grid and p.fan.params == FanParams(90.0, 0.5, 1.5)
+    assert p.planning_noise == NoiseParams(0.827, 0.6, 0.918)  # conf: simulated's static calibration
+    assert p.rewards == Rewards(look=-3.0) and (p.discount, p.delta) == (0.5, 0.01)
+    assert p.repeat_looks_informative is False and p.evidence is None  # repeat_looks=skip; not noise=evidence
+    assert a.noise.mode == "dynamic_both" and a.noise.calibration.threshold == 1.0
+    # the detector got its calibration (a simulated sensor without one refuses to detect)
+    d = a.detector.detect(Frame(pose=a.pose, target_cell=(4, 2)), "the red mug", p)
+    assert d.cell is None or tuple(d.cell) in {grid.unflat(int(i)) for i in p.view(a.pose)}
+    # no target cell (a real robot) and the evidence model with a profile
+    b = agent_from_config(grid, "a cup", Pose(5, 3, 0), ["detector=simulated", "detector.profile=vild",
+                                                         "noise=evidence"])
+    assert b.task.target_cell is None and b.task.task_id == "robot" and b.names["noise"] == "evidence"
+    assert b.problem.evidence is not None and b.problem.evidence is b.noise.evidence
+    assert b.problem.repeat_looks_informative is True  # auto: the simulated sensor's repeats are independent
+
+
+def test_agent_from_config_seed_fixes_the_detectors_draws():
+    from lcom.app import agent_from_config
+    from lcom.grid import GridMap
+    from lcom.interfaces import Frame
+
+    grid = GridMap.from_text(ROOM, 0.5)
+
+    def draws(seed):
+        a = agent_from_config(grid, "mug", (1, 2, 1), ["detector=simulated", "planner=greedy"], seed=seed,
+                              target_cell=(3, 2))
+        return [a.detector.detect(Frame(pose=a.pose, target_cell=(3, 2)), "mug", a.problem).confidence
+                for _ in range(6)]
+
+    assert draws(1) == draws(1) and draws(1) != draws(2)
+
+
+def test_section_and_noise_model_by_hand():
+    from omegaconf import OmegaConf
+
+    from lcom.app import _section, noise_model
+
+    cfg = OmegaConf.create({"planner": {"num": 3}, "detector": {"name": "x", "k": "${v}"}, "v": 5,
+                            "noise": {"mode": "auto", "null_policy": "static"}})
+    with pytest.raises(ConfigError, match=r"no planner\.name; choose one with planner=<name>"):
+        _section(cfg, "planner")
+    with pytest.raises(ConfigError, match=r"no env\.name"):
+        _section(cfg, "env")
+    assert _section(cfg, "detector") == ("x", {"k": 5})  # resolved, name popped
+    with pytest.raises(ConfigError, match="detector 'x' has no calibration section"):
+        noise_model(cfg, "x", {"k": 5})
+    kw = {"calibration": {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4,
+                          "high": {"tpr": 0.9}, "low": {"tpr": 0.2}}, "k": 5}
+    nm = noise_model(cfg, "x", kw)
+    assert kw == {"k": 5}  # the core took the calibration; the plugin never sees it
+    assert (nm.mode, nm.null_policy, nm.calibration.threshold) == ("dynamic_both", "static", 0.4)
+    assert nm.planning_params.tpr == 0.7 and nm(0.9).tpr == 0.9 and nm(0.1).tpr == 0.2
+    cal = {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4, "high": {"tpr": 0.9},
+           "low": {"tpr": 0.2}}
+    cfg.noise.mode = "static"
+    assert noise_model(cfg, "x", {"calibration": cal}).mode == "static"
+    # a profile replaces the detector's own calibration by the named detector's fitted one (densities included)
+    from lcom.config import detector_calibration
+
+    cfg.noise.mode = "auto"
+    nm = noise_model(cfg, "x", {"calibration": cal, "profile": "vild"})
+    assert nm.mode == "evidence" and nm.evidence is not None
+    assert nm.planning_params.tpr == detector_calibration("vild")["static"]["tpr"] != 0.7
+
+
+def test_episode_seed_depends_on_the_run_seed_the_task_and_the_repeat_only():
+    from lcom.app import episode_seed
+
+    s = episode_seed(3, "grid-0-001", 1)
+    assert s == episode_seed(3, "grid-0-001", 1) and isinstance(s, int) and 0 <= s < 2 ** 32
+    others = {episode_seed(4, "grid-0-001", 1), episode_seed(3, "grid-0-002", 1), episode_seed(3, "grid-0-001", 0)}
+    assert s not in others and len(others) == 3
+
+
+def test_read_episodes_keys_by_role_task_repeat_and_skips_blank_and_torn_lines(tmp_path):
+    from lcom.app import read_episodes
+
+    assert read_episodes(tmp_path / "none.jsonl") == {}
+    p = tmp_path / "episodes.jsonl"
+    rows = [{"role": "main", "task_id": "a", "repeat": 0, "n": 1}, {"role": "perfect", "task_id": "a", "repeat": 0},
+            {"role": "main", "task_id": "a", "repeat": 1}, {"role": "main", "task_id": "a", "repeat": 0, "n": 2}]
+    p.write_text("\n".join(json.dumps(r) for r in rows[:2]) + "\n\n   \n" + json.dumps(rows[2]) + "\n"
+                 + json.dumps(rows[3]) + "\n" + '{"role": "main", "task_id": "b", "rep')
+    done = read_episodes(p)
+    assert set(done) == {("main", "a", 0), ("perfect", "a", 0), ("main", "a", 1)}
+    assert done[("main", "a", 0)]["n"] == 2  # a later line of the same episode wins
+
+
+def test_repair_torn_tail_cuts_only_an_unterminated_last_line(tmp_path):
+    from lcom.app import _repair_torn_tail
+
+    p = tmp_path / "e.jsonl"
+    _repair_torn_tail(p)  # no file: nothing to do
+    assert not p.exists()
+    for before, after in [(b"", b""), (b'{"a": 1}\n', b'{"a": 1}\n'), (b'{"a": 1}\n{"b', b'{"a": 1}\n'),
+                          (b'{"b', b""), (b'1\n2\n3', b"1\n2\n")]:
+        p.write_bytes(before)
+        _repair_torn_tail(p)
+        assert p.read_bytes() == after, before
+
+
+def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_names_the_differences(tmp_path):
+    from omegaconf import OmegaConf
+
+    from lcom.app import _check_resume, run_fingerprint
+
+    skip = {"tasks": 2, "repeats": 3, "quiet": True, "resume": False, "output_dir": "x", "traces": False,
+            "record": True, "viz": "rerun", "viz_spawn": True, "hydra": {"run": 1}}
+    cfg = OmegaConf.create({"seed": 1, "a": {"b": "${seed}"}, **skip})
+    fp = run_fingerprint(cfg)
+    assert fp == {"seed": 1, "a": {"b": 1}}
+    _check_resume(tmp_path, fp, has_episodes=False)
+    assert json.loads((tmp_path / "run_config.json").read_text()) == fp
+    assert (tmp_path / "run_config.json").read_text() == json.dumps(fp, indent=1, sort_keys=True)
+    _check_resume(tmp_path, fp, has_episodes=True)  # the same config resumes
+    with pytest.raises(ConfigError, match=r"another config \(differs in a, seed, z\); pick a new hydra.run.dir"):
+        _check_resume(tmp_path, {"seed": 2, "a": {"b": 2}, "z": 0}, has_episodes=True)
+    assert json.loads((tmp_path / "run_config.json").read_text()) == fp  # a refused config is not remembered
+    (tmp_path / "run_config.json").unlink()
+    with pytest.raises(ConfigError, match="no run_config.json"):
+        _check_resume(tmp_path, fp, has_episodes=True)
+    assert not (tmp_path / "run_config.json").exists()
+
+
+def test_run_records_what_each_episode_is_and_summarises_it(tmp_path):
+    from lcom.app import episode_seed
+    from lcom.fan import FanParams, FanTable
+    from lcom.navigation import geometric_lower_bound
+    from lcom.plugins import build, get_plugin_host
+
+    s = run(tiny("repeats=2", "seed=5", "noise=static"), output_dir=str(tmp_path))
+    recs = _lines(tmp_path / "episodes.jsonl")
+    assert [(r["role"], r["repeat"]) for r in recs] == [("main", 0), ("main", 1)]  # no SPL reference asked for
+    env = build(get_plugin_host().environments.get("grid"), {"width": 8, "height": 8})
+    task = env.tasks(1, 5)[0]
+    lb = geometric_lower_bound(FanTable(task.grid, FanParams()), task.start, task.target_cell)
+    for r in recs:
+        assert r["task_id"] == task.task_id and r["seed"] == episode_seed(5, task.task_id, r["repeat"])
+        assert (r["env"], r["detector"], r["planner"], r["noise"]) == ("grid", "simulated", "greedy", "static")
+        assert r["lower_bound"] == lb > 0 and r["hints"] == [] and r["trace"]
+    assert recs[0]["seed"] != recs[1]["seed"]
+    assert s["episodes"] == 2 and s["config"] == "simulated/greedy/static" and s["detector"] == "simulated"
+    assert s["completion"] == sum(r["success"] for r in recs) / 2
+    import csv
+
+    with (tmp_path / "summary.csv").open() as f:
+        row = next(csv.DictReader(f))
+    assert list(row) == list(s) and row["config"] == s["config"] and float(row["completion"]) == s["completion"]
+    again = run(tiny("repeats=2", "seed=5", "noise=static"), output_dir=str(tmp_path))  # all done: nothing reruns
+    assert _lines(tmp_path / "episodes.jsonl") == recs and again["completion"] == s["completion"]
+
+
+def test_run_without_traces_and_with_a_profile_labels_the_sensor(tmp_path):
+    s = run(tiny("traces=false", "detector.profile=vild"), output_dir=str(tmp_path))
+    (r,) = _lines(tmp_path / "episodes.jsonl")
+    assert r["trace"] == [] and r["detector"] == "simulated:vild" and r["noise"] == "evidence"
+    assert s["detector"] == "simulated:vild" and s["config"] == "simulated/greedy/evidence"
+
+
+def test_run_prints_the_table_the_failed_episodes_and_the_paths_unless_quiet(tmp_path, capsys, monkeypatch):
+    from lcom_plugins.detectors import simulated
+
+    def broken(self, frame, language, problem):
+        raise RuntimeError("lens cap on")
+
+    run(tiny("quiet=false"), output_dir=str(tmp_path / "a"))
+    out = capsys.readouterr()
+    assert "completion" in out.out and "failed" not in out.out
+    assert f"episodes: {tmp_path / 'a' / 'episodes.jsonl'}\nsummary:  {tmp_path / 'a' / 'summary.csv'}" in out.out
+    assert "episodes" in out.err  # tqdm's bar
+    monkeypatch.setattr(simulated.SimulatedDetector, "detect", broken)
+    s = run(tiny("quiet=false", "tasks=2"), output_dir=str(tmp_path / "b"))
+    out = capsys.readouterr().out
+    assert "episode grid-0-000 (repeat 0) failed: RuntimeError: lens cap on" in out
+    assert "episode grid-0-001 (repeat 0) failed: RuntimeError: lens cap on" in out and s["errors"] == 2
+    run(tiny("quiet=true"), output_dir=str(tmp_path / "c"))
+    assert capsys.readouterr() == ("", "")
+
+
+def test_run_writes_where_it_is_told(tmp_path, monkeypatch):
+    from omegaconf import open_dict
+
+    cfg = tiny()
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path / "cfg")
+    run(cfg)
+    assert (tmp_path / "cfg" / "episodes.jsonl").exists()
+    run(cfg, output_dir=str(tmp_path / "arg"))  # the argument wins over the config
+    assert (tmp_path / "arg" / "summary.csv").exists()
+    monkeypatch.chdir(tmp_path / "arg")
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    run(tiny())
+    assert sorted(p.name for p in (tmp_path / "here").iterdir()) == ["episodes.jsonl", "run_config.json",
+                                                                     "summary.csv"]
+
+
+def test_resume_false_removes_the_old_episodes_and_config(tmp_path):
+    (tmp_path / "episodes.jsonl").write_text('{"role": "main", "task_id": "grid-0-000", "repeat": 0}\n')
+    (tmp_path / "run_config.json").write_text('{"seed": 99}')
+    run(tiny("resume=false"), output_dir=str(tmp_path))
+    (r,) = _lines(tmp_path / "episodes.jsonl")
+    assert r["trace"] and json.loads((tmp_path / "run_config.json").read_text())["seed"] == 0
+
+
+def test_tasks_null_runs_the_whole_suite(tmp_path):
+    s = run(tiny("tasks=null", "env.n_tasks=2"), output_dir=str(tmp_path))
+    assert s["episodes"] == 2 and [r["task_id"] for r in _lines(tmp_path / "episodes.jsonl")] == [
+        "grid-0-000", "grid-0-001"]
+
+
+def test_an_unknown_viewer_is_refused_before_anything_runs(tmp_path):
+    cfg = tiny()
+    cfg.viz = "matplotlib"
+    with pytest.raises(ConfigError, match="viz='matplotlib' is not a viewer"):
+        run(cfg, output_dir=str(tmp_path))
+    assert not list(tmp_path.iterdir())
+
+
+def test_hints_are_the_initial_belief_of_both_roles_only_when_trusted(tmp_path, monkeypatch):
+    """A hint naming two cells, trusted fully: the belief lives on those two cells (entropy <= ln 2)."""
+    import math
+
+    from lcom.hints import Hint
+    from lcom_plugins.environments.grid import GridEnvironment
+
+    seen = []
+
+    def hints(self, task):
+        seen.append(task.task_id)
+        other = next(c for c in range(task.grid.n_cells) if task.grid.candidate_mask[c]
+                     and c != task.grid.flat(*task.target_cell))
+        return [Hint("it is by the door", (task.grid.flat(*task.target_cell), other))]
+
+    monkeypatch.setattr(GridEnvironment, "hints", hints, raising=False)
+    run(tiny(), output_dir=str(tmp_path / "off"))  # hint_confidence=0: hints are not even asked for
+    assert seen == [] and _lines(tmp_path / "off" / "episodes.jsonl")[0]["hints"] == []
+    run(tiny("hint_confidence=1.0", "spl_reference=true"), output_dir=str(tmp_path / "on"))
+    recs = _lines(tmp_path / "on" / "episodes.jsonl")
+    assert [r["role"] for r in recs] == ["main", "perfect"] and all(r["hints"] == ["it is by the door"] for r in recs)
+    for r in recs:
+        assert all(t["entropy"] <= math.log(2) + 1e-9 for t in r["trace"])
+
+
+def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_error():
+    from lcom.app import _one
+    from lcom.plugins import PluginError
+
+    class Boom:
+        needs_images = False
+
+        def __init__(self, exc):
+            self.exc = exc
+
+        def reset(self, task, seed):
+            raise self.exc
+
+    from lcom.episode import Limits
+    from lcom.fan import FanTable
+    from lcom.grid import GridMap, Pose
+    from lcom.interfaces import Task
+    from lcom.noise import Calibration, NoiseModel
+    from lcom.problem import SearchProblem
+    from lcom.reference import PERFECT_NOISE
+    from lcom_plugins.environments.grid import GridEnvironment
+    from lcom_plugins.planners.greedy import GreedyPlanner
+
+    grid = GridMap.from_text(ROOM, 0.5)
+    task = Task("t9", grid, Pose(1, 2, 1), (4, 2), "the mug")
+    args = (GridEnvironment(), None, GreedyPlanner(), NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static"),
+            SearchProblem(grid, FanTable(grid), PERFECT_NOISE), 17, Limits(), True)
+    rec = _one(task, *args[:1], Boom(KeyError("k")), *args[2:])
+    assert rec == {"task_id": "t9", "seed": 17, "success": False, "actions": 0, "seconds": 0.0, "end": "error",
+                   "error": "KeyError: 'k'", "trace": []}
+    for exc in (PluginError("bad plugin"), ConfigError("bad config")):
+        with pytest.raises(type(exc)):
+            _one(task, *args[:1], Boom(exc), *args[2:])
+
+
+def test_a_detector_without_images_never_makes_the_environment_render():
+    from lcom.app import _GroundTruthView, _one
+    from lcom.episode import Limits
+    from lcom.fan import FanParams, FanTable
+    from lcom.grid import GridMap, Pose
+    from lcom.interfaces import Environment, Frame, Task
+    from lcom.noise import Calibration, NoiseModel
+    from lcom.problem import SearchProblem
+    from lcom.reference import PERFECT_NOISE, PerfectDetector
+    from lcom_plugins.planners.greedy import GreedyPlanner
+
+    grid = GridMap.from_text(ROOM, 0.5)
+    task = Task("t", grid, Pose(1, 2, 1), (4, 2), "the mug")
+
+    class Rendering(Environment):
+        moves = 0
+
+        def tasks(self, n, seed):
+            return [task]
+
+        def reset(self, task):
+            pass
+
+        def observe(self, pose):
+            raise AssertionError("rendered a frame for a detector that needs no images")
+
+        def hints(self, task):
+            return ["h"]
+
+        def move(self, task, pose, direction):
+            Rendering.moves += 1
+            return super().move(task, pose, direction)
+
+    env = Rendering()
+    view = _GroundTruthView(env)
+    view.reset(task)
+    assert view.observe(Pose(2, 2, 1)) == Frame(pose=Pose(2, 2, 1), target_cell=(4, 2))
+    assert view.tasks(1, 0) == [task] and view.hints(task) == ["h"]
+    assert view.move(task, Pose(1, 2, 1), 1) == grid.move(Pose(1, 2, 1), 1) and Rendering.moves == 1
+    problem = SearchProblem(grid, FanTable(grid, FanParams(max_range=1.2)), PERFECT_NOISE)
+    rec = _one(task, env, PerfectDetector(), GreedyPlanner(), NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static"),
+               problem, 0, Limits(), True)
+    assert rec["error"] is None and rec["success"] and any(s["action"] == "Look" for s in rec["trace"])
+
+
+def test_progress_is_silent_when_quiet_and_counts_episodes_otherwise():
+    from lcom.app import _NoProgress, _progress
+
+    p = _progress(5, quiet=True)
+    assert isinstance(p, _NoProgress)
+    p.update(1)
+    p.close()
+    bar = _progress(5, quiet=False)
+    try:
+        bar.update(2)
+        assert (bar.total, bar.n, bar.desc, bar.unit, bar.leave) == (5, 2, "episodes", "task", True)
+    finally:
+        bar.close()
+
+
+def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
+    pytest.importorskip("mcap")
+    pytest.importorskip("rerun")
+    from lcom.app import run_fingerprint
+    from lcom.recording import read_log
+
+    cfg = tiny("record=true", "viz=rerun", "repeats=2", "spl_reference=true")
+    run(cfg, output_dir=str(tmp_path))
+    logs = sorted((tmp_path / "recordings").iterdir())
+    assert [p.name for p in logs] == ["grid-0-000_r0.mcap", "grid-0-000_r1.mcap"]  # main episodes only
+    for i, p in enumerate(logs):
+        log = read_log(p)
+        assert log.meta["repeat"] == i and log.meta["config"] == run_fingerprint(cfg) and log.steps
+    rrd = sorted((tmp_path / "viz").iterdir())
+    assert [p.name for p in rrd] == ["grid-0-000_r0.rrd", "grid-0-000_r1.rrd"]
+    assert all(p.read_bytes()[:4] == b"RRF2" for p in rrd)
