@@ -891,3 +891,37 @@ def test_main_reports_a_bad_override_on_one_line(monkeypatch, capsys):
         stats.main()
     err = capsys.readouterr().err
     assert e.value.code == 2 and err.startswith("error: ") and err.count("\n") == 1 and "nope" in err
+
+
+class Witness(RedOnly):
+    """RedOnly that keeps what it was given, and reports 0, 1, 2, ... as its confidences."""
+
+    def __init__(self):
+        self.seen = []
+
+    def segment(self, rgb, depth, language):
+        self.seen.append((rgb, depth, language))
+        return super().segment(rgb, depth, language)[0], float(len(self.seen) - 1)
+
+
+def test_the_detector_sees_each_samples_image_depth_and_expression(data):
+    samples = list(iter_samples(data, "test"))
+    det = Witness()
+    stats.evaluate(det, samples, 0.25, 1.5, progress=False)
+    assert len(det.seen) == len(samples)
+    for (rgb, depth, language), s in zip(det.seen, samples):
+        assert rgb is s.rgb and depth is s.depth and language == s.expression
+
+
+def test_run_without_the_optional_keys_uses_their_documented_defaults(data, tmp_path):
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create({"detector": {"name": "witness"}, "data": str(data), "split": "test", "hit_radius": 1.5,
+                            "progress": False})
+    (data / "manifest.json").unlink()  # no resolution anywhere: 0.25 m cells
+    result = stats.run(cfg, out_dir=str(tmp_path / "o"), detector=Witness())
+    cal = result["calibration"]
+    assert result["resolution"] == 0.25 and result["summary"]["n_pos"] == 3  # and no limit
+    assert cal["null_policy"] == "reported"
+    assert cal["curve"]["confidence"] == [0.0, 1.0, 2.0, 3.0, 4.0]  # 5 bins: one per distinct confidence here
+    assert len(cal["evidence"]["confidence"]) == 96
