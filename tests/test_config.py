@@ -126,3 +126,168 @@ def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(mo
         check_sections(compose(["detector=blob", "detector.threshold=2"]))
     with pytest.raises(PluginError, match="has no 'evidence' section"):
         yaml_default(tmp_path / "blob.yaml", "evidence").default_factory()
+
+
+# ----------------------------------------------------------------------------------------------------------
+# in process: the derived schema classes, the ConfigStore entries, composition, the checks, borrowed calibrations
+
+
+def test_config_of_copies_fields_resolved_types_and_defaults():
+    from lcom import config
+
+    @dataclasses.dataclass(frozen=True)
+    class Knob:
+        turns: "int" = 3  # a string annotation (as under `from __future__ import annotations`)
+        label: "str | None" = None
+
+    made = config._config_of(Knob)
+    assert made.__name__ == "KnobConfig"
+    assert [(f.name, f.type, f.default) for f in dataclasses.fields(made)] == [("turns", int, 3),
+                                                                              ("label", str | None, None)]
+    assert made(turns=5).turns == 5 and not made.__dataclass_params__.frozen  # a Hydra node can set it
+    assert FanConfig.__name__ == "FanParamsConfig" and LimitsConfig.__name__ == "LimitsConfig"
+
+
+def test_config_dir_is_the_installed_conf_folder():
+    from pathlib import Path
+
+    from lcom.config import config_dir
+
+    d = Path(config_dir())
+    assert d.is_absolute() and d == d.resolve()
+    assert {"config.yaml", "stats.yaml", "train.yaml"} <= {p.name for p in d.iterdir()}
+
+
+@pytest.fixture
+def store():
+    """Hydra's ConfigStore; the groups' entries that a test adds are removed afterwards."""
+    from hydra.core.config_store import ConfigStore
+
+    repo = ConfigStore.instance().repo
+    before = {g: set(repo[g]) for g in ("detector", "planner", "env", "train") if g in repo}
+    yield repo
+    for g in ("detector", "planner", "env", "train"):
+        for name in set(repo.get(g, {})) - before.get(g, set()):
+            del repo[g][name]
+
+
+@pytest.fixture
+def only(monkeypatch):
+    """A plugin host holding only the given plugin (no entry points: nothing else to store or look up)."""
+    import importlib.metadata
+
+    from lcom.plugins import PluginHost
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", lambda **kw: [])
+    return lambda plugin: PluginHost(extra=[("t", plugin)])
+
+
+def test_register_schema_stores_the_schema_and_every_plugins_config(store, only, tmp_path, monkeypatch):
+    from omegaconf import OmegaConf
+
+    from lcom import config, hookimpl
+
+    @dataclasses.dataclass
+    class PlanCfg:
+        name: str = "plan_x"
+        depth: int = 2
+
+    class Plugin:
+        @hookimpl
+        def lcom_register_detectors(self, register):
+            register("det_x", object, config={"threshold": 1}, train_config={"epochs": 2})
+            register("det_y", object)  # no config: only its name
+            register("det_conf", object, config={"threshold": 3}, train_config={"epochs": 4})
+
+        @hookimpl
+        def lcom_register_planners(self, register):
+            register("plan_x", object, config=PlanCfg, train_config=PlanCfg)
+
+        @hookimpl
+        def lcom_register_environments(self, register):
+            register("env_x", object, config={"width": 7})
+
+    # a YAML in conf/ takes precedence over a plugin's registered config (stored nowhere then)
+    (tmp_path / "detector").mkdir()
+    (tmp_path / "train").mkdir()
+    (tmp_path / "detector" / "det_conf.yaml").write_text("name: det_conf\n")
+    (tmp_path / "train" / "det_conf.yaml").write_text("epochs: 1\n")
+    monkeypatch.setattr(config, "config_dir", lambda: str(tmp_path))
+    store.pop("lcom_schema.yaml", None)
+    config.register_schema(only(Plugin()))
+    assert OmegaConf.get_type(store["lcom_schema.yaml"].node) is config.LcomConfig
+    node = lambda g, n: OmegaConf.to_container(store[g][f"{n}.yaml"].node)  # noqa: E731
+    assert node("detector", "det_x") == {"name": "det_x", "threshold": 1}
+    assert node("detector", "det_y") == {"name": "det_y"}
+    assert node("train", "det_x") == {"epochs": 2}
+    assert node("env", "env_x") == {"name": "env_x", "width": 7}
+    assert OmegaConf.get_type(store["planner"]["plan_x.yaml"].node) is PlanCfg
+    assert OmegaConf.get_type(store["train"]["plan_x.yaml"].node) is PlanCfg
+    assert "det_conf.yaml" not in store["detector"] and "det_conf.yaml" not in store["train"]
+    assert "det_y.yaml" not in store["train"]
+
+
+def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
+    from lcom import config, hookimpl
+    from lcom import plugins as plugins_mod
+
+    class Plugin:
+        @hookimpl
+        def lcom_register_planners(self, register):
+            register("plan_default_host", object)
+
+    monkeypatch.setattr(plugins_mod, "_HOST", only(Plugin()))
+    config.register_schema()
+    assert "plan_default_host.yaml" in store["planner"]
+
+
+def test_compose_passes_the_config_name_and_returns_hydra_config_when_asked():
+    cfg = compose(["limit=3"], config_name="stats", return_hydra_config=True)
+    assert cfg.hydra.job.config_name == "stats" and cfg.limit == 3 and cfg.split == "test"
+
+
+def test_check_sections_checks_the_train_and_env_sections_too():
+    with pytest.raises(ValueError, match="epochs"):
+        check_sections(compose(["detector=hu", "train.epochs=0"], config_name="train"))
+    with pytest.raises(ValueError, match="env.width"):
+        check_sections(compose(["env.width=-5"]))
+    check_sections({"env": {"width": -5}})  # not a composed config: nothing to check
+
+
+def test_a_calibration_in_a_conf_yaml_is_borrowed_resolved(tmp_path, monkeypatch):
+    from lcom import config
+
+    (tmp_path / "detector").mkdir()
+    (tmp_path / "detector" / "cam.yaml").write_text(
+        "name: cam\ns: 0.7\ncalibration:\n  static: {sigma: 1.0, tpr: '${s}', tnr: 0.9}\n  threshold: 0.5\n")
+    (tmp_path / "detector" / "listy.yaml").write_text("- a\n- b\n")
+    monkeypatch.setattr(config, "config_dir", lambda: str(tmp_path))
+    assert detector_calibration("cam") == {"static": {"sigma": 1.0, "tpr": 0.7, "tnr": 0.9}, "threshold": 0.5}
+    with pytest.raises(ValueError, match="'listy' has no calibration section"):
+        detector_calibration("listy")
+
+
+def test_a_calibration_from_a_structured_config_is_a_plain_dict(only, monkeypatch):
+    from typing import Any
+
+    from lcom import hookimpl
+    from lcom import plugins as plugins_mod
+
+    @dataclasses.dataclass
+    class CamConfig:
+        name: str = "cam2"
+        calibration: Any = dataclasses.field(default_factory=lambda: {"static": {"sigma": 2.0}, "threshold": 1.0})
+
+    class Plugin:
+        @hookimpl
+        def lcom_register_detectors(self, register):
+            register("cam2", object, config=CamConfig)
+            register("cam3", object)  # no config at all
+            register("cam4", object, config={"calibration": {"threshold": 0.1}})
+
+    monkeypatch.setattr(plugins_mod, "_HOST", only(Plugin()))
+    cal = detector_calibration("cam2")
+    assert cal == {"static": {"sigma": 2.0}, "threshold": 1.0} and type(cal) is dict
+    assert detector_calibration("cam4") == {"threshold": 0.1}
+    with pytest.raises(ValueError, match="'cam3' has no calibration"):
+        detector_calibration("cam3")
