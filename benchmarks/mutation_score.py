@@ -59,7 +59,7 @@ TESTS: dict[str, list[str]] = {
     "hookspecs": ["tests/test_plugins.py"],
     "cli": ["tests/test_cli.py"],
     "train": ["tests/detectors/test_hu_train.py"],
-    "text": ["tests/detectors/test_hu_model.py", "tests/detectors/test_vild_backends.py"],
+    "text": ["tests/test_text.py", "tests/detectors/test_hu_model.py", "tests/detectors/test_vild_backends.py"],
     "__main__": ["tests/test_app.py"],
     "replay": ["tests/test_recording.py", "tests/test_rosbag.py"],  # replay is tested with the logs it reads
 }
