@@ -51,14 +51,15 @@ CORE = ["belief", "fan", "grid", "noise", "evidence", "observation_model", "proj
 
 # Modules whose tests live under another name than tests/test_<module>.py, or that need a neighbour's.
 TESTS: dict[str, list[str]] = {
-    "mask_detector": ["tests/test_projection.py", "tests/test_registration.py", "tests/test_stats.py"],
+    "mask_detector": ["tests/test_mask_detector.py", "tests/test_projection.py", "tests/test_registration.py",
+                      "tests/test_stats.py"],
     "detection_data": ["tests/test_detection_data.py", "tests/test_stats.py"],
-    "reference": ["tests/test_episode.py"],
+    "reference": ["tests/test_reference.py", "tests/test_episode.py"],
     "interfaces": ["tests/test_conformance.py"],
     "testing": ["tests/test_conformance.py"],
     "hookspecs": ["tests/test_plugins.py"],
     "cli": ["tests/test_cli.py"],
-    "train": ["tests/detectors/test_hu_train.py"],
+    "train": ["tests/test_train.py", "tests/detectors/test_hu_train.py"],
     "text": ["tests/test_text.py", "tests/detectors/test_hu_model.py", "tests/detectors/test_vild_backends.py"],
     "__main__": ["tests/test_app.py"],
     "replay": ["tests/test_recording.py", "tests/test_rosbag.py"],  # replay is tested with the logs it reads
