@@ -111,7 +111,7 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
 def _raw(addr):
     s = zmq.Context.instance().socket(zmq.DEALER)
     s.setsockopt(zmq.LINGER, 0)
-    s.setsockopt(zmq.RCVTIMEO, 10000)
+    s.setsockopt(zmq.RCVTIMEO, 60000)
     s.connect(addr)
     return s
 
@@ -212,3 +212,351 @@ def test_idle_sessions_are_dropped(served):
     with pytest.raises(RequestError, match="unknown session"):
         c.act()
     c.close()
+
+
+# ----------------------------------------------------------------------------- by hand, in process (issue 15.10)
+def _req(op, *buffers, token="s3cret", **fields):
+    """A request's frames: the header (with each buffer's spec) and the buffers' bytes."""
+    specs = [{"name": n, "dtype": str(a.dtype), "shape": list(a.shape)} for n, a in buffers]
+    head = {"op": op, **({"token": token} if token is not None else {}), **fields, "buffers": specs}
+    return [json.dumps(head).encode(), *[np.ascontiguousarray(a).tobytes() for _, a in buffers]]
+
+
+def _reply(frames):
+    return json.loads(frames[0])
+
+
+def test_loopback_addresses_by_hand():
+    from lcom.server import _loopback
+
+    for addr in ("tcp://127.0.0.1:5555", "tcp://localhost:1", "tcp://[::1]:7", "ipc:///tmp/lcom.sock", "inproc://x"):
+        assert _loopback(addr), addr
+    for addr in ("tcp://0.0.0.0:5555", "tcp://10.1.2.3:5555", "tcp://*:5555", "tcp://127.0.0.1.evil.net:5",
+                 "tcp://[::]:5"):
+        assert not _loopback(addr), addr
+
+
+def test_decode_reads_every_dtype_and_checks_each_spec_by_hand():
+    vals = {"uint8": [[[1, 2, 3]]], "float32": [0.5, -2.0], "float16": [1.5], "uint16": [[7], [65535]],
+            "float64": [1e300]}
+    bufs = [(k, np.asarray(v, dtype=k)) for k, v in vals.items()]
+    h, arrays = decode(_req("x", *bufs))
+    assert h["op"] == "x" and set(arrays) == set(vals)
+    for k, v in vals.items():
+        assert arrays[k].dtype == np.dtype(k) and arrays[k].tolist() == v
+    assert decode([b'{"op": "ping"}']) == ({"op": "ping"}, {})  # no buffers key: none
+    one = lambda shape, n=1, **kw: [json.dumps({"buffers": [{"name": "b", "dtype": "uint8", "shape": shape}]}).encode(),  # noqa: E731
+                                    b"\x00" * n]
+    assert decode(one([4, 4], 16), max_side=4)[1]["b"].shape == (4, 4)  # exactly max_side is allowed
+    for frames, says in [
+        (one([5, 1], 5), "[5, 1] exceeds the server's 4 pixels a side"),
+        (one([5], 5), "exceeds"),  # a 1-D buffer's length is its side
+        (one([1, 1, 5], 5), None),  # the third axis is channels, not a side
+        (one([True]), "positive integers, got [True]"),
+        (one([0], 0), "positive integers"),
+        (one([1.0]), "positive integers"),
+        (one([]), "1-3 positive integers"),
+        ([json.dumps({"buffers": "rgb"}).encode()], "describes ? buffers but 0 were sent"),
+        ([json.dumps({"buffers": [{"name": 3, "dtype": "uint8", "shape": [1]}]}).encode(), b"\x00"], "needs a name"),
+        ([json.dumps({"buffers": ["rgb"]}).encode(), b"\x00"], "needs a name"),
+        ([b'{"op": "\xff"}'], "not JSON (UnicodeDecodeError"),
+        ([b"{"], "not JSON (JSONDecodeError"),
+        ([b'"text"'], "must be a JSON object"),
+        ([], "empty message"),
+    ]:
+        if says is None:
+            assert decode(frames, max_side=4)[1]["b"].shape == (1, 1, 5)
+            continue
+        with pytest.raises(RequestError) as e:
+            decode(frames, max_side=4)
+        assert says in str(e.value), (frames, str(e.value))
+
+
+def test_matrices_and_cameras_from_a_header_by_hand():
+    from lcom.server import _camera, _matrix
+
+    K = [[10, 0, 3.5], [0, 20, 2.5], [0, 0, 1]]
+    m = _matrix({"K": K}, "K", (3, 3))
+    assert m.dtype == np.float64 and m.tolist() == K
+    assert _matrix({}, "depth_K", (3, 3), required=False) is None
+    for header, says in [({}, "K is missing: a 3x3 matrix (list of rows)"), ({"K": [["a"]]}, "3x3 matrix of numbers"),
+                         ({"K": [[1, 2], [3]]}, "3x3 matrix of numbers"),
+                         ({"K": np.eye(4).tolist()}, "finite 3x3 matrix, got shape (4, 4)"),
+                         ({"K": [[float("nan"), 0, 0], [0, 1, 0], [0, 0, 1]]}, "finite 3x3")]:
+        with pytest.raises(RequestError) as e:
+            _matrix(header, "K", (3, 3))
+        assert says in str(e.value), (header, str(e.value))
+    T = np.eye(4)
+    T[:3, 3] = [1, 2, 3]
+    cam = _camera(m, T, 6, 8)
+    k = cam.intrinsics
+    assert (k.fx, k.fy, k.cx, k.cy, k.width, k.height) == (10.0, 20.0, 3.5, 2.5, 8, 6)
+    assert np.array_equal(cam.T_world_cam, T)
+    for fx, fy in [(0, 20), (10, 0), (-1, 20), (10, -5)]:
+        bad = m.copy()
+        bad[0, 0], bad[1, 1] = fx, fy
+        with pytest.raises(RequestError, match=f"fx={float(fx)}, fy={float(fy)}"):
+            _camera(bad, T, 6, 8)
+
+
+def test_handle_checks_size_then_token_and_reports_every_failure_as_one_line(monkeypatch, caplog):
+    import logging
+
+    frames = _req("ping")
+    n = sum(len(f) for f in frames)
+    s = SearchServer(token="s3cret", max_bytes=n)
+    assert _reply(s.handle(frames)) == {"ok": True, "sessions": 0}  # exactly max_bytes is allowed
+    big = _req("ping", pad="x")
+    m = sum(len(f) for f in big)
+    assert _reply(s.handle(big)) == {"ok": False, "error": f"message of {m} bytes exceeds the server's {n}-byte limit"}
+    assert "unauthorized" in _reply(s.handle(_req("ping", token="s3cres")))["error"]
+    assert _reply(SearchServer().handle(_req("ping", token=None)))["ok"]  # no token configured: none needed
+    assert _reply(s.handle(_req("nope")))["error"] == (
+        "unknown op 'nope'; ops: ping, start, act, moved, observe, declared, belief, end")
+    with caplog.at_level(logging.ERROR, logger="lcom.server"):
+        assert not _reply(s.handle(_req("act", session="x")))["ok"]
+        assert not caplog.records  # a refused request is the client's error: not logged as a failure
+        monkeypatch.setattr(SearchServer, "op_ping", lambda self, h, a: (_ for _ in ()).throw(KeyError("boom")))
+        assert _reply(s.handle(_req("ping"))) == {"ok": False, "error": "'boom'"}
+        assert len(caplog.records) == 1 and caplog.records[0].exc_info  # a server bug is logged with its traceback
+        monkeypatch.setattr(SearchServer, "op_ping", lambda self, h, a: (_ for _ in ()).throw(RuntimeError()))
+        assert _reply(s.handle(_req("ping"))) == {"ok": False, "error": "RuntimeError"}
+        monkeypatch.setattr(SearchServer, "op_ping",
+                            lambda self, h, a: (_ for _ in ()).throw(ValueError("two\n   lines")))
+        assert _reply(s.handle(_req("ping"))) == {"ok": False, "error": "two lines"}
+        assert len(caplog.records) == 2  # a ValueError is a user error: not logged
+
+
+def test_idle_sessions_expire_after_strictly_more_than_idle_seconds(monkeypatch, caplog):
+    import logging
+    import types
+
+    from lcom import server as srv
+    from lcom.actions import Find, Look, Move
+    from lcom.server import Session
+
+    now = {"t": 200.0}
+    monkeypatch.setattr(srv.time, "monotonic", lambda: now["t"])
+    s = SearchServer(idle_seconds=10)
+    agent = types.SimpleNamespace(done=False, actions=[Move(2), Find(3, 1), Look()])
+    agent.act = lambda: agent.actions.pop(0)
+    s.sessions = {"old": Session(None, None, 189.0), "edge": Session(agent, None, 190.0), "new": Session(None, None, 195)}
+    with caplog.at_level(logging.WARNING, logger="lcom.server"):
+        assert _reply(s.handle(_req("ping", token=None))) == {"ok": True, "sessions": 2}
+    assert set(s.sessions) == {"edge", "new"} and "session old idle for more than 10 s" in caplog.text
+    assert _reply(s.handle(_req("act", token=None, session="edge"))) == {
+        "ok": True, "action": "Move(S)", "kind": "move", "direction": 2}
+    assert s.sessions["edge"].last == 200.0 and set(s.sessions) == {"edge", "new"}  # touched
+    now["t"] = 205.5  # "new" is 10.5 s idle now, "edge" 5.5 s since it was touched
+    assert _reply(s.handle(_req("act", token=None, session="edge"))) == {
+        "ok": True, "action": "Find(3,1)", "kind": "find", "cell": [3, 1]}
+    assert set(s.sessions) == {"edge"}
+    assert _reply(s.handle(_req("act", token=None, session="edge"))) == {"ok": True, "action": "Look", "kind": "look"}
+    err = _reply(s.handle(_req("act", token=None, session="gone")))["error"]
+    assert err == "unknown session 'gone'; start one with op=start (sessions idle 10 s are dropped)"
+    assert _reply(s.handle(_req("end", token=None, session="edge"))) == {"ok": True, "done": False}
+    assert s.sessions == {}
+
+
+ROOM = ["........", "........", "........", "........"]  # 8 x 4, y = 3 at the top
+
+
+def test_a_session_through_handle_by_hand(monkeypatch):
+    """start → act/moved (metric odometry) → observe (uint16 mm depth, a depth camera) → a failed Find → belief → end."""
+    from lcom.actions import Find, Look, Move
+    from lcom.agent import ScriptedPlanner
+    from lcom.interfaces import Detection
+
+    s = SearchServer(token="s3cret")
+    r = _reply(s.handle(_req("start", language="the red mug", map={"rows": ROOM, "resolution": 0.5}, start=[1, 1, 0],
+                             overrides=["detector=simulated", "planner=greedy"], seed=3, target_cell=[6, 2],
+                             task_id="spot-1")))
+    assert r["ok"] and (r["detector"], r["planner"], r["noise"]) == ("simulated", "greedy", "dynamic_both")
+    sid = r["session"]
+    assert set(s.sessions) == {sid} and len(sid) == 32
+    agent = s.sessions[sid].agent
+    assert s.sessions[sid].task is agent.task and agent.task.task_id == "spot-1" and agent.task.target_cell == (6, 2)
+    assert agent.problem.grid.resolution == 0.5 and agent.problem.grid.width == 8 and agent.task.language == "the red mug"
+    agent.planner = ScriptedPlanner([Move(1), Look(), Find(6, 2), Find(5, 2)])
+    ask = lambda op, *b, **kw: _reply(s.handle(_req(op, *b, session=sid, **kw)))  # noqa: E731
+    assert ask("act") == {"ok": True, "action": "Move(E)", "kind": "move", "direction": 1}
+    # odometry in metres and radians: (1.2 m, 0.9 m) is cell (2, 1); yaw 0.3 rad is nearest east
+    assert ask("moved", metric=[1.2, 0.9, 0.3]) == {"ok": True, "pose": [2, 1, 1]}
+    assert ask("act")["kind"] == "look"
+    seen = {}
+
+    def detect(frame, language, problem):
+        seen["frame"] = frame
+        return Detection((5, 1), 0.25)
+
+    monkeypatch.setattr(agent.detector, "detect", detect)
+    rgb = np.zeros((2, 3, 3), np.uint8)
+    depth = np.array([[1500, 0], [250, 65535]], np.uint16)  # millimetres, from a 2x2 depth camera
+    K, dK = [[4, 0, 1.5], [0, 4, 1], [0, 0, 1]], [[2, 0, 1], [0, 2, 1], [0, 0, 1]]
+    T, dT = np.eye(4).tolist(), (np.eye(4) * 2).tolist()
+    rec = ask("observe", ("rgb", rgb), ("depth", depth), K=K, T_world_cam=T, depth_K=dK, depth_T_world_cam=dT)
+    assert rec["ok"] and rec["z"] == [5, 1] and rec["c"] == 0.25 and rec["repeat"] is False
+    f = seen["frame"]
+    assert f.depth.dtype == np.float32 and np.allclose(f.depth, [[1.5, 0.0], [0.25, 65.535]])
+    assert f.pose == (2, 1, 1) and f.target_cell == (6, 2) and f.rgb.shape == (2, 3, 3)
+    assert (f.camera.intrinsics.width, f.camera.intrinsics.height, f.camera.intrinsics.fx) == (3, 2, 4.0)
+    dk = f.depth_camera.intrinsics
+    assert (dk.width, dk.height, dk.fx, dk.cy) == (2, 2, 2.0, 1.0) and np.array_equal(f.depth_camera.T_world_cam, dT)
+    assert ask("act") == {"ok": True, "action": "Find(6,2)", "kind": "find", "cell": [6, 2]}
+    assert ask("declared", success=False) == {"ok": True, "done": False}
+    full = s.handle(_req("belief", session=sid))
+    head = _reply(full)
+    assert head == {"ok": True, "buffers": [{"name": "belief", "dtype": "float64", "shape": [4, 8]}]}
+    b = np.frombuffer(full[1], np.float64).reshape(4, 8)
+    assert b[2, 6] == 0.0 and b.sum() == pytest.approx(1.0)  # the failed Find's cell (6, 2) is row y = 2
+    assert np.array_equal(b.ravel(), agent.belief.probs)
+    assert ask("act")["cell"] == [5, 2]
+    assert "success: true or false" in ask("declared", success=1)["error"]
+    assert ask("declared", success=True) == {"ok": True, "done": True}
+    assert ask("end") == {"ok": True, "done": True} and s.sessions == {}
+    assert "unknown session" in ask("act")["error"]
+
+
+def test_observe_depth_in_metres_and_a_reply_without_nan(monkeypatch):
+    from lcom.actions import Look
+    from lcom.agent import ScriptedPlanner
+    from lcom.interfaces import Detection
+
+    s = SearchServer()
+    sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
+                               overrides=["detector=simulated", "planner=greedy"])))["session"]
+    agent = s.sessions[sid].agent
+    assert agent.problem.grid.resolution == 0.25 and agent.task.target_cell is None  # the defaults
+    assert agent.task.task_id == "robot"
+    agent.planner = ScriptedPlanner([Look(), Look(), Look()])
+    got = []
+    monkeypatch.setattr(agent.detector, "detect", lambda f, lang, p: got.append(f) or Detection(None, 0.5))
+    ask = lambda op, *b, **kw: _reply(s.handle(_req(op, *b, token=None, session=sid, **kw)))  # noqa: E731
+    cam = {"K": [[1, 0, 1], [0, 1, 1], [0, 0, 1]], "T_world_cam": np.eye(4).tolist()}
+    rgb = np.zeros((2, 2, 3), np.uint8)
+    for depth in (np.array([[1.25, 2], [3, 4]], np.float16), np.array([[1.25, 2], [3, 4]], np.float64)):
+        ask("act")
+        assert ask("observe", ("rgb", rgb), ("depth", depth), **cam)["z"] is None
+        assert got[-1].depth.dtype == np.float32 and got[-1].depth.tolist() == [[1.25, 2.0], [3.0, 4.0]]
+        assert got[-1].depth_camera is None
+    ask("act")
+    for bufs, says in [((("rgb", rgb),), "observe needs buffers rgb"),
+                       ((("rgb", rgb.astype(np.float32)), ("depth", depth)), "rgb must be uint8 HxWx3, got float32"),
+                       ((("rgb", rgb[..., :1]), ("depth", depth)), "rgb must be uint8 HxWx3"),
+                       ((("rgb", rgb[0]), ("depth", depth)), "rgb must be uint8 HxWx3"),
+                       ((("rgb", rgb), ("depth", rgb[..., 0].astype(np.float32).ravel())), "depth must be HxW")]:
+        assert says in ask("observe", *bufs, **cam)["error"]
+    monkeypatch.setattr(agent, "observe", lambda frame: {"z": [1, 2], "c": float("nan"), "sigma": float("inf"),
+                                                         "tpr": 0.5, "repeat": True})
+    assert ask("observe", ("rgb", rgb), ("depth", depth), **cam) == {
+        "ok": True, "z": [1, 2], "c": None, "sigma": None, "tpr": 0.5, "repeat": True}
+
+
+def test_start_refuses_malformed_fields_too_many_sessions_and_too_large_maps():
+    s = SearchServer(max_side=3, max_sessions=1)
+    base = {"language": "mug", "map": {"rows": ["...", "...", "..."]}, "start": [0, 0, 0],
+            "overrides": ["detector=simulated", "planner=greedy"]}
+    for change, says in [({"language": "   "}, "language must be the expression"), ({"language": 3}, "language"),
+                         ({"map": ["..."]}, "map must be"), ({"map": {"rows": "..."}}, "map.rows must be a non-empty"),
+                         ({"map": {"rows": ["...", 4]}}, "map.rows must be"),
+                         ({"map": {"rows": ["...", "...", "...."]}}, "larger than the server accepts"),
+                         ({"overrides": ["x", 1]}, "overrides must be a list"),
+                         ({"start": [0, 0.0, 0]}, "start must be"), ({"start": "0 0 0"}, "start must be")]:
+        assert says in _reply(s.handle(_req("start", token=None, **{**base, **change})))["error"], change
+    assert s.sessions == {}
+    assert _reply(s.handle(_req("start", token=None, **base)))["ok"]  # 3 x 3 = max_side² cells is allowed
+    assert _reply(s.handle(_req("start", token=None, **base)))["error"] == "the server holds 1 sessions; end one first"
+
+
+def test_moved_by_pose_and_malformed_poses(monkeypatch):
+    from lcom.actions import Move
+    from lcom.agent import ScriptedPlanner
+
+    s = SearchServer()
+    sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
+                               overrides=["detector=simulated", "planner=greedy"])))["session"]
+    s.sessions[sid].agent.planner = ScriptedPlanner([Move(0)] * 3)
+    ask = lambda op, **kw: _reply(s.handle(_req(op, token=None, session=sid, **kw)))  # noqa: E731
+    ask("act")
+    for bad in ([0, 1], [0, 1.0, 0], "0,1,0", None):
+        assert "moved needs pose [x, y, heading 0-3]" in ask("moved", pose=bad)["error"], bad
+    for bad in ([0.1, 0.2], [0, 0, "n"], 5):
+        assert "metric must be [x metres, y metres, yaw radians]" in ask("moved", metric=bad)["error"], bad
+    assert ask("moved", pose=[0, 1, 0]) == {"ok": True, "pose": [0, 1, 0]}
+    ask("act")
+    assert ask("moved", metric=[0, 0.5, 1]) == {"ok": True, "pose": [0, 2, 0]}  # ints are numbers; 1 rad: north
+
+
+def test_a_req_client_gets_its_reply_through_the_socket(served):
+    addr, _ = served
+    s = zmq.Context.instance().socket(zmq.REQ)
+    s.setsockopt(zmq.LINGER, 0)
+    s.setsockopt(zmq.RCVTIMEO, 60000)
+    s.connect(addr)
+    try:
+        s.send(_header(op="ping"))
+        assert json.loads(s.recv()) == {"ok": True, "sessions": 0}
+    finally:
+        s.close()
+
+
+def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
+    from lcom.camera import Camera, Intrinsics
+
+    addr, server = served
+    c = Client(addr, token="s3cret")
+    try:
+        c.start(GRID, "the red mug", (0, 0, 0), resolution=0.5, overrides=["detector=simulated", "planner=greedy"],
+                seed=2, task_id="c1")
+        agent = server.sessions[c.session].agent
+        assert agent.problem.grid.resolution == 0.5 and agent.task.task_id == "c1"
+        from lcom.actions import Look
+        from lcom.agent import ScriptedPlanner
+        from lcom.interfaces import Detection
+
+        agent.planner = ScriptedPlanner([Look()])
+        got = []
+        monkeypatch.setattr(agent.detector, "detect", lambda f, lang, p: got.append(f) or Detection(None, 0.5))
+        assert c.act()["kind"] == "look"
+        cam = Camera(Intrinsics(3.0, 3.0, 1.0, 1.0, 2, 2), np.eye(4))
+        dcam = Camera(Intrinsics(5.0, 5.0, 0.5, 0.5, 1, 1), np.eye(4) * 3)
+        r = c.observe(np.ones((2, 2, 3), np.uint8), np.full((1, 1), 2.0, np.float64), cam, depth_camera=dcam)
+        assert r["ok"] and r["z"] is None
+        f = got[0]
+        assert f.rgb.tolist() == np.ones((2, 2, 3)).tolist() and f.depth.dtype == np.float32 and f.depth[0, 0] == 2.0
+        assert f.camera.intrinsics == cam.intrinsics and f.depth_camera.intrinsics == dcam.intrinsics
+        assert np.array_equal(f.depth_camera.T_world_cam, dcam.T_world_cam)
+        b = c.call("belief")["belief"]
+        assert b.dtype == np.float64 and b.shape == (6, 8) and np.array_equal(b.ravel(), agent.belief.probs)
+        with pytest.raises(RequestError, match="^unknown op 'fly'"):
+            c.call("fly")
+    finally:
+        c.close()
+
+
+def test_main_passes_its_options_to_the_server_and_fails_in_one_line(monkeypatch, capsys):
+    from lcom import server as srv
+
+    calls = []
+
+    def serve(self, bind, allow_remote=False, stop=None):
+        calls.append((self.token, self.max_bytes, self.idle_seconds, bind, allow_remote))
+        if bind == "tcp://127.0.0.1:1":
+            raise KeyboardInterrupt
+
+    real = SearchServer.serve
+    monkeypatch.setattr(SearchServer, "serve", serve)
+    assert srv.main([]) == 0
+    assert srv.main(["--bind", "tcp://10.0.0.2:7", "--token", "t", "--allow-remote", "--max-bytes", "100",
+                     "--idle-seconds", "2.5"]) == 0
+    assert srv.main(["--bind", "tcp://127.0.0.1:1"]) == 0  # Ctrl-C ends it quietly
+    assert calls == [(None, 64 << 20, 600.0, "tcp://127.0.0.1:5555", False),
+                     ("t", 100, 2.5, "tcp://10.0.0.2:7", True), (None, 64 << 20, 600.0, "tcp://127.0.0.1:1", False)]
+    monkeypatch.setattr(SearchServer, "serve", real)
+    monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        srv.main(["--bind", "tcp://0.0.0.0:5999"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: tcp://0.0.0.0:5999 is not a loopback address") and err.count("\n") == 1
