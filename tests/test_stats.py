@@ -708,6 +708,7 @@ def test_the_confidence_plot_histograms_each_outcome(tmp_path, figures):
     assert bars[0].get_x() == pytest.approx(0.0, abs=1e-5)
     assert bars[-1].get_x() + bars[-1].get_width() == pytest.approx(0.9, abs=1e-5)
     assert [ln.get_xdata()[0] for ln in pos.get_lines()] == [0.55]
+    assert [ln.get_color() for ln in pos.get_lines() + neg.get_lines()] == ["k", "k"]  # a black dashed line
 
 
 def test_the_confidence_plot_without_looks_or_threshold(tmp_path, figures):
@@ -925,3 +926,9 @@ def test_run_without_the_optional_keys_uses_their_documented_defaults(data, tmp_
     assert cal["null_policy"] == "reported"
     assert cal["curve"]["confidence"] == [0.0, 1.0, 2.0, 3.0, 4.0]  # 5 bins: one per distinct confidence here
     assert len(cal["evidence"]["confidence"]) == 96
+
+
+def test_run_takes_curve_bins_and_no_progress_from_the_config(data, tmp_path, capsys):
+    result = stats.run(_cfg(data, curve_bins=2), out_dir=str(tmp_path / "o"), detector=Witness())
+    assert len(result["calibration"]["curve"]["confidence"]) == 2  # five distinct confidences in two bins
+    assert "stats" not in capsys.readouterr().err  # progress=false: no bar
