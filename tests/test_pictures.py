@@ -44,3 +44,224 @@ def test_strip_steps_keep_every_detection_first_and_last():
     rep = {"beliefs": [None] * 6, "record": {"trace": trace}}
     assert pictures.strip_steps(rep, 4) == [0, 2, 4, 5]
     assert json.dumps(pictures.strip_steps(rep, 10)) == "[0, 1, 2, 3, 4, 5]"
+
+
+# ----------------------------------------------------------------------------- by hand (issue 15.10)
+import math  # noqa: E402
+import shutil  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from lcom.pictures import PictureError  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def one_run(tmp_path_factory):
+    """One finished grid episode (8x8 room, 36 candidate cells) with its run_config.json."""
+    d = tmp_path_factory.mktemp("run")
+    run(compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=1", "quiet=true", "spl_reference=false",
+                 "env.width=8", "env.height=8", "env.n_tasks=1"]), output_dir=str(d))
+    return d
+
+
+def _copy(src, tmp_path):
+    dst = tmp_path / "run"
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _rewrite(run_dir, fn):
+    p = run_dir / "episodes.jsonl"
+    recs = [json.loads(x) for x in p.read_text().splitlines()]
+    p.write_text("".join(json.dumps(r) + "\n" for r in fn(recs)))
+
+
+def test_load_names_what_is_missing(one_run, tmp_path):
+    d = _copy(one_run, tmp_path)
+    with pytest.raises(PictureError, match=r"no episode 'grid-0-000' \(repeat 1\) in .*; it has grid-0-000$"):
+        pictures.replay(d, repeat=1)
+    rec = json.loads((d / "episodes.jsonl").read_text().splitlines()[0])
+    _rewrite(d, lambda rs: [{**rec, "task_id": f"t{i}"} for i in range(9)])
+    with pytest.raises(PictureError, match=r"it has t0, t1, t2, t3, t4, t5, t6, t7 \.\.\.$"):
+        pictures.replay(d, "nope")
+    _rewrite(d, lambda rs: [{**rec, "task_id": f"t{i}"} for i in range(8)])
+    with pytest.raises(PictureError, match=r"it has t0, t1, t2, t3, t4, t5, t6, t7$"):
+        pictures.replay(d, "nope")
+    _rewrite(d, lambda rs: [{**rec, "trace": []}])
+    with pytest.raises(PictureError, match=r"episode 'grid-0-000' has no trace \(run with traces=true\)"):
+        pictures.replay(d)
+    _rewrite(d, lambda rs: [{**rec, "role": "perfect"}])  # only the SPL reference's episode: nothing to picture
+    with pytest.raises(PictureError, match="holds no finished episode"):
+        pictures.replay(d)
+    _rewrite(d, lambda rs: [rec, {**rec, "task_id": "second"}])
+    assert pictures.replay(d)["record"]["task_id"] == "grid-0-000"  # no --task: the first episode
+    cfg = json.loads((d / "run_config.json").read_text())
+    (d / "run_config.json").write_text(json.dumps({**cfg, "seed": 7}))
+    with pytest.raises(PictureError, match="no longer makes task 'grid-0-000' from seed 7"):
+        pictures.replay(d, "grid-0-000")
+
+
+def _by_hand_trace(rec, grid):
+    """Find(4,1) fails, a repeated Look, a Move, a Find(1,4) without a reward, a successful Find."""
+    pose = next(s["pose"] for s in rec["trace"] if s["action"] == "Look")  # a pose that sees some cells
+    look = {"pose": pose, "action": "Look", "z": None, "c": 0.5, "sigma": 1.0, "tpr": 0.5, "tnr": 0.918,
+            "repeat": True, "reward": -1.0}
+    return [{"pose": pose, "action": "Find(4,1)", "reward": -1000.0}, look, {"pose": pose, "action": "Move(N)"},
+            {"pose": pose, "action": "Find(1,4)"}, {"pose": pose, "action": "Find(2,1)", "reward": 1000.0}]
+
+
+def test_replay_zeroes_failed_finds_at_x_y_and_skips_uninformative_repeats(one_run, tmp_path):
+    d = _copy(one_run, tmp_path)
+    cfg = json.loads((d / "run_config.json").read_text())
+    (d / "run_config.json").write_text(json.dumps({**cfg, "repeat_looks": "skip"}))
+    rec = json.loads((d / "episodes.jsonl").read_text().splitlines()[0])
+    rep0 = pictures.replay(d)
+    grid = rep0["task"].grid
+    n = int(grid.candidate_mask.sum())
+    assert n == 36 and all(grid.candidate_mask[grid.flat(*c)] for c in [(4, 1), (1, 4), (2, 1)])
+    look = next(s["pose"] for s in rec["trace"] if s["action"] == "Look")
+    assert len(rep0["fan"].cells(tuple(look))) > 0
+    _rewrite(d, lambda rs: [{**rec, "trace": _by_hand_trace(rec, grid)}])
+    rep = pictures.replay(d)
+    b = rep["beliefs"]
+    assert len(b) == 6 and np.allclose(b[0][grid.candidate_mask], 1 / n) and not b[0][~grid.candidate_mask].any()
+    assert b[1][grid.flat(4, 1)] == 0 and b[1][grid.flat(1, 4)] > 0  # Find(x=4, y=1), not (1, 4)
+    assert np.allclose(b[1][grid.candidate_mask & (np.arange(grid.n_cells) != grid.flat(4, 1))], 1 / (n - 1))
+    for later in b[2:]:  # a repeat that is not informative, a Move, a Find without a reward, a success: no change
+        assert np.array_equal(later, b[1])
+    assert rep["entropy_replayed"] == [round(math.log(n - 1), 6)] * 5
+    assert rep["entropy_logged"] == [None] * 5
+    # the same trace where repeats are informative (independent): the repeated Look updates the belief
+    (d / "run_config.json").write_text(json.dumps({**cfg, "repeat_looks": "independent"}))
+    again = pictures.replay(d)
+    assert not np.allclose(again["beliefs"][2], b[1]) and np.array_equal(again["beliefs"][1], b[1])
+
+
+def test_replay_starts_from_the_hint_prior(tmp_path, monkeypatch):
+    from lcom.hints import Hint, hint_prior
+    from lcom_plugins.environments.grid import GridEnvironment
+
+    def hints(self, task):
+        g = task.grid
+        return [Hint("by the door", (g.flat(*task.target_cell), int(np.flatnonzero(g.candidate_mask)[0])))]
+
+    monkeypatch.setattr(GridEnvironment, "hints", hints, raising=False)
+    run(compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=1", "quiet=true", "spl_reference=false",
+                 "env.width=8", "env.height=8", "env.n_tasks=1", "hint_confidence=0.5"]), output_dir=str(tmp_path))
+    rep = pictures.replay(tmp_path)
+    g = rep["task"].grid
+    assert np.allclose(rep["beliefs"][0], hint_prior(g, hints(None, rep["task"]), 0.5))
+    assert rep["entropy_replayed"] == pytest.approx(rep["entropy_logged"], abs=1e-5)
+
+
+def test_strip_steps_by_hand():
+    def rep(n, looks=()):
+        trace = [{"action": "Look", "z": [1, 1]} if i in looks else {"action": "Move(N)"} for i in range(n - 1)]
+        return {"beliefs": [None] * n, "record": {"trace": trace}}
+
+    assert pictures.strip_steps(rep(11), 4) == [0, 3, 7, 10]  # linspace(0, 10, 4) = 0, 3.3, 6.7, 10
+    assert pictures.strip_steps(rep(11), 1) == [0]
+    assert pictures.strip_steps(rep(11), 2) == [0, 10]
+    assert pictures.strip_steps(rep(11, looks=(1, 5, 6)), 3) == [0, 2, 10]  # the first detections first
+    # detections at trace steps 1, 5, 6 are frames 2, 6, 7; then linspace(0, 10, 6) = 0, 2, 4, ... adds 4
+    assert pictures.strip_steps(rep(11, looks=(1, 5, 6)), 6) == [0, 2, 4, 6, 7, 10]
+    assert pictures.strip_steps(rep(3), 8) == [0, 1, 2]
+
+
+def test_draw_puts_the_belief_walls_furniture_fan_robot_detection_and_target_where_they_are(one_run):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lcom.grid import FURNITURE, WALL
+
+    rep = pictures.replay(one_run)
+    task, fan, trace = rep["task"], rep["fan"], rep["record"]["trace"]
+    g = task.grid
+    i = next(k + 1 for k, s in enumerate(trace) if s["action"] == "Look" and s.get("z") is not None)
+    fig, ax = plt.subplots()
+    try:
+        pictures._draw(ax, rep, i)
+        assert ax.get_title() == f"t={i}: Look  c={trace[i - 1]['c']:.2f}"
+        img, walls = ax.images
+        b = rep["beliefs"][i].reshape(g.height, g.width)
+        assert np.array_equal(img.get_array().mask, g.cells == WALL) and np.array_equal(img.get_array().data, b)
+        assert img.get_clim() == (0, b.max()) and img.origin == "lower"
+        assert np.array_equal(~walls.get_array().mask, g.cells == WALL) and walls.get_clim() == (0, 2)
+        furniture, view, z, star = ax.collections
+        fy, fx = np.nonzero(g.cells == FURNITURE)
+        assert sorted(map(tuple, furniture.get_offsets().tolist())) == sorted(zip(fx.tolist(), fy.tolist()))
+        pose = tuple(trace[min(i, len(trace) - 1)]["pose"])  # the pose after step i
+        cells = sorted(g.unflat(int(c)) for c in fan.cells(pose))
+        assert sorted(map(tuple, view.get_offsets().tolist())) == cells
+        assert z.get_offsets().tolist() == [trace[i - 1]["z"]] and star.get_offsets().tolist() == [
+            list(task.target_cell)]
+        (arrow,) = ax.patches  # from 0.35 behind the robot's cell to 0.35 ahead, along its heading
+        d = np.array([(0, 1), (1, 0), (0, -1), (-1, 0)][pose[2]])
+        along = arrow.get_xy() @ d
+        assert along.max() == pytest.approx(np.dot(pose[:2], d) + 0.35)
+        assert along.min() == pytest.approx(np.dot(pose[:2], d) - 0.35)
+        ax.clear()
+        pictures._draw(ax, rep, 0)
+        assert ax.get_title() == "t=0: start" and len(ax.collections) == 3  # no detection at the start
+        assert np.array_equal(ax.images[0].get_array().data, rep["beliefs"][0].reshape(g.height, g.width))
+        ax.clear()
+        m = next(k + 1 for k, s in enumerate(trace) if s["action"].startswith("Move"))
+        pictures._draw(ax, rep, m)
+        assert ax.get_title() == f"t={m}: {trace[m - 1]['action']}" and len(ax.collections) == 3
+    finally:
+        plt.close(fig)
+
+
+def test_write_makes_a_strip_of_the_chosen_steps_and_a_gif_of_every_step(one_run, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    rep = pictures.replay(one_run)
+    rep = {**rep, "beliefs": rep["beliefs"][:4], "record": {**rep["record"], "trace": rep["record"]["trace"][:3]}}
+    titles = []
+    save = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **kw: (titles.append(
+        (fig._suptitle.get_text() if fig._suptitle else None, len(fig.axes))), save(fig, *a, **kw))[1])
+    paths = pictures.write(rep, tmp_path / "a" / "b", frames=3)
+    assert paths == [tmp_path / "a" / "b" / "grid-0-000-r0.png", tmp_path / "a" / "b" / "grid-0-000-r0.gif"]
+    rec = rep["record"]
+    assert titles[0] == (f"grid-0-000: \"{rep['task'].language}\" — found in {rec['actions']} actions "
+                         "(simulated, dynamic_both)", 3)
+    with Image.open(paths[0]) as png:
+        assert png.size == (round(1.9 * 3 * 110), round(2.3 * 110))  # 3 panels of 1.9 x 2.3 inches at 110 dpi
+    with Image.open(paths[1]) as gif:
+        assert gif.size == (256, 272) and gif.n_frames == len(rep["beliefs"])  # 3.2 x 3.4 inches at 80 dpi
+        assert gif.info["duration"] == pytest.approx(1000 / 3, abs=10)  # 3 frames a second (GIF keeps 1/100 s)
+    assert pictures.write({**rep, "record": {**rec, "repeat": 2}}, tmp_path / "c", frames=1, gif=False) == [
+        tmp_path / "c" / "grid-0-000-r2.png"]
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["grid-0-000-r2.png"]
+    failed = {**rec, "success": False, "end": "max_steps"}
+    pictures.write({**rep, "record": failed}, tmp_path / "d", frames=1, gif=False)
+    assert titles[-1][0].split(" — ")[1].startswith("max_steps in ")
+
+
+def test_main_checks_the_replay_against_the_logged_entropy_and_writes_beside_the_run(one_run, tmp_path, capsys):
+    d = _copy(one_run, tmp_path)
+    assert pictures.main([str(d), "--frames", "0"]) == 2
+    assert capsys.readouterr().err == "error: --frames 0: give at least 1\n"
+    assert pictures.main([str(d), "--frames", "2", "--no-gif"]) == 0
+    out = capsys.readouterr().out
+    assert out == f"{d / 'pictures' / 'grid-0-000-r0.png'}\n" and (d / "pictures" / "grid-0-000-r0.png").exists()
+    assert pictures.main([str(d), "--repeat", "3"]) == 2
+    assert "(repeat 3)" in capsys.readouterr().err
+
+    def tamper(rs, k, delta):
+        t = [dict(s) for s in rs[0]["trace"]]
+        t[k]["entropy"] += delta
+        return [{**rs[0], "trace": t}]
+
+    _rewrite(d, lambda rs: tamper(rs, 2, 2e-6))  # within the check's 1e-5
+    assert pictures.main([str(d), "--no-gif", "--out", str(tmp_path / "p")]) == 0
+    capsys.readouterr()
+    _rewrite(d, lambda rs: tamper(rs, 2, 1e-3))
+    assert pictures.main([str(d), "--no-gif", "--out", str(tmp_path / "q")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: the replayed belief differs from the run's from step 2 (entropy ")
+    assert "was the run made by another version of lcom?" in err and not (tmp_path / "q").exists()
