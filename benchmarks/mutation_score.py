@@ -123,15 +123,19 @@ def prepare(work: Path, module: str, tests: list[str], timeout: float) -> None:
     text = (ROOT / "pyproject.toml").read_text()
     if "[tool.mutmut]" in text:
         raise SystemExit("pyproject.toml has its own [tool.mutmut] table; this script writes one per module")
-    # mutmut's CPU limit per mutant is ceil((t_tests + timeout_constant) * timeout_multiplier * 2):
-    # with multiplier 0.5 a mutant may use `timeout` CPU-seconds more than its tests take unmutated.
+    # mutmut 3.8 limits each mutant to ceil((t_tests + timeout_constant) * timeout_multiplier * 2) CPU-seconds
+    # and to half that in wall time. The multiplier was 0.5 until session 7: a wall limit of
+    # 0.5 * t_tests + 5 s stopped the survivors of any test set slower than ~10 s before their tests
+    # ended, and the timeouts counted as kills (8 of 10 timeouts read by hand were survivors or
+    # equivalent mutants). With 2, a mutant must run past 2 * (t_tests + timeout) wall seconds to count
+    # as a hang.
     text += f"""
 [tool.mutmut]
 source_paths = ["lcom"]
 only_mutate = {_toml_list([f"lcom/{module}.py"])}
 pytest_add_cli_args_test_selection = {_toml_list(tests)}
 pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]
-timeout_multiplier = 0.5
+timeout_multiplier = 2.0
 timeout_constant = {float(timeout)}
 use_git_change_detection = false
 """
@@ -296,7 +300,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sample", type=int, default=0, help="mutants per module to test (0 = all)")
     ap.add_argument("--seed", type=int, default=0, help="seed of --sample")
     ap.add_argument("--timeout", type=float, default=10.0,
-                    help="CPU-seconds a mutant may take beyond its tests' unmutated time before it counts as a hang")
+                    help="seconds added to the tests' unmutated time t: a mutant running past 2 (t + timeout) wall seconds is a hang")
     ap.add_argument("--workdir", default=str(ROOT / ".mutation"), help="scratch folder (one subfolder per module)")
     ap.add_argument("--keep", action="store_true", help="keep each module's mutants/ tree (for `mutmut show`)")
     ap.add_argument("--json", help="write the results here")
