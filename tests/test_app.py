@@ -657,3 +657,16 @@ def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
     rrd = sorted((tmp_path / "viz").iterdir())
     assert [p.name for p in rrd] == ["grid-0-000_r0.rrd", "grid-0-000_r1.rrd"]
     assert all(p.read_bytes()[:4] == b"RRF2" for p in rrd)
+
+
+def test_noise_model_names_the_detector_whose_evidence_densities_are_incomplete():
+    from omegaconf import OmegaConf
+
+    from lcom.app import noise_model
+    from lcom.evidence import EvidenceError
+
+    cfg = OmegaConf.create({"noise": {"mode": "auto", "null_policy": "reported"}})
+    cal = {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4, "high": {}, "low": {},
+           "evidence": {"sigma": 0.5}}  # no rates, knots or densities
+    with pytest.raises(EvidenceError, match=r"calibration\.evidence of detector 'mydet' lacks .*lcom\.stats detector=mydet"):
+        noise_model(cfg, "mydet", {"calibration": cal})
