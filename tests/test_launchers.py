@@ -65,7 +65,10 @@ def test_ray_launcher_on_a_local_cluster_gives_the_basic_launchers_episodes(refe
         pytest.fail("the ray CLI is not installed beside hydra-ray-launcher")
     # Ray's socket paths must stay under 107 bytes: a short folder, not pytest's deep tmp_path
     tmp = tempfile.mkdtemp(prefix="lcomray")
-    env = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": tmp}
+    # Ray 2.61 (what pip resolves in Dec 2026) has `ray start` refuse to run without an auth token; this
+    # one-node test cluster listens on loopback only, so it runs with auth disabled (a real cluster: `ray get-auth-token
+    # --generate` on the head and the same token on every node and on the machine that launches the sweep)
+    env = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": tmp, "RAY_AUTH_MODE": "disabled"}
     port = 6390 + os.getpid() % 500
     start = subprocess.run([ray, "start", "--head", "--num-cpus=2", f"--port={port}", "--include-dashboard=false",
                             "--disable-usage-stats", f"--temp-dir={env['RAY_TMPDIR']}"],
