@@ -386,8 +386,15 @@ def train(cfg, out_dir: str) -> str:
     state = ck.load_raw(last) if resume else None
     # ``init``: fine-tune a trained segmenter (its architecture, weights and aux classes) with a new
     # optimizer and learning-rate schedule; a resumed run already holds those weights in last.pt.
-    init_path = _get(cfg, "init")
-    init = ck.load_raw(ck.resolve(init_path)) if init_path and not state else None
+    init, init_record = None, state["meta"].get("init") if state else None
+    if _get(cfg, "init") and not state:
+        init_path = ck.resolve(_get(cfg, "init"))
+        init = ck.load_raw(init_path)
+        if tuple(init["image_size"]) != tuple(image_size):
+            raise ValueError(f"train.init {str(init_path)!r} was trained on {tuple(init['image_size'])} images, "
+                             f"the data {data_dir!r} holds {tuple(image_size)}; use data of the same size")
+        init_record = {"path": str(init_path), "sha256": _sha256(init_path),
+                       "meta": {k: v for k, v in init.get("meta", {}).items() if k in ("command", "data", "steps", "seed")}}
     start = state or init
     batches = Batches(train_data, int(_get(cfg, "batch_size", 12)), seed, bool(_get(cfg, "flip", True)),
                       negatives=negatives, other_objects=int(_get(cfg, "other_objects", 3)),
@@ -402,9 +409,6 @@ def train(cfg, out_dir: str) -> str:
     if start:
         model = HuSegmenter(HuConfig.from_dict(start["config"]))
         model.load_state_dict(start["state_dict"])
-        if tuple(start["image_size"]) != tuple(image_size):
-            raise ValueError(f"train.init {init_path!r} was trained on {tuple(start['image_size'])} images, "
-                             f"the data {data_dir!r} holds {tuple(image_size)}; use data of the same size")
     else:
         mcfg = dict(_get(cfg, "model", {}))
         if "widths" in mcfg:
@@ -435,10 +439,7 @@ def train(cfg, out_dir: str) -> str:
         "batch_size": batches.batch_size,
         "lr": base_lr,
         "command": " ".join(sys.argv),
-        "init": (state["meta"].get("init") if state else
-                 {"path": str(ck.resolve(init_path)), "sha256": _sha256(ck.resolve(init_path)),
-                  "meta": {k: v for k, v in init.get("meta", {}).items() if k in ("command", "data", "steps", "seed")}}
-                 if init else None),
+        "init": init_record,
         "torch": torch.__version__,
     }
     max_seconds = float(_get(cfg, "max_minutes", 0) or 0) * 60
