@@ -98,11 +98,16 @@ GROUPS = {"detector": "detector", "planner": "planner", "environment": "env"}
 
 
 def register_schema(host=None) -> None:
-    """Store the schema, and the default configs of plugins that ship no YAML, in Hydra's ConfigStore."""
+    """Store the schema, and the default configs of plugins that ship no YAML, in Hydra's ConfigStore.
+
+    Every compose calls this; converting a node with ``OmegaConf.structured`` costs tens of
+    milliseconds, so an entry that the store still holds from the same source object (the same
+    dataclass, or the same plugin's config dict) is not stored again.
+    """
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
-    cs.store(name="lcom_schema", node=LcomConfig)
+    _store(cs, None, "lcom_schema", LcomConfig, LcomConfig)
     if host is None:
         from lcom.plugins import get_plugin_host
 
@@ -111,11 +116,33 @@ def register_schema(host=None) -> None:
     for kind, group in GROUPS.items():
         for reg in host.registry(kind):
             if not (root / group / f"{reg.name}.yaml").exists():  # a file in conf/ would take precedence
-                node = reg.config if isinstance(reg.config, type) else {"name": reg.name, **(reg.config or {})}
-                cs.store(group=group, name=reg.name, node=node)
+                _store(cs, group, reg.name, reg.config,
+                       lambda reg=reg: reg.config if isinstance(reg.config, type)
+                       else {"name": reg.name, **(reg.config or {})})
             if reg.train_config is not None and not (root / "train" / f"{reg.name}.yaml").exists():
                 tc = reg.train_config
-                cs.store(group="train", name=reg.name, node=tc if isinstance(tc, type) else dict(tc))
+                _store(cs, "train", reg.name, tc, lambda tc=tc: tc if isinstance(tc, type) else dict(tc))
+
+
+#: (ConfigStore id, group, name) → (the source object, the ConfigNode stored from it)
+_STORED: dict = {}
+
+
+def _store(cs, group, name: str, source, node) -> None:
+    """``cs.store(group=group, name=name, node=node())`` unless that entry is already there from ``source``."""
+    key = (id(cs), group, name)
+    cur = cs.repo
+    for d in (group.split("/") if group else []):
+        cur = cur.get(d, {}) if isinstance(cur, dict) else {}
+    held = cur.get(f"{name}.yaml") if isinstance(cur, dict) else None
+    prev = _STORED.get(key)
+    if held is not None and prev is not None and prev[0] is source and prev[1] is held:
+        return
+    cs.store(name=name, node=node() if callable(node) and not isinstance(node, type) else node, group=group)
+    cur = cs.repo
+    for d in (group.split("/") if group else []):
+        cur = cur[d]
+    _STORED[key] = (source, cur[f"{name}.yaml"])
 
 
 def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):

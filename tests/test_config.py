@@ -227,6 +227,34 @@ def test_register_schema_stores_the_schema_and_every_plugins_config(store, only,
     assert "det_y.yaml" not in store["train"]
 
 
+def test_register_schema_stores_an_entry_again_only_when_its_source_changed(store, only):
+    """Every compose registers; an entry already stored from the same config object is kept as it is."""
+    from omegaconf import OmegaConf
+
+    from lcom import config, hookimpl
+
+    cfg_a, cfg_b = {"threshold": 1}, {"threshold": 2}
+
+    class Plugin:
+        source = cfg_a
+
+        @hookimpl
+        def lcom_register_detectors(self, register):
+            register("det_memo", object, config=Plugin.source)
+
+    host = only(Plugin())
+    config.register_schema(host)
+    first = store["detector"]["det_memo.yaml"]
+    config.register_schema(host)
+    assert store["detector"]["det_memo.yaml"] is first  # the same source: not converted again
+    Plugin.source = cfg_b  # another config object: stored again, with its values
+    config.register_schema(only(Plugin()))
+    assert OmegaConf.to_container(store["detector"]["det_memo.yaml"].node) == {"name": "det_memo", "threshold": 2}
+    del store["detector"]["det_memo.yaml"]  # an entry removed from the store (a test's cleanup) comes back
+    config.register_schema(only(Plugin()))
+    assert OmegaConf.to_container(store["detector"]["det_memo.yaml"].node)["threshold"] == 2
+
+
 def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
     from lcom import config, hookimpl
     from lcom import plugins as plugins_mod
