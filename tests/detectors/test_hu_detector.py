@@ -319,3 +319,155 @@ def test_min_hit_probability_makes_unlikely_masks_null(tiny_ckpt, tmp_path):
     assert not mask.any() and c == pytest.approx(1 / (1 + np.e))
     mask, c = HuDetector(checkpoint=str(p), min_hit_probability=0.4).segment(rgb, depth, "the red mug")
     assert mask.any() and c == pytest.approx(0.5)
+
+
+# ------------------------------------------------------------------ verification by the auxiliary heads
+CLASSES = {"category": ["cup", "teddy_bear"], "colour": ["red", "white", "grey"], "size": ["large", "small"]}
+
+
+def test_named_classes_are_whole_words_of_the_expression():
+    from lcom_plugins.detectors.hu.head import named_classes
+
+    assert named_classes("Find the large WHITE teddy bear!", CLASSES) == {"category": 1, "colour": 1, "size": 0}
+    # "cupboard" is not "cup", "reddish" not "red"; nothing named → −1
+    assert named_classes("the reddish cupboard", CLASSES) == {"category": -1, "colour": -1, "size": -1}
+    assert named_classes("a small cup, grey", CLASSES) == {"category": 0, "colour": 2, "size": 1}
+    assert named_classes("the cup", {}) == {"category": -1, "colour": -1, "size": -1}
+
+
+def test_mask_class_probabilities_weight_each_cell_by_its_mask_pixels():
+    from lcom_plugins.detectors.hu.head import mask_class_probabilities
+
+    p = np.zeros((2, 2, 2))  # two classes on a 2×2 stride-4 grid (an 8×8 image)
+    p[0] = [[1.0, 0.0], [0.5, 0.5]]
+    p[1] = 1 - p[0]
+    mask = np.zeros((8, 8), bool)
+    mask[0:4, 0:4] = True  # 16 pixels in cell (0, 0)
+    mask[4:6, 4:6] = True  # 4 pixels in cell (1, 1)
+    q = mask_class_probabilities({"colour": p}, mask)["colour"]
+    np.testing.assert_allclose(q, [(16 * 1.0 + 4 * 0.5) / 20, (16 * 0.0 + 4 * 0.5) / 20])
+    # a 7×7 image (ceil(7/4) = 2 cells) reads the same cells; a 16×16 mask is resized to 8×8 first
+    m2 = np.zeros((8, 8), bool)
+    m2[0:4, 0:4] = m2[4:8, 4:8] = True  # cut to 7×7: 16 pixels in cell (0, 0), 9 in cell (1, 1)
+    np.testing.assert_allclose(mask_class_probabilities({"colour": p}, m2[:7, :7])["colour"],
+                               [(16 + 9 * 0.5) / 25, (9 * 0.5) / 25])
+    big = np.kron(mask, np.ones((2, 2), bool))
+    np.testing.assert_allclose(mask_class_probabilities({"colour": p}, big)["colour"], q)
+
+
+def test_verification_features_by_hand():
+    from lcom_plugins.detectors.hu.head import VERIFICATION_FEATURES, verification
+
+    q = {"category": np.array([0.5, 0.1, 0.3, 0.1]),  # background, furniture, cup, teddy bear
+         "colour": np.array([0.2, 0.0, 0.8]), "size": np.array([0.5, 0.5])}
+    f = verification(q, {"category": 0, "colour": 1, "size": -1})
+    # the category over the object classes only: 0.3 / 0.4; a zero probability is floored at 1e-4
+    np.testing.assert_allclose(f, [np.log(0.75), 1.0, np.log(1e-4), 1.0, 0.0, 0.0])
+    assert len(f) == len(VERIFICATION_FEATURES) == 6
+    assert verification(q, {}) == [0.0] * 6
+
+
+def test_a_verifying_head_round_trips_and_checks_its_weights():
+    from lcom_plugins.detectors.hu.head import ConfidenceHead, Logistic
+
+    det = Logistic(np.zeros(11), np.ones(11), np.arange(11) / 10, 0.1)
+    null = Logistic([0, 0], [1, 1], [1.0, 0.0], 0.0)
+    head = ConfidenceHead(det, null, verify=True)
+    back = ConfidenceHead.from_dict(head.to_dict())
+    assert back.verify and len(head.to_dict()["detection_features"]) == 11
+    assert not ConfidenceHead.from_dict(ConfidenceHead(Logistic(np.zeros(5), np.ones(5), np.zeros(5), 0), null)
+                                        .to_dict()).verify
+    with pytest.raises(ValueError, match="has 11 weights; its features need 5"):
+        ConfidenceHead(det, null)
+    s, mask = np.zeros((8, 8), np.float32), np.ones((8, 8), bool)
+    with pytest.raises(ValueError, match="pass their maps"):
+        head(s, mask, None)
+
+
+@pytest.fixture(scope="module")
+def aux_ckpt(tmp_path_factory):
+    torch.manual_seed(1)
+    model = HuSegmenter(HuConfig(widths=(4, 8, 8, 8), dim=8, hidden=8, text_hidden=16,
+                                 aux_classes={"category": 4, "colour": 3, "size": 2}))
+    with torch.no_grad():
+        for p in model.parameters():
+            p.normal_(0.0, 0.6)
+    path = tmp_path_factory.mktemp("ckpt") / "aux.pt"
+    ck.save(path, model, (24, 32), {"classes": CLASSES})
+    return path
+
+
+def test_segment_with_a_verifying_head_reads_the_auxiliary_heads(aux_ckpt, tmp_path):
+    from lcom_plugins.detectors.hu.head import ConfidenceHead, Logistic, features, mask_class_probabilities
+
+    w = np.zeros(11)
+    w[5], w[7] = 1.0, 0.5  # P(hit) = σ(log q(category) + 0.5 log q(colour)): the verification alone
+    head = ConfidenceHead(Logistic(np.zeros(11), np.ones(11), w, 0.0), Logistic([0, 0], [1, 1], [0, 0], 0.0), True)
+    raw = torch.load(aux_ckpt, weights_only=True)
+    raw["meta"].update(confidence_head=head.to_dict(), threshold=-1e9)  # every pixel in the mask
+    p = tmp_path / "verify.pt"
+    torch.save(raw, p)
+    det = HuDetector(checkpoint=str(p))
+    rgb, depth = _rgb(), np.full((24, 32), 1.5)
+    mask, c = det.segment(rgb, depth, "the red cup")
+    assert mask.all()
+    model = det.model
+    with torch.no_grad():
+        e = model.features(torch.from_numpy(rgb).permute(2, 0, 1)[None].float() / 255)
+        cat = torch.softmax(model.aux["category"](e), 1)[0].numpy().mean((1, 2))
+        col = torch.softmax(model.aux["colour"](e), 1)[0].numpy().mean((1, 2))
+    expected = 1 / (1 + np.exp(-(np.log(cat[2] / cat[2:].sum()) + 0.5 * np.log(col[0]))))
+    assert c == pytest.approx(expected, rel=1e-5)
+    # the features the fitting code collects are the ones segment() scores
+    s, aux = det.score_maps(rgb, "the red cup", aux=True)
+    f = features(s, mask, depth, aux, det.named_classes("the red cup"))
+    assert len(f) == 11 and float(head.detection(f)) == pytest.approx(c)
+    assert mask_class_probabilities(aux, mask)["size"].sum() == pytest.approx(1.0)
+    # an expression that names nothing the heads know leaves P(hit) at σ(0)
+    assert det.segment(rgb, depth, "the thing")[1] == pytest.approx(0.5)
+
+
+def test_verification_needs_auxiliary_heads(tiny_ckpt):
+    det = HuDetector(checkpoint=str(tiny_ckpt))
+    with pytest.raises(ValueError, match="no auxiliary heads"):
+        det.score_maps(_rgb(), "the red mug", aux=True)
+
+
+def _looks(folder, n=8, h=24, w=32):
+    """A detector dataset split ``train`` of ``n`` random images (every second a positive)."""
+    rng = np.random.default_rng(2)
+    K = np.tile(np.array([[20.0, 0, w / 2], [0, 20.0, h / 2], [0, 0, 1]]), (n, 1, 1))
+    np.savez(folder / "train-0000.npz", rgb=rng.integers(0, 255, (n, h, w, 3), dtype=np.uint8),
+             depth=np.full((n, h, w), 1.5, np.float16), mask=np.zeros((n, h, w), bool),
+             positive=np.arange(n) % 2 == 0, expression=np.array(["the red cup", "a small teddy bear"] * (n // 2)),
+             K=K, T_world_cam=np.tile(np.eye(4), (n, 1, 1)), target_xyz=np.zeros((n, 3)))
+    return folder
+
+
+def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_path):
+    from lcom.detection_data import iter_samples
+    from lcom_plugins.detectors.hu import confidence as conf
+
+    data = _looks(tmp_path)
+    det = HuDetector(checkpoint=str(aux_ckpt))
+    peaks = sorted(float(det.scores(s.rgb, s.expression).max()) for s in iter_samples(data, "train"))
+    raw = torch.load(aux_ckpt, weights_only=True)
+    raw["meta"]["threshold"] = (peaks[3] + peaks[4]) / 2  # half the looks detect something, half are NULL
+    p = tmp_path / "fit.pt"
+    torch.save(raw, p)
+    det = HuDetector(checkpoint=str(p))
+    rows = conf.collect(det, iter_samples(data, "train"), verify=True)
+    assert [r[1] for r in rows].count(True) == 4 and len(rows) == 8
+    for r, s in zip(rows, iter_samples(data, "train")):  # a detection's 11 features are segment()'s
+        sc, aux = det.score_maps(s.rgb, s.expression, aux=True)
+        mask, _ = det.mask_from_scores(sc)
+        np.testing.assert_allclose(r[0], conf.features(sc, mask, s.depth, aux, det.named_classes(s.expression)))
+        assert len(r[0]) == (11 if r[1] else 2)
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--threads", "1"]) == 0
+    head = torch.load(p, weights_only=True)["meta"]["confidence_head"]
+    assert len(head["detection"]["w"]) == 11 and head["fitted_on"]["n_looks"] == 8
+    assert HuDetector(checkpoint=str(p)).confidence_head.verify
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--report"]) == 0
+    # --verify no fits the five score features only
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--verify", "no"]) == 0
+    assert not HuDetector(checkpoint=str(p)).confidence_head.verify

@@ -10,6 +10,15 @@ a few statistics of the score map ``s`` and the mask (``features``):
   f_d = [mean s on the mask, max s on the mask, log(1 + area),
   rival = max s outside the mask dilated by 9 px, log median depth of the
   mask (m)]: far, small or contested masks land in the wrong cell more often;
+  and the **verification** features (checkpoints with auxiliary heads): for
+  each of the segmenter's auxiliary heads a ∈ {category, colour, size}, the
+  class k_a the expression names (a whole word of the training vocabulary,
+  ``meta.classes``; none named: both features 0) and
+  [log q_a(k_a | mask), 1], where q_a(· | mask) is the head's softmax averaged
+  over the mask (the category's over the object classes). The mask score asks
+  "is this the expression's object?"; the auxiliary heads answer "which
+  category, colour and size is this?" from the same pixel features, so a mask
+  on a mug for "the cup", or on the red mug for "the blue mug", reads lower;
 * a **NULL** (empty mask): c = P(target in view | NULL) = σ(w_n · f_n + b_n),
   f_n = [max s, mean of the 16 highest s]: a near miss reads higher than a
   clear null.
@@ -81,13 +90,17 @@ def reliability(p, y, bins: int = 10) -> list[dict]:
     return out
 
 
-def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5):
-    """Per look: (features, detected, hit, in view) with the detector's operating point."""
+def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False):
+    """Per look: (features, detected, hit, in view) with the detector's operating point.
+
+    ``verify``: a detection's features include the VERIFICATION_FEATURES (the auxiliary heads' classes
+    under the mask against the classes the expression names).
+    """
     from lcom.projection import mask_to_point
 
     rows = []
     for s in samples:
-        sc = det.scores(s.rgb, s.expression)
+        sc, aux = det.score_maps(s.rgb, s.expression, aux=verify)
         mask, _ = det.mask_from_scores(sc)
         p = mask_to_point(mask, s.depth, s.camera, resolution) if mask.any() else None
         if p is None:
@@ -97,15 +110,17 @@ def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5):
             dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
             dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
             hit = math.hypot(dx, dy) <= hit_radius
-        rows.append((features(sc, mask, s.depth), p is not None, bool(hit), bool(s.positive)))
+        named = det.named_classes(s.expression) if verify else None
+        rows.append((features(sc, mask, s.depth, aux, named), p is not None, bool(hit), bool(s.positive)))
     return rows
 
 
-def fit(rows) -> ConfidenceHead:
+def fit(rows, verify: bool = False) -> ConfidenceHead:
+    """The two regressions, fitted on ``collect``'s rows (with ``verify`` as they were collected)."""
     det = [r for r in rows if r[1]]
     nul = [r for r in rows if not r[1]]
     return ConfidenceHead(Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det])),
-                          Logistic.fit(np.stack([r[0] for r in nul]), np.array([r[3] for r in nul])))
+                          Logistic.fit(np.stack([r[0] for r in nul]), np.array([r[3] for r in nul])), verify)
 
 
 def report(head: ConfidenceHead, rows) -> dict:
@@ -148,6 +163,8 @@ def main(argv=None) -> int:
     p.add_argument("--tune-filter", action="store_true",
                    help="choose min_hit_probability on --split (validation) for --target-tnr")
     p.add_argument("--target-tnr", type=float, default=0.92)
+    p.add_argument("--verify", choices=("auto", "yes", "no"), default="auto",
+                   help="fit with the verification features (auto: when the checkpoint has auxiliary heads)")
     a = p.parse_args(argv)
 
     import torch
@@ -159,7 +176,11 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(a.threads)
     det = HuDetector(checkpoint=a.checkpoint, min_hit_probability=0.0)
-    rows = collect(det, iter_samples(a.data, a.split, a.limit))
+    if a.report or a.tune_filter:
+        verify = det.confidence_head is not None and det.confidence_head.verify
+    else:
+        verify = a.verify == "yes" or (a.verify == "auto" and len(det.model.aux) > 0)
+    rows = collect(det, iter_samples(a.data, a.split, a.limit), verify=verify)
     if a.tune_filter:
         if det.confidence_head is None:
             raise SystemExit(f"{det.path} has no confidence head; fit one first (--write on a training split)")
@@ -181,7 +202,7 @@ def main(argv=None) -> int:
             raise SystemExit(f"{det.path} has no confidence head; fit one with --write on a training split")
         head = det.confidence_head
     else:
-        head = fit(rows)
+        head = fit(rows, verify)
     out = report(head, rows)
     print(json.dumps({"split": a.split, **out}, indent=1))
     if a.write and not a.report:

@@ -79,6 +79,7 @@ class HuDetector(MaskDetector):
             min_hit_probability = self.meta.get("min_hit_probability", 0.0) if self.confidence_head else 0.0
         self.min_hit_probability = float(min_hit_probability)
         self._text: dict[str, np.ndarray] = {}
+        self._named: dict[str, dict] = {}
 
     def __repr__(self) -> str:
         return f"HuDetector(checkpoint={os.fspath(self.path)!r}, threshold={self.threshold})"
@@ -112,10 +113,18 @@ class HuDetector(MaskDetector):
 
     def scores(self, rgb: np.ndarray, language: str) -> np.ndarray:
         """Raw per-pixel scores (float32 H×W, logits) of ``language`` in ``rgb``."""
+        return self.score_maps(rgb, language)[0]
+
+    def score_maps(self, rgb: np.ndarray, language: str, aux: bool = False):
+        """(raw scores H×W, the auxiliary heads' softmax maps {attribute: [C, h, w]} or None).
+
+        The auxiliary maps (stride 4 of the network's input, which is the training image size) come
+        from the same forward pass; ``aux=True`` asks for them (a confidence head that verifies masks).
+        """
         import torch
         import torch.nn.functional as F
 
-        from .model import images_to_tensor
+        from .model import images_to_tensor, upsample
 
         rgb = self._check_rgb(rgb)
         text = torch.from_numpy(self.text_embedding(language)).to(self.device)
@@ -126,11 +135,27 @@ class HuDetector(MaskDetector):
             import cv2
 
             img = cv2.resize(rgb, (tw, th), interpolation=cv2.INTER_AREA)
+        maps = None
         with torch.inference_mode():
-            s = self.model(images_to_tensor(img[None]).to(self.device), text)
+            e = self.model.features(images_to_tensor(img[None]).to(self.device))
+            s = upsample(self.model.head(self.model.pre_head(e), text), (th, tw))  # = self.model(image, text)
             if (h, w) != (th, tw):
                 s = F.interpolate(s[:, None], size=(h, w), mode="bilinear", align_corners=False)[:, 0]
-        return s[0].float().cpu().numpy()
+            if aux:
+                if not len(self.model.aux):
+                    raise ValueError(f"{self.path} has no auxiliary heads to verify masks with; "
+                                     "use detector.confidence=raw or refit its confidence head")
+                maps = {k: torch.softmax(head(e), 1)[0].float().cpu().numpy() for k, head in self.model.aux.items()}
+        return s[0].float().cpu().numpy(), maps
+
+    def named_classes(self, language: str) -> dict:
+        """The classes of the auxiliary heads that ``language`` names (``head.named_classes``), cached."""
+        n = self._named.get(language)
+        if n is None:
+            from .head import named_classes
+
+            n = self._named[language] = named_classes(language, self.meta.get("classes") or {})
+        return n
 
     def mask_from_scores(self, s: np.ndarray) -> tuple[np.ndarray, float]:
         """(mask, raw confidence) from raw scores: threshold, strongest component, min size, min mean score."""
@@ -158,17 +183,23 @@ class HuDetector(MaskDetector):
 
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
         """Mask of ``language``'s object in ``rgb`` and the confidence (module docstring)."""
-        s = self.scores(rgb, language)
+        head = self.confidence_head
+        s, aux = self.score_maps(rgb, language, aux=head is not None and head.verify)
         if depth is not None and np.asarray(depth).shape != s.shape:
             raise FrameError(f"depth shape {np.asarray(depth).shape} does not match rgb {s.shape}")
         mask, raw = self.mask_from_scores(s)
-        if self.confidence_head is None:
+        if head is None:
             return mask, raw
-        c = self.confidence_head(s, mask, depth)
+        c = self.confidence(s, mask, depth, aux, language)
         if mask.any() and c < self.min_hit_probability:  # an unlikely hit: NULL, with a NULL's confidence
             mask = np.zeros_like(mask)
-            c = self.confidence_head(s, mask, depth)
+            c = self.confidence(s, mask, depth, aux, language)
         return mask, c
+
+    def confidence(self, s, mask, depth, aux, language: str) -> float:
+        """The trained head's c for (scores, mask): P(hit) of a mask, P(target in view) of a NULL."""
+        named = self.named_classes(language) if self.confidence_head.verify else None
+        return self.confidence_head(s, mask, depth, aux, named)
 
     # ---------------------------------------------------------------- training
     @staticmethod

@@ -7,15 +7,76 @@ tuning are :mod:`.confidence`'s (its module docstring has the model and the comm
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
 DETECTION_FEATURES = ("mean_score", "max_score", "log_area", "rival_score", "log_depth")
 NULL_FEATURES = ("max_score", "top16_score")
+#: the segmenter's auxiliary heads that verify a mask against the expression (model.py), in feature order
+ATTRIBUTES = ("category", "colour", "size")
+#: per attribute: log q(the named class | mask), and whether the expression names a class of it at all
+VERIFICATION_FEATURES = tuple(f"{k}_{a}" for a in ATTRIBUTES for k in ("log_p", "named"))
+#: the category head's classes 0 and 1 are background and furniture; the named objects' classes follow
+OBJECT_OFFSET = {"category": 2}
 
 
-def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None) -> np.ndarray:
-    """f_d of a non-empty mask, or f_n of an empty one (see the module docstring)."""
+def named_classes(expression: str, classes: dict) -> dict[str, int]:
+    """Per attribute, the index of the class the expression names as a whole word ("red", "teddy bear"); −1: none.
+
+    ``classes`` is the checkpoint's ``meta.classes`` (the training vocabulary of the auxiliary heads);
+    the first class named, in that list's order, counts.
+    """
+    text = " " + re.sub(r"[^a-z]+", " ", expression.lower()) + " "
+    out = {}
+    for a in ATTRIBUTES:
+        out[a] = next((j for j, n in enumerate(classes.get(a, ())) if f" {n.replace('_', ' ')} " in text), -1)
+    return out
+
+
+def mask_class_probabilities(aux: dict, mask: np.ndarray) -> dict[str, np.ndarray]:
+    """q_a(c | mask): each auxiliary head's softmax [C, h, w] (stride 4) averaged over the mask's pixels.
+
+    A mask pixel reads the stride-4 cell that holds it (nearest upsampling), so a cell counts with the
+    number of mask pixels in its 4×4 block. A mask of another size than the network's input (an image
+    resized to the training size) is first resized to it (nearest).
+    """
+    out = {}
+    for a, p in aux.items():
+        c, h, w = p.shape
+        H, W = mask.shape
+        if not (4 * h - 3 <= H <= 4 * h and 4 * w - 3 <= W <= 4 * w):
+            import cv2
+
+            mask = cv2.resize(mask.astype(np.uint8), (4 * w, 4 * h), interpolation=cv2.INTER_NEAREST) > 0
+            H, W = mask.shape
+        pad = np.zeros((h * 4, w * 4), np.float64)
+        pad[:min(H, 4 * h), :min(W, 4 * w)] = mask[:4 * h, :4 * w]
+        counts = pad.reshape(h, 4, w, 4).sum((1, 3))
+        out[a] = (p.reshape(c, -1) @ counts.ravel()) / max(counts.sum(), 1.0)
+    return out
+
+
+def verification(q: dict, named: dict) -> list[float]:
+    """The VERIFICATION_FEATURES of a mask: [log q(named class), 1] per named attribute, [0, 0] when none is named.
+
+    The category's q is renormalised over the object classes (background and furniture dropped):
+    the mask score already says whether this is an object; the category head says which.
+    """
+    out = []
+    for a in ATTRIBUTES:
+        j = named.get(a, -1)
+        if j < 0 or a not in q:
+            out += [0.0, 0.0]
+            continue
+        qa = np.asarray(q[a], float)[OBJECT_OFFSET.get(a, 0):]
+        out += [math.log(max(float(qa[j]) / max(float(qa.sum()), 1e-12), 1e-4)), 1.0]
+    return out
+
+
+def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dict | None = None,
+             named: dict | None = None) -> np.ndarray:
+    """f_d of a non-empty mask (with the verification features when ``aux`` is given), or f_n of an empty one."""
     import cv2
 
     if not mask.any():
@@ -31,7 +92,10 @@ def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None) -> np.nd
         d = d[np.isfinite(d) & (d > 0)]
         if d.size:
             z = float(np.median(d))
-    return np.array([float(m.mean()), float(m.max()), math.log1p(int(mask.sum())), rival, math.log(max(z, 0.05))])
+    f = [float(m.mean()), float(m.max()), math.log1p(int(mask.sum())), rival, math.log(max(z, 0.05))]
+    if aux is not None:
+        f += verification(mask_class_probabilities(aux, mask), named or {})
+    return np.array(f)
 
 
 class Logistic:
@@ -78,19 +142,34 @@ class Logistic:
 
 
 class ConfidenceHead:
-    """The two regressions; ``__call__(s, mask, depth)`` → c in (0, 1)."""
+    """The two regressions; ``__call__(s, mask, depth, aux, named)`` → c in (0, 1).
 
-    def __init__(self, detection: Logistic, null: Logistic):
-        self.detection, self.null = detection, null
+    ``verify``: the detection regression also reads the VERIFICATION_FEATURES (its checkpoint lists
+    them in ``detection_features``); the caller then passes the auxiliary heads' maps and the
+    expression's named classes. A head fitted before they existed reads the five score features.
+    """
 
-    def __call__(self, s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None) -> float:
-        f = features(s, mask, depth)
+    def __init__(self, detection: Logistic, null: Logistic, verify: bool = False):
+        self.detection, self.null, self.verify = detection, null, bool(verify)
+        n = len(DETECTION_FEATURES) + (len(VERIFICATION_FEATURES) if self.verify else 0)
+        if len(self.detection.w) != n:
+            raise ValueError(f"the confidence head's detection regression has {len(self.detection.w)} weights; "
+                             f"its features need {n} (refit it: python -m lcom_plugins.detectors.hu.confidence)")
+
+    def __call__(self, s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dict | None = None,
+                 named: dict | None = None) -> float:
+        if self.verify and mask.any() and aux is None:
+            raise ValueError("this confidence head verifies masks with the auxiliary heads: pass their maps (aux)")
+        f = features(s, mask, depth, aux if self.verify else None, named)
         return float((self.detection if mask.any() else self.null)(f))
 
     def to_dict(self) -> dict:
+        det = list(DETECTION_FEATURES) + (list(VERIFICATION_FEATURES) if self.verify else [])
         return {"detection": self.detection.to_dict(), "null": self.null.to_dict(),
-                "detection_features": list(DETECTION_FEATURES), "null_features": list(NULL_FEATURES)}
+                "detection_features": det, "null_features": list(NULL_FEATURES)}
 
     @classmethod
     def from_dict(cls, d: dict) -> ConfidenceHead:
-        return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]))
+        verify = list(d.get("detection_features", DETECTION_FEATURES)) == \
+            list(DETECTION_FEATURES) + list(VERIFICATION_FEATURES)
+        return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]), verify)
