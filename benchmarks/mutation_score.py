@@ -55,13 +55,13 @@ TESTS: dict[str, list[str]] = {
                       "tests/test_stats.py"],
     "detection_data": ["tests/test_detection_data.py", "tests/test_stats.py"],
     "reference": ["tests/test_reference.py", "tests/test_episode.py"],
-    "interfaces": ["tests/test_conformance.py"],
+    "interfaces": ["tests/test_interfaces.py", "tests/test_conformance.py"],
     "testing": ["tests/test_conformance.py"],
     "hookspecs": ["tests/test_plugins.py"],
     "cli": ["tests/test_cli.py"],
     "train": ["tests/test_train.py", "tests/detectors/test_hu_train.py"],
     "text": ["tests/test_text.py", "tests/detectors/test_hu_model.py", "tests/detectors/test_vild_backends.py"],
-    "__main__": ["tests/test_app.py"],
+    "__main__": ["tests/test_main.py"],  # tests/test_app.py runs `python -m lcom` in subprocesses only
     "replay": ["tests/test_recording.py", "tests/test_rosbag.py"],  # replay is tested with the logs it reads
 }
 ALWAYS = ["tests/test_mutations.py"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 
 
-def _hydra_main() -> None:
+def _hydra_main(argv: list[str]) -> None:
     import hydra
     from hydra.core.hydra_config import HydraConfig
 
@@ -27,7 +27,12 @@ def _hydra_main() -> None:
     def _main(cfg) -> None:
         run(cfg, output_dir=cfg.get("output_dir") or HydraConfig.get().runtime.output_dir)
 
-    _main()
+    saved = sys.argv
+    sys.argv = [saved[0] if saved else "lcom", *argv]  # Hydra parses sys.argv: run what main() was given
+    try:
+        _main()
+    finally:
+        sys.argv = saved
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         check_overrides(argv)
-        _hydra_main()
+        _hydra_main(argv)
     except user_errors() as e:  # raised outside the task function (schema registration, plugin loading)
         fail(e)
     return 0

@@ -77,3 +77,26 @@ def test_folders_and_shards_that_cannot_be_read_are_named(tmp_path, data):
     assert manifest(tmp_path) == {}
     (tmp_path / "manifest.json").write_text('{"scenes": 3}')
     assert manifest(tmp_path) == {"scenes": 3}
+
+
+def test_load_split_stops_reading_shards_once_the_limit_is_reached(data):
+    # a shard that cannot be read after the limit is never opened
+    (data / "val-0009.npz").write_bytes(b"not a zip")
+    got = load_split(data, "val", keys=("expression",), limit=3)  # the first shard holds 3 samples
+    assert got["expression"].tolist() == [f"the mug {i}" for i in range(3)]
+    with pytest.raises(DatasetError, match="cannot read shard"):
+        load_split(data, "val", keys=("expression",), limit=6)
+
+
+def test_samples_and_cameras_are_float64_whatever_the_shard_stores(tmp_path):
+    n = 2
+    np.savez(tmp_path / "val-0000.npz", rgb=np.zeros((n, 4, 6, 3), np.uint8), depth=np.ones((n, 4, 6), np.float16),
+             mask=np.zeros((n, 4, 6), bool), positive=np.ones(n, bool), expression=np.array(["a", "b"]),
+             K=np.tile(np.array([[5, 0, 3], [0, 6, 2], [0, 0, 1]], np.int32), (n, 1, 1)),
+             T_world_cam=np.tile(np.eye(4, dtype=np.int32), (n, 1, 1)),
+             target_xyz=np.array([[0.1, 0.2, 0.3]] * n, np.float32))
+    s = next(iter(iter_samples(tmp_path, "val")))
+    assert s.target_xyz.dtype == np.float64 and s.target_xyz[0] == np.float64(np.float32(0.1))
+    assert s.camera.T_world_cam.dtype == np.float64
+    cam = camera_of(np.array([[5, 0, 3], [0, 6, 2], [0, 0, 1]], np.int32), np.eye(4, dtype=np.int32), 4, 6)
+    assert isinstance(cam.intrinsics.fx, float) and cam.T_world_cam.dtype == np.float64

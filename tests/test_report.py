@@ -171,3 +171,36 @@ def test_a_simulated_sensor_imitating_a_detector_reports_that_detectors_statisti
     st = report.load_run(a / "episodes.jsonl")["detector_stats"]
     want = detector_calibration("vild")["static"]
     assert st == {k: float(want[k]) for k in ("tpr", "tnr", "sigma")}
+
+
+def test_the_plot_shows_completion_and_spl_on_a_unit_axis_and_the_csv_names_every_se(tmp_path, monkeypatch):
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    write_run(tmp_path / "runs" / "0", "static", [True, False], [10, 100])
+    write_run(tmp_path / "runs" / "1", "evidence", [True, True], [5, 40])
+    seen = {}
+    monkeypatch.setattr(plt.Figure, "savefig", lambda fig, path, **kw: seen.update(fig=fig, path=path))
+    monkeypatch.setattr(plt, "close", lambda fig=None: None)
+    assert report.main([str(tmp_path / "runs"), "--plot", str(tmp_path / "b.png")]) == 0
+    fig = seen["fig"]
+    (ax1, ax2) = fig.axes
+    assert ax1.get_title() == "task completion" and ax2.get_title() == "SPL"
+    assert ax1.get_ylim() == (0.0, 1.0) and ax2.get_ylim() == (0.0, 1.0)
+    assert [round(p.get_height(), 6) for p in ax1.patches] == [0.5, 1.0]
+    assert tuple(fig.get_size_inches()) == (6.0, 3.8)  # two runs: the minimum width
+    out = tmp_path / "t.csv"
+    assert report.main([str(tmp_path / "runs"), "--csv", str(out)]) == 0
+    header = next(csv.reader(out.open()))
+    assert "d_completion_se" in header and "d_spl_se" in header and "completion_se" in header
+
+
+def test_help_describes_the_module(capsys):
+    with pytest.raises(SystemExit):
+        report.main(["--help"])
+    first = report.__doc__.split("\n\n")[0]
+    assert " ".join(first.split())[:40] in " ".join(capsys.readouterr().out.split())

@@ -1,0 +1,46 @@
+"""lcom/__main__.py in process: ``plugins``, a run from sys.argv, and a bad override (one line, exit 2).
+
+tests/test_app.py runs the same command lines in subprocesses, where a change to ``main`` is
+invisible to coverage and mutation tools; these call ``main`` itself.
+"""
+
+import json
+import sys
+
+import pytest
+
+from lcom.__main__ import main
+
+
+def test_plugins_lists_every_kind_and_returns_0(capsys, monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["lcom", "plugins"])  # argv=None reads sys.argv[1:]
+    assert main() == 0
+    out = capsys.readouterr().out
+    for name in ("hu", "vild", "simulated", "perfect", "greedy", "pouct", "grid", "household"):
+        assert name in out
+    assert main(["plugins"]) == 0 and "greedy" in capsys.readouterr().out
+
+
+def test_a_run_from_the_command_line_writes_its_episodes(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    monkeypatch.setattr(sys, "argv", ["lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
+                                      "quiet=true", f"output_dir={out}", f"hydra.run.dir={tmp_path}/hydra"])
+    monkeypatch.chdir(tmp_path)
+    assert main() == 0
+    lines = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert {r["role"] for r in lines} == {"main", "perfect"} and lines[0]["planner"] == "greedy"
+    assert "plugins" not in capsys.readouterr().out  # a run, not the listing
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["detector=nope"], "Could not find 'detector/nope'; Available options in 'detector': hu, perfect"),
+    (["env=grid", "detector=simulated", "planner=greedy", "limits.max_steps=0"], "max_steps >= 1"),
+])
+def test_a_bad_override_prints_one_line_and_exits_2(argv, says, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
+    with pytest.raises(SystemExit) as e:
+        main(argv + [f"hydra.run.dir={tmp_path}/hydra"])
+    assert e.value.code == 2
+    err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert len(err) == 1 and err[0].startswith("error: ") and says in err[0]
