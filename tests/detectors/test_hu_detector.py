@@ -433,9 +433,9 @@ def test_verification_needs_auxiliary_heads(tiny_ckpt):
         det.score_maps(_rgb(), "the red mug", aux=True)
 
 
-def _looks(folder, n=8, h=24, w=32):
+def _looks(folder, n=8, h=24, w=32, seed=2):
     """A detector dataset split ``train`` of ``n`` random images (every second a positive)."""
-    rng = np.random.default_rng(2)
+    rng = np.random.default_rng(seed)
     K = np.tile(np.array([[20.0, 0, w / 2], [0, 20.0, h / 2], [0, 0, 1]]), (n, 1, 1))
     np.savez(folder / "train-0000.npz", rgb=rng.integers(0, 255, (n, h, w, 3), dtype=np.uint8),
              depth=np.full((n, h, w), 1.5, np.float16), mask=np.zeros((n, h, w), bool),
@@ -471,3 +471,23 @@ def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_
     # --verify no fits the five score features only
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--verify", "no"]) == 0
     assert not HuDetector(checkpoint=str(p)).confidence_head.verify
+
+
+def test_tune_pools_the_validation_samples_of_several_datasets(tiny_ckpt, tmp_path):
+    from lcom.detection_data import iter_samples
+    from lcom_plugins.detectors.hu.tune import main, sweep
+
+    a, b = (tmp_path / "a", tmp_path / "b")
+    a.mkdir(), b.mkdir()
+    _looks(a, n=8, seed=3), _looks(b, n=6, seed=4)
+    p = tmp_path / "tuned.pt"
+    p.write_bytes(tiny_ckpt.read_bytes())
+    args = ["--data", str(a), str(b), "--split", "train", "--checkpoint", str(p), "--thresholds", "0,1,2",
+            "--target-tnr", "0.5", "--write"]
+    assert main(args) == 0
+    meta = torch.load(p, weights_only=True)["meta"]
+    t = meta["threshold_tuning"]
+    assert t["data"] == [str(a), str(b)] and (t["n_pos"], t["n_neg"]) == (4 + 3, 4 + 3)
+    det = HuDetector(checkpoint=str(tiny_ckpt), threshold=0.0)
+    pooled = sweep(det, [*iter_samples(a, "train"), *iter_samples(b, "train")], [t["threshold"]])
+    assert pooled[0]["tpr"] == t["tpr"] and pooled[0]["tnr"] == t["tnr"] and meta["threshold"] == t["threshold"]

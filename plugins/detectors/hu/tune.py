@@ -1,6 +1,6 @@
 """Choose the Hu detector's operating point on validation scenes.
 
-    python -m lcom_plugins.detectors.hu.tune --data data/household --split val \\
+    python -m lcom_plugins.detectors.hu.tune --data data/household [data/other ...] --split val \\
         --checkpoint runs/hu_negatives/model.pt [--target-tnr 0.9] [--write]
 
 The operating point is (τ, min_pixels, min_confidence): the mask is the
@@ -14,7 +14,9 @@ among those whose TNR reaches ``--target-tnr`` (ties: the lowest τ, then the
 smallest filters). ``--write`` stores it in the checkpoint's meta
 (``threshold``, ``min_pixels``, ``min_confidence``), which the detector's
 ``null`` settings use. Tune on ``val``, report on ``test``: the test split
-must not choose anything.
+must not choose anything. Several ``--data`` folders pool their ``--split``
+samples: the more validation scenes, the less the chosen point's TNR is
+inflated by being the best of many on one small sample.
 """
 
 from __future__ import annotations
@@ -89,7 +91,7 @@ def choose(rows: list[dict], target_tnr: float) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom_plugins.detectors.hu.tune", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", required=True)
+    p.add_argument("--data", required=True, nargs="+", help="dataset folder(s); their --split samples are pooled")
     p.add_argument("--split", default="val")
     p.add_argument("--checkpoint", default=None)
     p.add_argument("--target-tnr", type=float, default=0.9)
@@ -97,7 +99,7 @@ def main(argv=None) -> int:
     p.add_argument("--min-pixels", default="", help="comma list of min mask sizes to try (default: the detector's)")
     p.add_argument("--min-confidence", default="",
                    help="comma list of min mean raw scores to try; 'none' = no filter (default: the detector's)")
-    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--limit", type=int, default=None, help="at most this many samples of each --data folder")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--component", default="total", choices=("total", "peak", "all"))
     p.add_argument("--write", action="store_true", help="store the chosen operating point in the checkpoint")
@@ -118,7 +120,10 @@ def main(argv=None) -> int:
 
     mps = [int(x) for x in floats(a.min_pixels)] or [None]
     mcs = floats(a.min_confidence) or [None]
-    rows = sweep(det, iter_samples(a.data, a.split, a.limit), floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
+    import itertools
+
+    samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
+    rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
     print(f"{'threshold':>9} {'min_px':>6} {'min_conf':>8} {'TPR':>6} {'TNR':>6} {'sigma':>6}")
     for r in rows:
         print(f"{r['threshold']:9.2f} {r['min_pixels']:6d} {r['min_confidence']:8.3f} "
@@ -133,7 +138,7 @@ def main(argv=None) -> int:
             raw["meta"]["min_confidence"] = best["min_confidence"]
         else:
             raw["meta"].pop("min_confidence", None)
-        raw["meta"]["threshold_tuning"] = {"split": a.split, "target_tnr": a.target_tnr, **best}
+        raw["meta"]["threshold_tuning"] = {"data": list(a.data), "split": a.split, "target_tnr": a.target_tnr, **best}
         torch.save(raw, det.path)
         print(f"wrote threshold = {best['threshold']}, min_pixels = {best['min_pixels']}, "
               f"min_confidence = {best['min_confidence']} into {det.path}")
