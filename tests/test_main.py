@@ -26,7 +26,9 @@ def test_a_run_from_the_command_line_writes_its_episodes(tmp_path, monkeypatch, 
     monkeypatch.setattr(sys, "argv", ["lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
                                       "quiet=true", f"output_dir={out}", f"hydra.run.dir={tmp_path}/hydra"])
     monkeypatch.chdir(tmp_path)
+    before = list(sys.argv)
     assert main() == 0
+    assert sys.argv == before  # main() hands its argv to Hydra and puts the caller's back
     lines = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
     assert {r["role"] for r in lines} == {"main", "perfect"} and lines[0]["planner"] == "greedy"
     assert "plugins" not in capsys.readouterr().out  # a run, not the listing
