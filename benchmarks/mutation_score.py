@@ -277,6 +277,32 @@ def _digest(folder: Path) -> str:
     return h.hexdigest()
 
 
+def stratified(results: list[dict]) -> tuple[float, float, int]:
+    """(share killed, its SE, mutants): each module's share weighted by its number of mutants."""
+    strata = [r for r in results if r["mutants"]]
+    pop = sum(r["population"] for r in strata)
+    share = sum(r["population"] * estimate(r["killed"], r["mutants"], r["population"])[0] for r in strata) / pop
+    se = math.sqrt(sum((r["population"] / pop) ** 2 * estimate(r["killed"], r["mutants"], r["population"])[1] ** 2
+                       for r in strata))
+    return share, se, pop
+
+
+def combine(paths: list[str]) -> int:
+    """Print each module's latest result across ``paths`` and the stratified estimate over all of them."""
+    latest: dict[str, tuple[dict, str]] = {}
+    for path in paths:
+        for r in json.loads(Path(path).read_text())["modules"]:
+            r.setdefault("population", r["mutants"])
+            latest[r["module"]] = (r, Path(path).name)
+    print(f"{'module':18s} {'killed':>7s} {'tested':>7s} {'mutants':>8s}  score      from")
+    for m, (r, src) in sorted(latest.items()):
+        p, se = estimate(r["killed"], r["mutants"], r["population"])
+        print(f"{m:18s} {r['killed']:7d} {r['mutants']:7d} {r['population']:8d}  {100 * p:5.1f} % ± {100 * se:4.1f}  {src}")
+    share, se, pop = stratified([r for r, _ in latest.values()])
+    print(f"\nlcom/ ({len(latest)} modules, {pop} mutants): {100 * share:.1f} % ± {100 * se:.1f} killed (stratified)")
+    return 0
+
+
 def estimate(killed: int, n: int, population: int) -> tuple[float, float]:
     p = killed / n if n else float("nan")
     if n >= population or n < 2:
@@ -304,7 +330,12 @@ def main(argv=None) -> int:
     ap.add_argument("--workdir", default=str(ROOT / ".mutation"), help="scratch folder (one subfolder per module)")
     ap.add_argument("--keep", action="store_true", help="keep each module's mutants/ tree (for `mutmut show`)")
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--combine", nargs="+", metavar="JSON",
+                    help="mutate nothing: print the stratified estimate over these runs' --json files "
+                         "(a module in a later file replaces the earlier one's)")
     args = ap.parse_args(argv)
+    if args.combine:
+        return combine(args.combine)
     try:
         import mutmut  # noqa: F401
     except ImportError:
@@ -345,11 +376,7 @@ def main(argv=None) -> int:
               + (f" ± {100 * se:.1f}" if args.sample else "") + f" {100 * _code_share(r):9.1f}%")
     if args.sample:
         # stratified: each module's estimate weighted by its number of mutants (modules without any left out)
-        strata = [r for r in results if r["mutants"]]
-        pop = sum(r["population"] for r in strata)
-        share = sum(r["population"] * estimate(r["killed"], r["mutants"], r["population"])[0] for r in strata) / pop
-        se = math.sqrt(sum((r["population"] / pop) ** 2 * estimate(r["killed"], r["mutants"], r["population"])[1] ** 2
-                           for r in strata))
+        share, se, pop = stratified(results)
         print(f"{'all (estimated)':18s} {n:8d} {killed:7d} {'':9s} {'':9s} {'':8s} {100 * share:7.1f}% ± {100 * se:.1f}"
               f"   (of {pop} mutants)")
     else:
