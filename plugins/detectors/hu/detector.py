@@ -119,8 +119,13 @@ class HuDetector(MaskDetector):
         """(raw scores H×W, the auxiliary heads' softmax maps {attribute: [C, h, w]} or None).
 
         The auxiliary maps (stride 4 of the network's input, which is the training image size) come
-        from the same forward pass; ``aux=True`` asks for them (a confidence head that verifies masks).
+        from the same pixel features; ``aux=True`` asks for them (a confidence head that verifies masks).
         """
+        s, e = self._forward(rgb, language)
+        return s, (self.aux_maps(e) if aux else None)
+
+    def _forward(self, rgb: np.ndarray, language: str):
+        """(raw scores H×W as numpy, the pixel features e as a tensor): one pass of the network."""
         import torch
         import torch.nn.functional as F
 
@@ -135,18 +140,22 @@ class HuDetector(MaskDetector):
             import cv2
 
             img = cv2.resize(rgb, (tw, th), interpolation=cv2.INTER_AREA)
-        maps = None
         with torch.inference_mode():
             e = self.model.features(images_to_tensor(img[None]).to(self.device))
             s = upsample(self.model.head(self.model.pre_head(e), text), (th, tw))  # = self.model(image, text)
             if (h, w) != (th, tw):
                 s = F.interpolate(s[:, None], size=(h, w), mode="bilinear", align_corners=False)[:, 0]
-            if aux:
-                if not len(self.model.aux):
-                    raise ValueError(f"{self.path} has no auxiliary heads to verify masks with; "
-                                     "use detector.confidence=raw or refit its confidence head")
-                maps = {k: torch.softmax(head(e), 1)[0].float().cpu().numpy() for k, head in self.model.aux.items()}
-        return s[0].float().cpu().numpy(), maps
+        return s[0].float().cpu().numpy(), e
+
+    def aux_maps(self, e) -> dict:
+        """The auxiliary heads' per-cell class probabilities {attribute: [C, h, w]} from pixel features ``e``."""
+        import torch
+
+        if not len(self.model.aux):
+            raise ValueError(f"{self.path} has no auxiliary heads to verify masks with; "
+                             "use detector.confidence=raw or refit its confidence head")
+        with torch.inference_mode():
+            return {k: torch.softmax(head(e), 1)[0].float().cpu().numpy() for k, head in self.model.aux.items()}
 
     def named_classes(self, language: str) -> dict:
         """The classes of the auxiliary heads that ``language`` names (``head.named_classes``), cached."""
@@ -184,12 +193,13 @@ class HuDetector(MaskDetector):
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
         """Mask of ``language``'s object in ``rgb`` and the confidence (module docstring)."""
         head = self.confidence_head
-        s, aux = self.score_maps(rgb, language, aux=head is not None and head.verify)
+        s, e = self._forward(rgb, language)
         if depth is not None and np.asarray(depth).shape != s.shape:
             raise FrameError(f"depth shape {np.asarray(depth).shape} does not match rgb {s.shape}")
         mask, raw = self.mask_from_scores(s)
         if head is None:
             return mask, raw
+        aux = self.aux_maps(e) if head.verify and mask.any() else None  # only a mask is verified
         c = self.confidence(s, mask, depth, aux, language)
         if mask.any() and c < self.min_hit_probability:  # an unlikely hit: NULL, with a NULL's confidence
             mask = np.zeros_like(mask)

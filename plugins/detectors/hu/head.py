@@ -41,19 +41,20 @@ def mask_class_probabilities(aux: dict, mask: np.ndarray) -> dict[str, np.ndarra
     number of mask pixels in its 4×4 block. A mask of another size than the network's input (an image
     resized to the training size) is first resized to it (nearest).
     """
-    out = {}
+    out, counts = {}, {}
     for a, p in aux.items():
         c, h, w = p.shape
-        H, W = mask.shape
-        if not (4 * h - 3 <= H <= 4 * h and 4 * w - 3 <= W <= 4 * w):
-            import cv2
+        if (h, w) not in counts:  # the heads share one grid: count the mask's pixels per cell once
+            m = mask
+            if not (4 * h - 3 <= m.shape[0] <= 4 * h and 4 * w - 3 <= m.shape[1] <= 4 * w):
+                import cv2
 
-            mask = cv2.resize(mask.astype(np.uint8), (4 * w, 4 * h), interpolation=cv2.INTER_NEAREST) > 0
-            H, W = mask.shape
-        pad = np.zeros((h * 4, w * 4), np.float64)
-        pad[:min(H, 4 * h), :min(W, 4 * w)] = mask[:4 * h, :4 * w]
-        counts = pad.reshape(h, 4, w, 4).sum((1, 3))
-        out[a] = (p.reshape(c, -1) @ counts.ravel()) / max(counts.sum(), 1.0)
+                m = cv2.resize(m.astype(np.uint8), (4 * w, 4 * h), interpolation=cv2.INTER_NEAREST) > 0
+            pad = np.zeros((h * 4, w * 4), np.float32)
+            pad[:m.shape[0], :m.shape[1]] = m
+            counts[h, w] = pad.reshape(h, 4, w, 4).sum((1, 3), dtype=np.float64).ravel()
+        n = counts[h, w]
+        out[a] = (p.reshape(c, -1) @ n) / max(float(n.sum()), 1.0)
     return out
 
 
