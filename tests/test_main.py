@@ -12,6 +12,23 @@ import pytest
 from lcom.__main__ import main
 
 
+@pytest.fixture(autouse=True)
+def _restore_logging():
+    """A Hydra run in process configures the root logger (a handler on this test's captured stderr, a log
+    file); put it back, or later tests' log calls write to a closed stream."""
+    import logging
+
+    root = logging.getLogger()
+    handlers, level = root.handlers[:], root.level
+    yield
+    for h in root.handlers[:]:
+        if h not in handlers:
+            root.removeHandler(h)
+            h.close()
+    root.handlers[:] = handlers
+    root.setLevel(level)
+
+
 def test_plugins_lists_every_kind_and_returns_0(capsys, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["lcom", "plugins"])  # argv=None reads sys.argv[1:]
     assert main() == 0
@@ -35,7 +52,7 @@ def test_a_run_from_the_command_line_writes_its_episodes(tmp_path, monkeypatch, 
 
 
 @pytest.mark.parametrize("argv, says", [
-    (["detector=nope"], "Could not find 'detector/nope'; Available options in 'detector': hu, perfect"),
+    (["detector=nope"], "Could not find 'detector/nope'; Available options in 'detector': "),
     (["env=grid", "detector=simulated", "planner=greedy", "limits.max_steps=0"], "max_steps >= 1"),
 ])
 def test_a_bad_override_prints_one_line_and_exits_2(argv, says, tmp_path, monkeypatch, capsys):
@@ -46,3 +63,5 @@ def test_a_bad_override_prints_one_line_and_exits_2(argv, says, tmp_path, monkey
     assert e.value.code == 2
     err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
     assert len(err) == 1 and err[0].startswith("error: ") and says in err[0]
+    if "detector/nope" in says:  # the installed detectors are listed (a test may have installed a third one)
+        assert all(name in err[0] for name in ("hu", "perfect", "simulated", "vild"))
