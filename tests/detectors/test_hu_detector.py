@@ -427,10 +427,21 @@ def test_segment_with_a_verifying_head_reads_the_auxiliary_heads(aux_ckpt, tmp_p
     assert det.segment(rgb, depth, "the thing")[1] == pytest.approx(0.5)
 
 
-def test_verification_needs_auxiliary_heads(tiny_ckpt):
+def test_verification_needs_auxiliary_heads(tiny_ckpt, tmp_path):
+    from lcom_plugins.detectors.hu.head import ConfidenceHead, Logistic
+
     det = HuDetector(checkpoint=str(tiny_ckpt))
     with pytest.raises(ValueError, match="no auxiliary heads"):
         det.score_maps(_rgb(), "the red mug", aux=True)
+    # a verifying head in a checkpoint whose network has no auxiliary heads is refused at load
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"]["confidence_head"] = ConfidenceHead(Logistic(np.zeros(11), np.ones(11), np.zeros(11), 0.0),
+                                                    Logistic([0, 0], [1, 1], [0, 0], 0.0), True).to_dict()
+    p = tmp_path / "no_aux.pt"
+    torch.save(raw, p)
+    with pytest.raises(ck.CheckpointError, match="auxiliary heads the network lacks"):
+        HuDetector(checkpoint=str(p))
+    assert HuDetector(checkpoint=str(p), confidence="raw").confidence_head is None
 
 
 def _looks(folder, n=8, h=24, w=32, seed=2):

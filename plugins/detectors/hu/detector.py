@@ -75,6 +75,10 @@ class HuDetector(MaskDetector):
             from .head import ConfidenceHead
 
             self.confidence_head = ConfidenceHead.from_dict(self.meta["confidence_head"])
+            if self.confidence_head.verify and not len(self.model.aux):
+                raise ckpt_mod.CheckpointError(
+                    f"{self.path}'s confidence head verifies masks with auxiliary heads the network lacks; "
+                    "refit it (python -m lcom_plugins.detectors.hu.confidence ... --write --verify no)")
         if min_hit_probability is None:
             min_hit_probability = self.meta.get("min_hit_probability", 0.0) if self.confidence_head else 0.0
         self.min_hit_probability = float(min_hit_probability)
