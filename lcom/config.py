@@ -128,21 +128,22 @@ def register_schema(host=None) -> None:
 _STORED: dict = {}
 
 
+def _held(cs, group, name: str):
+    """The ConfigNode ``cs`` holds for ``group/name``, or None."""
+    cur = cs.repo
+    for d in (group.split("/") if group else []):
+        cur = cur.get(d) if isinstance(cur, dict) else None
+    return cur.get(f"{name}.yaml") if isinstance(cur, dict) else None
+
+
 def _store(cs, group, name: str, source, node) -> None:
     """``cs.store(group=group, name=name, node=node())`` unless that entry is already there from ``source``."""
     key = (id(cs), group, name)
-    cur = cs.repo
-    for d in (group.split("/") if group else []):
-        cur = cur.get(d, {}) if isinstance(cur, dict) else {}
-    held = cur.get(f"{name}.yaml") if isinstance(cur, dict) else None
-    prev = _STORED.get(key)
+    held, prev = _held(cs, group, name), _STORED.get(key)
     if held is not None and prev is not None and prev[0] is source and prev[1] is held:
         return
     cs.store(name=name, node=node() if callable(node) and not isinstance(node, type) else node, group=group)
-    cur = cs.repo
-    for d in (group.split("/") if group else []):
-        cur = cur[d]
-    _STORED[key] = (source, cur[f"{name}.yaml"])
+    _STORED[key] = (source, _held(cs, group, name))
 
 
 def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):
