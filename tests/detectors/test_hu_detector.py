@@ -502,3 +502,108 @@ def test_tune_pools_the_validation_samples_of_several_datasets(tiny_ckpt, tmp_pa
     det = HuDetector(checkpoint=str(tiny_ckpt), threshold=0.0)
     pooled = sweep(det, [*iter_samples(a, "train"), *iter_samples(b, "train")], [t["threshold"]])
     assert pooled[0]["tpr"] == t["tpr"] and pooled[0]["tnr"] == t["tnr"] and meta["threshold"] == t["threshold"]
+
+
+def test_tune_with_a_head_per_point_matches_the_gated_detector(aux_ckpt, tmp_path):
+    """``tune --head-data``: each (τ, min_pixels, min_confidence, min_hit_probability) row equals the detector
+    loaded with that point, the head fitted there and that filter; --write stores all four and the head."""
+    from lcom.detection_data import iter_samples
+    from lcom.projection import mask_to_point
+    from lcom_plugins.detectors.hu.confidence import fit
+    from lcom_plugins.detectors.hu.tune import gated_sweep, main
+
+    fit_dir, val_dir = tmp_path / "fit", tmp_path / "val"
+    fit_dir.mkdir(), val_dir.mkdir()
+    _looks(fit_dir, n=16, seed=5), _looks(val_dir, n=16, seed=6)
+    det = HuDetector(checkpoint=str(aux_ckpt))
+    peaks = sorted(float(det.scores(s.rgb, s.expression).max()) for s in iter_samples(fit_dir, "train"))
+    points = [(peaks[4], 2, -np.inf), (peaks[8], 2, -np.inf)]  # most looks detect, or about half
+    det.threshold = peaks[4]
+    for folder in (fit_dir, val_dir):  # every second positive's target where its mask projects: hits and misses
+        z = dict(np.load(folder / "train-0000.npz"))
+        for i, s in enumerate(iter_samples(folder, "train")):
+            q = mask_to_point(det.mask_from_scores(det.scores(s.rgb, s.expression))[0], s.depth, s.camera)
+            if s.positive and q is not None and i % 8 != 2:
+                z["target_xyz"][i] = q
+            elif s.positive:
+                z["target_xyz"][i] = (5.0, 5.0, 0.0)
+        np.savez(folder / "train-0000.npz", **z)
+    det.threshold = 0.0
+    ps = [0.0, 0.3, 0.5, 0.7, 1.0]
+    rows, looks = gated_sweep(det, iter_samples(fit_dir, "train"), iter_samples(val_dir, "train"), points, ps,
+                              verify=True)
+    assert len(rows) == len(points) * len(ps) and set(looks) == set(points)
+    assert (det.threshold, det.min_pixels, det.min_hit_probability) == (0.0, 2, 0.0)  # restored
+    assert rows[-1]["tnr"] == 1.0 and rows[-1]["tpr"] == 0.0  # P(hit) ≥ 1 never holds: every look NULL
+    unfiltered = {(r["threshold"], r["min_pixels"]): (r["tpr"], r["tnr"]) for r in rows if r["min_hit_probability"] == 0}
+    changed = [r for r in rows if 0 < r["min_hit_probability"] < 1
+               and (r["tpr"], r["tnr"]) != unfiltered[r["threshold"], r["min_pixels"]]]
+    assert changed and any(r["tpr"] > 0 for r in changed)  # the filter refuses some masks, not every one
+    samples = list(iter_samples(val_dir, "train"))
+    for r in rows:
+        point = (r["threshold"], r["min_pixels"], r["min_confidence"])
+        raw = torch.load(aux_ckpt, weights_only=True)
+        head = fit(looks[point], True, r["min_hit_probability"])
+        raw["meta"].update(threshold=point[0], min_pixels=point[1], confidence_head=head.to_dict(),
+                           min_hit_probability=r["min_hit_probability"])
+        p = tmp_path / "gated.pt"
+        torch.save(raw, p)
+        gated = HuDetector(checkpoint=str(p))
+        out = [(s, mask_to_point(gated.segment(s.rgb, s.depth, s.expression)[0], s.depth, s.camera)) for s in samples]
+        tn = [q is None for s, q in out if not s.positive]
+        hit = [q is not None and np.hypot(*(np.floor(np.array(q[:2]) / 0.25) - np.floor(s.target_xyz[:2] / 0.25))) <= 1.5
+               for s, q in out if s.positive]
+        assert (r["tnr"], r["tpr"]) == pytest.approx((np.mean(tn), np.mean(hit)))
+
+    p = tmp_path / "tuned.pt"
+    p.write_bytes(aux_ckpt.read_bytes())
+    args = ["--data", str(val_dir), "--split", "train", "--checkpoint", str(p), "--thresholds",
+            ",".join(str(pt[0]) for pt in points), "--min-pixels", "2", "--min-confidence", "none",
+            "--head-data", str(fit_dir), "--hit-probabilities", "0,0.3,0.5,0.7,1", "--target-tnr", "0.6", "--write"]
+    assert main(args) == 0
+    meta = torch.load(p, weights_only=True)["meta"]
+    best = meta["threshold_tuning"]
+    assert best["tnr"] >= 0.6 and best["head_data"] == str(fit_dir)
+    assert best["tpr"] == max(r["tpr"] for r in rows if r["tnr"] >= 0.6)
+    assert meta["min_hit_probability"] == best["min_hit_probability"]
+    assert meta["confidence_head"]["fitted_on"]["operating_point"][0] == pytest.approx(best["threshold"])
+    tuned = HuDetector(checkpoint=str(p))
+    assert tuned.min_hit_probability == best["min_hit_probability"] and tuned.confidence_head.verify
+    # tuning again without a head drops the filter that belonged to the old point
+    assert main(["--data", str(val_dir), "--split", "train", "--checkpoint", str(p), "--thresholds", "0", "--write"]) == 0
+    assert "min_hit_probability" not in torch.load(p, weights_only=True)["meta"]
+
+
+def test_the_null_regression_and_the_report_follow_the_hit_probability_filter():
+    """With min_hit_probability, a refused mask is a NULL: the NULL regression is fitted on it (its image's
+    f_n) and the report scores it with that regression."""
+    from lcom_plugins.detectors.hu.confidence import Logistic, fit, report
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for i in range(60):
+        f_null = rng.normal(size=2)
+        if i % 3:  # a mask: hit when its first feature is high
+            f = rng.normal(size=5)
+            rows.append((f, True, bool(f[0] + 0.3 * rng.normal() > 0), bool(i % 2), f_null))
+        else:
+            rows.append((f_null, False, False, bool(f_null[0] > 0), f_null))
+    plain, everything = fit(rows, False, 0.0), fit(rows, False, 1.01)  # no filter / every mask refused
+    nul = Logistic.fit(np.stack([r[4] for r in rows if not r[1]]), np.array([r[3] for r in rows if not r[1]]))
+    allnul = Logistic.fit(np.stack([r[4] for r in rows]), np.array([r[3] for r in rows]))
+    np.testing.assert_allclose(plain.null.w, nul.w)
+    np.testing.assert_allclose(everything.null.w, allnul.w)
+    np.testing.assert_allclose(plain.detection.w, everything.detection.w)  # P(hit) is fitted on every mask
+
+    p = 0.5
+    head = fit(rows, False, p)
+    kept = [r for r in rows if r[1] and float(head.detection(r[0])) >= p]
+    out = report(head, rows, p)
+    assert out["n_detections"] == len(kept) < out["n_masks"] == 40
+    assert out["reliability_detections"][0]["predicted"] >= p  # only what the filter keeps is a detection
+    c = [float(head.detection(r[0])) if (r[1] and float(head.detection(r[0])) >= p) else float(head.null(r[4]))
+         for r in rows]
+    from lcom_plugins.detectors.hu.confidence import auroc
+
+    assert out["auroc_all_in_view"] == pytest.approx(auroc(c, [r[3] for r in rows]))
+    assert "auroc_masks_hit" not in report(head, rows)  # no filter: every mask is a detection

@@ -40,7 +40,10 @@ the ``min_hit_probability`` with the highest TPR among those whose TNR
 reaches ``--target-tnr``, and ``--write`` stores it (``meta.min_hit_probability``)::
 
     python -m lcom_plugins.detectors.hu.confidence --data data/household_large --split val \
-        --checkpoint runs/hu/model.pt --tune-filter --target-tnr 0.92 --write Validation and test looks only report:
+        --checkpoint runs/hu/model.pt --tune-filter --target-tnr 0.92 --write
+
+``tune --head-data`` chooses the mask's operating point and this filter together, with a head fitted at
+each point. Validation and test looks only report:
 AUROC among detections (hit vs not), AUROC over all looks (in view vs not),
 and a reliability table (``--report``).
 """
@@ -91,50 +94,98 @@ def reliability(p, y, bins: int = 10) -> list[dict]:
 
 
 def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False):
-    """Per look: (features, detected, hit, in view) with the detector's operating point.
+    """Per look: (features, detected, hit, in view, NULL features) with the detector's operating point.
+
+    The last element is f_n of the image (a detection that ``min_hit_probability`` turns into a NULL is
+    reported with the NULL regression on it).
 
     ``verify``: a detection's features include the VERIFICATION_FEATURES (the auxiliary heads' classes
     under the mask against the classes the expression names).
     """
+    point = (det.threshold, det.min_pixels, det.min_confidence)
+    return collect_at(det, samples, [point], resolution, hit_radius, verify)[point]
+
+
+def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False):
+    """``collect``'s rows at each operating point (τ, min_pixels, min_confidence): {point: rows}.
+
+    One forward pass per sample serves every point (``tune --head-data`` fits a head per point); the
+    detector's own point is restored afterwards.
+    """
     from lcom.projection import mask_to_point
 
-    rows = []
-    for s in samples:
-        sc, aux = det.score_maps(s.rgb, s.expression, aux=verify)
-        mask, _ = det.mask_from_scores(sc)
-        p = mask_to_point(mask, s.depth, s.camera, resolution) if mask.any() else None
-        if p is None:
-            mask = np.zeros_like(mask)
-        hit = False
-        if p is not None and s.positive:
-            dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
-            dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
-            hit = math.hypot(dx, dy) <= hit_radius
-        named = det.named_classes(s.expression) if verify else None
-        rows.append((features(sc, mask, s.depth, aux, named), p is not None, bool(hit), bool(s.positive)))
-    return rows
+    points = [tuple(pt) for pt in points]
+    out = {pt: [] for pt in points}
+    keep = det.threshold, det.min_pixels, det.min_confidence
+    try:
+        for s in samples:
+            sc, aux = det.score_maps(s.rgb, s.expression, aux=verify)
+            named = det.named_classes(s.expression) if verify else None
+            f_null = features(sc, np.zeros(sc.shape, bool), None)
+            for pt in points:
+                det.threshold, det.min_pixels, det.min_confidence = pt
+                mask, _ = det.mask_from_scores(sc)
+                p = mask_to_point(mask, s.depth, s.camera, resolution) if mask.any() else None
+                if p is None:
+                    mask = np.zeros_like(mask)
+                hit = False
+                if p is not None and s.positive:
+                    dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
+                    dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
+                    hit = math.hypot(dx, dy) <= hit_radius
+                f = features(sc, mask, s.depth, aux, named) if p is not None else f_null
+                out[pt].append((f, p is not None, bool(hit), bool(s.positive), f_null))
+    finally:
+        det.threshold, det.min_pixels, det.min_confidence = keep
+    return out
 
 
-def fit(rows, verify: bool = False) -> ConfidenceHead:
-    """The two regressions, fitted on ``collect``'s rows (with ``verify`` as they were collected)."""
+def fit(rows, verify: bool = False, min_hit_probability: float = 0.0) -> ConfidenceHead:
+    """The two regressions, fitted on ``collect``'s rows (with ``verify`` as they were collected).
+
+    P(hit) is fitted on every mask; P(target in view | NULL) on the looks that the detector reports as
+    NULL: an empty mask, or (``min_hit_probability``) a mask the fitted P(hit) refuses.
+    """
     det = [r for r in rows if r[1]]
-    nul = [r for r in rows if not r[1]]
-    return ConfidenceHead(Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det])),
-                          Logistic.fit(np.stack([r[0] for r in nul]), np.array([r[3] for r in nul])), verify)
+    detection = Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det]))
+    nul = [r for r in rows if not _reported(detection, r, min_hit_probability)]
+    return ConfidenceHead(detection, Logistic.fit(np.stack([_null_features(r) for r in nul]),
+                                                  np.array([r[3] for r in nul])), verify)
 
 
-def report(head: ConfidenceHead, rows) -> dict:
-    """AUROC among detections (hit vs not), over all looks (target in view vs not), reliability of P(hit)."""
-    c = np.array([float((head.detection if r[1] else head.null)(r[0])) for r in rows])
-    detected = np.array([r[1] for r in rows])
+def _reported(detection, row, min_hit_probability: float) -> bool:
+    """Whether the detector reports this look's mask: there is one and its P(hit) reaches the filter."""
+    return bool(row[1]) and (min_hit_probability <= 0 or float(detection(row[0])) >= min_hit_probability)
+
+
+def _null_features(row) -> np.ndarray:
+    return row[4] if len(row) > 4 else row[0]  # a NULL's own features are f_n already
+
+
+def report(head: ConfidenceHead, rows, min_hit_probability: float = 0.0) -> dict:
+    """AUROC among detections (hit vs not), over all looks (target in view vs not), reliability of P(hit).
+
+    With ``min_hit_probability`` the detector reports a refused mask as a NULL (with the NULL regression's
+    c): the detections and the looks' c are then those it reports, and ``auroc_masks_hit`` is P(hit)'s
+    AUROC over every mask, before the filter.
+    """
+    reported = np.array([_reported(head.detection, r, min_hit_probability) for r in rows])
+    c = np.array([float(head.detection(r[0])) if k else float(head.null(_null_features(r)))
+                  for r, k in zip(rows, reported)])
+    masks = np.array([bool(r[1]) for r in rows])
     hit = np.array([r[2] for r in rows])
     view = np.array([r[3] for r in rows])
-    return {
-        "n_looks": len(rows), "n_detections": int(detected.sum()),
-        "auroc_detections_hit": auroc(c[detected], hit[detected]),
+    out = {
+        "n_looks": len(rows), "n_detections": int(reported.sum()),
+        "auroc_detections_hit": auroc(c[reported], hit[reported]),
         "auroc_all_in_view": auroc(c, view),
-        "reliability_detections": reliability(c[detected], hit[detected]),
+        "reliability_detections": reliability(c[reported], hit[reported]),
     }
+    if min_hit_probability > 0:
+        p_mask = np.array([float(head.detection(r[0])) for r in rows if r[1]])
+        out.update(min_hit_probability=min_hit_probability, n_masks=int(masks.sum()),
+                   auroc_masks_hit=auroc(p_mask, hit[masks]))
+    return out
 
 
 def filter_sweep(head: ConfidenceHead, rows, thresholds) -> list[dict]:
@@ -181,6 +232,8 @@ def main(argv=None) -> int:
     else:
         verify = a.verify == "yes" or (a.verify == "auto" and len(det.model.aux) > 0)
     rows = collect(det, iter_samples(a.data, a.split, a.limit), verify=verify)
+    # the checkpoint's NULL filter: what the detector reports as NULL, for the NULL regression and the report
+    gate = float(det.meta.get("min_hit_probability", 0.0))
     if a.tune_filter:
         if det.confidence_head is None:
             raise SystemExit(f"{det.path} has no confidence head; fit one first (--write on a training split)")
@@ -202,8 +255,8 @@ def main(argv=None) -> int:
             raise SystemExit(f"{det.path} has no confidence head; fit one with --write on a training split")
         head = det.confidence_head
     else:
-        head = fit(rows, verify)
-    out = report(head, rows)
+        head = fit(rows, verify, gate)
+    out = report(head, rows, gate)
     print(json.dumps({"split": a.split, **out}, indent=1))
     if a.write and not a.report:
         raw = ck.load_raw(det.path)

@@ -17,6 +17,24 @@ smallest filters). ``--write`` stores it in the checkpoint's meta
 must not choose anything. Several ``--data`` folders pool their ``--split``
 samples: the more validation scenes, the less the chosen point's TNR is
 inflated by being the best of many on one small sample.
+
+``--head-data LOOKS`` adds a fourth coordinate, the trained confidence's NULL
+filter: at each (τ, min_pixels, min_confidence) a confidence head
+(``confidence.py``) is fitted on the search looks of LOOKS's ``--head-split``
+(training scenes), and a mask whose P(hit) is below ``min_hit_probability``
+is NULL. The head reads what the mask score cannot (the auxiliary heads'
+category, colour and size under the mask against the words of the
+expression), so it can refuse a confident mask on the wrong object: a
+loose mask threshold plus this filter can reach the target TNR with more
+hits than the threshold alone. ``--write`` then also stores the head fitted
+at the chosen point (``meta.confidence_head``) and ``min_hit_probability``::
+
+    python -m lcom_plugins.detectors.hu.tune --data data/household_large --split val --checkpoint CKPT \
+        --head-data data/household_looks_train --thresholds 0,0.25,0.45,0.75 --min-pixels 2 \
+        --min-confidence none,0.5 --target-tnr 0.91 --write
+
+Each point costs one pass of feature extraction over both datasets (the
+network runs once per sample for all points), so keep this grid small.
 """
 
 from __future__ import annotations
@@ -79,13 +97,40 @@ def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float 
     return rows
 
 
+def gated_sweep(det, head_samples, samples, points, hit_probabilities, resolution: float = 0.25,
+                hit_radius: float = 1.5, verify: bool = False) -> tuple[list[dict], dict]:
+    """TPR / TNR at each (τ, min_pixels, min_confidence) × ``min_hit_probability``, and the head rows.
+
+    At each point of ``points`` a confidence head's P(hit) is fitted on ``head_samples`` (search looks of
+    training scenes, ``confidence.collect_at``'s rows at that point); on ``samples`` a mask whose P(hit) is
+    below the filter value is NULL (``confidence.filter_sweep``). Returns (rows, {point: head_samples' rows}):
+    ``confidence.fit(those rows, verify, min_hit_probability)`` is the head to ship with a chosen row (its
+    NULL regression is fitted on what that filter reports as NULL).
+    """
+    from .confidence import collect_at, filter_sweep, fit
+
+    points = [tuple(pt) for pt in points]
+    train = collect_at(det, head_samples, points, resolution, hit_radius, verify)
+    val = collect_at(det, samples, points, resolution, hit_radius, verify)
+    rows = []
+    for pt in points:
+        head = fit(train[pt], verify)  # P(hit) does not depend on the filter; the NULL regression is not used here
+        npos = sum(1 for r in val[pt] if r[3])
+        for r in filter_sweep(head, val[pt], hit_probabilities):
+            rows.append({"threshold": float(pt[0]), "min_pixels": int(pt[1]), "min_confidence": float(pt[2]),
+                         "min_hit_probability": r["min_hit_probability"], "tpr": r["tpr"], "tnr": r["tnr"],
+                         "sigma": math.nan, "n_pos": npos, "n_neg": len(val[pt]) - npos})
+    return rows, train
+
+
 def choose(rows: list[dict], target_tnr: float) -> dict:
     """The highest TPR among the rows reaching ``target_tnr`` (ties: lowest threshold, then the smallest
     filters); else the row with the highest TNR."""
     ok = [r for r in rows if r["tnr"] >= target_tnr]
     if not ok:
         return max(rows, key=lambda r: (r["tnr"], r["tpr"]))
-    return min(ok, key=lambda r: (-r["tpr"], r["threshold"], r.get("min_pixels", 0), r.get("min_confidence", -math.inf)))
+    return min(ok, key=lambda r: (-r["tpr"], r["threshold"], r.get("min_pixels", 0), r.get("min_confidence", -math.inf),
+                                  r.get("min_hit_probability", 0.0)))
 
 
 def main(argv=None) -> int:
@@ -102,6 +147,12 @@ def main(argv=None) -> int:
     p.add_argument("--limit", type=int, default=None, help="at most this many samples of each --data folder")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--component", default="total", choices=("total", "peak", "all"))
+    p.add_argument("--head-data", default=None,
+                   help="a --looks search dataset: fit a confidence head at each point on its --head-split and "
+                        "tune its min_hit_probability filter too")
+    p.add_argument("--head-split", default="train")
+    p.add_argument("--hit-probabilities", default="",
+                   help="comma list of min_hit_probability values to try with --head-data (default 0, 0.01 … 0.95)")
     p.add_argument("--write", action="store_true", help="store the chosen operating point in the checkpoint")
     a = p.parse_args(argv)
 
@@ -113,7 +164,7 @@ def main(argv=None) -> int:
     from .detector import HuDetector
 
     torch.set_num_threads(a.threads)
-    det = HuDetector(checkpoint=a.checkpoint, threshold=0.0, component=a.component)
+    det = HuDetector(checkpoint=a.checkpoint, threshold=0.0, component=a.component, min_hit_probability=0.0)
 
     def floats(text):
         return [(-math.inf if x.strip().lower() == "none" else float(x)) for x in text.split(",") if x.strip()]
@@ -123,11 +174,24 @@ def main(argv=None) -> int:
     import itertools
 
     samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
-    rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
-    print(f"{'threshold':>9} {'min_px':>6} {'min_conf':>8} {'TPR':>6} {'TNR':>6} {'sigma':>6}")
+    heads = None  # with --head-data: {point: the head looks' rows there}
+    if a.head_data:
+        verify = len(det.model.aux) > 0  # the checkpoint's auxiliary heads verify masks (confidence.py)
+        mps_v = [det.min_pixels if m is None else m for m in mps]
+        mcs_v = [det.min_confidence if m is None else m for m in mcs]
+        points = list(itertools.product(floats(a.thresholds), mps_v, mcs_v))
+        ps = floats(a.hit_probabilities) or [round(x, 3) for x in np.arange(0.0, 0.951, 0.01)]
+        rows, heads = gated_sweep(det, iter_samples(a.head_data, a.head_split, a.limit), samples, points, ps,
+                                  verify=verify)
+    else:
+        rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
+    gated = heads is not None
+    print(f"{'threshold':>9} {'min_px':>6} {'min_conf':>8}" + (f" {'min_P':>5}" if gated else "")
+          + f" {'TPR':>6} {'TNR':>6} {'sigma':>6}")
     for r in rows:
-        print(f"{r['threshold']:9.2f} {r['min_pixels']:6d} {r['min_confidence']:8.3f} "
-              f"{r['tpr']:6.3f} {r['tnr']:6.3f} {r['sigma']:6.3f}")
+        print(f"{r['threshold']:9.2f} {r['min_pixels']:6d} {r['min_confidence']:8.3f}"
+              + (f" {r['min_hit_probability']:5.2f}" if gated else "")
+              + f" {r['tpr']:6.3f} {r['tnr']:6.3f} {r['sigma']:6.3f}")
     best = choose(rows, a.target_tnr)
     print("chosen:", json.dumps(best))
     if a.write:
@@ -138,10 +202,26 @@ def main(argv=None) -> int:
             raw["meta"]["min_confidence"] = best["min_confidence"]
         else:
             raw["meta"].pop("min_confidence", None)
-        raw["meta"]["threshold_tuning"] = {"data": list(a.data), "split": a.split, "target_tnr": a.target_tnr, **best}
+        # a filter tuned for another point is stale: the written point carries its own (or none)
+        raw["meta"].pop("min_hit_probability", None)
+        raw["meta"].pop("filter_tuning", None)
+        tuning = {"data": list(a.data), "split": a.split, "target_tnr": a.target_tnr, **best}
+        if gated:
+            point = (best["threshold"], best["min_pixels"], best["min_confidence"])
+            raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
+            from .confidence import fit
+
+            head = fit(heads[point], verify, best["min_hit_probability"])
+            raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {
+                "data": a.head_data, "split": a.head_split, "n_looks": len(heads[point]), "by": "tune",
+                "operating_point": list(point)}}
+            tuning["head_data"], tuning["head_split"] = a.head_data, a.head_split
+        raw["meta"]["threshold_tuning"] = tuning
         torch.save(raw, det.path)
         print(f"wrote threshold = {best['threshold']}, min_pixels = {best['min_pixels']}, "
-              f"min_confidence = {best['min_confidence']} into {det.path}")
+              f"min_confidence = {best['min_confidence']}"
+              + (f", min_hit_probability = {best['min_hit_probability']} and its confidence head" if gated else "")
+              + f" into {det.path}")
     return 0
 
 
