@@ -467,17 +467,21 @@ def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_
     p = tmp_path / "fit.pt"
     torch.save(raw, p)
     det = HuDetector(checkpoint=str(p))
-    rows = conf.collect(det, iter_samples(data, "train"), verify=True)
+    rows = conf.collect(det, iter_samples(data, "train"), verify=True, language=True)
     assert [r[1] for r in rows].count(True) == 4 and len(rows) == 8
-    for r, s in zip(rows, iter_samples(data, "train")):  # a detection's 11 features are segment()'s
+    for r, s in zip(rows, iter_samples(data, "train")):  # a detection's 12 features are segment()'s
         sc, aux = det.score_maps(s.rgb, s.expression, aux=True)
         mask, _ = det.mask_from_scores(sc)
-        np.testing.assert_allclose(r[0], conf.features(sc, mask, s.depth, aux, det.named_classes(s.expression)))
-        assert len(r[0]) == (11 if r[1] else 2)
+        np.testing.assert_allclose(r[0], conf.features(sc, mask, s.depth, aux, det.named_classes(s.expression),
+                                                       s.expression))
+        assert len(r[0]) == (12 if r[1] else 2)
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--threads", "1"]) == 0
     head = torch.load(p, weights_only=True)["meta"]["confidence_head"]
-    assert len(head["detection"]["w"]) == 11 and head["fitted_on"]["n_looks"] == 8
-    assert HuDetector(checkpoint=str(p)).confidence_head.verify
+    assert len(head["detection"]["w"]) == 12 and head["fitted_on"]["n_looks"] == 8
+    assert head["detection_features"][-1] == "names_relation"
+    assert HuDetector(checkpoint=str(p)).confidence_head.verify and HuDetector(checkpoint=str(p)).confidence_head.language
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--language", "no"]) == 0
+    assert len(torch.load(p, weights_only=True)["meta"]["confidence_head"]["detection"]["w"]) == 11
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--report"]) == 0
     # --verify no fits the five score features only
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--verify", "no"]) == 0
@@ -543,7 +547,7 @@ def test_tune_with_a_head_per_point_matches_the_gated_detector(aux_ckpt, tmp_pat
     for r in rows:
         point = (r["threshold"], r["min_pixels"], r["min_confidence"])
         raw = torch.load(aux_ckpt, weights_only=True)
-        head = fit(looks[point], True, r["min_hit_probability"])
+        head = fit(looks[point], True, r["min_hit_probability"], language=True)
         raw["meta"].update(threshold=point[0], min_pixels=point[1], confidence_head=head.to_dict(),
                            min_hit_probability=r["min_hit_probability"])
         p = tmp_path / "gated.pt"
@@ -607,3 +611,38 @@ def test_the_null_regression_and_the_report_follow_the_hit_probability_filter():
 
     assert out["auroc_all_in_view"] == pytest.approx(auroc(c, [r[3] for r in rows]))
     assert "auroc_masks_hit" not in report(head, rows)  # no filter: every mask is a detection
+
+
+def test_the_expression_feature_flags_spatial_relations():
+    from lcom_plugins.detectors.hu.head import expression_features
+
+    relational = ["the mug on the desk", "look for the small book on your right", "bottle behind you",
+                  "the apple on the tv stand in front of you", "a cushion in the box", "the cup next to the lamp"]
+    plain = ["find the mug", "where is the yellow book", "can you find the vase", "the teddy bear", "the onion",
+             "look for the front door"]  # "on" and "front" inside other words are not relations
+    assert [expression_features(e) for e in relational] == [[1.0]] * len(relational)
+    assert [expression_features(e) for e in plain] == [[0.0]] * len(plain)
+
+
+def test_a_language_head_reads_the_expression_and_round_trips(tiny_ckpt, tmp_path):
+    from lcom_plugins.detectors.hu.head import ConfidenceHead, Logistic
+
+    w = np.zeros(6)
+    w[5] = -2.0  # P(hit) = σ(−2 · names_relation): 0.5 for a plain phrase, σ(−2) for a relational one
+    head = ConfidenceHead(Logistic(np.zeros(6), np.ones(6), w, 0.0), Logistic([0, 0], [1, 1], [0, 0], 0.0),
+                          language=True)
+    back = ConfidenceHead.from_dict(head.to_dict())
+    assert (back.verify, back.language) == (False, True) and back.to_dict() == head.to_dict()
+    with pytest.raises(ValueError, match="unknown confidence-head features"):
+        ConfidenceHead.from_dict({**head.to_dict(), "detection_features": ["mean_score", "names_relation"]})
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    raw["meta"].update(confidence_head=head.to_dict(), threshold=-1e9)  # every pixel in the mask
+    p = tmp_path / "language.pt"
+    torch.save(raw, p)
+    det = HuDetector(checkpoint=str(p))
+    rgb, depth = _rgb(), np.full((24, 32), 1.5)
+    assert det.segment(rgb, depth, "the red mug")[1] == pytest.approx(0.5)
+    assert det.segment(rgb, depth, "the red mug on the desk")[1] == pytest.approx(1 / (1 + np.exp(2.0)))
+    s = np.zeros((24, 32))
+    with pytest.raises(ValueError, match="reads the expression"):
+        head(s, np.ones((24, 32), bool), depth)

@@ -19,6 +19,12 @@ a few statistics of the score map ``s`` and the mask (``features``):
   "is this the expression's object?"; the auxiliary heads answer "which
   category, colour and size is this?" from the same pixel features, so a mask
   on a mug for "the cup", or on the red mug for "the blue mug", reads lower;
+  and (session 9, ``--language yes``, the default) the **expression** feature:
+  whether the expression picks its object by a spatial relation ("on the
+  desk", "on your left", "behind you"; ``head.RELATION``). The segmenter
+  confuses same-looking objects that only a relation tells apart, and no
+  statistic of one mask can see that: the relation's flag lowers P(hit) where
+  such mistakes happen;
 * a **NULL** (empty mask): c = P(target in view | NULL) = σ(w_n · f_n + b_n),
   f_n = [max s, mean of the 16 highest s]: a near miss reads higher than a
   clear null.
@@ -93,20 +99,22 @@ def reliability(p, y, bins: int = 10) -> list[dict]:
     return out
 
 
-def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False):
+def collect(det, samples, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False,
+            language: bool = False):
     """Per look: (features, detected, hit, in view, NULL features) with the detector's operating point.
 
     The last element is f_n of the image (a detection that ``min_hit_probability`` turns into a NULL is
     reported with the NULL regression on it).
 
     ``verify``: a detection's features include the VERIFICATION_FEATURES (the auxiliary heads' classes
-    under the mask against the classes the expression names).
+    under the mask against the classes the expression names); ``language``: the EXPRESSION_FEATURES.
     """
     point = (det.threshold, det.min_pixels, det.min_confidence)
-    return collect_at(det, samples, [point], resolution, hit_radius, verify)[point]
+    return collect_at(det, samples, [point], resolution, hit_radius, verify, language)[point]
 
 
-def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False):
+def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float = 1.5, verify: bool = False,
+               language: bool = False):
     """``collect``'s rows at each operating point (τ, min_pixels, min_confidence): {point: rows}.
 
     One forward pass per sample serves every point (``tune --head-data`` fits a head per point); the
@@ -133,15 +141,16 @@ def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float
                     dx = math.floor(p[0] / resolution) - math.floor(s.target_xyz[0] / resolution)
                     dy = math.floor(p[1] / resolution) - math.floor(s.target_xyz[1] / resolution)
                     hit = math.hypot(dx, dy) <= hit_radius
-                f = features(sc, mask, s.depth, aux, named) if p is not None else f_null
+                f = features(sc, mask, s.depth, aux, named, s.expression if language else None) \
+                    if p is not None else f_null
                 out[pt].append((f, p is not None, bool(hit), bool(s.positive), f_null))
     finally:
         det.threshold, det.min_pixels, det.min_confidence = keep
     return out
 
 
-def fit(rows, verify: bool = False, min_hit_probability: float = 0.0) -> ConfidenceHead:
-    """The two regressions, fitted on ``collect``'s rows (with ``verify`` as they were collected).
+def fit(rows, verify: bool = False, min_hit_probability: float = 0.0, language: bool = False) -> ConfidenceHead:
+    """The two regressions, fitted on ``collect``'s rows (with ``verify`` and ``language`` as they were collected).
 
     P(hit) is fitted on every mask; P(target in view | NULL) on the looks that the detector reports as
     NULL: an empty mask, or (``min_hit_probability``) a mask the fitted P(hit) refuses.
@@ -150,7 +159,7 @@ def fit(rows, verify: bool = False, min_hit_probability: float = 0.0) -> Confide
     detection = Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det]))
     nul = [r for r in rows if not _reported(detection, r, min_hit_probability)]
     return ConfidenceHead(detection, Logistic.fit(np.stack([_null_features(r) for r in nul]),
-                                                  np.array([r[3] for r in nul])), verify)
+                                                  np.array([r[3] for r in nul])), verify, language)
 
 
 def _reported(detection, row, min_hit_probability: float) -> bool:
@@ -216,6 +225,8 @@ def main(argv=None) -> int:
     p.add_argument("--target-tnr", type=float, default=0.92)
     p.add_argument("--verify", choices=("auto", "yes", "no"), default="auto",
                    help="fit with the verification features (auto: when the checkpoint has auxiliary heads)")
+    p.add_argument("--language", choices=("yes", "no"), default="yes",
+                   help="fit with the expression's features (whether it names a spatial relation)")
     a = p.parse_args(argv)
 
     import torch
@@ -229,9 +240,11 @@ def main(argv=None) -> int:
     det = HuDetector(checkpoint=a.checkpoint, min_hit_probability=0.0)
     if a.report or a.tune_filter:
         verify = det.confidence_head is not None and det.confidence_head.verify
+        language = det.confidence_head is not None and det.confidence_head.language
     else:
         verify = a.verify == "yes" or (a.verify == "auto" and len(det.model.aux) > 0)
-    rows = collect(det, iter_samples(a.data, a.split, a.limit), verify=verify)
+        language = a.language == "yes"
+    rows = collect(det, iter_samples(a.data, a.split, a.limit), verify=verify, language=language)
     # the checkpoint's NULL filter: what the detector reports as NULL, for the NULL regression and the report
     gate = float(det.meta.get("min_hit_probability", 0.0))
     if a.tune_filter:
@@ -255,7 +268,7 @@ def main(argv=None) -> int:
             raise SystemExit(f"{det.path} has no confidence head; fit one with --write on a training split")
         head = det.confidence_head
     else:
-        head = fit(rows, verify, gate)
+        head = fit(rows, verify, gate, language)
     out = report(head, rows, gate)
     print(json.dumps({"split": a.split, **out}, indent=1))
     if a.write and not a.report:

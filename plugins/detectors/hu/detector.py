@@ -213,7 +213,7 @@ class HuDetector(MaskDetector):
     def confidence(self, s, mask, depth, aux, language: str) -> float:
         """The trained head's c for (scores, mask): P(hit) of a mask, P(target in view) of a NULL."""
         named = self.named_classes(language) if self.confidence_head.verify else None
-        return self.confidence_head(s, mask, depth, aux, named)
+        return self.confidence_head(s, mask, depth, aux, named, language)
 
     # ---------------------------------------------------------------- training
     @staticmethod

@@ -19,6 +19,19 @@ ATTRIBUTES = ("category", "colour", "size")
 VERIFICATION_FEATURES = tuple(f"{k}_{a}" for a in ATTRIBUTES for k in ("log_p", "named"))
 #: the category head's classes 0 and 1 are background and furniture; the named objects' classes follow
 OBJECT_OFFSET = {"category": 2}
+#: what the expression itself says about how hard the look is: whether it picks the object by a relation
+EXPRESSION_FEATURES = ("names_relation",)
+#: a spatial relation to other things or to the robot, as a whole word or phrase ("the mug on the desk",
+#: "the book on your left", "the lamp behind you"). The segmenter reads category and colour far better than
+#: relations: on the training looks a relational expression's masks hit 66 % of the time, the others' 88 %
+#: (docs/hu.md), and no statistic of the score map tells which object a relation meant.
+RELATION = re.compile(r"\b(on|in|under|behind|beside|near|next to|between|above|below|inside|left of|right of"
+                      r"|in front of|on top of|to the (left|right)|your (left|right))\b")
+
+
+def expression_features(expression: str) -> list[float]:
+    """The EXPRESSION_FEATURES of ``expression``: [1 if it names a spatial relation (RELATION), else 0]."""
+    return [1.0 if RELATION.search(expression.lower()) else 0.0]
 
 
 def named_classes(expression: str, classes: dict) -> dict[str, int]:
@@ -76,8 +89,12 @@ def verification(q: dict, named: dict) -> list[float]:
 
 
 def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dict | None = None,
-             named: dict | None = None) -> np.ndarray:
-    """f_d of a non-empty mask (with the verification features when ``aux`` is given), or f_n of an empty one."""
+             named: dict | None = None, expression: str | None = None) -> np.ndarray:
+    """f_d of a non-empty mask, or f_n of an empty one.
+
+    f_d: the DETECTION_FEATURES, then the VERIFICATION_FEATURES when ``aux`` is given, then the
+    EXPRESSION_FEATURES when ``expression`` is given.
+    """
     import cv2
 
     if not mask.any():
@@ -96,6 +113,8 @@ def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dic
     f = [float(m.mean()), float(m.max()), math.log1p(int(mask.sum())), rival, math.log(max(z, 0.05))]
     if aux is not None:
         f += verification(mask_class_probabilities(aux, mask), named or {})
+    if expression is not None:
+        f += expression_features(expression)
     return np.array(f)
 
 
@@ -143,34 +162,48 @@ class Logistic:
 
 
 class ConfidenceHead:
-    """The two regressions; ``__call__(s, mask, depth, aux, named)`` → c in (0, 1).
+    """The two regressions; ``__call__(s, mask, depth, aux, named, expression)`` → c in (0, 1).
 
-    ``verify``: the detection regression also reads the VERIFICATION_FEATURES (its checkpoint lists
-    them in ``detection_features``); the caller then passes the auxiliary heads' maps and the
-    expression's named classes. A head fitted before they existed reads the five score features.
+    ``verify``: the detection regression also reads the VERIFICATION_FEATURES (the caller then passes the
+    auxiliary heads' maps and the expression's named classes); ``language``: it also reads the
+    EXPRESSION_FEATURES (the caller passes the expression). The checkpoint lists the features in
+    ``detection_features``; a head fitted before a group existed reads the features it was fitted on.
     """
 
-    def __init__(self, detection: Logistic, null: Logistic, verify: bool = False):
-        self.detection, self.null, self.verify = detection, null, bool(verify)
-        n = len(DETECTION_FEATURES) + (len(VERIFICATION_FEATURES) if self.verify else 0)
+    def __init__(self, detection: Logistic, null: Logistic, verify: bool = False, language: bool = False):
+        self.detection, self.null = detection, null
+        self.verify, self.language = bool(verify), bool(language)
+        n = len(self.detection_features())
         if len(self.detection.w) != n:
             raise ValueError(f"the confidence head's detection regression has {len(self.detection.w)} weights; "
                              f"its features need {n} (refit it: python -m lcom_plugins.detectors.hu.confidence)")
 
+    def detection_features(self) -> list[str]:
+        return (list(DETECTION_FEATURES) + (list(VERIFICATION_FEATURES) if self.verify else [])
+                + (list(EXPRESSION_FEATURES) if self.language else []))
+
     def __call__(self, s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dict | None = None,
-                 named: dict | None = None) -> float:
-        if self.verify and mask.any() and aux is None:
-            raise ValueError("this confidence head verifies masks with the auxiliary heads: pass their maps (aux)")
-        f = features(s, mask, depth, aux if self.verify else None, named)
+                 named: dict | None = None, expression: str | None = None) -> float:
+        if mask.any():
+            if self.verify and aux is None:
+                raise ValueError("this confidence head verifies masks with the auxiliary heads: pass their maps (aux)")
+            if self.language and expression is None:
+                raise ValueError("this confidence head reads the expression: pass it (expression)")
+        f = features(s, mask, depth, aux if self.verify else None, named, expression if self.language else None)
         return float((self.detection if mask.any() else self.null)(f))
 
     def to_dict(self) -> dict:
-        det = list(DETECTION_FEATURES) + (list(VERIFICATION_FEATURES) if self.verify else [])
         return {"detection": self.detection.to_dict(), "null": self.null.to_dict(),
-                "detection_features": det, "null_features": list(NULL_FEATURES)}
+                "detection_features": self.detection_features(), "null_features": list(NULL_FEATURES)}
 
     @classmethod
     def from_dict(cls, d: dict) -> ConfidenceHead:
-        verify = list(d.get("detection_features", DETECTION_FEATURES)) == \
-            list(DETECTION_FEATURES) + list(VERIFICATION_FEATURES)
-        return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]), verify)
+        names = list(d.get("detection_features", DETECTION_FEATURES))
+        for verify in (False, True):
+            for language in (False, True):
+                head = cls.__new__(cls)
+                head.verify, head.language = verify, language
+                if head.detection_features() == names:
+                    return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]), verify, language)
+        raise ValueError(f"unknown confidence-head features {names}; this version reads {list(DETECTION_FEATURES)} "
+                         f"+ optionally {list(VERIFICATION_FEATURES)} + optionally {list(EXPRESSION_FEATURES)}")

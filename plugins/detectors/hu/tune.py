@@ -98,23 +98,23 @@ def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float 
 
 
 def gated_sweep(det, head_samples, samples, points, hit_probabilities, resolution: float = 0.25,
-                hit_radius: float = 1.5, verify: bool = False) -> tuple[list[dict], dict]:
+                hit_radius: float = 1.5, verify: bool = False, language: bool = True) -> tuple[list[dict], dict]:
     """TPR / TNR at each (τ, min_pixels, min_confidence) × ``min_hit_probability``, and the head rows.
 
     At each point of ``points`` a confidence head's P(hit) is fitted on ``head_samples`` (search looks of
     training scenes, ``confidence.collect_at``'s rows at that point); on ``samples`` a mask whose P(hit) is
     below the filter value is NULL (``confidence.filter_sweep``). Returns (rows, {point: head_samples' rows}):
-    ``confidence.fit(those rows, verify, min_hit_probability)`` is the head to ship with a chosen row (its
+    ``confidence.fit(those rows, verify, min_hit_probability, language)`` is the head to ship with a chosen row (its
     NULL regression is fitted on what that filter reports as NULL).
     """
     from .confidence import collect_at, filter_sweep, fit
 
     points = [tuple(pt) for pt in points]
-    train = collect_at(det, head_samples, points, resolution, hit_radius, verify)
-    val = collect_at(det, samples, points, resolution, hit_radius, verify)
+    train = collect_at(det, head_samples, points, resolution, hit_radius, verify, language)
+    val = collect_at(det, samples, points, resolution, hit_radius, verify, language)
     rows = []
     for pt in points:
-        head = fit(train[pt], verify)  # P(hit) does not depend on the filter; the NULL regression is not used here
+        head = fit(train[pt], verify, 0.0, language)  # P(hit) does not depend on the filter; the NULL regression is not used here
         npos = sum(1 for r in val[pt] if r[3])
         for r in filter_sweep(head, val[pt], hit_probabilities):
             rows.append({"threshold": float(pt[0]), "min_pixels": int(pt[1]), "min_confidence": float(pt[2]),
@@ -211,7 +211,7 @@ def main(argv=None) -> int:
             raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
             from .confidence import fit
 
-            head = fit(heads[point], verify, best["min_hit_probability"])
+            head = fit(heads[point], verify, best["min_hit_probability"], language=True)
             raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {
                 "data": a.head_data, "split": a.head_split, "n_looks": len(heads[point]), "by": "tune",
                 "operating_point": list(point)}}
