@@ -321,6 +321,14 @@ def test_min_hit_probability_makes_unlikely_masks_null(tiny_ckpt, tmp_path):
     assert mask.any() and c == pytest.approx(0.5)
 
 
+def _detector_with_head(ckpt, head, path):
+    """A HuDetector on ``ckpt`` with ``head`` as its confidence and every pixel in the mask (τ = −10⁹)."""
+    raw = torch.load(ckpt, weights_only=True)
+    raw["meta"].update(confidence_head=head.to_dict(), threshold=-1e9)
+    torch.save(raw, path)
+    return HuDetector(checkpoint=str(path))
+
+
 # ------------------------------------------------------------------ verification by the auxiliary heads
 CLASSES = {"category": ["cup", "teddy_bear"], "colour": ["red", "white", "grey"], "size": ["large", "small"]}
 
@@ -403,11 +411,7 @@ def test_segment_with_a_verifying_head_reads_the_auxiliary_heads(aux_ckpt, tmp_p
     w = np.zeros(11)
     w[5], w[7] = 1.0, 0.5  # P(hit) = σ(log q(category) + 0.5 log q(colour)): the verification alone
     head = ConfidenceHead(Logistic(np.zeros(11), np.ones(11), w, 0.0), Logistic([0, 0], [1, 1], [0, 0], 0.0), True)
-    raw = torch.load(aux_ckpt, weights_only=True)
-    raw["meta"].update(confidence_head=head.to_dict(), threshold=-1e9)  # every pixel in the mask
-    p = tmp_path / "verify.pt"
-    torch.save(raw, p)
-    det = HuDetector(checkpoint=str(p))
+    det = _detector_with_head(aux_ckpt, head, tmp_path / "verify.pt")
     rgb, depth = _rgb(), np.full((24, 32), 1.5)
     mask, c = det.segment(rgb, depth, "the red cup")
     assert mask.all()
@@ -635,11 +639,7 @@ def test_a_language_head_reads_the_expression_and_round_trips(tiny_ckpt, tmp_pat
     assert (back.verify, back.language) == (False, True) and back.to_dict() == head.to_dict()
     with pytest.raises(ValueError, match="unknown confidence-head features"):
         ConfidenceHead.from_dict({**head.to_dict(), "detection_features": ["mean_score", "names_relation"]})
-    raw = torch.load(tiny_ckpt, weights_only=True)
-    raw["meta"].update(confidence_head=head.to_dict(), threshold=-1e9)  # every pixel in the mask
-    p = tmp_path / "language.pt"
-    torch.save(raw, p)
-    det = HuDetector(checkpoint=str(p))
+    det = _detector_with_head(tiny_ckpt, head, tmp_path / "language.pt")
     rgb, depth = _rgb(), np.full((24, 32), 1.5)
     assert det.segment(rgb, depth, "the red mug")[1] == pytest.approx(0.5)
     assert det.segment(rgb, depth, "the red mug on the desk")[1] == pytest.approx(1 / (1 + np.exp(2.0)))
