@@ -646,3 +646,14 @@ def test_a_language_head_reads_the_expression_and_round_trips(tiny_ckpt, tmp_pat
     s = np.zeros((24, 32))
     with pytest.raises(ValueError, match="reads the expression"):
         head(s, np.ones((24, 32), bool), depth)
+
+
+@pytest.mark.parametrize("tool", ["tune", "confidence"])
+def test_the_hu_tools_report_a_missing_dataset_in_one_line(tool, tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", f"lcom_plugins.detectors.hu.{tool}", "--data", str(tmp_path / "none"),
+                        "--split", "val"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("error: dataset folder") and "does not exist" in r.stderr

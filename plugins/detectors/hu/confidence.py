@@ -281,4 +281,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from lcom.cli import one_line_errors
+
+    raise SystemExit(one_line_errors(main)())  # a missing folder or a bad checkpoint: one line, exit 2
