@@ -174,18 +174,18 @@ def main(argv=None) -> int:
     import itertools
 
     samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
-    heads = None  # with --head-data: {point: the head looks' rows there}
+    head_rows = None  # with --head-data: {point: the head looks' rows there}
     if a.head_data:
         verify = len(det.model.aux) > 0  # the checkpoint's auxiliary heads verify masks (confidence.py)
         mps_v = [det.min_pixels if m is None else m for m in mps]
         mcs_v = [det.min_confidence if m is None else m for m in mcs]
         points = list(itertools.product(floats(a.thresholds), mps_v, mcs_v))
         ps = floats(a.hit_probabilities) or [round(x, 3) for x in np.arange(0.0, 0.951, 0.01)]
-        rows, heads = gated_sweep(det, iter_samples(a.head_data, a.head_split, a.limit), samples, points, ps,
+        rows, head_rows = gated_sweep(det, iter_samples(a.head_data, a.head_split, a.limit), samples, points, ps,
                                   verify=verify)
     else:
         rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
-    gated = heads is not None
+    gated = head_rows is not None
     print(f"{'threshold':>9} {'min_px':>6} {'min_conf':>8}" + (f" {'min_P':>5}" if gated else "")
           + f" {'TPR':>6} {'TNR':>6} {'sigma':>6}")
     for r in rows:
@@ -211,9 +211,9 @@ def main(argv=None) -> int:
             raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
             from .confidence import fit
 
-            head = fit(heads[point], verify, best["min_hit_probability"], language=True)
+            head = fit(head_rows[point], verify, best["min_hit_probability"], language=True)
             raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {
-                "data": a.head_data, "split": a.head_split, "n_looks": len(heads[point]), "by": "tune",
+                "data": a.head_data, "split": a.head_split, "n_looks": len(head_rows[point]), "by": "tune",
                 "operating_point": list(point)}}
             tuning["head_data"], tuning["head_split"] = a.head_data, a.head_split
         raw["meta"]["threshold_tuning"] = tuning
