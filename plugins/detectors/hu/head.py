@@ -161,6 +161,12 @@ class Logistic:
         return cls(mean, scale, w[:-1], w[-1])
 
 
+def detection_feature_names(verify: bool, language: bool) -> list[str]:
+    """The names of f_d's entries, in order, for a head with or without each optional group."""
+    return (list(DETECTION_FEATURES) + (list(VERIFICATION_FEATURES) if verify else [])
+            + (list(EXPRESSION_FEATURES) if language else []))
+
+
 class ConfidenceHead:
     """The two regressions; ``__call__(s, mask, depth, aux, named, expression)`` → c in (0, 1).
 
@@ -179,8 +185,7 @@ class ConfidenceHead:
                              f"its features need {n} (refit it: python -m lcom_plugins.detectors.hu.confidence)")
 
     def detection_features(self) -> list[str]:
-        return (list(DETECTION_FEATURES) + (list(VERIFICATION_FEATURES) if self.verify else [])
-                + (list(EXPRESSION_FEATURES) if self.language else []))
+        return detection_feature_names(self.verify, self.language)
 
     def __call__(self, s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dict | None = None,
                  named: dict | None = None, expression: str | None = None) -> float:
@@ -201,9 +206,7 @@ class ConfidenceHead:
         names = list(d.get("detection_features", DETECTION_FEATURES))
         for verify in (False, True):
             for language in (False, True):
-                head = cls.__new__(cls)
-                head.verify, head.language = verify, language
-                if head.detection_features() == names:
+                if detection_feature_names(verify, language) == names:
                     return cls(Logistic.from_dict(d["detection"]), Logistic.from_dict(d["null"]), verify, language)
         raise ValueError(f"unknown confidence-head features {names}; this version reads {list(DETECTION_FEATURES)} "
                          f"+ optionally {list(VERIFICATION_FEATURES)} + optionally {list(EXPRESSION_FEATURES)}")

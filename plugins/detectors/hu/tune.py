@@ -177,12 +177,13 @@ def main(argv=None) -> int:
     head_rows = None  # with --head-data: {point: the head looks' rows there}
     if a.head_data:
         verify = len(det.model.aux) > 0  # the checkpoint's auxiliary heads verify masks (confidence.py)
+        language = True  # new heads read the expression too (confidence.py)
         mps_v = [det.min_pixels if m is None else m for m in mps]
         mcs_v = [det.min_confidence if m is None else m for m in mcs]
         points = list(itertools.product(floats(a.thresholds), mps_v, mcs_v))
         ps = floats(a.hit_probabilities) or [round(x, 3) for x in np.arange(0.0, 0.951, 0.01)]
         rows, head_rows = gated_sweep(det, iter_samples(a.head_data, a.head_split, a.limit), samples, points, ps,
-                                  verify=verify)
+                                      verify=verify, language=language)
     else:
         rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
     gated = head_rows is not None
@@ -211,7 +212,7 @@ def main(argv=None) -> int:
             raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
             from .confidence import fit
 
-            head = fit(head_rows[point], verify, best["min_hit_probability"], language=True)
+            head = fit(head_rows[point], verify, best["min_hit_probability"], language)
             raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {
                 "data": a.head_data, "split": a.head_split, "n_looks": len(head_rows[point]), "by": "tune",
                 "operating_point": list(point)}}
