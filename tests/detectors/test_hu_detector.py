@@ -241,6 +241,35 @@ def test_logistic_fit_recovers_the_generating_weights():
     np.testing.assert_allclose(g(X[:5]), f(X[:5]))
 
 
+def test_a_quadratic_logistic_reads_the_pairwise_products_by_hand():
+    from lcom_plugins.detectors.hu.head import Logistic
+
+    # f = (3, 0) with μ = (1, 2), σ = (2, 1): z = (1, −2), φ = (z1, z2, z1², z1 z2, z2²) = (1, −2, 1, −2, 4)
+    m = Logistic([1, 2], [2, 1], [0.5, 0.25, -1.0, 0.125, 0.5], -0.5, quadratic=True)
+    logit = 0.5 - 0.5 - 1.0 - 0.25 + 2.0 - 0.5
+    assert m(np.array([3.0, 0.0])) == pytest.approx(1 / (1 + np.exp(-logit)))
+    back = Logistic.from_dict(m.to_dict())
+    assert back.quadratic and back(np.array([3.0, 0.0])) == pytest.approx(m(np.array([3.0, 0.0])))
+    old = {k: v for k, v in Logistic([0], [1], [2.0], 0.0).to_dict().items() if k != "quadratic"}
+    assert not Logistic.from_dict(old).quadratic  # a head saved before the option reads linear
+    with pytest.raises(ValueError, match="quadratic regression on 2 features cannot have 2 weights"):
+        Logistic([0, 0], [1, 1], [1, 1], 0.0, quadratic=True)
+
+
+def test_a_quadratic_fit_learns_what_no_linear_fit_can():
+    """y = 1 inside the ring |x| < 1: a linear P(hit) cannot rank it, the quadratic one does."""
+    from lcom_plugins.detectors.hu.confidence import auroc
+    from lcom_plugins.detectors.hu.head import Logistic
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(0, 1, size=(4000, 2))
+    y = (X ** 2).sum(1) < 1.0
+    lin, quad = Logistic.fit(X, y), Logistic.fit(X, y, quadratic=True)
+    assert abs(auroc(lin(X), y) - 0.5) < 0.05
+    assert auroc(quad(X), y) > 0.97
+    assert not lin.quadratic and quad.quadratic and len(quad.w) == 5
+
+
 def test_auroc_equals_the_pairwise_count():
     from lcom_plugins.detectors.hu.confidence import auroc
 
@@ -385,7 +414,7 @@ def test_a_verifying_head_round_trips_and_checks_its_weights():
     assert back.verify and len(head.to_dict()["detection_features"]) == 11
     assert not ConfidenceHead.from_dict(ConfidenceHead(Logistic(np.zeros(5), np.ones(5), np.zeros(5), 0), null)
                                         .to_dict()).verify
-    with pytest.raises(ValueError, match="has 11 weights; its features need 5"):
+    with pytest.raises(ValueError, match="reads 11 features; its features need 5"):
         ConfidenceHead(det, null)
     s, mask = np.zeros((8, 8), np.float32), np.ones((8, 8), bool)
     with pytest.raises(ValueError, match="pass their maps"):
@@ -481,11 +510,17 @@ def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_
         assert len(r[0]) == (12 if r[1] else 2)
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--threads", "1"]) == 0
     head = torch.load(p, weights_only=True)["meta"]["confidence_head"]
-    assert len(head["detection"]["w"]) == 12 and head["fitted_on"]["n_looks"] == 8
+    assert len(head["detection"]["mean"]) == 12 and head["fitted_on"]["n_looks"] == 8
+    assert head["detection"]["quadratic"] and len(head["detection"]["w"]) == 12 + 12 * 13 // 2  # the default
     assert head["detection_features"][-1] == "names_relation"
     assert HuDetector(checkpoint=str(p)).confidence_head.verify and HuDetector(checkpoint=str(p)).confidence_head.language
-    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--language", "no"]) == 0
-    assert len(torch.load(p, weights_only=True)["meta"]["confidence_head"]["detection"]["w"]) == 11
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--language", "no",
+                      "--quadratic", "no"]) == 0
+    lin = torch.load(p, weights_only=True)["meta"]["confidence_head"]["detection"]
+    assert len(lin["w"]) == 11 and not lin["quadratic"]
+    # two --data folders pool their looks (here the same folder twice: every look counted twice)
+    assert conf.main(["--data", str(data), str(data), "--split", "train", "--checkpoint", str(p), "--write"]) == 0
+    assert torch.load(p, weights_only=True)["meta"]["confidence_head"]["fitted_on"]["n_looks"] == 16
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--report"]) == 0
     # --verify no fits the five score features only
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--verify", "no"]) == 0
@@ -551,7 +586,7 @@ def test_tune_with_a_head_per_point_matches_the_gated_detector(aux_ckpt, tmp_pat
     for r in rows:
         point = (r["threshold"], r["min_pixels"], r["min_confidence"])
         raw = torch.load(aux_ckpt, weights_only=True)
-        head = fit(looks[point], True, r["min_hit_probability"], language=True)
+        head = fit(looks[point], True, r["min_hit_probability"], language=True, quadratic=True)  # gated_sweep's default
         raw["meta"].update(threshold=point[0], min_pixels=point[1], confidence_head=head.to_dict(),
                            min_hit_probability=r["min_hit_probability"])
         p = tmp_path / "gated.pt"
@@ -571,7 +606,7 @@ def test_tune_with_a_head_per_point_matches_the_gated_detector(aux_ckpt, tmp_pat
     assert main(args) == 0
     meta = torch.load(p, weights_only=True)["meta"]
     best = meta["threshold_tuning"]
-    assert best["tnr"] >= 0.6 and best["head_data"] == str(fit_dir)
+    assert best["tnr"] >= 0.6 and best["head_data"] == [str(fit_dir)]
     assert best["tpr"] == max(r["tpr"] for r in rows if r["tnr"] >= 0.6)
     assert meta["min_hit_probability"] == best["min_hit_probability"]
     assert meta["confidence_head"]["fitted_on"]["operating_point"][0] == pytest.approx(best["threshold"])

@@ -29,12 +29,19 @@ a few statistics of the score map ``s`` and the mask (``features``):
   f_n = [max s, mean of the 16 highest s]: a near miss reads higher than a
   clear null.
 
-Fitted on search looks of the *training* scenes (``--looks search`` dataset,
-the POMDP's event "target in the fan region"), by Newton's method with a
+P(hit) reads the features and (session 10, ``--quadratic yes``, the
+default) their pairwise products (``head.Logistic``): what one feature says
+about a hit depends on the others, which a sum of one-feature terms cannot
+express; on the validation looks the quadratic P(hit) ranks stage 3's masks
+better (AUROC 0.83 against 0.80, docs/hu.md).
+
+Fitted on search looks of scenes the detector's operating point was not
+chosen on (``--looks search`` datasets, the POMDP's event "target in the
+fan region"; several ``--data`` folders pool), by Newton's method with a
 small L2 penalty on standardised features::
 
-    python -m lcom_plugins.detectors.hu.confidence --data data/household_looks_train --split train \\
-        --checkpoint runs/hu/model.pt --write
+    python -m lcom_plugins.detectors.hu.confidence --data data/household_looks_train data/household_looks_head \\
+        --split train --checkpoint runs/hu/model.pt --write
 
 ``--write`` stores the head in the checkpoint's meta (``confidence_head``);
 the detector then reports it as its confidence (``detector.confidence=raw``
@@ -149,14 +156,16 @@ def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float
     return out
 
 
-def fit(rows, verify: bool = False, min_hit_probability: float = 0.0, language: bool = False) -> ConfidenceHead:
+def fit(rows, verify: bool = False, min_hit_probability: float = 0.0, language: bool = False,
+        quadratic: bool = False) -> ConfidenceHead:
     """The two regressions, fitted on ``collect``'s rows (with ``verify`` and ``language`` as they were collected).
 
-    P(hit) is fitted on every mask; P(target in view | NULL) on the looks that the detector reports as
-    NULL: an empty mask, or (``min_hit_probability``) a mask the fitted P(hit) refuses.
+    P(hit) is fitted on every mask, with ``quadratic`` on the features and their pairwise products
+    (``head.Logistic``); P(target in view | NULL) on the looks that the detector reports as NULL: an empty
+    mask, or (``min_hit_probability``) a mask the fitted P(hit) refuses.
     """
     det = [r for r in rows if r[1]]
-    detection = Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det]))
+    detection = Logistic.fit(np.stack([r[0] for r in det]), np.array([r[2] for r in det]), quadratic=quadratic)
     nul = [r for r in rows if not _reported(detection, r, min_hit_probability)]
     return ConfidenceHead(detection, Logistic.fit(np.stack([_null_features(r) for r in nul]),
                                                   np.array([r[3] for r in nul])), verify, language)
@@ -213,7 +222,7 @@ def filter_sweep(head: ConfidenceHead, rows, thresholds) -> list[dict]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom_plugins.detectors.hu.confidence", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", required=True, help="a --looks search dataset")
+    p.add_argument("--data", required=True, nargs="+", help="--looks search dataset folder(s); their --split looks are pooled")
     p.add_argument("--split", default="train", help="split to fit on (train) or to report on (--report)")
     p.add_argument("--checkpoint", default=None)
     p.add_argument("--limit", type=int, default=None)
@@ -227,6 +236,8 @@ def main(argv=None) -> int:
                    help="fit with the verification features (auto: when the checkpoint has auxiliary heads)")
     p.add_argument("--language", choices=("yes", "no"), default="yes",
                    help="fit with the expression's features (whether it names a spatial relation)")
+    p.add_argument("--quadratic", choices=("yes", "no"), default="yes",
+                   help="fit P(hit) on the features and their pairwise products (head.Logistic)")
     a = p.parse_args(argv)
 
     import torch
@@ -244,7 +255,10 @@ def main(argv=None) -> int:
     else:
         verify = a.verify == "yes" or (a.verify == "auto" and len(det.model.aux) > 0)
         language = a.language == "yes"
-    rows = collect(det, iter_samples(a.data, a.split, a.limit), verify=verify, language=language)
+    import itertools
+
+    samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
+    rows = collect(det, samples, verify=verify, language=language)
     # the checkpoint's NULL filter: what the detector reports as NULL, for the NULL regression and the report
     gate = float(det.meta.get("min_hit_probability", 0.0))
     if a.tune_filter:
@@ -259,7 +273,7 @@ def main(argv=None) -> int:
         if a.write:
             raw = ck.load_raw(det.path)
             raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
-            raw["meta"]["filter_tuning"] = {"data": a.data, "split": a.split, "target_tnr": a.target_tnr, **best}
+            raw["meta"]["filter_tuning"] = {"data": list(a.data), "split": a.split, "target_tnr": a.target_tnr, **best}
             torch.save(raw, det.path)
             print(f"wrote min_hit_probability = {best['min_hit_probability']} into {det.path}")
         return 0
@@ -268,12 +282,12 @@ def main(argv=None) -> int:
             raise SystemExit(f"{det.path} has no confidence head; fit one with --write on a training split")
         head = det.confidence_head
     else:
-        head = fit(rows, verify, gate, language)
+        head = fit(rows, verify, gate, language, a.quadratic == "yes")
     out = report(head, rows, gate)
     print(json.dumps({"split": a.split, **out}, indent=1))
     if a.write and not a.report:
         raw = ck.load_raw(det.path)
-        raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {"data": a.data, "split": a.split,
+        raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {"data": list(a.data), "split": a.split,
                                                                           "n_looks": len(rows)}}
         torch.save(raw, det.path)
         print(f"wrote the confidence head into {det.path}")

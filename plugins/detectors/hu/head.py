@@ -119,33 +119,53 @@ def features(s: np.ndarray, mask: np.ndarray, depth: np.ndarray | None, aux: dic
 
 
 class Logistic:
-    """σ(w · (f − μ)/σ_f + b), a plain-number model that lives in checkpoint meta."""
+    """σ(w · φ(z) + b) on standardised features z = (f − μ)/σ_f, a plain-number model that lives in checkpoint meta.
 
-    def __init__(self, mean, scale, w, b: float):
+    φ(z) = z (linear), or with ``quadratic`` z followed by every product z_i z_j, i ≤ j: what one feature
+    says about a hit depends on the others, and on the validation looks the quadratic P(hit) ranks stage 3's
+    masks better than the linear one (AUROC 0.83 against 0.80, docs/hu.md). The products of standardised
+    features keep about unit scale, so one L2 penalty serves both kinds of term.
+    """
+
+    def __init__(self, mean, scale, w, b: float, quadratic: bool = False):
         self.mean, self.scale = np.asarray(mean, float), np.asarray(scale, float)
-        self.w, self.b = np.asarray(w, float), float(b)
+        self.w, self.b, self.quadratic = np.asarray(w, float), float(b), bool(quadratic)
+        n = len(self.mean)
+        if len(self.w) != (n + n * (n + 1) // 2 if self.quadratic else n):
+            raise ValueError(f"a {'quadratic' if self.quadratic else 'linear'} regression on {n} features cannot "
+                             f"have {len(self.w)} weights")
+
+    @staticmethod
+    def expand(z: np.ndarray, quadratic: bool) -> np.ndarray:
+        """φ(z) of standardised features z ([n] or [N, n])."""
+        if not quadratic:
+            return z
+        i, j = np.triu_indices(z.shape[-1])
+        return np.concatenate([z, z[..., i] * z[..., j]], axis=-1)
 
     def __call__(self, f: np.ndarray) -> np.ndarray:
-        z = ((np.asarray(f, float) - self.mean) / self.scale) @ self.w + self.b
+        z = self.expand((np.asarray(f, float) - self.mean) / self.scale, self.quadratic) @ self.w + self.b
         return 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
 
     def to_dict(self) -> dict:
-        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(), "w": self.w.tolist(), "b": self.b}
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(), "w": self.w.tolist(), "b": self.b,
+                "quadratic": self.quadratic}
 
     @classmethod
     def from_dict(cls, d: dict) -> Logistic:
-        return cls(d["mean"], d["scale"], d["w"], d["b"])
+        return cls(d["mean"], d["scale"], d["w"], d["b"], d.get("quadratic", False))  # older heads: linear
 
     @classmethod
-    def fit(cls, X: np.ndarray, y: np.ndarray, l2: float = 1e-2, iters: int = 50) -> Logistic:
-        """Maximum a-posteriori logistic regression (Newton / IRLS) on standardised features."""
+    def fit(cls, X: np.ndarray, y: np.ndarray, l2: float = 1e-2, iters: int = 50, quadratic: bool = False) -> Logistic:
+        """Maximum a-posteriori logistic regression (Newton / IRLS) on φ of the standardised features."""
         X, y = np.asarray(X, float), np.asarray(y, float)
         if len(y) == 0:
             raise ValueError("no looks to fit the confidence head on")
         mean = X.mean(0)
         scale = X.std(0)
         scale[scale < 1e-9] = 1.0
-        Z = np.hstack([(X - mean) / scale, np.ones((len(X), 1))])
+        Z = cls.expand((X - mean) / scale, quadratic)
+        Z = np.hstack([Z, np.ones((len(X), 1))])
         w = np.zeros(Z.shape[1])
         w[-1] = math.log((y.mean() + 1e-3) / (1 - y.mean() + 1e-3))
         reg = np.full(Z.shape[1], l2 * len(y))
@@ -158,7 +178,7 @@ class Logistic:
             w -= step
             if np.abs(step).max() < 1e-8:
                 break
-        return cls(mean, scale, w[:-1], w[-1])
+        return cls(mean, scale, w[:-1], w[-1], quadratic)
 
 
 def detection_feature_names(verify: bool, language: bool) -> list[str]:
@@ -180,8 +200,8 @@ class ConfidenceHead:
         self.detection, self.null = detection, null
         self.verify, self.language = bool(verify), bool(language)
         n = len(self.detection_features())
-        if len(self.detection.w) != n:
-            raise ValueError(f"the confidence head's detection regression has {len(self.detection.w)} weights; "
+        if len(self.detection.mean) != n:
+            raise ValueError(f"the confidence head's detection regression reads {len(self.detection.mean)} features; "
                              f"its features need {n} (refit it: python -m lcom_plugins.detectors.hu.confidence)")
 
     def detection_features(self) -> list[str]:

@@ -98,13 +98,14 @@ def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float 
 
 
 def gated_sweep(det, head_samples, samples, points, hit_probabilities, resolution: float = 0.25,
-                hit_radius: float = 1.5, verify: bool = False, language: bool = True) -> tuple[list[dict], dict]:
+                hit_radius: float = 1.5, verify: bool = False, language: bool = True,
+                quadratic: bool = True) -> tuple[list[dict], dict]:
     """TPR / TNR at each (τ, min_pixels, min_confidence) × ``min_hit_probability``, and the head rows.
 
     At each point of ``points`` a confidence head's P(hit) is fitted on ``head_samples`` (search looks of
     training scenes, ``confidence.collect_at``'s rows at that point); on ``samples`` a mask whose P(hit) is
     below the filter value is NULL (``confidence.filter_sweep``). Returns (rows, {point: head_samples' rows}):
-    ``confidence.fit(those rows, verify, min_hit_probability, language)`` is the head to ship with a chosen row (its
+    ``confidence.fit(those rows, verify, min_hit_probability, language, quadratic)`` is the head to ship with a chosen row (its
     NULL regression is fitted on what that filter reports as NULL).
     """
     from .confidence import collect_at, filter_sweep, fit
@@ -114,7 +115,7 @@ def gated_sweep(det, head_samples, samples, points, hit_probabilities, resolutio
     val = collect_at(det, samples, points, resolution, hit_radius, verify, language)
     rows = []
     for pt in points:
-        head = fit(train[pt], verify, 0.0, language)  # P(hit) does not depend on the filter; the NULL regression is not used here
+        head = fit(train[pt], verify, 0.0, language, quadratic)  # P(hit) does not depend on the filter; the NULL regression is not used here
         npos = sum(1 for r in val[pt] if r[3])
         for r in filter_sweep(head, val[pt], hit_probabilities):
             rows.append({"threshold": float(pt[0]), "min_pixels": int(pt[1]), "min_confidence": float(pt[2]),
@@ -147,9 +148,11 @@ def main(argv=None) -> int:
     p.add_argument("--limit", type=int, default=None, help="at most this many samples of each --data folder")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--component", default="total", choices=("total", "peak", "all"))
-    p.add_argument("--head-data", default=None,
-                   help="a --looks search dataset: fit a confidence head at each point on its --head-split and "
-                        "tune its min_hit_probability filter too")
+    p.add_argument("--head-data", default=None, nargs="+",
+                   help="--looks search dataset(s): fit a confidence head at each point on their pooled --head-split "
+                        "and tune its min_hit_probability filter too")
+    p.add_argument("--quadratic", choices=("yes", "no"), default="yes",
+                   help="with --head-data: the heads' P(hit) reads the features' pairwise products too (head.Logistic)")
     p.add_argument("--head-split", default="train")
     p.add_argument("--hit-probabilities", default="",
                    help="comma list of min_hit_probability values to try with --head-data (default 0, 0.01 … 0.95)")
@@ -178,12 +181,14 @@ def main(argv=None) -> int:
     if a.head_data:
         verify = len(det.model.aux) > 0  # the checkpoint's auxiliary heads verify masks (confidence.py)
         language = True  # new heads read the expression too (confidence.py)
+        quadratic = a.quadratic == "yes"
         mps_v = [det.min_pixels if m is None else m for m in mps]
         mcs_v = [det.min_confidence if m is None else m for m in mcs]
         points = list(itertools.product(floats(a.thresholds), mps_v, mcs_v))
         ps = floats(a.hit_probabilities) or [round(x, 3) for x in np.arange(0.0, 0.951, 0.01)]
-        rows, head_rows = gated_sweep(det, iter_samples(a.head_data, a.head_split, a.limit), samples, points, ps,
-                                      verify=verify, language=language)
+        head_samples = itertools.chain.from_iterable(iter_samples(d, a.head_split, a.limit) for d in a.head_data)
+        rows, head_rows = gated_sweep(det, head_samples, samples, points, ps, verify=verify, language=language,
+                                      quadratic=quadratic)
     else:
         rows = sweep(det, samples, floats(a.thresholds), min_pixels=mps, min_confidence=mcs)
     gated = head_rows is not None
@@ -212,11 +217,11 @@ def main(argv=None) -> int:
             raw["meta"]["min_hit_probability"] = best["min_hit_probability"]
             from .confidence import fit
 
-            head = fit(head_rows[point], verify, best["min_hit_probability"], language)
+            head = fit(head_rows[point], verify, best["min_hit_probability"], language, quadratic)
             raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {
-                "data": a.head_data, "split": a.head_split, "n_looks": len(head_rows[point]), "by": "tune",
+                "data": list(a.head_data), "split": a.head_split, "n_looks": len(head_rows[point]), "by": "tune",
                 "operating_point": list(point)}}
-            tuning["head_data"], tuning["head_split"] = a.head_data, a.head_split
+            tuning["head_data"], tuning["head_split"] = list(a.head_data), a.head_split
         raw["meta"]["threshold_tuning"] = tuning
         torch.save(raw, det.path)
         print(f"wrote threshold = {best['threshold']}, min_pixels = {best['min_pixels']}, "
