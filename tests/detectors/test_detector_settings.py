@@ -37,7 +37,7 @@ OLD_OPTIONS = {
                            "nms_iou": 0.8, "max_proposals": 64}},
 }
 OLD_STATIC = {"simulated": {"sigma": 0.827, "tpr": 0.6, "tnr": 0.918}, "perfect": {"sigma": 0.05, "tpr": 1.0, "tnr": 1.0},
-              "hu": {"sigma": 0.05, "tpr": 0.623, "tnr": 0.931}, "vild": {"sigma": 0.055, "tpr": 0.757, "tnr": 0.18}}
+              "hu": {"sigma": 0.05, "tpr": 0.604, "tnr": 0.941}, "vild": {"sigma": 0.055, "tpr": 0.757, "tnr": 0.18}}
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMA))

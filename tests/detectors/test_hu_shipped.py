@@ -137,11 +137,12 @@ def test_absent_object_gives_null(cases, det):
 
 def test_the_ablation_without_negatives_says_null_less_often(cases, det):
     # the paper's point: trained without negatives, the segmenter marks *something* for an absent object.
-    # Held-out TNR 0.361 against 0.889 (MODEL_CARD.md); on these 12 plain cases 8 NULLs against 12.
+    # Held-out TNR 0.504 against 0.926 (stage 3, fresh test set; MODEL_CARD.md); on these 12 plain cases
+    # 9 NULLs against 12.
     ablation = HuDetector(checkpoint="hu_no_negatives")
     nulls = sum(ablation.detect(f, absent, _problem(sc)).cell is None for sc, _, f, _, _, absent in cases)
     with_negatives = sum(det.detect(f, absent, _problem(sc)).cell is None for sc, _, f, _, _, absent in cases)
-    assert nulls <= with_negatives - 3 and nulls <= 2 * N_SCENES // 3, \
+    assert with_negatives >= N_SCENES - 1 and nulls <= with_negatives - 3, \
         f"{nulls}/{N_SCENES} absent objects gave NULL without negatives, {with_negatives} with them"
 
 
