@@ -270,6 +270,22 @@ def test_a_quadratic_fit_learns_what_no_linear_fit_can():
     assert not lin.quadratic and quad.quadratic and len(quad.w) == 5
 
 
+def test_the_reliability_table_and_its_diagram_by_hand(tmp_path):
+    from lcom_plugins.detectors.hu.confidence import plot_reliability, reliability
+
+    # bin 0.1–0.2: 0.15, 0.15 (one hit); bin 0.9–1.0: 0.95 and 1.0 (both hits); p = 1 falls in the last bin
+    table = reliability([0.15, 0.15, 0.95, 1.0], [1, 0, 1, 1])
+    assert [(b["bin"], b["n"]) for b in table] == [("0.1–0.2", 2), ("0.9–1.0", 2)]
+    assert table[0]["predicted"] == pytest.approx(0.15) and table[0]["observed"] == 0.5
+    assert table[1]["predicted"] == pytest.approx(0.975) and table[1]["observed"] == 1.0
+    pred, obs = plot_reliability(table, tmp_path / "rel.png", "test")
+    np.testing.assert_allclose(pred, [0.15, 0.975])
+    np.testing.assert_allclose(obs, [0.5, 1.0])
+    assert (tmp_path / "rel.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="no detections"):
+        plot_reliability([], tmp_path / "empty.png")
+
+
 def test_auroc_equals_the_pairwise_count():
     from lcom_plugins.detectors.hu.confidence import auroc
 
@@ -521,7 +537,9 @@ def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_
     # two --data folders pool their looks (here the same folder twice: every look counted twice)
     assert conf.main(["--data", str(data), str(data), "--split", "train", "--checkpoint", str(p), "--write"]) == 0
     assert torch.load(p, weights_only=True)["meta"]["confidence_head"]["fitted_on"]["n_looks"] == 16
-    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--report"]) == 0
+    assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--report",
+                      "--plot", str(tmp_path / "rel.png")]) == 0
+    assert (tmp_path / "rel.png").read_bytes()[:4] == b"\x89PNG"
     # --verify no fits the five score features only
     assert conf.main(["--data", str(data), "--split", "train", "--checkpoint", str(p), "--write", "--verify", "no"]) == 0
     assert not HuDetector(checkpoint=str(p)).confidence_head.verify

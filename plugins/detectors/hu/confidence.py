@@ -58,7 +58,7 @@ reaches ``--target-tnr``, and ``--write`` stores it (``meta.min_hit_probability`
 ``tune --head-data`` chooses the mask's operating point and this filter together, with a head fitted at
 each point. Validation and test looks only report:
 AUROC among detections (hit vs not), AUROC over all looks (in view vs not),
-and a reliability table (``--report``).
+and a reliability table (``--report``; ``--plot PNG`` draws it).
 """
 
 from __future__ import annotations
@@ -206,6 +206,35 @@ def report(head: ConfidenceHead, rows, min_hit_probability: float = 0.0) -> dict
     return out
 
 
+def plot_reliability(table: list[dict], path, title: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """Write the reliability diagram of ``reliability``'s table to ``path`` (PNG); returns (predicted, observed).
+
+    Each bin is a point at (mean predicted P(hit), observed hit rate) with its look count beside it; a
+    calibrated confidence lies on the diagonal.
+    """
+    if not table:
+        raise ValueError("no detections to draw a reliability diagram of")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pred = np.array([b["predicted"] for b in table])
+    obs = np.array([b["observed"] for b in table])
+    fig, ax = plt.subplots(figsize=(4.2, 4.2))
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="calibrated")
+    ax.plot(pred, obs, "o-", color="C0", label="observed")
+    for b, x, y in zip(table, pred, obs):
+        ax.annotate(str(b["n"]), (x, y), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="predicted P(hit)", ylabel="observed hit rate")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return pred, obs
+
+
 def filter_sweep(head: ConfidenceHead, rows, thresholds) -> list[dict]:
     """TPR / TNR of the detector with masks of P(hit) < p made NULL, for each p (a detector dataset's rows)."""
     p_hit = np.array([float(head.detection(r[0])) if r[1] else -1.0 for r in rows])
@@ -229,6 +258,8 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--write", action="store_true", help="store the fitted head in the checkpoint's meta")
     p.add_argument("--report", action="store_true", help="only report the checkpoint's head on --split")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help="also draw the reliability diagram of the reported detections to this file")
     p.add_argument("--tune-filter", action="store_true",
                    help="choose min_hit_probability on --split (validation) for --target-tnr")
     p.add_argument("--target-tnr", type=float, default=0.92)
@@ -285,6 +316,12 @@ def main(argv=None) -> int:
         head = fit(rows, verify, gate, language, a.quadratic == "yes")
     out = report(head, rows, gate)
     print(json.dumps({"split": a.split, **out}, indent=1))
+    if a.plot:
+        from pathlib import Path
+
+        names = ", ".join(Path(d).name for d in a.data)
+        plot_reliability(out["reliability_detections"], a.plot, f"P(hit) of reported detections\n{names}, {a.split}")
+        print(f"wrote the reliability diagram {a.plot}")
     if a.write and not a.report:
         raw = ck.load_raw(det.path)
         raw["meta"]["confidence_head"] = {**head.to_dict(), "fitted_on": {"data": list(a.data), "split": a.split,
