@@ -130,3 +130,13 @@ def iter_samples(root: str | os.PathLike, split: str, limit: int | None = None) 
                 index=i,
             )
             i += 1
+
+
+def iter_pooled(roots, split: str, limit: int | None = None) -> Iterator[Sample]:
+    """The ``split`` samples of several dataset folders, one folder after the other (``limit`` per folder).
+
+    Pooling validation folders makes an operating point's chosen TNR less inflated by being the best of
+    many on one small sample; each sample keeps its ``index`` within its own folder.
+    """
+    for root in roots:
+        yield from iter_samples(root, split, limit)

@@ -4,7 +4,15 @@ across them, the camera of each sample, and shards or folders that cannot be rea
 import numpy as np
 import pytest
 
-from lcom.detection_data import DatasetError, camera_of, iter_samples, load_split, manifest, shard_paths
+from lcom.detection_data import (
+    DatasetError,
+    camera_of,
+    iter_pooled,
+    iter_samples,
+    load_split,
+    manifest,
+    shard_paths,
+)
 
 
 def write_shard(path, n, first, h=4, w=6):
@@ -42,6 +50,15 @@ def test_samples_of_a_split_in_order_across_its_shards(data):
     assert (i.fx, i.fy, i.cx, i.cy, i.width, i.height) == (103.0, 203.0, 3.0, 2.0, 6, 4)
     assert s.camera.T_world_cam[0, 3] == 3.0
     assert [s.index for s in iter_samples(data, "val", limit=4)] == [0, 1, 2, 3]
+
+
+def test_pooled_folders_give_their_samples_one_folder_after_the_other(data, tmp_path_factory):
+    other = tmp_path_factory.mktemp("other")
+    write_shard(other / "val-0000.npz", 2, 20)
+    got = list(iter_pooled([data, other], "val"))
+    assert [s.expression for s in got] == [f"the mug {i}" for i in (0, 1, 2, 3, 4, 20, 21)]
+    assert [s.index for s in got] == [0, 1, 2, 3, 4, 0, 1]  # each folder's own numbering
+    assert [s.expression for s in iter_pooled([other, data], "val", limit=1)] == ["the mug 20", "the mug 0"]
 
 
 def test_load_split_concatenates_the_shards_and_stops_at_the_limit(data):

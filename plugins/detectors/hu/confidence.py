@@ -273,7 +273,7 @@ def main(argv=None) -> int:
 
     import torch
 
-    from lcom.detection_data import iter_samples
+    from lcom.detection_data import iter_pooled
 
     from . import checkpoint as ck
     from .detector import HuDetector
@@ -286,10 +286,7 @@ def main(argv=None) -> int:
     else:
         verify = a.verify == "yes" or (a.verify == "auto" and len(det.model.aux) > 0)
         language = a.language == "yes"
-    import itertools
-
-    samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
-    rows = collect(det, samples, verify=verify, language=language)
+    rows = collect(det, iter_pooled(a.data, a.split, a.limit), verify=verify, language=language)
     # the checkpoint's NULL filter: what the detector reports as NULL, for the NULL regression and the report
     gate = float(det.meta.get("min_hit_probability", 0.0))
     if a.tune_filter:

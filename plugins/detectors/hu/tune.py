@@ -161,7 +161,7 @@ def main(argv=None) -> int:
 
     import torch
 
-    from lcom.detection_data import iter_samples
+    from lcom.detection_data import iter_pooled
 
     from . import checkpoint as ck
     from .detector import HuDetector
@@ -176,7 +176,7 @@ def main(argv=None) -> int:
     mcs = floats(a.min_confidence) or [None]
     import itertools
 
-    samples = itertools.chain.from_iterable(iter_samples(d, a.split, a.limit) for d in a.data)
+    samples = iter_pooled(a.data, a.split, a.limit)
     head_rows = None  # with --head-data: {point: the head looks' rows there}
     if a.head_data:
         verify = len(det.model.aux) > 0  # the checkpoint's auxiliary heads verify masks (confidence.py)
@@ -186,7 +186,7 @@ def main(argv=None) -> int:
         mcs_v = [det.min_confidence if m is None else m for m in mcs]
         points = list(itertools.product(floats(a.thresholds), mps_v, mcs_v))
         ps = floats(a.hit_probabilities) or [round(x, 3) for x in np.arange(0.0, 0.951, 0.01)]
-        head_samples = itertools.chain.from_iterable(iter_samples(d, a.head_split, a.limit) for d in a.head_data)
+        head_samples = iter_pooled(a.head_data, a.head_split, a.limit)
         rows, head_rows = gated_sweep(det, head_samples, samples, points, ps, verify=verify, language=language,
                                       quadratic=quadratic)
     else:
