@@ -59,6 +59,8 @@ def test_check_overrides_fails_on_a_bad_key_type_or_value_and_passes_good_ones(c
     assert code == 2 and "env.width must be an integer" in err
     code, err = exits_with(capsys, cli.check_overrides, ["detector=hu", "train.epochs=0"], "train")
     assert code == 2 and "train.epochs must be an integer >= 1" in err
+    code, err = exits_with(capsys, cli.check_overrides, ["detector=hu", "train.device=gpu"], "train")
+    assert code == 2 and "train.device must be auto, cpu, cuda or cuda:N, got 'gpu'" in err and err.count("\n") == 1
 
 
 class HydraLikeError(Exception):

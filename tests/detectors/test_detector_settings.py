@@ -132,7 +132,8 @@ OLD_TRAIN = {
            "batch_size": 12, "lr": 0.002, "weight_decay": 0.0001, "pixel_loss": "balanced", "fg_weight": 1.0,
            "image_loss_weight": 1.0, "topk": 8, "margin_px": 4, "other_objects": 3, "cross_negatives": 2,
            "min_object_pixels": 4, "swap_captions": 2, "swap_from_step": 0, "aux_weight": 1.0, "flip": True,
-           "num_threads": 2, "resume": True, "init": None, "checkpoint_every": 100, "limit_train": None, "limit_val": 256,
+           "num_threads": 2, "device": "auto",  # device: added in session 10 (the GPU when torch sees one)
+           "resume": True, "init": None, "checkpoint_every": 100, "limit_train": None, "limit_val": 256,
            "val_split": "val", "progress_interval": 5, "export": None,
            "model": {"widths": [16, 40, 80, 128], "dim": 64, "hidden": 64, "text_hidden": 256}},
     "vild": {"data": "data/household", "synthetic": 0, "out": None, "limit": None, "epochs": 8, "batch": 256,

@@ -138,6 +138,36 @@ def test_without_negatives_trains_on_positives_only(data, tmp_path):
     assert meta["negatives"] is False and 0 < meta["n_train"] < 24
 
 
+def test_the_training_device_is_named_or_found_and_cpu_training_is_unchanged_by_it(data, tmp_path):
+    from lcom_plugins.detectors.hu.train import training_device
+
+    assert training_device("cpu") == torch.device("cpu")
+    assert training_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="must be auto, cpu, cuda or cuda:N"):
+        training_device("tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="torch sees no CUDA GPU; use train.device=cpu"):
+            training_device("cuda")
+    # the shipped weights were trained before the option existed: device=cpu must give the same weights as a
+    # run that never moves a tensor, i.e. device=auto on this CPU-only machine, bit for bit
+    a = ck.load_raw(train(_cfg(data, seed=4, device="cpu"), str(tmp_path / "cpu")))
+    assert a["meta"]["device"] == "cpu"
+    if not torch.cuda.is_available():
+        b = ck.load_raw(train(_cfg(data, seed=4, device="auto"), str(tmp_path / "auto")))
+        assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU (train.device=cuda)")
+def test_training_on_the_gpu_gives_a_cpu_checkpoint_that_resumes_anywhere(data, tmp_path):
+    out = tmp_path / "gpu"
+    train(_cfg(data, epochs=2, seed=3, device="cuda", max_minutes=1e-9), str(out))  # stopped after one step
+    raw = ck.load_raw(out / "last.pt")
+    assert raw["meta"]["device"].startswith("cuda") and all(v.device.type == "cpu" for v in raw["state_dict"].values())
+    path = train(_cfg(data, epochs=2, seed=3, device="cpu"), str(out))  # resumed on the CPU
+    model, _, meta = ck.load(path)
+    assert meta["steps"] == 6 and np.isfinite(meta["val"]["tnr"])
+
+
 def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
     from lcom import train as app
     from lcom.config import compose

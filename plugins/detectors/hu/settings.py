@@ -16,6 +16,7 @@ there too) and is typed loosely here.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -111,6 +112,7 @@ class HuTrainConfig:
     aux_weight: float = 1.0  # weight of the auxiliary dense heads (category / colour / size per pixel); 0: none
     flip: bool = True  # mirror images (and swap left/right in the expression)
     num_threads: int = 2
+    device: str = "auto"  # auto: the GPU when torch sees one (cuda), else cpu | cpu | cuda | cuda:N
     resume: bool = True  # continue from <out>/last.pt when it exists
     init: str | None = None  # start from this checkpoint's weights (a path or a shipped name); new optimizer and schedule
     checkpoint_every: int = 100
@@ -134,3 +136,5 @@ class HuTrainConfig:
         for key in ("weight_decay", "fg_weight", "image_loss_weight", "aux_weight", "max_minutes", "progress_interval"):
             number(f"train.{key}", getattr(self, key), 0.0, what="a finite number >= 0")
         choice("train.pixel_loss", self.pixel_loss, PIXEL_LOSSES)
+        if not re.fullmatch(r"auto|cpu|cuda(:\d+)?", str(self.device)):
+            raise ValueError(f"train.device must be auto, cpu, cuda or cuda:N, got {self.device!r}")

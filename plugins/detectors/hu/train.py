@@ -34,6 +34,12 @@ same folder continues where it stopped. With ``max_minutes`` > 0 the
 learning-rate schedule also follows wall time (so that a time-capped run
 ends annealed); that run is then reproducible only up to the machine's
 speed — set ``max_minutes: 0`` for bit-exact reruns.
+
+``device`` (``train.device``, default ``auto``): the GPU when torch sees one, else the CPU. Batches are
+built on the CPU and moved; checkpoints hold CPU tensors, so a run started on a GPU resumes on a CPU and the
+other way round. On the CPU the weights are bit for bit those of a run before the option existed (tested),
+so the MODEL_CARD's CPU commands reproduce the shipped files; a GPU trains the same model faster but not bit
+for bit (its kernels sum in another order).
 """
 
 from __future__ import annotations
@@ -255,7 +261,7 @@ def loss_fn(scores, mask, positive, fg_weight: float, image_weight: float, topk:
         fg = (bce * mf).sum(1) / n_fg.clamp(min=1)
         pixel = bg + fg_weight * fg * (n_fg > 0).float()
     elif pixel_loss == "weighted":
-        pw = torch.tensor(float(fg_weight))
+        pw = torch.tensor(float(fg_weight), device=scores.device)
         pixel = F.binary_cross_entropy_with_logits(scores, m, pos_weight=pw, reduction="none").flatten(1).mean(1)
     else:
         raise ValueError(f"pixel_loss must be 'balanced' or 'weighted', got {pixel_loss!r}")
@@ -306,12 +312,13 @@ def evaluate(model, data: dict, emb: np.ndarray, batch_size: int = 16, min_pixel
     from .model import images_to_tensor
 
     model.eval()
+    device = next(model.parameters()).device
     ious, hits, nulls = [], [], []
     pos = data["positive"].astype(bool)
     with torch.inference_mode():
         for a in range(0, len(pos), batch_size):
             sl = slice(a, a + batch_size)
-            s = model(images_to_tensor(data["rgb"][sl]), torch.from_numpy(emb[sl])).numpy()
+            s = model(images_to_tensor(data["rgb"][sl]).to(device), torch.from_numpy(emb[sl]).to(device)).cpu().numpy()
             for j, k in enumerate(range(a, min(a + batch_size, len(pos)))):
                 pred = s[j] > 0
                 if pred.sum() < min_pixels:
@@ -348,6 +355,29 @@ def _lr(step: int, total: int, base: float, warmup: int, time_fraction: float = 
 
 
 
+def training_device(name: str = "auto"):
+    """The torch device ``train.device`` names: ``auto`` is the GPU when torch sees one, else the CPU.
+
+    The shipped weights were trained on the CPU (MODEL_CARD.md); the same command on a CPU reproduces
+    them, and on a GPU trains the same model faster (not bit for bit: its kernels sum in another order).
+    """
+    import torch
+
+    name = str(name or "auto")
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError(f"train.device={name} but torch sees no CUDA GPU; use train.device=cpu (or auto)")
+        d = torch.device(name)
+        if d.index is not None and d.index >= torch.cuda.device_count():
+            raise ValueError(f"train.device={name} but torch sees {torch.cuda.device_count()} GPU(s)")
+        return d
+    if name != "cpu":
+        raise ValueError(f"train.device must be auto, cpu, cuda or cuda:N, got {name!r}")
+    return torch.device("cpu")
+
+
 def train(cfg, out_dir: str) -> str:
     """Train on ``cfg.data`` (a dataset folder), writing checkpoints to ``out_dir``; return the model path."""
     import torch
@@ -359,6 +389,7 @@ def train(cfg, out_dir: str) -> str:
     from .model import HuConfig, HuSegmenter, upsample
 
     seed = int(_get(cfg, "seed", 0))
+    device = training_device(_get(cfg, "device", "auto"))
     threads = _get(cfg, "num_threads", 0)
     if threads:
         torch.set_num_threads(int(threads))
@@ -416,6 +447,7 @@ def train(cfg, out_dir: str) -> str:
         aux = {"category": len(batches.classes["category"]) + 2, "colour": len(batches.classes["colour"]),
                "size": len(batches.classes["size"])} if float(_get(cfg, "aux_weight", 1.0)) > 0 else {}
         model = HuSegmenter(HuConfig(aux_classes=aux, **mcfg))
+    model.to(device)  # before the optimizer, whose state (on resume) follows its parameters' device
     epochs = int(_get(cfg, "epochs", 6))
     spe = batches.steps_per_epoch()
     total = epochs * spe
@@ -441,6 +473,7 @@ def train(cfg, out_dir: str) -> str:
         "command": " ".join(sys.argv),
         "init": init_record,
         "torch": torch.__version__,
+        "device": str(device),
     }
     max_seconds = float(_get(cfg, "max_minutes", 0) or 0) * 60
     every = int(_get(cfg, "checkpoint_every", 100))
@@ -460,7 +493,9 @@ def train(cfg, out_dir: str) -> str:
         while progress["epoch"] < epochs and not stopped:
             e = progress["epoch"]
             while progress["step"] < spe:
-                rgb, pimg, ptxt, pmask, aux = batches.batch(e, progress["step"])
+                rgb, pimg, ptxt, pmask, aux = batches.batch(e, progress["step"])  # built on the CPU
+                rgb, pimg, ptxt, pmask = (t.to(device) for t in (rgb, pimg, ptxt, pmask))
+                aux = {k: v.to(device) for k, v in aux.items()}
                 for g in opt.param_groups:
                     g["lr"] = _lr(progress["global_step"], total, base_lr, warmup=min(100, total // 10 + 1),
                                   time_fraction=progress["seconds"] / max_seconds if max_seconds else 0.0)
