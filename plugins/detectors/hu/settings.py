@@ -86,6 +86,17 @@ class HuModelOptions:
             integer(f"train.model.{key}", getattr(self, key), 1)
 
 
+#: the values of ``train.device``: auto (the GPU when torch sees one, else the CPU), cpu, cuda, cuda:N
+TRAIN_DEVICES = re.compile(r"auto|cpu|cuda(:\d+)?")
+
+
+def check_device(name) -> str:
+    """``name`` if it is a ``train.device`` value (TRAIN_DEVICES), else ValueError naming the choices."""
+    if not TRAIN_DEVICES.fullmatch(str(name)):
+        raise ValueError(f"train.device must be auto, cpu, cuda or cuda:N, got {name!r}")
+    return str(name)
+
+
 @dataclass
 class HuTrainConfig:
     """Every option of ``python -m lcom.train detector=hu`` (``train.<key>=value``; plugins/detectors/hu/train.py)."""
@@ -136,5 +147,4 @@ class HuTrainConfig:
         for key in ("weight_decay", "fg_weight", "image_loss_weight", "aux_weight", "max_minutes", "progress_interval"):
             number(f"train.{key}", getattr(self, key), 0.0, what="a finite number >= 0")
         choice("train.pixel_loss", self.pixel_loss, PIXEL_LOSSES)
-        if not re.fullmatch(r"auto|cpu|cuda(:\d+)?", str(self.device)):
-            raise ValueError(f"train.device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
+        check_device(self.device)

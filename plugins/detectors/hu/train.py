@@ -363,7 +363,9 @@ def training_device(name: str = "auto"):
     """
     import torch
 
-    name = str(name or "auto")
+    from .settings import check_device
+
+    name = check_device(name or "auto")
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name.startswith("cuda"):
@@ -373,8 +375,6 @@ def training_device(name: str = "auto"):
         if d.index is not None and d.index >= torch.cuda.device_count():
             raise ValueError(f"train.device={name} but torch sees {torch.cuda.device_count()} GPU(s)")
         return d
-    if name != "cpu":
-        raise ValueError(f"train.device must be auto, cpu, cuda or cuda:N, got {name!r}")
     return torch.device("cpu")
 
 
