@@ -14,12 +14,12 @@ import time
 import numpy as np
 import pomdp_py
 
-from lcom.belief import Belief
-from lcom.fan import FanParams, FanTable
-from lcom.grid import WALL, GridMap, Pose
-from lcom.noise import NoiseParams
-from lcom.observation_model import LCOM
-from lcom.problem import SearchProblem
+from lcom.model.belief import Belief
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import WALL, GridMap, Pose
+from lcom.model.noise import NoiseParams
+from lcom.model.observation_model import LCOM
+from lcom.model.problem import SearchProblem
 
 
 class S(pomdp_py.State):

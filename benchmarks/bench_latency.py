@@ -42,8 +42,8 @@ def _timed(fn, bucket, times):
 
 
 def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
-    from lcom import app
-    from lcom.config import compose
+    from lcom.run import app
+    from lcom.run.config import compose
 
     cfg = compose(["env=household", f"detector={detector}", "planner=pouct", f"tasks={tasks}", f"seed={seed}",
                    "spl_reference=false", "quiet=true", "resume=false", *extra])
@@ -78,8 +78,8 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
                               (lcom, "likelihood")):
                 obj.__dict__.pop(name, None)
 
-    from lcom.belief import Belief
-    from lcom.observation_model import EvidenceModel
+    from lcom.model.belief import Belief
+    from lcom.model.observation_model import EvidenceModel
 
     patched = [(Belief, "update", "belief_update"), (EvidenceModel, "likelihood", "belief")]
     saved = [(cls, name, getattr(cls, name)) for cls, name, _ in patched]

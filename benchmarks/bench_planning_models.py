@@ -24,10 +24,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "plann
 
 from test_pouct_evidence import hand_made_evidence  # noqa: E402
 
-from lcom.belief import Belief  # noqa: E402
-from lcom.fan import FanParams, FanTable  # noqa: E402
-from lcom.noise import NoiseParams  # noqa: E402
-from lcom.problem import SearchProblem  # noqa: E402
+from lcom.model.belief import Belief  # noqa: E402
+from lcom.model.fan import FanParams, FanTable  # noqa: E402
+from lcom.model.noise import NoiseParams  # noqa: E402
+from lcom.model.problem import SearchProblem  # noqa: E402
 from lcom_plugins.environments.grid import generate_room  # noqa: E402
 from lcom_plugins.planners.pouct import PouctPlanner  # noqa: E402
 

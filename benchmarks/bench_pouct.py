@@ -42,16 +42,16 @@ sys.path.insert(0, str(Path(__file__).parent))
 import pomdp_py_references  # noqa: E402
 from mos_style_baseline import build_baseline  # noqa: E402
 
-from lcom.actions import LOOK, MOVES  # noqa: E402
-from lcom.app import episode_seed  # noqa: E402
-from lcom.belief import Belief  # noqa: E402
-from lcom.episode import Limits, run_episode  # noqa: E402
-from lcom.fan import FanParams, FanTable  # noqa: E402
-from lcom.metrics import summarise  # noqa: E402
-from lcom.navigation import geometric_lower_bound  # noqa: E402
-from lcom.noise import Calibration, NoiseModel, NoiseParams  # noqa: E402
-from lcom.problem import SearchProblem  # noqa: E402
-from lcom.reference import PERFECT_NOISE  # noqa: E402
+from lcom.model.actions import LOOK, MOVES  # noqa: E402
+from lcom.run.app import episode_seed  # noqa: E402
+from lcom.model.belief import Belief  # noqa: E402
+from lcom.run.episode import Limits, run_episode  # noqa: E402
+from lcom.model.fan import FanParams, FanTable  # noqa: E402
+from lcom.model.metrics import summarise  # noqa: E402
+from lcom.model.navigation import geometric_lower_bound  # noqa: E402
+from lcom.model.noise import Calibration, NoiseModel, NoiseParams  # noqa: E402
+from lcom.model.problem import SearchProblem  # noqa: E402
+from lcom.run.reference import PERFECT_NOISE  # noqa: E402
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector  # noqa: E402
 from lcom_plugins.environments.grid import GridEnvironment, generate_room  # noqa: E402
 from lcom_plugins.planners.greedy import GreedyPlanner  # noqa: E402

@@ -35,8 +35,8 @@ def _timed(fn):
 
 
 def once(detector: str, tasks: int, record: bool) -> tuple[float, int, int, int]:
-    from lcom import app
-    from lcom.config import compose
+    from lcom.run import app
+    from lcom.run.config import compose
 
     out = Path(tempfile.mkdtemp(prefix="lcom_bench_rec_"))
     cfg = compose(["env=household", f"detector={detector}", f"tasks={tasks}", "spl_reference=false", "quiet=true",
@@ -58,7 +58,7 @@ def main() -> None:
     p.add_argument("--tasks", type=int, default=3)
     p.add_argument("--rounds", type=int, default=2)
     a = p.parse_args()
-    from lcom.recording import Recorder
+    from lcom.run.recording import Recorder
 
     for name in ("episode", "frame", "step", "close"):
         setattr(Recorder, name, _timed(getattr(Recorder, name)))

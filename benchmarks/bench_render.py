@@ -18,8 +18,8 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from lcom.camera import robot_camera_pose  # noqa: E402
-from lcom.grid import FREE, Pose  # noqa: E402
+from lcom.model.camera import robot_camera_pose  # noqa: E402
+from lcom.model.grid import FREE, Pose  # noqa: E402
 from lcom_plugins.environments.household.generate import generate_scene  # noqa: E402
 from lcom_plugins.environments.household.render import SceneRenderer  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""Round-trip time of the search server on loopback (ZeroMQ, lcom.server).
+"""Round-trip time of the search server on loopback (ZeroMQ, lcom.tools.server).
 
     python benchmarks/bench_server.py [--steps 300]
 
@@ -32,10 +32,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=300)
     a = p.parse_args()
-    from lcom.camera import Camera, Intrinsics
-    from lcom.grid import Pose
-    from lcom.interfaces import Frame
-    from lcom.server import Client, SearchServer
+    from lcom.model.camera import Camera, Intrinsics
+    from lcom.model.grid import Pose
+    from lcom.run.interfaces import Frame
+    from lcom.tools.server import Client, SearchServer
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from lcom.detection_data import load_split
+from lcom.detect.detection_data import load_split
 
 split = sys.argv[1]
 d = load_split("data/household_large", split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))

@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 
-from lcom.config import compose
-from lcom.detection_data import iter_samples
-from lcom.stats import build_detector
+from lcom.run.config import compose
+from lcom.detect.detection_data import iter_samples
+from lcom.tools.stats import build_detector
 
 name, split = sys.argv[1], sys.argv[2]
 det = build_detector(compose([f"detector={name}"]).detector)

@@ -4,8 +4,8 @@ import sys
 
 import numpy as np
 
-from lcom.detection_data import camera_of, load_split
-from lcom.projection import mask_to_point
+from lcom.detect.detection_data import camera_of, load_split
+from lcom.model.projection import mask_to_point
 
 split = sys.argv[1]
 d = load_split("data/household_large", split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))

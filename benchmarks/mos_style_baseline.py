@@ -26,8 +26,8 @@ import random
 import numpy as np
 import pomdp_py
 
-from lcom.grid import Pose
-from lcom.observation_model import LCOM
+from lcom.model.grid import Pose
+from lcom.model.observation_model import LCOM
 
 
 class MosState(pomdp_py.State):

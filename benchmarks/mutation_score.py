@@ -1,8 +1,8 @@
 """Mutation score of lcom/ (issue 15.10): the share of mutants the tests kill, per module and overall.
 
 Drives mutmut 3 (``pip install -e ".[dev,mutation]"``) **one module at a time, against a mapped subset
-of the tests**: lcom/belief.py is mutated and judged by tests/test_belief.py + tests/test_mutations.py,
-lcom/fan.py by tests/test_fan.py + tests/test_mutations.py, and so on (``TESTS`` below; ``--tests``
+of the tests**: lcom/model/belief.py is mutated and judged by tests/test_belief.py + tests/test_mutations.py,
+lcom/model/fan.py by tests/test_fan.py + tests/test_mutations.py, and so on (``TESTS`` below; ``--tests``
 overrides it). Running the whole suite (~465 tests, ~200 s) for every module would cost minutes per
 module before the first mutant; a module's mirror test file is where its tests belong (tests/ mirrors
 the package), so a mutant that only a far-away integration test notices counts here as a survivor.

@@ -3,7 +3,7 @@
 The sensor is ``detector=simulated detector.profile=<name>``: looks drawn from an evidence model. Until
 the fitted densities of vild / hu are in the detector plugins' config.yaml (calibration.evidence), ``--hand-made``
 substitutes a hand-made model imitating that detector (printed with the results), by handing the runner
-that calibration in place of the YAML's (lcom.config.detector_calibration, patched in this process only).
+that calibration in place of the YAML's (lcom.run.config.detector_calibration, patched in this process only).
 
 Run names: greedy, or a planning_model (static, auto, evidence) with optional ``:key=value`` overrides.
 ``auto`` is the evidence model for the noise=evidence episodes and static for the SPL references (a
@@ -51,8 +51,8 @@ def main() -> None:
     ap.add_argument("--out", default="runs/pouct_evidence")
     a = ap.parse_args()
 
-    import lcom.config as C
-    from lcom.app import run
+    import lcom.run.config as C
+    from lcom.run.app import run
 
     if a.hand_made:
         orig = C.detector_calibration

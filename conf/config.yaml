@@ -2,7 +2,7 @@
 # MuJoCo household rooms, the shipped ViLD-style detector with its confidence as evidence, PO-UCT.
 # The default detector is the one that searches best by measurement (docs/results.md: vild finds
 # 0.92 of the large suite's targets with noise=evidence, the shipped Hu-style segmenter 0.61).
-# seed, tasks, repeats and every other top-level default live in lcom/config.py's LcomConfig.
+# seed, tasks, repeats and every other top-level default live in lcom/run/config.py's LcomConfig.
 defaults:
   - lcom_schema
   - env: household

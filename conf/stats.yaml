@@ -5,7 +5,7 @@ defaults:
   - detector: hu
   - _self_
 
-data: data/household     # dataset folder (lcom.detection_data format)
+data: data/household     # dataset folder (lcom.detect.detection_data format)
 split: test              # held-out scenes
 limit: null              # evaluate only the first N samples
 resolution: null         # grid cell size (m); null → the dataset manifest's, else 0.25

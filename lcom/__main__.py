@@ -16,9 +16,9 @@ def _hydra_main(argv: list[str]) -> None:
     import hydra
     from hydra.core.hydra_config import HydraConfig
 
-    from lcom.app import run
-    from lcom.cli import one_line_errors
-    from lcom.config import config_dir, register_schema
+    from lcom.run.app import run
+    from lcom.run.cli import one_line_errors
+    from lcom.run.config import config_dir, register_schema
 
     register_schema()
 
@@ -38,11 +38,11 @@ def _hydra_main(argv: list[str]) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["plugins"]:
-        from lcom.plugins import get_plugin_host
+        from lcom.run.plugins import get_plugin_host
 
         print(get_plugin_host().describe())
         return 0
-    from lcom.cli import check_overrides, fail, user_errors
+    from lcom.run.cli import check_overrides, fail, user_errors
 
     try:
         check_overrides(argv)

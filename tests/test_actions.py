@@ -1,8 +1,8 @@
-"""lcom.actions: the action types and the text a trace prints for each (read back by lcom.replay)."""
+"""lcom.model.actions: the action types and the text a trace prints for each (read back by lcom.tools.replay)."""
 
-from lcom.actions import LOOK, MOVES, Find, Look, Move
-from lcom.grid import Direction
-from lcom.replay import parse_action
+from lcom.model.actions import LOOK, MOVES, Find, Look, Move
+from lcom.model.grid import Direction
+from lcom.tools.replay import parse_action
 
 
 def test_the_trace_text_of_each_action():

@@ -1,4 +1,4 @@
-"""lcom.agent.SearchAgent: the step protocol, odometry snapping, and that driving it by hand is run_episode."""
+"""lcom.run.agent.SearchAgent: the step protocol, odometry snapping, and that driving it by hand is run_episode."""
 
 import math
 
@@ -8,12 +8,12 @@ import pytest
 # the episode tests' grid task, calibration and simulated sensor (tests/test_episode.py)
 from test_episode import CAL, setup  # noqa: E402
 
-from lcom.actions import Find, Look, Move
-from lcom.agent import AgentError, SearchAgent, snap_pose
-from lcom.episode import run_episode
-from lcom.grid import WALL, GridMap, Pose
-from lcom.interfaces import Task
-from lcom.noise import NoiseModel
+from lcom.model.actions import Find, Look, Move
+from lcom.run.agent import AgentError, SearchAgent, snap_pose
+from lcom.run.episode import run_episode
+from lcom.model.grid import WALL, GridMap, Pose
+from lcom.run.interfaces import Task
+from lcom.model.noise import NoiseModel
 from lcom_plugins.planners.greedy import GreedyPlanner
 
 
@@ -101,7 +101,7 @@ def test_an_empty_expression_is_refused():
 
 
 def test_an_agent_is_built_from_a_map_an_expression_and_the_usual_overrides():
-    from lcom.app import agent_from_config
+    from lcom.run.app import agent_from_config
 
     grid = GridMap.from_text("......\n..==..\n......\n......", resolution=0.6)  # Spot-sized cells
     agent = agent_from_config(grid, "the red mug", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",
@@ -125,9 +125,9 @@ class _Rec(GreedyPlanner):
 
 
 def test_each_report_updates_the_belief_and_tells_the_planner():
-    from lcom.belief import Belief
-    from lcom.interfaces import Detection, Frame
-    from lcom.observation_model import LCOM
+    from lcom.model.belief import Belief
+    from lcom.run.interfaces import Detection, Frame
+    from lcom.model.observation_model import LCOM
 
     env, task, problem, det = setup()
     noise = NoiseModel(CAL, "dynamic_both", "low_bin")
@@ -166,7 +166,7 @@ def test_each_report_updates_the_belief_and_tells_the_planner():
 def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
     from dataclasses import replace
 
-    from lcom.interfaces import Detection, Frame
+    from lcom.run.interfaces import Detection, Frame
 
     env, task, problem, det = setup()
     problem = replace(problem, repeat_looks_informative=False)
@@ -181,11 +181,11 @@ def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
 
 
 def test_evidence_mode_updates_with_the_evidence_model():
-    from lcom.belief import Belief
-    from lcom.evidence import ConfidenceDensities, EvidenceParams
-    from lcom.interfaces import Detection, Frame
-    from lcom.noise import Calibration
-    from lcom.observation_model import EvidenceModel
+    from lcom.model.belief import Belief
+    from lcom.model.evidence import ConfidenceDensities, EvidenceParams
+    from lcom.run.interfaces import Detection, Frame
+    from lcom.model.noise import Calibration
+    from lcom.model.observation_model import EvidenceModel
 
     env, task, problem, det = setup()
     ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, ConfidenceDensities([0.0, 1.0], np.array([[1, 3], [2, 2], [3, 1],
@@ -212,7 +212,7 @@ def test_a_target_in_a_wall_is_refused():
 
 
 def test_agent_from_config_passes_the_config_to_the_problem():
-    from lcom.app import agent_from_config
+    from lcom.run.app import agent_from_config
 
     grid = GridMap.from_text("......\n......\n......")
     agent = agent_from_config(grid, "a cup", Pose(0, 0, 1), ["detector=simulated", "planner=greedy",

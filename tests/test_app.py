@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from lcom.app import ConfigError, run
-from lcom.config import compose
-from lcom.plugins import PluginNotFoundError
+from lcom.run.app import ConfigError, run
+from lcom.run.config import compose
+from lcom.run.plugins import PluginNotFoundError
 
 
 def small(*extra):
@@ -73,7 +73,7 @@ def test_image_detector_on_grid_env_is_a_config_error(tmp_path):
     cfg = small()
     from omegaconf import open_dict
 
-    from lcom.plugins import get_plugin_host
+    from lcom.run.plugins import get_plugin_host
 
     if "hu" not in get_plugin_host().detectors:
         pytest.fail("the hu detector should be installed with lcom")
@@ -158,7 +158,7 @@ def test_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
 
 def test_simulated_sensor_imitates_a_fitted_detector_with_noise_evidence(tmp_path):
     """detector.profile=vild: the sensor draws (z, c) from vild's fitted events, g_L uses vild's calibration."""
-    from lcom.config import detector_calibration
+    from lcom.run.config import detector_calibration
 
     cal = detector_calibration("vild")
     assert "evidence" in cal, "the shipped vild calibration should carry fitted evidence densities"
@@ -177,7 +177,7 @@ def test_simulated_sensor_imitates_a_fitted_detector_with_noise_evidence(tmp_pat
 
 
 def test_evidence_needs_fitted_densities_and_profiles_name_installed_detectors(tmp_path):
-    from lcom.evidence import EvidenceError
+    from lcom.model.evidence import EvidenceError
 
     with pytest.raises(EvidenceError, match=r"python -m lcom.stats detector=simulated split=val"):
         run(small("noise=evidence"), output_dir=str(tmp_path))
@@ -255,10 +255,10 @@ def test_help_shows_examples_plugins_resume_and_experiment_syntax(tmp_path):
         assert needle in out.stdout, needle
 
 
-@pytest.mark.parametrize("module, args", [("lcom.stats", ["detector=hu", "data=/nonexistent/ds"]),
-                                          ("lcom.train", ["detector=hu", "train.data=/nonexistent/ds"])])
+@pytest.mark.parametrize("module, args", [("lcom.tools.stats", ["detector=hu", "data=/nonexistent/ds"]),
+                                          ("lcom.tools.train", ["detector=hu", "train.data=/nonexistent/ds"])])
 def test_stats_and_train_errors_are_one_line_too(tmp_path, module, args):
-    out = subprocess.run([sys.executable, "-m", module, *args, "progress=false" if module == "lcom.stats" else
+    out = subprocess.run([sys.executable, "-m", module, *args, "progress=false" if module == "lcom.tools.stats" else
                           "train.epochs=1", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 2, out.stderr
@@ -286,12 +286,12 @@ def _lines(path):
 
 
 def test_agent_from_config_builds_the_agent_the_overrides_describe():
-    from lcom.app import agent_from_config
-    from lcom.fan import FanParams
-    from lcom.grid import GridMap, Pose
-    from lcom.interfaces import Frame
-    from lcom.noise import NoiseParams
-    from lcom.problem import Rewards
+    from lcom.run.app import agent_from_config
+    from lcom.model.fan import FanParams
+    from lcom.model.grid import GridMap, Pose
+    from lcom.run.interfaces import Frame
+    from lcom.model.noise import NoiseParams
+    from lcom.model.problem import Rewards
 
     grid = GridMap.from_text(ROOM, 0.5)
     a = agent_from_config(grid, "the red mug", (1, 1, 1),
@@ -319,9 +319,9 @@ def test_agent_from_config_builds_the_agent_the_overrides_describe():
 
 
 def test_agent_from_config_seed_fixes_the_detectors_draws():
-    from lcom.app import agent_from_config
-    from lcom.grid import GridMap
-    from lcom.interfaces import Frame
+    from lcom.run.app import agent_from_config
+    from lcom.model.grid import GridMap
+    from lcom.run.interfaces import Frame
 
     grid = GridMap.from_text(ROOM, 0.5)
 
@@ -337,7 +337,7 @@ def test_agent_from_config_seed_fixes_the_detectors_draws():
 def test_section_and_noise_model_by_hand():
     from omegaconf import OmegaConf
 
-    from lcom.app import _section, noise_model
+    from lcom.run.app import _section, noise_model
 
     cfg = OmegaConf.create({"planner": {"num": 3}, "detector": {"name": "x", "k": "${v}"}, "v": 5,
                             "noise": {"mode": "auto", "null_policy": "static"}})
@@ -359,7 +359,7 @@ def test_section_and_noise_model_by_hand():
     cfg.noise.mode = "static"
     assert noise_model(cfg, "x", {"calibration": cal}).mode == "static"
     # a profile replaces the detector's own calibration by the named detector's fitted one (densities included)
-    from lcom.config import detector_calibration
+    from lcom.run.config import detector_calibration
 
     cfg.noise.mode = "auto"
     nm = noise_model(cfg, "x", {"calibration": cal, "profile": "vild"})
@@ -368,7 +368,7 @@ def test_section_and_noise_model_by_hand():
 
 
 def test_episode_seed_depends_on_the_run_seed_the_task_and_the_repeat_only():
-    from lcom.app import episode_seed
+    from lcom.run.app import episode_seed
 
     s = episode_seed(3, "grid-0-001", 1)
     assert s == episode_seed(3, "grid-0-001", 1) and isinstance(s, int) and 0 <= s < 2 ** 32
@@ -377,7 +377,7 @@ def test_episode_seed_depends_on_the_run_seed_the_task_and_the_repeat_only():
 
 
 def test_read_episodes_keys_by_role_task_repeat_and_skips_blank_and_torn_lines(tmp_path):
-    from lcom.app import read_episodes
+    from lcom.run.app import read_episodes
 
     assert read_episodes(tmp_path / "none.jsonl") == {}
     p = tmp_path / "episodes.jsonl"
@@ -391,7 +391,7 @@ def test_read_episodes_keys_by_role_task_repeat_and_skips_blank_and_torn_lines(t
 
 
 def test_repair_torn_tail_cuts_only_an_unterminated_last_line(tmp_path):
-    from lcom.app import _repair_torn_tail
+    from lcom.run.app import _repair_torn_tail
 
     p = tmp_path / "e.jsonl"
     _repair_torn_tail(p)  # no file: nothing to do
@@ -406,7 +406,7 @@ def test_repair_torn_tail_cuts_only_an_unterminated_last_line(tmp_path):
 def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_names_the_differences(tmp_path):
     from omegaconf import OmegaConf
 
-    from lcom.app import _check_resume, run_fingerprint
+    from lcom.run.app import _check_resume, run_fingerprint
 
     skip = {"tasks": 2, "repeats": 3, "quiet": True, "resume": False, "output_dir": "x", "traces": False,
             "record": True, "viz": "rerun", "viz_spawn": True, "hydra": {"run": 1}}
@@ -427,10 +427,10 @@ def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_
 
 
 def test_run_records_what_each_episode_is_and_summarises_it(tmp_path):
-    from lcom.app import episode_seed
-    from lcom.fan import FanParams, FanTable
-    from lcom.navigation import geometric_lower_bound
-    from lcom.plugins import build, get_plugin_host
+    from lcom.run.app import episode_seed
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.navigation import geometric_lower_bound
+    from lcom.run.plugins import build, get_plugin_host
 
     s = run(tiny("repeats=2", "seed=5", "noise=static"), output_dir=str(tmp_path))
     recs = _lines(tmp_path / "episodes.jsonl")
@@ -525,7 +525,7 @@ def test_hints_are_the_initial_belief_of_both_roles_only_when_trusted(tmp_path, 
     """A hint naming two cells, trusted fully: the belief lives on those two cells (entropy <= ln 2)."""
     import math
 
-    from lcom.hints import Hint
+    from lcom.model.hints import Hint
     from lcom_plugins.environments.grid import GridEnvironment
 
     seen = []
@@ -547,8 +547,8 @@ def test_hints_are_the_initial_belief_of_both_roles_only_when_trusted(tmp_path, 
 
 
 def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_error():
-    from lcom.app import _one
-    from lcom.plugins import PluginError
+    from lcom.run.app import _one
+    from lcom.run.plugins import PluginError
 
     class Boom:
         needs_images = False
@@ -559,13 +559,13 @@ def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_err
         def reset(self, task, seed):
             raise self.exc
 
-    from lcom.episode import Limits
-    from lcom.fan import FanTable
-    from lcom.grid import GridMap, Pose
-    from lcom.interfaces import Task
-    from lcom.noise import Calibration, NoiseModel
-    from lcom.problem import SearchProblem
-    from lcom.reference import PERFECT_NOISE
+    from lcom.run.episode import Limits
+    from lcom.model.fan import FanTable
+    from lcom.model.grid import GridMap, Pose
+    from lcom.run.interfaces import Task
+    from lcom.model.noise import Calibration, NoiseModel
+    from lcom.model.problem import SearchProblem
+    from lcom.run.reference import PERFECT_NOISE
     from lcom_plugins.environments.grid import GridEnvironment
     from lcom_plugins.planners.greedy import GreedyPlanner
 
@@ -582,14 +582,14 @@ def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_err
 
 
 def test_a_detector_without_images_never_makes_the_environment_render():
-    from lcom.app import _GroundTruthView, _one
-    from lcom.episode import Limits
-    from lcom.fan import FanParams, FanTable
-    from lcom.grid import GridMap, Pose
-    from lcom.interfaces import Environment, Frame, Task
-    from lcom.noise import Calibration, NoiseModel
-    from lcom.problem import SearchProblem
-    from lcom.reference import PERFECT_NOISE, PerfectDetector
+    from lcom.run.app import _GroundTruthView, _one
+    from lcom.run.episode import Limits
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.grid import GridMap, Pose
+    from lcom.run.interfaces import Environment, Frame, Task
+    from lcom.model.noise import Calibration, NoiseModel
+    from lcom.model.problem import SearchProblem
+    from lcom.run.reference import PERFECT_NOISE, PerfectDetector
     from lcom_plugins.planners.greedy import GreedyPlanner
 
     grid = GridMap.from_text(ROOM, 0.5)
@@ -627,7 +627,7 @@ def test_a_detector_without_images_never_makes_the_environment_render():
 
 
 def test_progress_is_silent_when_quiet_and_counts_episodes_otherwise():
-    from lcom.app import _NoProgress, _progress
+    from lcom.run.app import _NoProgress, _progress
 
     p = _progress(5, quiet=True)
     assert isinstance(p, _NoProgress)
@@ -644,8 +644,8 @@ def test_progress_is_silent_when_quiet_and_counts_episodes_otherwise():
 def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
     pytest.importorskip("mcap")
     pytest.importorskip("rerun")
-    from lcom.app import run_fingerprint
-    from lcom.recording import read_log
+    from lcom.run.app import run_fingerprint
+    from lcom.run.recording import read_log
 
     cfg = tiny("record=true", "viz=rerun", "repeats=2", "spl_reference=true")
     run(cfg, output_dir=str(tmp_path))
@@ -662,8 +662,8 @@ def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
 def test_noise_model_names_the_detector_whose_evidence_densities_are_incomplete():
     from omegaconf import OmegaConf
 
-    from lcom.app import noise_model
-    from lcom.evidence import EvidenceError
+    from lcom.run.app import noise_model
+    from lcom.model.evidence import EvidenceError
 
     cfg = OmegaConf.create({"noise": {"mode": "auto", "null_policy": "reported"}})
     cal = {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4, "high": {}, "low": {},

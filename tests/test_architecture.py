@@ -1,4 +1,4 @@
-"""Dependencies point one way (issue 15.5): the core imports no built-in plugin, and no import cycle.
+"""Dependencies point one way: the core's layers (docs/architecture.md), no built-in plugin in the core, no cycle.
 
 Read from the source with ``ast`` (no module is imported), so a test fails the day someone adds
 ``from lcom_plugins ...`` to the core or an import that closes a loop — also one inside a function.
@@ -94,3 +94,46 @@ def test_no_import_cycle_between_modules():
 def test_the_cycle_finder_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
+
+
+#: who may import whom inside the core: each layer sees itself and the layers listed (docs/architecture.md)
+LAYERS = {
+    "lcom.model": {"lcom.model"},
+    "lcom.run": {"lcom.model", "lcom.run"},
+    "lcom.detect": {"lcom.model", "lcom.run", "lcom.detect"},
+    "lcom.tools": {"lcom.model", "lcom.run", "lcom.detect", "lcom.tools"},
+}
+
+
+def layer(module: str) -> str | None:
+    return next((name for name in LAYERS if module == name or module.startswith(name + ".")), None)
+
+
+def layer_violations(g: dict[str, set[str]]) -> dict[str, list[str]]:
+    """Each core module's imports of lcom that its layer may not see (``lcom`` itself, the marker, is fine)."""
+    out = {}
+    for m, deps in g.items():
+        if (mine := layer(m)) is None:
+            continue
+        bad = sorted(d for d in deps if d.startswith("lcom.") and layer(d) not in LAYERS[mine])
+        if bad:
+            out[m] = bad
+    return out
+
+
+def test_each_layer_imports_only_the_layers_below_it():
+    assert layer_violations(graph()) == {}
+
+
+def test_the_layer_check_sees_an_upward_import():
+    g = {"lcom.model.grid": {"lcom.run.app"}, "lcom.run.app": {"lcom.model.grid"}, "lcom.tools.report": {"lcom.run.app"}}
+    assert layer_violations(g) == {"lcom.model.grid": ["lcom.run.app"]}
+
+
+def test_the_top_level_holds_the_sub_packages_and_only_entry_points():
+    top = sorted(p.stem for p in (ROOT / "lcom").glob("*.py"))
+    assert len(top) <= 15, top
+    assert {p.name for p in (ROOT / "lcom").iterdir() if (p / "__init__.py").exists()} >= set(n.split(".")[1] for n in LAYERS)
+    # every top-level module other than the package's own is a ``python -m lcom.<tool>`` shim into lcom.tools
+    for name in set(top) - {"__init__", "__main__"}:
+        assert f'run_module("lcom.tools.{name}"' in (ROOT / "lcom" / f"{name}.py").read_text(), name

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from lcom.belief import Belief, BeliefError
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.noise import NoiseParams
-from lcom.observation_model import LCOM
-from lcom.problem import SearchProblem
+from lcom.model.belief import Belief, BeliefError
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.noise import NoiseParams
+from lcom.model.observation_model import LCOM
+from lcom.model.problem import SearchProblem
 
 ROOM = """
 ########

@@ -1,12 +1,12 @@
-"""lcom.camera: pinhole projection round trips, the robot camera's pose, intrinsics from a field of view."""
+"""lcom.model.camera: pinhole projection round trips, the robot camera's pose, intrinsics from a field of view."""
 
 import math
 
 import numpy as np
 import pytest
 
-from lcom.camera import Camera, Intrinsics, robot_camera_pose
-from lcom.grid import GridMap, Pose
+from lcom.model.camera import Camera, Intrinsics, robot_camera_pose
+from lcom.model.grid import GridMap, Pose
 
 ROOM = "\n".join(["#" * 8] + ["#......#"] * 6 + ["#" * 8])
 

@@ -1,10 +1,10 @@
-"""lcom.cli in process: a user error is one line on stderr and exit code 2 (the commands' own tests, in
+"""lcom.run.cli in process: a user error is one line on stderr and exit code 2 (the commands' own tests, in
 tests/test_app.py and tests/test_config.py, run them as subprocesses)."""
 
 import pytest
 
-from lcom import cli
-from lcom.plugins import PluginNotFoundError
+from lcom.run import cli
+from lcom.run.plugins import PluginNotFoundError
 
 
 def exits_with(capsys, fn, *args):

@@ -1,4 +1,4 @@
-"""lcom.config: the schema's defaults come from the core's classes, a wrong value fails at compose time with
+"""lcom.run.config: the schema's defaults come from the core's classes, a wrong value fails at compose time with
 its key, calibrations are borrowed by name, and the command line reports composition errors on one line."""
 
 import dataclasses
@@ -7,10 +7,10 @@ import sys
 
 import pytest
 
-from lcom.config import FanConfig, LimitsConfig, RewardsConfig, check_sections, compose, detector_calibration
-from lcom.episode import Limits
-from lcom.fan import FanParams
-from lcom.problem import Rewards
+from lcom.run.config import FanConfig, LimitsConfig, RewardsConfig, check_sections, compose, detector_calibration
+from lcom.run.episode import Limits
+from lcom.model.fan import FanParams
+from lcom.model.problem import Rewards
 
 
 @pytest.mark.parametrize("schema,core", [(FanConfig, FanParams), (LimitsConfig, Limits), (RewardsConfig, Rewards)])
@@ -44,8 +44,8 @@ def test_detector_calibration_is_borrowed_by_name():
 
 def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
     from lcom import hookimpl
-    from lcom import plugins as plugins_mod
-    from lcom.plugins import PluginHost
+    from lcom.run import plugins as plugins_mod
+    from lcom.run.plugins import PluginHost
 
     class Bare:
         @hookimpl
@@ -63,20 +63,20 @@ def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
     ("lcom", ["tasks=abc"], "full_key: tasks"),
     ("lcom", ["detector=nope"], "Available options in 'detector': hu, perfect, simulated, vild"),
     ("lcom", ["env=grid", "planner.bogus=1"], "planner.bogus"),
-    ("lcom.stats", ["detector=nope"], "Available options in 'detector'"),
-    ("lcom.train", ["train.nokey=1"], "train.nokey"),
+    ("lcom.tools.stats", ["detector=nope"], "Available options in 'detector'"),
+    ("lcom.tools.train", ["train.nokey=1"], "train.nokey"),
     # a plugin's structured config: a wrong type fails at compose time naming the key ...
     ("lcom", ["env.width=abc"], "full_key: env.width"),
     ("lcom", ["env=grid", "env.n_tasks=many"], "full_key: env.n_tasks"),
     ("lcom", ["env=grid", "detector=simulated", "detector.p_high=abc"], "full_key: detector.p_high"),
     ("lcom", ["detector.proposals.min_area=tiny"], "full_key: detector.proposals.min_area"),
-    ("lcom.stats", ["detector.min_pixels=few"], "full_key: detector.min_pixels"),
-    # ... and a bad value when its dataclass checks it (lcom.config.check_sections), before the run starts
+    ("lcom.tools.stats", ["detector.min_pixels=few"], "full_key: detector.min_pixels"),
+    # ... and a bad value when its dataclass checks it (lcom.run.config.check_sections), before the run starts
     ("lcom", ["env.width=-5"], "env.width must be an integer >= 1 (image width in pixels), got -5"),
     ("lcom", ["env.suite=nope"], "unknown env.suite 'nope'; choose one of paper, large, big, smoke"),
     ("lcom", ["env=grid", "detector=simulated", "detector.p_high=2"], "detector.p_high must be a probability"),
     ("lcom", ["detector.backend=clip4"], "unknown ViLD embedding backend detector.backend='clip4'"),
-    ("lcom.stats", ["detector.component=biggest"], "detector.component must be 'total', 'peak' or 'all'"),
+    ("lcom.tools.stats", ["detector.component=biggest"], "detector.component must be 'total', 'peak' or 'all'"),
     ("lcom", ["-m", "env=grid", "detector=simulated", "planner=greedy", "env.width=-5", "hydra.sweep.dir=__TMP__"],
      "env.width must be an integer >= 6"),  # a multirun's job: the same line when the plugin is built
 ])
@@ -97,8 +97,8 @@ def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(mo
     from omegaconf import OmegaConf
 
     from lcom import hookimpl
-    from lcom import plugins as plugins_mod
-    from lcom.plugins import PluginError, PluginHost, yaml_default
+    from lcom.run import plugins as plugins_mod
+    from lcom.run.plugins import PluginError, PluginHost, yaml_default
 
     (tmp_path / "blob.yaml").write_text("calibration:\n  static: {sigma: 1.0, tpr: 0.7, tnr: 0.8}\n  threshold: 0.5\n")
 
@@ -133,7 +133,7 @@ def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(mo
 
 
 def test_config_of_copies_fields_resolved_types_and_defaults():
-    from lcom import config
+    from lcom.run import config
 
     @dataclasses.dataclass(frozen=True)
     class Knob:
@@ -151,7 +151,7 @@ def test_config_of_copies_fields_resolved_types_and_defaults():
 def test_config_dir_is_the_installed_conf_folder():
     from pathlib import Path
 
-    from lcom.config import config_dir
+    from lcom.run.config import config_dir
 
     d = Path(config_dir())
     assert d.is_absolute() and d == d.resolve()
@@ -176,7 +176,7 @@ def only(monkeypatch):
     """A plugin host holding only the given plugin (no entry points: nothing else to store or look up)."""
     import importlib.metadata
 
-    from lcom.plugins import PluginHost
+    from lcom.run.plugins import PluginHost
 
     monkeypatch.setattr(importlib.metadata, "entry_points", lambda **kw: [])
     return lambda plugin: PluginHost(extra=[("t", plugin)])
@@ -185,7 +185,9 @@ def only(monkeypatch):
 def test_register_schema_stores_the_schema_and_every_plugins_config(store, only, tmp_path, monkeypatch):
     from omegaconf import OmegaConf
 
-    from lcom import config, hookimpl
+    from lcom import hookimpl
+
+    from lcom.run import config
 
     @dataclasses.dataclass
     class PlanCfg:
@@ -231,7 +233,9 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
     """Every compose registers; an entry already stored from the same config object is kept as it is."""
     from omegaconf import OmegaConf
 
-    from lcom import config, hookimpl
+    from lcom import hookimpl
+
+    from lcom.run import config
 
     cfg_a, cfg_b = {"threshold": 1}, {"threshold": 2}
 
@@ -256,8 +260,9 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
 
 
 def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
-    from lcom import config, hookimpl
-    from lcom import plugins as plugins_mod
+    from lcom import hookimpl
+    from lcom.run import config
+    from lcom.run import plugins as plugins_mod
 
     class Plugin:
         @hookimpl
@@ -283,7 +288,7 @@ def test_check_sections_checks_the_train_and_env_sections_too():
 
 
 def test_a_calibration_in_a_conf_yaml_is_borrowed_resolved(tmp_path, monkeypatch):
-    from lcom import config
+    from lcom.run import config
 
     (tmp_path / "detector").mkdir()
     (tmp_path / "detector" / "cam.yaml").write_text(
@@ -299,7 +304,7 @@ def test_a_calibration_from_a_structured_config_is_a_plain_dict(only, monkeypatc
     from typing import Any
 
     from lcom import hookimpl
-    from lcom import plugins as plugins_mod
+    from lcom.run import plugins as plugins_mod
 
     @dataclasses.dataclass
     class CamConfig:

@@ -2,8 +2,8 @@
 
 import pytest
 
-from lcom.plugins import build, get_plugin_host
-from lcom.testing import ConformanceError, check_detector, check_environment, check_planner, small_problem
+from lcom.run.plugins import build, get_plugin_host
+from lcom.run.testing import ConformanceError, check_detector, check_environment, check_planner, small_problem
 
 HOST = get_plugin_host()
 
@@ -11,7 +11,7 @@ HOST = get_plugin_host()
 def default_kwargs(reg, group):
     from omegaconf import OmegaConf
 
-    from lcom.config import compose
+    from lcom.run.config import compose
 
     cfg = compose([f"{group}={reg.name}"])
     d = OmegaConf.to_container(cfg[group], resolve=True)
@@ -51,7 +51,7 @@ def test_detector(name, image_env):
     cal = kw.pop("calibration")
     det = build(reg, kw)
     if hasattr(det, "set_calibration"):
-        from lcom.noise import Calibration
+        from lcom.model.noise import Calibration
 
         det.set_calibration(Calibration.from_config(cal))
     # two dozen looks: the weak shipped Hu-style segmenter (TPR 0.13) detects nothing in the first 12 of seed 0
@@ -59,7 +59,7 @@ def test_detector(name, image_env):
 
 
 def test_checker_catches_a_detector_outside_v():
-    from lcom.interfaces import Detection, Detector
+    from lcom.run.interfaces import Detection, Detector
 
     class Wild(Detector):
         needs_images = False
@@ -72,8 +72,8 @@ def test_checker_catches_a_detector_outside_v():
 
 
 def test_checker_catches_a_planner_that_never_finds():
-    from lcom.actions import LOOK
-    from lcom.interfaces import Planner
+    from lcom.model.actions import LOOK
+    from lcom.run.interfaces import Planner
 
     class Lazy(Planner):
         def plan(self, belief, pose):
@@ -84,7 +84,7 @@ def test_checker_catches_a_planner_that_never_finds():
 
 
 def test_checker_catches_a_detector_that_never_detects():
-    from lcom.interfaces import Detection, Detector
+    from lcom.run.interfaces import Detection, Detector
 
     class Blind(Detector):
         needs_images = False

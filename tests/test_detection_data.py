@@ -1,10 +1,10 @@
-"""lcom.detection_data: the detector dataset format, on hand-written shards (two shards of a split, a limit
+"""lcom.detect.detection_data: the detector dataset format, on hand-written shards (two shards of a split, a limit
 across them, the camera of each sample, and shards or folders that cannot be read)."""
 
 import numpy as np
 import pytest
 
-from lcom.detection_data import (
+from lcom.detect.detection_data import (
     DatasetError,
     camera_of,
     iter_pooled,

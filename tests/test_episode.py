@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from lcom.episode import Limits, run_episode
-from lcom.fan import FanParams, FanTable
-from lcom.interfaces import Detection, Detector, Task
-from lcom.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
-from lcom.problem import SearchProblem
+from lcom.run.episode import Limits, run_episode
+from lcom.model.fan import FanParams, FanTable
+from lcom.run.interfaces import Detection, Detector, Task
+from lcom.model.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
+from lcom.model.problem import SearchProblem
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner
@@ -56,7 +56,7 @@ def test_max_steps_and_max_finds_limits():
 
     class WrongFinder(GreedyPlanner):
         def plan(self, belief, pose):
-            from lcom.actions import Find
+            from lcom.model.actions import Find
             x, y = task.target_cell
             return Find(*[c for c in belief.grid.candidate_cells() if c != (x, y)][0])
 
@@ -85,9 +85,9 @@ def test_empty_language_is_refused():
 
 
 # ---------------------------------------------------------------- mutation testing (issue 15.10)
-from lcom.actions import LOOK, Find, Move  # noqa: E402
-from lcom.grid import GridMap, Pose  # noqa: E402
-from lcom.interfaces import Environment, Frame, Planner  # noqa: E402
+from lcom.model.actions import LOOK, Find, Move  # noqa: E402
+from lcom.model.grid import GridMap, Pose  # noqa: E402
+from lcom.run.interfaces import Environment, Frame, Planner  # noqa: E402
 
 ROOM = """
 ######
@@ -185,7 +185,7 @@ def test_limits_must_allow_one_action(kw):
 
 
 def test_repeat_look_policies():
-    from lcom.episode import repeats_informative
+    from lcom.run.episode import repeats_informative
 
     class Sim(Detector):
         independent_repeats = True

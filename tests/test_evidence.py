@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from lcom.evidence import EVENTS, ConfidenceDensities, EvidenceError, EvidenceParams
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap
-from lcom.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
-from lcom.observation_model import LCOM, EvidenceModel, ObservationError
-from lcom.problem import SearchProblem
+from lcom.model.evidence import EVENTS, ConfidenceDensities, EvidenceError, EvidenceParams
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap
+from lcom.model.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
+from lcom.model.observation_model import LCOM, EvidenceModel, ObservationError
+from lcom.model.problem import SearchProblem
 
 ROOM = """
 ##########
@@ -122,7 +122,7 @@ def test_equal_densities_give_the_lcom_with_the_wrong_place_event_explicit(probl
 
 def test_confidence_makes_a_detection_stronger_or_weaker(problem):
     """A confident detection (TP-like c) moves more mass to z than an unconfident one (WP/FP-like c)."""
-    from lcom.belief import Belief
+    from lcom.model.belief import Belief
 
     m = EvidenceModel(problem, params())
     pose = (4, 3, 0)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from lcom.config import compose, config_dir
+from lcom.run.config import compose, config_dir
 
 VARIANTS = Path(config_dir()) / "paper_variant"
 
@@ -13,7 +13,7 @@ def _sweep_variants(experiment):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    from lcom.config import register_schema
+    from lcom.run.config import register_schema
 
     register_schema()
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from lcom.fan import FanParams, FanTable
-from lcom.grid import WALL, GridMap, Pose
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import WALL, GridMap, Pose
 
 
 def brute_force_view(grid: GridMap, pose: Pose, p: FanParams) -> set:

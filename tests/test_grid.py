@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lcom.grid import FREE, FURNITURE, WALL, Direction, GridMap, MapError, Pose
+from lcom.model.grid import FREE, FURNITURE, WALL, Direction, GridMap, MapError, Pose
 
 MAP = """
 #####
@@ -63,7 +63,7 @@ def test_world_cell_round_trip():
 def test_map_errors_name_the_file_and_a_one_based_row(tmp_path):
     import pytest
 
-    from lcom.grid import GridMap, MapError
+    from lcom.model.grid import GridMap, MapError
 
     bad = tmp_path / "room.txt"
     bad.write_text("#####\n#..x#\n#####\n")
@@ -79,7 +79,7 @@ def test_map_errors_name_the_file_and_a_one_based_row(tmp_path):
 def test_a_map_with_one_free_cell_is_a_clear_error(tmp_path):
     import pytest
 
-    from lcom.grid import MapError
+    from lcom.model.grid import MapError
     from lcom_plugins.environments.grid import GridEnvironment
 
     one = tmp_path / "one.txt"

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from lcom.metrics import mean_se, spl_terms, summarise
+from lcom.model.metrics import mean_se, spl_terms, summarise
 
 
 def test_spl_hand_computed():
@@ -38,7 +38,7 @@ def test_summary_uses_perfect_runs_for_l_and_repeats_for_se():
 
 
 def test_format_table_aligns_columns_to_the_widest_cell():
-    from lcom.metrics import format_table
+    from lcom.model.metrics import format_table
 
     rows = [{"config": "vild/pouct/evidence", "episodes": 4, "completion": 1.0, "completion_se": 0.0},
             {"config": "a", "episodes": 300, "completion": 0.5, "completion_se": 0.01}]
@@ -105,7 +105,7 @@ def test_summary_over_repeats_leaves_out_errored_episodes_lengths():
 
 
 def test_format_table_marks_missing_numbers():
-    from lcom.metrics import format_table
+    from lcom.model.metrics import format_table
 
     out = format_table([{"config": "x", "episodes": 2, "completion": 0.5, "completion_se": 0.25,
                          "spl": math.nan, "actions": 3.0}])

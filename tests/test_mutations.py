@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from lcom.belief import Belief
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.metrics import summarise
-from lcom.noise import Calibration, NoiseModel, NoiseParams
+from lcom.model.belief import Belief
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.metrics import summarise
+from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 
 ROOM = """
 ########
@@ -69,10 +69,10 @@ def test_an_errored_episode_counts_as_a_failure():
 
 def test_discounted_return_by_hand():
     """Bug: the discounted return off by one factor of γ (no test read it)."""
-    from lcom.actions import LOOK, Find
-    from lcom.episode import run_episode
-    from lcom.interfaces import Detection, Detector, Environment, Frame, Planner, Task
-    from lcom.problem import SearchProblem
+    from lcom.model.actions import LOOK, Find
+    from lcom.run.episode import run_episode
+    from lcom.run.interfaces import Detection, Detector, Environment, Frame, Planner, Task
+    from lcom.model.problem import SearchProblem
 
     g = GridMap.from_text(ROOM)
     task = Task("t", g, Pose(1, 1, 1), (3, 1), "the cup")
@@ -113,8 +113,8 @@ def test_discounted_return_by_hand():
 
 def test_greedy_finds_at_exactly_the_threshold():
     """Bug: greedy's Find threshold `>=` turned into `>`."""
-    from lcom.actions import Find
-    from lcom.problem import SearchProblem
+    from lcom.model.actions import Find
+    from lcom.model.problem import SearchProblem
     from lcom_plugins.planners.greedy import GreedyPlanner
 
     g = GridMap.from_text(ROOM)
@@ -134,7 +134,7 @@ def test_greedy_finds_at_exactly_the_threshold():
 
 def test_back_projection_uses_fx_for_u_and_fy_for_v():
     """Bug: fx and fy swapped in back-projection (every other test camera has fx = fy)."""
-    from lcom.camera import Camera, Intrinsics
+    from lcom.model.camera import Camera, Intrinsics
 
     cam = Camera(Intrinsics(fx=200.0, fy=100.0, cx=50.0, cy=40.0, width=100, height=80), np.eye(4))
     p = cam.backproject(150.0, 60.0, 2.0)  # camera frame = world frame here

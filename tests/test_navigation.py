@@ -1,10 +1,10 @@
-"""lcom.navigation: BFS over poses under T, and the geometric SPL lower bound, against hand counts."""
+"""lcom.model.navigation: BFS over poses under T, and the geometric SPL lower bound, against hand counts."""
 
 import pytest
 
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.navigation import bfs, geometric_lower_bound, poses_seeing
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.navigation import bfs, geometric_lower_bound, poses_seeing
 
 CORRIDOR = """
 #######

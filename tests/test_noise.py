@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from lcom.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
+from lcom.model.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
 
 HU = {"static": {"sigma": 0.827, "tpr": 0.6, "tnr": 0.918}, "threshold": 1.0,
       "high": {"sigma": 0.6, "tpr": 0.7}, "low": {"sigma": 1.0, "tpr": 0.5}}
@@ -35,7 +35,7 @@ def test_ablation_modes_change_only_their_parameters():
 
 
 def test_the_papers_single_epsilon_modes_take_one_epsilon_from_the_bin():
-    from lcom.noise import Calibration, NoiseModel
+    from lcom.model.noise import Calibration, NoiseModel
 
     cal = Calibration.from_config({"static": {"sigma": 1.0, "tpr": 0.6, "tnr": 0.9}, "threshold": 0.5,
                                    "high": {"sigma": 0.5, "tpr": 0.8, "tnr": 0.95},
@@ -151,7 +151,7 @@ def test_model_errors_name_the_choices():
         NoiseModel(cal, "static", "never")
     with pytest.raises(ValueError, match="choose one of static, dynamic_sigma"):
         NoiseModel(cal, "dynamic")
-    from lcom.evidence import EvidenceError
+    from lcom.model.evidence import EvidenceError
 
     with pytest.raises(EvidenceError, match="detector 'hu'"):
         NoiseModel(cal, "evidence", detector="hu")
@@ -175,7 +175,7 @@ def test_static_null_policy_and_evidence_mode_and_planning_params():
 
 
 def test_make_noise_model_defaults_to_the_reported_null_policy():
-    from lcom.noise import DEFAULT_NULL_POLICY, make_noise_model
+    from lcom.model.noise import DEFAULT_NULL_POLICY, make_noise_model
 
     g = make_noise_model(HU, "dynamic_both")
     assert g.null_policy == DEFAULT_NULL_POLICY == "reported" and g.mode == "dynamic_both"

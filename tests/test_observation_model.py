@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.noise import NoiseParams
-from lcom.observation_model import LCOM, ObservationError
-from lcom.problem import SearchProblem
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.noise import NoiseParams
+from lcom.model.observation_model import LCOM, ObservationError
+from lcom.model.problem import SearchProblem
 
 ROOM = """
 ##########

@@ -1,12 +1,12 @@
-"""lcom.pictures: the belief replayed from a trace equals the run's, step by step; PNG strip and GIF."""
+"""lcom.tools.pictures: the belief replayed from a trace equals the run's, step by step; PNG strip and GIF."""
 
 import json
 
 import pytest
 
-from lcom import pictures
-from lcom.app import run
-from lcom.config import compose
+from lcom.tools import pictures
+from lcom.run.app import run
+from lcom.run.config import compose
 
 
 @pytest.mark.parametrize("extra", [["detector.profile=vild"], ["noise=dynamic_both"], ["noise=static"]],
@@ -52,7 +52,7 @@ import shutil  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from lcom.pictures import PictureError  # noqa: E402
+from lcom.tools.pictures import PictureError  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +138,7 @@ def test_replay_zeroes_failed_finds_at_x_y_and_skips_uninformative_repeats(one_r
 
 
 def test_replay_starts_from_the_hint_prior(tmp_path, monkeypatch):
-    from lcom.hints import Hint, hint_prior
+    from lcom.model.hints import Hint, hint_prior
     from lcom_plugins.environments.grid import GridEnvironment
 
     def hints(self, task):
@@ -174,7 +174,7 @@ def test_draw_puts_the_belief_walls_furniture_fan_robot_detection_and_target_whe
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lcom.grid import FURNITURE, WALL
+    from lcom.model.grid import FURNITURE, WALL
 
     rep = pictures.replay(one_run)
     task, fan, trace = rep["task"], rep["fan"], rep["record"]["trace"]

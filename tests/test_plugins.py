@@ -3,7 +3,7 @@
 import pytest
 
 from lcom import hookimpl
-from lcom.plugins import PluginError, PluginHost, PluginNotFoundError
+from lcom.run.plugins import PluginError, PluginHost, PluginNotFoundError
 
 
 def test_builtins_come_through_the_entry_point_group():
@@ -84,11 +84,11 @@ class Trainable:
 
 
 def test_a_plugins_detector_and_train_configs_reach_every_app(monkeypatch):
-    # what a plugin registers is what `python -m lcom`, `lcom.stats` and `lcom.train` compose
+    # what a plugin registers is what `python -m lcom`, `lcom.tools.stats` and `lcom.tools.train` compose
     from hydra.core.config_store import ConfigStore
 
-    from lcom import plugins as plugins_mod
-    from lcom.config import compose
+    from lcom.run import plugins as plugins_mod
+    from lcom.run.config import compose
 
     host = PluginHost(extra=[("trainable", Trainable())])
     monkeypatch.setattr(plugins_mod, "_HOST", host)
@@ -104,7 +104,7 @@ def test_a_plugins_detector_and_train_configs_reach_every_app(monkeypatch):
 
 
 def test_load_config_reads_a_plugins_yaml_and_names_a_bad_one(tmp_path):
-    from lcom.plugins import load_config
+    from lcom.run.plugins import load_config
 
     good = tmp_path / "c.yaml"
     good.write_text("threshold: 0.5\nfan: ${fan}\n")
@@ -249,7 +249,7 @@ def test_describe_lists_each_kind_with_sources(entry_points):
 def test_a_registry_lists_sorted_and_refuses_bad_registrations():
     from dataclasses import dataclass
 
-    from lcom.plugins import Registry
+    from lcom.run.plugins import Registry
 
     reg = Registry("planner")
     with pytest.raises(PluginNotFoundError) as e:
@@ -298,7 +298,7 @@ def test_an_unknown_name_is_a_key_error_whose_message_is_not_quoted():
 def test_yaml_default_reads_the_file_once_and_copies_the_section(tmp_path):
     import dataclasses
 
-    from lcom.plugins import yaml_default
+    from lcom.run.plugins import yaml_default
 
     path = tmp_path / "p.yaml"
     path.write_text("calibration:\n  static: {sigma: 1.0}\nother: {a: [1, 2]}\n")
@@ -320,7 +320,7 @@ def test_yaml_default_reads_the_file_once_and_copies_the_section(tmp_path):
 
 
 def test_load_config_names_a_file_that_is_not_yaml(tmp_path):
-    from lcom.plugins import load_config
+    from lcom.run.plugins import load_config
 
     bad = tmp_path / "broken.yaml"
     bad.write_text("a: [1, 2\n")
@@ -333,7 +333,7 @@ def test_load_config_names_a_file_that_is_not_yaml(tmp_path):
 
 
 def test_the_process_wide_host_is_made_once_and_remade_on_reload(entry_points, monkeypatch):
-    from lcom import plugins as plugins_mod
+    from lcom.run import plugins as plugins_mod
 
     entry_points(_EP("one", _detector_plugin("d1"), "lcom"))
     monkeypatch.setattr(plugins_mod, "_HOST", None)
@@ -344,7 +344,7 @@ def test_the_process_wide_host_is_made_once_and_remade_on_reload(entry_points, m
 
 
 def test_build_passes_the_config_keys_and_names_bad_ones():
-    from lcom.plugins import Registration, build
+    from lcom.run.plugins import Registration, build
 
     def factory(a, b=2):
         return (a, b)

@@ -1,11 +1,11 @@
-"""lcom.problem: the search POMDP's defaults (the paper's R, γ) and its view of V."""
+"""lcom.model.problem: the search POMDP's defaults (the paper's R, γ) and its view of V."""
 
 import numpy as np
 
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.noise import NoiseParams
-from lcom.problem import Rewards, SearchProblem
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.noise import NoiseParams
+from lcom.model.problem import Rewards, SearchProblem
 
 ROOM = """
 #####

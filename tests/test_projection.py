@@ -1,12 +1,12 @@
-"""h_L's projection (lcom.projection) against camera cases computed by hand."""
+"""h_L's projection (lcom.model.projection) against camera cases computed by hand."""
 
 import numpy as np
 import pytest
 
-from lcom.camera import Camera, Intrinsics, robot_camera_pose
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.projection import DEPTH_OFFSET, mask_to_cell, mask_to_point, snap_to_view
+from lcom.model.camera import Camera, Intrinsics, robot_camera_pose
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.projection import DEPTH_OFFSET, mask_to_cell, mask_to_point, snap_to_view
 
 GRID = GridMap(np.zeros((12, 12), dtype=np.int8), 0.25)
 POSE = Pose(2, 0, 0)  # cell (2, 0), facing north: camera at (0.625, 0.125, 1.0)

@@ -8,23 +8,25 @@ import sys
 import numpy as np
 import pytest
 
-from lcom import recording, replay
+from lcom.run import recording
+
+from lcom.tools import replay
 
 
 def _run(out, *args):
     """``python -m lcom <args> record=true``, in this process (so that the recorder's code runs where the tests,
     and a mutation test's mutants, can see it)."""
-    from lcom.app import run
-    from lcom.config import compose
+    from lcom.run.app import run
+    from lcom.run.config import compose
 
     run(compose([*args, "record=true", "quiet=true"]), output_dir=str(out))
     return sorted((out / "recordings").glob("*.mcap"))
 
 
 def _replay(paths, *overrides):
-    from lcom.app import _section, noise_model
-    from lcom.config import compose
-    from lcom.plugins import build, get_plugin_host
+    from lcom.run.app import _section, noise_model
+    from lcom.run.config import compose
+    from lcom.run.plugins import build, get_plugin_host
 
     cfg = compose(list(overrides))
     name, kw = _section(cfg, "detector")
@@ -78,7 +80,7 @@ def test_a_household_log_replays_identically_and_through_another_detector_withou
     assert log.frames and all(f["rgb"].shape == (240, 320, 3) for f in log.frames.values())
     same = _replay(paths, "detector=vild")[0]
     assert same["max_belief_diff"] == 0.0 and same["looks"] == len(log.frames)
-    code = ("import sys; from lcom.replay import main; main(sys.argv[1:]); "
+    code = ("import sys; from lcom.tools.replay import main; main(sys.argv[1:]); "
             "print('SIM', 'mujoco' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code, str(paths[0]), "detector=simulated", "detector.profile=vild",
                         "--out", str(tmp_path / "r.jsonl")], capture_output=True, text=True, timeout=300)

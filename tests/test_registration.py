@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from lcom.camera import Camera, Intrinsics
-from lcom.registration import register_depth
+from lcom.model.camera import Camera, Intrinsics
+from lcom.model.registration import register_depth
 
 
 def _cam(w, h, fov, t=(0.0, 0.0, 0.0)):
@@ -57,7 +57,7 @@ def test_a_depth_image_that_does_not_match_its_camera_is_refused():
 @pytest.mark.render
 def test_a_separate_depth_camera_registers_onto_the_single_camera_render():
     household = pytest.importorskip("lcom_plugins.environments.household")
-    from lcom.mask_detector import aligned_depth, check_frame
+    from lcom.detect.mask_detector import aligned_depth, check_frame
 
     kw = dict(suite="smoke")
     one = household.HouseholdEnv(**kw)
@@ -83,8 +83,8 @@ def test_a_separate_depth_camera_registers_onto_the_single_camera_render():
 
 
 def test_mismatched_sizes_without_a_depth_camera_name_the_fix():
-    from lcom.interfaces import Frame
-    from lcom.mask_detector import FrameError, check_frame
+    from lcom.run.interfaces import Frame
+    from lcom.detect.mask_detector import FrameError, check_frame
 
     cam = _cam(64, 48, 90)
     f = Frame(pose=(0, 0, 0), rgb=np.zeros((48, 64, 3), np.uint8), depth=np.ones((24, 32), np.float32), camera=cam)

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from lcom.actions import LOOK
-from lcom.episode import Limits, repeats_informative, run_episode
-from lcom.fan import FanTable
-from lcom.interfaces import Detection, Detector, Planner
-from lcom.noise import Calibration, NoiseModel, NoiseParams
-from lcom.problem import SearchProblem
+from lcom.model.actions import LOOK
+from lcom.run.episode import Limits, repeats_informative, run_episode
+from lcom.model.fan import FanTable
+from lcom.run.interfaces import Detection, Detector, Planner
+from lcom.model.noise import Calibration, NoiseModel, NoiseParams
+from lcom.model.problem import SearchProblem
 from lcom_plugins.detectors.simulated import SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 

@@ -1,10 +1,10 @@
-"""lcom.report: per-run means and paired differences, against hand-made runs."""
+"""lcom.tools.report: per-run means and paired differences, against hand-made runs."""
 
 import json
 
 import pytest
 
-from lcom import report
+from lcom.tools import report
 
 
 def write_run(path, noise, successes, actions, lower=4):
@@ -164,7 +164,7 @@ def test_every_table_row_has_the_headers_cells_and_several_folders_or_a_file_are
 
 
 def test_a_simulated_sensor_imitating_a_detector_reports_that_detectors_statistics(tmp_path):
-    from lcom.config import detector_calibration
+    from lcom.run.config import detector_calibration
 
     a = write_episodes(tmp_path / "a", "evidence", [("t0", True, 10)])
     (a / "run_config.json").write_text(json.dumps({"detector": {"name": "simulated", "profile": "vild"}}))

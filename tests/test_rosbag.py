@@ -9,7 +9,7 @@ import pytest
 
 rosbags = pytest.importorskip("rosbags")
 
-from lcom.rosbag import matrix_quaternion, quaternion_matrix  # noqa: E402
+from lcom.tools.rosbag import matrix_quaternion, quaternion_matrix  # noqa: E402
 
 
 def test_quaternions_round_trip():
@@ -66,8 +66,8 @@ def write_bag(path, frames, depth_mm=False):
 @pytest.fixture(scope="module")
 def household_looks():
     household = pytest.importorskip("lcom_plugins.environments.household")
-    from lcom.fan import FanTable
-    from lcom.navigation import poses_seeing
+    from lcom.model.fan import FanTable
+    from lcom.model.navigation import poses_seeing
 
     env = household.HouseholdEnv(suite="smoke")
     try:
@@ -83,12 +83,12 @@ def household_looks():
 
 @pytest.mark.render
 def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(household_looks, tmp_path):
-    from lcom.app import _section, noise_model
-    from lcom.config import compose
-    from lcom.fan import FanParams, FanTable
-    from lcom.plugins import build, get_plugin_host
-    from lcom.problem import SearchProblem
-    from lcom.rosbag import camera_grid_pose, read_frames, replay_frames
+    from lcom.run.app import _section, noise_model
+    from lcom.run.config import compose
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.run.plugins import build, get_plugin_host
+    from lcom.model.problem import SearchProblem
+    from lcom.tools.rosbag import camera_grid_pose, read_frames, replay_frames
 
     task, poses, frames = household_looks
     write_bag(tmp_path / "bag", frames)
@@ -112,7 +112,7 @@ def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(househo
 
 @pytest.mark.render
 def test_the_replay_command_reads_a_bag_with_millimetre_depth(household_looks, tmp_path, capsys):
-    from lcom import replay
+    from lcom.tools import replay
 
     task, _, frames = household_looks
     write_bag(tmp_path / "bag", frames, depth_mm=True)

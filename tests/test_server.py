@@ -1,4 +1,4 @@
-"""lcom.server: a mock robot drives a household search through the ZeroMQ server with the in-process trace;
+"""lcom.tools.server: a mock robot drives a household search through the ZeroMQ server with the in-process trace;
 malformed requests are refused with a clear error while the server keeps serving; the token; remote binding."""
 
 import json
@@ -10,7 +10,7 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
-from lcom.server import Client, RequestError, SearchServer, decode  # noqa: E402
+from lcom.tools.server import Client, RequestError, SearchServer, decode  # noqa: E402
 
 
 def _port():
@@ -56,12 +56,12 @@ def test_a_grid_session_through_the_socket(served):
 @pytest.mark.render
 def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served):
     household = pytest.importorskip("lcom_plugins.environments.household")
-    from lcom.app import _section, noise_model
-    from lcom.config import compose
-    from lcom.episode import repeats_informative, run_episode
-    from lcom.fan import FanParams, FanTable
-    from lcom.plugins import build, get_plugin_host
-    from lcom.problem import Rewards, SearchProblem
+    from lcom.run.app import _section, noise_model
+    from lcom.run.config import compose
+    from lcom.run.episode import repeats_informative, run_episode
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.run.plugins import build, get_plugin_host
+    from lcom.model.problem import Rewards, SearchProblem
 
     addr, _ = served
     env = household.HouseholdEnv(suite="smoke")
@@ -227,7 +227,7 @@ def _reply(frames):
 
 
 def test_loopback_addresses_by_hand():
-    from lcom.server import _loopback
+    from lcom.tools.server import _loopback
 
     for addr in ("tcp://127.0.0.1:5555", "tcp://localhost:1", "tcp://[::1]:7", "ipc:///tmp/lcom.sock", "inproc://x"):
         assert _loopback(addr), addr
@@ -273,7 +273,7 @@ def test_decode_reads_every_dtype_and_checks_each_spec_by_hand():
 
 
 def test_matrices_and_cameras_from_a_header_by_hand():
-    from lcom.server import _camera, _matrix
+    from lcom.tools.server import _camera, _matrix
 
     K = [[10, 0, 3.5], [0, 20, 2.5], [0, 0, 1]]
     m = _matrix({"K": K}, "K", (3, 3))
@@ -313,7 +313,7 @@ def test_handle_checks_size_then_token_and_reports_every_failure_as_one_line(mon
     assert _reply(SearchServer().handle(_req("ping", token=None)))["ok"]  # no token configured: none needed
     assert _reply(s.handle(_req("nope")))["error"] == (
         "unknown op 'nope'; ops: ping, start, act, moved, observe, declared, belief, end")
-    with caplog.at_level(logging.ERROR, logger="lcom.server"):
+    with caplog.at_level(logging.ERROR, logger="lcom.tools.server"):
         assert not _reply(s.handle(_req("act", session="x")))["ok"]
         assert not caplog.records  # a refused request is the client's error: not logged as a failure
         monkeypatch.setattr(SearchServer, "op_ping", lambda self, h, a: (_ for _ in ()).throw(KeyError("boom")))
@@ -331,9 +331,9 @@ def test_idle_sessions_expire_after_strictly_more_than_idle_seconds(monkeypatch,
     import logging
     import types
 
-    from lcom import server as srv
-    from lcom.actions import Find, Look, Move
-    from lcom.server import Session
+    from lcom.tools import server as srv
+    from lcom.model.actions import Find, Look, Move
+    from lcom.tools.server import Session
 
     now = {"t": 200.0}
     monkeypatch.setattr(srv.time, "monotonic", lambda: now["t"])
@@ -341,7 +341,7 @@ def test_idle_sessions_expire_after_strictly_more_than_idle_seconds(monkeypatch,
     agent = types.SimpleNamespace(done=False, actions=[Move(2), Find(3, 1), Look()])
     agent.act = lambda: agent.actions.pop(0)
     s.sessions = {"old": Session(None, None, 189.0), "edge": Session(agent, None, 190.0), "new": Session(None, None, 195)}
-    with caplog.at_level(logging.WARNING, logger="lcom.server"):
+    with caplog.at_level(logging.WARNING, logger="lcom.tools.server"):
         assert _reply(s.handle(_req("ping", token=None))) == {"ok": True, "sessions": 2}
     assert set(s.sessions) == {"edge", "new"} and "session old idle for more than 10 s" in caplog.text
     assert _reply(s.handle(_req("act", token=None, session="edge"))) == {
@@ -363,9 +363,9 @@ ROOM = ["........", "........", "........", "........"]  # 8 x 4, y = 3 at the t
 
 def test_a_session_through_handle_by_hand(monkeypatch):
     """start → act/moved (metric odometry) → observe (uint16 mm depth, a depth camera) → a failed Find → belief → end."""
-    from lcom.actions import Find, Look, Move
-    from lcom.agent import ScriptedPlanner
-    from lcom.interfaces import Detection
+    from lcom.model.actions import Find, Look, Move
+    from lcom.run.agent import ScriptedPlanner
+    from lcom.run.interfaces import Detection
 
     s = SearchServer(token="s3cret")
     r = _reply(s.handle(_req("start", language="the red mug", map={"rows": ROOM, "resolution": 0.5}, start=[1, 1, 0],
@@ -418,9 +418,9 @@ def test_a_session_through_handle_by_hand(monkeypatch):
 
 
 def test_observe_depth_in_metres_and_a_reply_without_nan(monkeypatch):
-    from lcom.actions import Look
-    from lcom.agent import ScriptedPlanner
-    from lcom.interfaces import Detection
+    from lcom.model.actions import Look
+    from lcom.run.agent import ScriptedPlanner
+    from lcom.run.interfaces import Detection
 
     s = SearchServer()
     sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
@@ -469,8 +469,8 @@ def test_start_refuses_malformed_fields_too_many_sessions_and_too_large_maps():
 
 
 def test_moved_by_pose_and_malformed_poses(monkeypatch):
-    from lcom.actions import Move
-    from lcom.agent import ScriptedPlanner
+    from lcom.model.actions import Move
+    from lcom.run.agent import ScriptedPlanner
 
     s = SearchServer()
     sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
@@ -501,7 +501,7 @@ def test_a_req_client_gets_its_reply_through_the_socket(served):
 
 
 def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
-    from lcom.camera import Camera, Intrinsics
+    from lcom.model.camera import Camera, Intrinsics
 
     addr, server = served
     c = Client(addr, token="s3cret")
@@ -510,9 +510,9 @@ def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
                 seed=2, task_id="c1")
         agent = server.sessions[c.session].agent
         assert agent.problem.grid.resolution == 0.5 and agent.task.task_id == "c1"
-        from lcom.actions import Look
-        from lcom.agent import ScriptedPlanner
-        from lcom.interfaces import Detection
+        from lcom.model.actions import Look
+        from lcom.run.agent import ScriptedPlanner
+        from lcom.run.interfaces import Detection
 
         agent.planner = ScriptedPlanner([Look()])
         got = []
@@ -535,7 +535,7 @@ def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
 
 
 def test_main_passes_its_options_to_the_server_and_fails_in_one_line(monkeypatch, capsys):
-    from lcom import server as srv
+    from lcom.tools import server as srv
 
     calls = []
 

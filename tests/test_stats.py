@@ -1,4 +1,4 @@
-"""lcom.stats: TPR / TNR / σ / calibration on a hand-built dataset with a detector of known behaviour."""
+"""lcom.tools.stats: TPR / TNR / σ / calibration on a hand-built dataset with a detector of known behaviour."""
 
 import dataclasses
 import json
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from lcom import stats
-from lcom.detection_data import iter_samples
-from lcom.mask_detector import MaskDetector
+from lcom.tools import stats
+from lcom.detect.detection_data import iter_samples
+from lcom.detect.mask_detector import MaskDetector
 from lcom_plugins.detectors.hu import synthetic
 
 
@@ -95,14 +95,14 @@ def test_calibration_splits_detections_from_nulls(data):
     assert cal["high"]["tpr"] == 1.0 and cal["high"]["tnr"] == 0.0 and cal["high"]["sigma"] == 0.25
     assert cal["low"]["tpr"] == 0.0 and cal["low"]["tnr"] == 1.0
     assert cal["static"] == {"sigma": 0.25, "tpr": pytest.approx(0.667, abs=1e-3), "tnr": 0.5}
-    from lcom.noise import Calibration
+    from lcom.model.noise import Calibration
 
     Calibration.from_config(cal)  # the suggestion is a valid calibration section
 
 
 def test_stats_app_writes_table_plot_and_calibration(tmp_path):
     torch = pytest.importorskip("torch")
-    from lcom.config import compose
+    from lcom.run.config import compose
     from lcom_plugins.detectors.hu import checkpoint as ck
     from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter
 
@@ -121,7 +121,7 @@ def test_stats_app_writes_table_plot_and_calibration(tmp_path):
     # the written calibration is what a detector's config takes: it loads as a Calibration, curve included
     from omegaconf import OmegaConf
 
-    from lcom.noise import Calibration
+    from lcom.model.noise import Calibration
 
     section = OmegaConf.to_container(OmegaConf.load(out / "calibration.yaml"))["calibration"]
     cal = Calibration.from_config(section)
@@ -134,7 +134,7 @@ def test_stats_refuses_a_detector_without_masks():
 
 
 def test_curve_is_a_valid_calibration_curve_and_tracks_the_bins(data):
-    from lcom.noise import Calibration, make_noise_model
+    from lcom.model.noise import Calibration, make_noise_model
 
     recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     cal = stats.suggest_calibration(recs)
@@ -166,7 +166,7 @@ def test_smoothed_density_integrates_to_one_and_peaks_at_the_data():
 def test_fit_evidence_rates_densities_and_a_valid_section():
     import numpy as np
 
-    from lcom.evidence import EvidenceParams
+    from lcom.model.evidence import EvidenceParams
 
     rng = np.random.default_rng(0)
     recs = []
@@ -196,11 +196,11 @@ def test_fit_evidence_event_never_seen_falls_back_to_the_pooled_density():
     recs = [_rec(i, i % 2 == 0, True, i % 4 == 0, float(i % 7)) for i in range(40)]
     ev = stats.fit_evidence(recs)
     assert ev["counts"]["miss"] == 0 and ev["counts"]["tn"] == 0
-    from lcom.evidence import RATE_FLOOR
+    from lcom.model.evidence import RATE_FLOOR
 
     assert ev["rates"]["tnr"] == RATE_FLOOR
     assert np.allclose(ev["density"]["miss"], ev["density"]["tn"])
-    from lcom.evidence import EvidenceParams
+    from lcom.model.evidence import EvidenceParams
 
     EvidenceParams.from_config(ev)  # valid despite the empty events
 
@@ -241,7 +241,7 @@ def test_each_record_times_its_frame_in_milliseconds(tmp_path):
 
 def test_a_calibration_with_nothing_to_split_on_is_the_static_one_in_both_bins():
     """Every look at one confidence: no threshold separates anything, both bins are the static values."""
-    from lcom.noise import Calibration
+    from lcom.model.noise import Calibration
 
     recs = [_rec(0, True, True, True, 0.5, 0.0, 0.0), _rec(1, True, False, False, 0.5),
             _rec(2, False, False, False, 0.5), _rec(3, False, True, False, 0.5, 1.0, 1.0)]
@@ -539,7 +539,7 @@ def test_evidence_knots_stay_distinct_for_a_confidence_that_barely_varies():
     # 11 knots 1e-4 apart (what 5 decimals can still tell apart), centred on the looks
     assert k[0] == pytest.approx(0.5 - 5e-4, abs=1e-6) and k[-1] == pytest.approx(0.5 + 5e-4, abs=1e-6)
     assert all(b > a for a, b in zip(k, k[1:]))
-    from lcom.evidence import EvidenceParams
+    from lcom.model.evidence import EvidenceParams
 
     EvidenceParams.from_config(ev)
 
@@ -580,7 +580,7 @@ def test_evidence_densities_mix_in_the_pooled_one_with_weight_prior_over_n_plus_
 
 
 def test_evidence_rates_floors_and_sigma_by_hand():
-    from lcom.evidence import RATE_FLOOR
+    from lcom.model.evidence import RATE_FLOOR
 
     # 3 hits with errors (1, 0) and (0, 1) and (1, 1): σ = (0.5 + 0.5 + 1)/3; one wrong place; no negatives
     recs = [_rec(0, True, True, True, 1.0, 1.0, 0.0), _rec(1, True, True, True, 1.1, 0.0, 1.0),
@@ -772,8 +772,8 @@ def fake_host(monkeypatch):
     from hydra.core.config_store import ConfigStore
 
     from lcom import hookimpl
-    from lcom import plugins as plugins_mod
-    from lcom.plugins import PluginHost
+    from lcom.run import plugins as plugins_mod
+    from lcom.run.plugins import PluginHost
 
     class Plugin:
         @hookimpl
@@ -814,7 +814,7 @@ def test_run_writes_what_it_returns(data, tmp_path, capsys):
     import yaml
     from omegaconf import OmegaConf
 
-    from lcom.noise import Calibration
+    from lcom.model.noise import Calibration
 
     out = tmp_path / "a" / "b"  # parents created
     result = stats.run(_cfg(data, curve_bins=2, evidence_knots=10), out_dir=str(out), detector=RedOnly())
@@ -873,7 +873,7 @@ def test_main_runs_the_stats_app_in_process(data, tmp_path, monkeypatch, capsys,
     import sys
 
     run_dir = tmp_path / "run"
-    monkeypatch.setattr(sys, "argv", ["lcom.stats", "detector=recording", f"data={data}", "progress=false",
+    monkeypatch.setattr(sys, "argv", ["lcom.tools.stats", "detector=recording", f"data={data}", "progress=false",
                                       "curve_bins=2", f"hydra.run.dir={run_dir}"])
     stats.main()
     # no out: Hydra's run directory
@@ -887,7 +887,7 @@ def test_main_reports_a_bad_override_on_one_line(monkeypatch, capsys):
     import sys
 
     monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
-    monkeypatch.setattr(sys, "argv", ["lcom.stats", "detector=nope"])
+    monkeypatch.setattr(sys, "argv", ["lcom.tools.stats", "detector=nope"])
     with pytest.raises(SystemExit) as e:
         stats.main()
     err = capsys.readouterr().err

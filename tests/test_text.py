@@ -1,4 +1,4 @@
-"""lcom.text: unit vectors, hiding triton, MiniLM's mean pooling (with stand-ins for transformers, by hand) and
+"""lcom.detect.text: unit vectors, hiding triton, MiniLM's mean pooling (with stand-ins for transformers, by hand) and
 the real all-MiniLM-L6-v2 (the `text` extra, offline), loaded once for the module."""
 
 import math
@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from lcom import text
+from lcom.detect import text
 
 # ----------------------------------------------------------------------------------------------------------
 # _unit

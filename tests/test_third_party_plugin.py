@@ -59,7 +59,7 @@ def test_example_passes_the_conformance_checker(site):
     try:
         from lcom_example_detector import RangeOracle
 
-        from lcom.testing import check_detector
+        from lcom.run.testing import check_detector
 
         check_detector(RangeOracle())
     finally:
@@ -101,11 +101,11 @@ def test_the_example_ships_its_measured_calibration_and_lcom_stats_sees_it(site,
     from lcom_plugins.detectors.hu.synthetic import write_dataset
 
     env = env_with(site)
-    code = ("from lcom.config import compose; c = compose(['detector=colour_blob']).detector.calibration; "
+    code = ("from lcom.run.config import compose; c = compose(['detector=colour_blob']).detector.calibration; "
             "print(sorted(c), c.static.tpr)")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert "'evidence'" in out.stdout and "0.233" in out.stdout  # the file lcom.stats wrote, loaded by the plugin
+    assert "'evidence'" in out.stdout and "0.233" in out.stdout  # the file lcom.tools.stats wrote, loaded by the plugin
     data = write_dataset(tmp_path / "syn", n_train=0, n_val=12, n_test=0)  # coloured balls and blocks
     r = subprocess.run([sys.executable, "-m", "lcom.stats", "detector=colour_blob", f"data={data}", "split=val",
                         "progress=false", f"hydra.run.dir={tmp_path}/stats"],

@@ -1,4 +1,4 @@
-"""lcom.train: the training command's dispatch by detector name, its paths and its errors (no model is trained:
+"""lcom.tools.train: the training command's dispatch by detector name, its paths and its errors (no model is trained:
 the trainable detector's train_from_config is replaced by a recorder)."""
 
 import os
@@ -7,8 +7,8 @@ import sys
 import pytest
 from omegaconf import OmegaConf
 
-from lcom import train as app
-from lcom.plugins import PluginNotFoundError, get_plugin_host
+from lcom.tools import train as app
+from lcom.run.plugins import PluginNotFoundError, get_plugin_host
 
 
 @pytest.fixture
@@ -68,7 +68,7 @@ def test_run_refuses_a_detector_without_training():
 
 def test_main_composes_the_train_config_and_dispatches_in_process(recorder, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(sys, "argv", ["lcom.train", "detector=hu", "train.data=ds", "train.epochs=1",
+    monkeypatch.setattr(sys, "argv", ["lcom.tools.train", "detector=hu", "train.data=ds", "train.epochs=1",
                                       f"hydra.run.dir={tmp_path / 'run'}"])
     app.main()
     (train_cfg, out_dir), = recorder
@@ -81,7 +81,7 @@ def test_main_composes_the_train_config_and_dispatches_in_process(recorder, tmp_
 def test_main_errors_are_one_line_and_exit_2(recorder, tmp_path, monkeypatch, capsys):
     monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
     says = "Could not find 'train/simulated'"  # a detector without a train config: refused before training
-    monkeypatch.setattr(sys, "argv", ["lcom.train", "detector=simulated", f"hydra.run.dir={tmp_path / 'run'}"])
+    monkeypatch.setattr(sys, "argv", ["lcom.tools.train", "detector=simulated", f"hydra.run.dir={tmp_path / 'run'}"])
     with pytest.raises(SystemExit) as e:
         app.main()
     assert e.value.code == 2 and recorder == []

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from lcom.viz import RerunView, heat
+from lcom.run.viz import RerunView, heat
 
 
 class FakeRerun:
@@ -46,11 +46,11 @@ class FakeRerun:
 
 
 def test_the_view_logs_the_map_belief_robot_fan_and_images_by_hand():
-    from lcom.fan import FanParams, FanTable
-    from lcom.grid import GridMap, Pose
-    from lcom.interfaces import Detection, Frame, Task
-    from lcom.noise import NoiseParams
-    from lcom.problem import SearchProblem
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.grid import GridMap, Pose
+    from lcom.run.interfaces import Detection, Frame, Task
+    from lcom.model.noise import NoiseParams
+    from lcom.model.problem import SearchProblem
 
     cells = np.zeros((4, 5), np.int8)
     cells[0, 4] = 2  # a wall at (4, 0)
@@ -151,10 +151,10 @@ class Recording:
 
 
 def _problem(max_range=0.6, min_range=0.5):
-    from lcom.fan import FanParams, FanTable
-    from lcom.grid import GridMap
-    from lcom.noise import NoiseParams
-    from lcom.problem import SearchProblem
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.grid import GridMap
+    from lcom.model.noise import NoiseParams
+    from lcom.model.problem import SearchProblem
 
     cells = np.zeros((3, 4), np.int8)  # 4 wide, 3 high
     cells[0, 0] = 1  # furniture at (0, 0)
@@ -193,8 +193,8 @@ def test_the_view_saves_to_a_new_folder_or_spawns_and_needs_one_of_them(tmp_path
 
 
 def test_episode_logs_the_map_and_the_start_static_and_the_belief_at_step_0(tmp_path):
-    from lcom.grid import Pose
-    from lcom.interfaces import Task
+    from lcom.model.grid import Pose
+    from lcom.run.interfaces import Task
 
     problem = _problem()
     rr = Recording()
@@ -216,8 +216,8 @@ def test_episode_logs_the_map_and_the_start_static_and_the_belief_at_step_0(tmp_
 
 
 def test_frame_logs_only_the_images_it_has():
-    from lcom.grid import Pose
-    from lcom.interfaces import Frame
+    from lcom.model.grid import Pose
+    from lcom.run.interfaces import Frame
 
     rr = Recording()
     view = RerunView("x.rrd", rr=rr)
@@ -231,8 +231,8 @@ def test_frame_logs_only_the_images_it_has():
 
 @pytest.mark.parametrize("theta, arrow", [(0, [0, -0.8]), (1, [0.8, 0]), (2, [0, 0.8]), (3, [-0.8, 0])])
 def test_step_draws_the_robots_heading_and_its_fan(theta, arrow):
-    from lcom.grid import Pose
-    from lcom.interfaces import Task
+    from lcom.model.grid import Pose
+    from lcom.run.interfaces import Task
 
     problem = _problem(max_range=1.0, min_range=0.0)
     rr = Recording()
@@ -251,8 +251,8 @@ def test_step_draws_the_robots_heading_and_its_fan(theta, arrow):
 
 
 def test_a_look_logs_its_detection_its_mask_one_step_early_and_its_noise():
-    from lcom.grid import Pose
-    from lcom.interfaces import Detection, Task
+    from lcom.model.grid import Pose
+    from lcom.run.interfaces import Detection, Task
 
     problem = _problem()
     rr = Recording()

@@ -1,7 +1,7 @@
 """``env=grid``: search tasks on occupancy grids, with no images.
 
 Maps come from text files (``maps: [path, ...]``, the format of
-:mod:`lcom.grid`) or from a seeded generator of rooms: border walls, an
+:mod:`lcom.model.grid`) or from a seeded generator of rooms: border walls, an
 interior wall with a doorway, and furniture blocks. Frames carry only the
 pose and the privileged target cell, so it pairs with ``detector=simulated``
 or ``detector=perfect``: the core runs end to end without a renderer.
@@ -15,10 +15,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from lcom import hookimpl
-from lcom.fan import FanParams, FanTable
-from lcom.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
-from lcom.interfaces import Environment, Frame, Task
-from lcom.navigation import bfs, poses_seeing
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
+from lcom.run.interfaces import Environment, Frame, Task
+from lcom.model.navigation import bfs, poses_seeing
 
 from ..checks import RUN_FAN, fan_option, integer
 
@@ -49,7 +49,7 @@ class GridConfig:
     """``env=grid``'s options (``env.<key>=value``): type, default, meaning and check in one place."""
 
     name: str = "grid"
-    maps: list[str] | None = field(default_factory=list)  # text map files (lcom.grid's format); empty: seeded rooms
+    maps: list[str] | None = field(default_factory=list)  # text map files (lcom.model.grid's format); empty: seeded rooms
     width: int = 16  # generated rooms: cells across (>= 6)
     height: int = 16  # generated rooms: cells down (>= 6)
     n_tasks: int = 30  # tasks in the suite (tasks=null runs them all)

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lcom import hookimpl
-from lcom.actions import LOOK, Find, Move
-from lcom.interfaces import Planner
-from lcom.navigation import bfs
+from lcom.model.actions import LOOK, Find, Move
+from lcom.run.interfaces import Planner
+from lcom.model.navigation import bfs
 
 
 @dataclass

@@ -5,7 +5,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from lcom.mask_detector import FrameError  # noqa: E402
+from lcom.detect.mask_detector import FrameError  # noqa: E402
 from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
 from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter  # noqa: E402
@@ -95,7 +95,7 @@ def test_empty_expression_is_an_error(det):
 
 def test_any_phrasing_is_embedded_once_by_the_sentence_encoder(det):
     # open vocabulary: no word list; the MiniLM embedding of an expression is computed once per expression
-    from lcom.text import minilm_encode
+    from lcom.detect.text import minilm_encode
 
     mask, c = det.segment(_rgb(), None, "the chartreuse teapot")
     assert np.isfinite(c) and mask.shape == (24, 32)
@@ -129,7 +129,7 @@ def test_confidence_is_mean_over_mask_or_max_when_empty(det):
 
 
 def test_plugin_is_registered():
-    from lcom.plugins import get_plugin_host
+    from lcom.run.plugins import get_plugin_host
 
     reg = get_plugin_host().detectors.get("hu")
     assert reg.factory is HuDetector
@@ -156,7 +156,7 @@ def test_threshold_null_uses_the_checkpoints_tuned_value(tiny_ckpt, tmp_path):
 
 
 def test_threshold_sweep_and_choice(tiny_ckpt, tmp_path):
-    from lcom.detection_data import iter_samples
+    from lcom.detect.detection_data import iter_samples
     from lcom_plugins.detectors.hu.synthetic import write_dataset
     from lcom_plugins.detectors.hu.tune import choose, sweep
 
@@ -196,8 +196,8 @@ def test_min_confidence_and_min_pixels_make_weak_masks_null(tiny_ckpt, tmp_path)
 
 def test_operating_point_sweep_matches_the_detector(tiny_ckpt, tmp_path):
     """Each (τ, min_pixels, min_confidence) row equals running the detector set to that point."""
-    from lcom.detection_data import iter_samples
-    from lcom.projection import mask_to_point
+    from lcom.detect.detection_data import iter_samples
+    from lcom.model.projection import mask_to_point
     from lcom_plugins.detectors.hu.synthetic import write_dataset
     from lcom_plugins.detectors.hu.tune import choose, sweep
 
@@ -505,7 +505,7 @@ def _looks(folder, n=8, h=24, w=32, seed=2):
 
 
 def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_path):
-    from lcom.detection_data import iter_samples
+    from lcom.detect.detection_data import iter_samples
     from lcom_plugins.detectors.hu import confidence as conf
 
     data = _looks(tmp_path)
@@ -546,7 +546,7 @@ def test_the_confidence_command_fits_and_reports_a_verifying_head(aux_ckpt, tmp_
 
 
 def test_tune_pools_the_validation_samples_of_several_datasets(tiny_ckpt, tmp_path):
-    from lcom.detection_data import iter_samples
+    from lcom.detect.detection_data import iter_samples
     from lcom_plugins.detectors.hu.tune import main, sweep
 
     a, b = (tmp_path / "a", tmp_path / "b")
@@ -568,8 +568,8 @@ def test_tune_pools_the_validation_samples_of_several_datasets(tiny_ckpt, tmp_pa
 def test_tune_with_a_head_per_point_matches_the_gated_detector(aux_ckpt, tmp_path):
     """``tune --head-data``: each (τ, min_pixels, min_confidence, min_hit_probability) row equals the detector
     loaded with that point, the head fitted there and that filter; --write stores all four and the head."""
-    from lcom.detection_data import iter_samples
-    from lcom.projection import mask_to_point
+    from lcom.detect.detection_data import iter_samples
+    from lcom.model.projection import mask_to_point
     from lcom_plugins.detectors.hu.confidence import fit
     from lcom_plugins.detectors.hu.tune import gated_sweep, main
 

@@ -41,7 +41,7 @@ def _fake_text(monkeypatch):
 
 @pytest.mark.parametrize("negatives", [True, False])
 def test_a_batch_scores_each_image_against_its_objects_and_absent_captions(data, monkeypatch, negatives):
-    from lcom.detection_data import load_split
+    from lcom.detect.detection_data import load_split
     from lcom_plugins.detectors.hu.train import FURNITURE, Batches
 
     _fake_text(monkeypatch)
@@ -169,8 +169,8 @@ def test_training_on_the_gpu_gives_a_cpu_checkpoint_that_resumes_anywhere(data, 
 
 
 def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
-    from lcom import train as app
-    from lcom.config import compose
+    from lcom.tools import train as app
+    from lcom.run.config import compose
 
     cfg = compose(config_name="train", overrides=["detector=hu", f"train.data={data}", "train.epochs=1",
                                                   "train.batch_size=8", "train.num_threads=1", "train.limit_val=8",
@@ -181,14 +181,14 @@ def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
 
 
 def test_a_detector_without_training_is_refused():
-    from lcom.train import NotTrainableError, trainer_for
+    from lcom.tools.train import NotTrainableError, trainer_for
 
     with pytest.raises(NotTrainableError, match="no training command"):
         trainer_for("simulated")
 
 
 def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeypatch):
-    from lcom.detection_data import load_split
+    from lcom.detect.detection_data import load_split
     from lcom_plugins.detectors.hu.train import Batches
 
     _fake_text(monkeypatch)

@@ -74,7 +74,7 @@ def test_no_proposals_is_null_with_the_lowest_confidence(detector):
 @pytest.mark.render
 def test_conformance_on_the_household_environment(detector):
     pytest.importorskip("mujoco")
-    from lcom.testing import check_detector
+    from lcom.run.testing import check_detector
     from lcom_plugins.environments.household.env import HouseholdEnv
 
     env = HouseholdEnv(suite="smoke")
@@ -86,7 +86,7 @@ def test_conformance_on_the_household_environment(detector):
 
 
 def test_registered_as_vild():
-    from lcom.plugins import get_plugin_host
+    from lcom.run.plugins import get_plugin_host
 
     reg = get_plugin_host().detectors.get("vild")
     assert reg.factory is VildDetector
@@ -104,9 +104,9 @@ def test_plugin_import_is_light():
 
 
 def test_hydra_config_builds_the_detector_and_its_calibration():
-    from lcom.config import compose
-    from lcom.noise import Calibration
-    from lcom.stats import build_detector
+    from lcom.run.config import compose
+    from lcom.model.noise import Calibration
+    from lcom.tools.stats import build_detector
 
     cfg = compose(["detector=vild", "env=household", "detector.threshold=0.3"])
     det = build_detector(cfg.detector)

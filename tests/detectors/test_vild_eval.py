@@ -27,7 +27,7 @@ def test_synonyms_are_outside_the_generators_vocabulary():
 
 
 def test_threshold_sweep_turns_low_scores_into_nulls():
-    from lcom.stats import Record
+    from lcom.tools.stats import Record
     from lcom_plugins.detectors.vild.evaluate import at_threshold, youden_threshold
 
     def rec(pos, hit, c, dx=0.0):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lcom.camera import Camera, robot_camera_pose
-from lcom.grid import Direction, Pose
+from lcom.model.camera import Camera, robot_camera_pose
+from lcom.model.grid import Direction, Pose
 
 # (category, colour, size, cell, yaw): spread in front of a camera at (2, 8) facing east.
 LAYOUTS = [

@@ -1,14 +1,14 @@
 """env=grid and env=household's structured configs (GridConfig, HouseholdConfig): the composed defaults are
 the ones the plugins' YAML files held before, a wrong type fails at compose time naming the key, and a bad
-value fails when the dataclass is built (at compose time through lcom.config.check_sections), naming the key."""
+value fails when the dataclass is built (at compose time through lcom.run.config.check_sections), naming the key."""
 
 import pytest
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from lcom.config import check_sections, compose
-from lcom.fan import FanParams
+from lcom.run.config import check_sections, compose
+from lcom.model.fan import FanParams
 from lcom_plugins.environments.grid import GridConfig, GridEnvironment
 from lcom_plugins.environments.household import HouseholdEnv
 from lcom_plugins.environments.household.settings import DepthCameraConfig, HouseholdConfig

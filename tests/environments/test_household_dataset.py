@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("mujoco")
 pytestmark = pytest.mark.render
 
-from lcom.grid import Pose  # noqa: E402
+from lcom.model.grid import Pose  # noqa: E402
 from lcom_plugins.environments.household import dataset, language  # noqa: E402
 from lcom_plugins.environments.household.scene import Scene  # noqa: E402
 
@@ -96,7 +96,7 @@ def test_missing_dataset_says_how_to_build(tmp_path):
 
 def test_search_looks_label_the_fan_not_the_pixels(tmp_path):
     """--looks search: positive means the target's cell is in V(pose), as the POMDP's o ∈ V; only asked splits."""
-    from lcom.fan import FanParams, FanTable
+    from lcom.model.fan import FanParams, FanTable
 
     out = tmp_path / "looks"
     dataset.main(["--out", str(out), "--scenes", "3", "--samples-per-scene", "12", "--seed", "5", "--width", "64",

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from lcom.camera import Camera, robot_camera_pose
-from lcom.grid import Direction, Pose
+from lcom.model.camera import Camera, robot_camera_pose
+from lcom.model.grid import Direction, Pose
 
 pytest.importorskip("mujoco")
 pytestmark = pytest.mark.render
@@ -79,7 +79,7 @@ def test_depth_is_metric_z_depth(renderer):
 
 
 def test_fovy_matches_intrinsics(renderer):
-    """The box's true corners project (lcom.camera.Camera.project) onto the mask's extremes."""
+    """The box's true corners project (lcom.model.camera.Camera.project) onto the mask's extremes."""
     s = empty_room([("box", "blue", "large", (9, 8), 0.0)])
     renderer.load(s)
     T = robot_camera_pose(Pose(3, 8, int(Direction.E)), s.gridmap, height=0.9, pitch_deg=20.0)
@@ -114,7 +114,7 @@ def _views(scene: Scene, stride: int = 3):
 
 def test_masks_backproject_onto_their_objects_and_centroids_land_in_the_cell(renderer):
     """Every pixel of instance i lies on object i's solid; the h_L recipe (mask centroid + mean depth,
-    backprojected with lcom.camera) lands in the object's cell."""
+    backprojected with lcom.model.camera) lands in the object's cell."""
     checked = landed = 0
     for t in suites.build_suite("paper", 0, n=8)[::2]:
         s = t.scene
@@ -171,7 +171,7 @@ def test_same_seed_same_pixels_and_json_round_trip(tmp_path, renderer):
 
 
 def test_environment_conformance_and_frames():
-    from lcom.testing import check_environment
+    from lcom.run.testing import check_environment
 
     env = HouseholdEnv(suite="smoke", width=160, height=120)
     try:

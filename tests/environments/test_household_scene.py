@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from lcom.grid import FREE, FURNITURE, WALL
+from lcom.model.grid import FREE, FURNITURE, WALL
 from lcom_plugins.environments.household import generate, language, objects, suites, topdown
 from lcom_plugins.environments.household.generate import generate_scene
 from lcom_plugins.environments.household.render import build_mjcf
@@ -279,7 +279,7 @@ def test_vocabulary_covers_every_generated_word(paper_tasks):
 
 
 def test_side_of_follows_the_heading():
-    from lcom.grid import Pose
+    from lcom.model.grid import Pose
 
     p = Pose(4, 4, 0)  # facing north, centre at (1.125, 1.125)
     assert language.side_of(p, (1.125, 2.0)) == "ahead"

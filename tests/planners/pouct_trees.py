@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from lcom.belief import Belief
+from lcom.model.belief import Belief
 
 
 def tree_signature(node, depth: int = 0, max_depth: int = 6):

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from lcom.actions import LOOK, Find, Move
-from lcom.belief import Belief
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.noise import NoiseParams
-from lcom.problem import SearchProblem
+from lcom.model.actions import LOOK, Find, Move
+from lcom.model.belief import Belief
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.model.noise import NoiseParams
+from lcom.model.problem import SearchProblem
 from lcom_plugins.planners.greedy import GreedyPlanner
 
 CORRIDOR = """

@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lcom.actions import LOOK, Find, Look, Move
-from lcom.belief import Belief
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.interfaces import Detection
-from lcom.noise import NoiseParams
-from lcom.problem import SearchProblem
-from lcom.testing import check_planner
+from lcom.model.actions import LOOK, Find, Look, Move
+from lcom.model.belief import Belief
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.run.interfaces import Detection
+from lcom.model.noise import NoiseParams
+from lcom.model.problem import SearchProblem
+from lcom.run.testing import check_planner
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """
@@ -194,7 +194,7 @@ def test_planning_observation_model_is_the_lcom_at_static_noise(problem):
     """probability() equals LCOM.likelihood at the planning noise; sampling follows it."""
     import random
 
-    from lcom.observation_model import LCOM
+    from lcom.model.observation_model import LCOM
     from lcom_plugins.planners.pouct.actions import ActionSpace
     from lcom_plugins.planners.pouct.observation import FanObservationModel, ObservationSpace
     from lcom_plugins.planners.pouct.state import SearchState
@@ -226,7 +226,7 @@ def test_planning_observation_model_is_the_lcom_at_static_noise(problem):
 
 
 def test_registered_and_listing_does_not_import_pomdp_py():
-    from lcom.plugins import get_plugin_host
+    from lcom.run.plugins import get_plugin_host
 
     assert get_plugin_host().planners.get("pouct").factory is PouctPlanner
     code = ("import sys, lcom_plugins.planners.pouct; "
@@ -266,8 +266,8 @@ def test_episodes_with_simulated_sensor_match_greedy():
     planner=greedy on the same tasks and seeds, in at most 1.5× its actions
     (measured: greedy 5/5 in 127 actions, pouct 5/5 in 140). Seeded, so deterministic.
     """
-    from lcom.episode import run_episode
-    from lcom.noise import Calibration, NoiseModel
+    from lcom.run.episode import run_episode
+    from lcom.model.noise import Calibration, NoiseModel
     from lcom_plugins.detectors.simulated import SimulatedDetector
     from lcom_plugins.environments.grid import GridEnvironment
     from lcom_plugins.planners.greedy import GreedyPlanner
@@ -295,7 +295,7 @@ def test_episodes_with_simulated_sensor_match_greedy():
 def test_find_prior_is_the_exact_posterior_of_the_simulated_looks(problem):
     """HeuristicPrior starts Find(c) at b(c | h) R_find + (1 − b) R_fail, with b(c | h) the
     planning model's exact posterior: checked against the core Belief updated by the LCOM."""
-    from lcom.observation_model import LCOM
+    from lcom.model.observation_model import LCOM
 
     grid, lcom = problem.grid, LCOM(problem)
     planner = PouctPlanner(num_sims=20)
@@ -331,7 +331,7 @@ def test_options_have_one_source_the_structured_config():
     # every constructor default is the dataclass's; a value check runs however the planner is built
     import dataclasses
 
-    from lcom.config import compose
+    from lcom.run.config import compose
     from lcom_plugins.planners.pouct.settings import PouctConfig
 
     p = PouctPlanner()
@@ -348,7 +348,7 @@ def test_options_have_one_source_the_structured_config():
 def test_a_wrong_type_fails_at_compose_time_naming_the_key():
     from omegaconf.errors import ValidationError
 
-    from lcom.config import compose
+    from lcom.run.config import compose
 
     with pytest.raises(Exception) as e:
         compose(["planner=pouct", "planner.max_depth=deep"])

@@ -2,7 +2,7 @@
 
 References are brute force and independent of the planner's code: the
 probability of (z, b) is the numerical integral over the bin of
-``lcom.observation_model.EvidenceModel.likelihood`` (exact for its piecewise-linear
+``lcom.model.observation_model.EvidenceModel.likelihood`` (exact for its piecewise-linear
 densities with the knots on the grid), and the Find priors are checked
 against a core ``Belief`` updated with those binned likelihoods.
 """
@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 from pouct_trees import peaked_belief, tree_signature
 
-from lcom.actions import Look, Move
-from lcom.belief import Belief
-from lcom.evidence import ConfidenceDensities, EvidenceParams
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.interfaces import Detection
-from lcom.noise import NoiseParams
-from lcom.observation_model import EvidenceModel
-from lcom.problem import SearchProblem
+from lcom.model.actions import Look, Move
+from lcom.model.belief import Belief
+from lcom.model.evidence import ConfidenceDensities, EvidenceParams
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.run.interfaces import Detection
+from lcom.model.noise import NoiseParams
+from lcom.model.observation_model import EvidenceModel
+from lcom.model.problem import SearchProblem
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """
@@ -357,7 +357,7 @@ def test_planning_model_errors(problem):
 
 
 def test_config_file_has_the_option():
-    from lcom.config import compose
+    from lcom.run.config import compose
 
     cfg = dict(compose(["planner=pouct"]).planner)  # what `python -m lcom planner=pouct` passes
     cfg.pop("name")
@@ -367,8 +367,8 @@ def test_config_file_has_the_option():
 
 def test_episodes_with_noise_evidence_run_and_are_reproducible():
     """End to end: the simulated sensor imitating the hand-made evidence model, noise=evidence, 3 grid tasks."""
-    from lcom.episode import run_episode
-    from lcom.noise import Calibration, NoiseModel
+    from lcom.run.episode import run_episode
+    from lcom.model.noise import Calibration, NoiseModel
     from lcom_plugins.detectors.simulated import SimulatedDetector
     from lcom_plugins.environments.grid import GridEnvironment
 

@@ -13,14 +13,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lcom.actions import LOOK, Find, Move
-from lcom.belief import Belief
-from lcom.episode import Limits, run_episode
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.interfaces import Detection, Detector
-from lcom.noise import Calibration, NoiseModel, NoiseParams
-from lcom.problem import SearchProblem
+from lcom.model.actions import LOOK, Find, Move
+from lcom.model.belief import Belief
+from lcom.run.episode import Limits, run_episode
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.run.interfaces import Detection, Detector
+from lcom.model.noise import Calibration, NoiseModel, NoiseParams
+from lcom.model.problem import SearchProblem
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 from pouct_trees import peaked_belief, tree_signature
 
-from lcom.actions import Look, Move
-from lcom.belief import Belief
-from lcom.fan import FanParams, FanTable
-from lcom.grid import GridMap, Pose
-from lcom.interfaces import Detection
-from lcom.noise import NoiseParams
-from lcom.problem import SearchProblem
+from lcom.model.actions import Look, Move
+from lcom.model.belief import Belief
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import GridMap, Pose
+from lcom.run.interfaces import Detection
+from lcom.model.noise import NoiseParams
+from lcom.model.problem import SearchProblem
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

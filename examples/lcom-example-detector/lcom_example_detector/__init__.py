@@ -6,7 +6,7 @@ reports that probability as its confidence. Misses come out as NULL, so a
 low confidence really does mean "could have missed it": g_L's bins matter.
 
 It needs the privileged target cell, so it runs with ``env=grid``. A real
-image detector subclasses :class:`lcom.mask_detector.MaskDetector` and
+image detector subclasses :class:`lcom.detect.mask_detector.MaskDetector` and
 implements ``segment(rgb, depth, language)``: ``detector=colour_blob``
 (:mod:`.colour_blob`) is one, with its g_L calibration measured by
 ``python -m lcom.stats`` on household search looks.
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from lcom import hookimpl
-from lcom.interfaces import Detection, Detector
-from lcom.plugins import load_config
+from lcom.run.interfaces import Detection, Detector
+from lcom.run.plugins import load_config
 
 from .colour_blob import ColourBlobDetector
 

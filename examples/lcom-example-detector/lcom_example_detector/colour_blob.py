@@ -9,7 +9,7 @@ than a*, b*), and returns the largest connected blob of at least
 reports the best closeness in the image (0 if none), so a near miss reads
 higher than nothing at all.
 
-Subclassing :class:`lcom.mask_detector.MaskDetector` is all it takes: the
+Subclassing :class:`lcom.detect.mask_detector.MaskDetector` is all it takes: the
 core projects the mask with depth into a cell of the fan region, checks
 frames, and times nothing it does not need to. Its g_L calibration in
 ``__init__.py`` was measured as the plugin guide says (docs/plugin_guide.md
@@ -26,7 +26,7 @@ import re
 
 import numpy as np
 
-from lcom.mask_detector import MaskDetector
+from lcom.detect.mask_detector import MaskDetector
 
 #: colour words → sRGB in [0, 1] (the household simulator's palette; a real deployment measures its own)
 PALETTE = {

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lcom.plugins import yaml_default
+from lcom.run.plugins import yaml_default
 
 from ...checks import choice, integer, number, optional_integer
 

@@ -5,7 +5,7 @@ renderer. Like the household dataset, a sample also carries its instance
 segmentation and the list of visible objects with their expressions. Samples are geometrically consistent: a pinhole camera at a known
 pose, objects at known world points, metric depth, so that the core's
 projection recovers each target's cell. Written in the
-:mod:`lcom.detection_data` shard format.
+:mod:`lcom.detect.detection_data` shard format.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.camera import Camera, Intrinsics, robot_camera_pose
-from lcom.grid import GridMap, Pose
+from lcom.model.camera import Camera, Intrinsics, robot_camera_pose
+from lcom.model.grid import GridMap, Pose
 
 COLOURS = {"red": (200, 30, 30), "green": (30, 170, 40), "blue": (40, 60, 210), "yellow": (220, 200, 30)}
 SHAPES = ("block", "ball")

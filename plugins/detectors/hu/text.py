@@ -1,4 +1,4 @@
-"""The Hu segmenter's text side: the frozen MiniLM sentence embedding of an expression (lcom.text)."""
+"""The Hu segmenter's text side: the frozen MiniLM sentence embedding of an expression (lcom.detect.text)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,6 @@ import numpy as np
 
 def encode(texts: Sequence[str]) -> np.ndarray:
     """Unit sentence embeddings [N, 384] float32."""
-    from lcom.text import minilm_encode
+    from lcom.detect.text import minilm_encode
 
     return np.ascontiguousarray(minilm_encode(list(texts)), dtype=np.float32)

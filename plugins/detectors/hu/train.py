@@ -383,7 +383,7 @@ def train(cfg, out_dir: str) -> str:
     import torch
     from tqdm import tqdm
 
-    from lcom.detection_data import load_split, manifest
+    from lcom.detect.detection_data import load_split, manifest
 
     from . import checkpoint as ck
     from .model import HuConfig, HuSegmenter, upsample

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from lcom import hookimpl
-from lcom.mask_detector import MaskDetector
+from lcom.detect.mask_detector import MaskDetector
 
 from .proposals import ProposalConfig, Region, propose
 from .settings import VildConfig

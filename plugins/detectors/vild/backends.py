@@ -29,7 +29,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from lcom.text import hide_triton, load_minilm, minilm_encode  # noqa: F401  (re-exported)
+from lcom.detect.text import hide_triton, load_minilm, minilm_encode  # noqa: F401  (re-exported)
 
 from .proposals import Region
 

@@ -134,9 +134,9 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
 
 
 def records(detector, data: str, split: str, limit: int | None = None) -> list:
-    """``lcom.stats`` records of ``detector`` (run with ``threshold: null``) on a split."""
-    from lcom.detection_data import iter_samples, manifest
-    from lcom.stats import evaluate as stats_evaluate
+    """``lcom.tools.stats`` records of ``detector`` (run with ``threshold: null``) on a split."""
+    from lcom.detect.detection_data import iter_samples, manifest
+    from lcom.tools.stats import evaluate as stats_evaluate
 
     res = manifest(data).get("resolution") or 0.25
     exprs = sorted({s.expression for s in iter_samples(data, split, limit=limit)})

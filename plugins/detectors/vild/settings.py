@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lcom.plugins import yaml_default
+from lcom.run.plugins import yaml_default
 
 from ...checks import integer, number, number_list, optional_integer
 from .proposals import ProposalConfig

@@ -10,7 +10,7 @@ Command::
 Scenes are generated from ``derive_seed("dataset", S, i)`` (never a task-suite
 scene) and split **by scene** into train / val / test. Robot poses are grid
 poses (cell centres, headings N/E/S/W) as the search uses, with the camera of
-:func:`lcom.camera.robot_camera_pose`; positives are spread over distance bins
+:func:`lcom.model.camera.robot_camera_pose`; positives are spread over distance bins
 (0.5–1.5, 1.5–2.5, 2.5–3.5, 3.5–5 m) so detection difficulty varies.
 
 Layout of ``DIR``::
@@ -83,8 +83,8 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from lcom.camera import robot_camera_pose
-from lcom.grid import FREE, Direction, Pose
+from lcom.model.camera import robot_camera_pose
+from lcom.model.grid import FREE, Direction, Pose
 
 from . import language
 from . import objects as lib
@@ -282,7 +282,7 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     bad = sorted(set(splits) - set(SPLITS))
     if bad:
         raise ValueError(f"unknown splits {bad}; valid: {', '.join(SPLITS)}")
-    from lcom.fan import FanParams, FanTable
+    from lcom.model.fan import FanParams, FanTable
 
     fan_params = fan_params or FanParams()
     os.makedirs(os.path.join(out, "scenes"), exist_ok=True)
@@ -415,7 +415,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--fan-max-range", type=float, default=None, help="--looks search: the fan's max range (m)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
-    from lcom.fan import FanParams
+    from lcom.model.fan import FanParams
 
     fan = FanParams(max_range=a.fan_max_range) if a.fan_max_range else FanParams()
     m = build(a.out, a.scenes, a.samples_per_scene, a.seed, a.width, a.height, a.hfov, a.camera_height, a.pitch,

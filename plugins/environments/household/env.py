@@ -1,4 +1,4 @@
-"""``env=household``: the embedded household simulator as an lcom :class:`~lcom.interfaces.Environment`."""
+"""``env=household``: the embedded household simulator as an lcom :class:`~lcom.run.interfaces.Environment`."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from lcom.camera import Camera, robot_camera_pose
-from lcom.grid import Pose
-from lcom.interfaces import Environment, Frame, Task
+from lcom.model.camera import Camera, robot_camera_pose
+from lcom.model.grid import Pose
+from lcom.run.interfaces import Environment, Frame, Task
 
 from ...checks import fan_option
 from .scene import Scene, SceneError
@@ -26,7 +26,7 @@ class HouseholdEnv(Environment):
     there, docs/household.md explains them). In short: ``suite`` or
     ``scene_files`` (+ ``targets_per_scene``) choose the tasks; ``width``,
     ``height``, ``hfov_deg``, ``camera_height``, ``pitch_deg`` the robot
-    camera (:func:`lcom.camera.robot_camera_pose`); ``depth_noise`` (std =
+    camera (:func:`lcom.model.camera.robot_camera_pose`); ``depth_noise`` (std =
     ``depth_noise · z`` m) and ``rgb_noise`` (0–255 units) are seeded per
     task; ``segmentation`` renders ground-truth instance masks (a second
     pass, ~40 % of the frame time; image detectors do not need them);
@@ -36,7 +36,7 @@ class HouseholdEnv(Environment):
     (``{width, height, hfov_deg, offset}``, offset ``[right, down, forward]``
     metres in the RGB camera's frame): frames then carry that camera's depth
     and ``depth_camera``; detectors register it into the RGB image
-    (:mod:`lcom.registration`).
+    (:mod:`lcom.model.registration`).
     """
 
     renders_images = True
@@ -157,7 +157,7 @@ class HouseholdEnv(Environment):
 
     def hints(self, task: Task) -> list:
         """"it is in the <room type>": every room of the target's room type (a house may have several)."""
-        from lcom.hints import Hint
+        from lcom.model.hints import Hint
 
         scene = self._as_scene(task.scene)
         room_type = (task.info or {}).get("room_type")

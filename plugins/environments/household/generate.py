@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from lcom.grid import FREE, FURNITURE, WALL, GridMap
+from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
 from . import objects as lib
 from .scene import (

@@ -34,15 +34,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lcom.grid import Pose
-from lcom.problem import Rewards
+from lcom.model.grid import Pose
+from lcom.model.problem import Rewards
 
 from . import language
 from .env import HouseholdEnv
 from .render import ZFAR
 
 ENV_ID = "lcom/HouseholdSearch-v0"
-_R = Rewards()  # the core's rewards (lcom.problem.Rewards), not a copy of them
+_R = Rewards()  # the core's rewards (lcom.model.problem.Rewards), not a copy of them
 MOVE_REWARD, LOOK_REWARD, FIND_REWARD, FAIL_REWARD = _R.move, _R.look, _R.find_success, _R.find_failure
 
 

@@ -27,7 +27,7 @@ import random
 import re
 from typing import Any, Sequence
 
-from lcom.grid import Direction, Pose
+from lcom.model.grid import Direction, Pose
 
 from . import objects as lib
 from .scene import FURNITURE_KINDS, ObjectInstance, Scene

@@ -3,14 +3,14 @@
 :func:`build_mjcf` turns a :class:`~.scene.Scene` into an MJCF string
 (deterministically: the same scene gives the same XML, byte for byte).
 :class:`SceneRenderer` compiles it and renders frames from a camera pose
-``T_world_cam`` (OpenCV convention, :mod:`lcom.camera`).
+``T_world_cam`` (OpenCV convention, :mod:`lcom.model.camera`).
 
 Conventions that the tests pin down:
 
 * The MuJoCo camera sits exactly at ``T_world_cam``. MuJoCo cameras look along
   their −z axis with +y up; OpenCV cameras look along +z with +y down, so
   ``R_mujoco = R_opencv · diag(1, −1, −1)``.
-* ``fovy`` is :attr:`lcom.camera.Intrinsics.vfov_deg` of the intrinsics built
+* ``fovy`` is :attr:`lcom.model.camera.Intrinsics.vfov_deg` of the intrinsics built
   from the horizontal FOV, so ``K`` describes the rendered pixels (square
   pixels, principal point ``((W−1)/2, (H−1)/2)``).
 * Depth is metric z-depth (distance along the optical axis), linearised from
@@ -31,7 +31,7 @@ import os
 
 import numpy as np
 
-from lcom.camera import Intrinsics
+from lcom.model.camera import Intrinsics
 
 from . import objects as lib
 from .scene import FURNITURE_KINDS, Furniture, Scene

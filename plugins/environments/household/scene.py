@@ -4,7 +4,7 @@ Scenes are generated from a seed by :func:`.generate.generate_scene`; the top-do
 picture is :func:`.topdown.topdown_image`. A :class:`Scene` is a plain description (JSON-serialisable, see
 :meth:`Scene.to_json`); the MJCF model, the occupancy grid and the pictures are
 all derived from it deterministically, so the same file renders the same
-pixels. Geometry conventions are lcom's (:mod:`lcom.grid`): x east, y north,
+pixels. Geometry conventions are lcom's (:mod:`lcom.model.grid`): x east, y north,
 z up, cell (x, y) spans ``[x·res, (x+1)·res) × [y·res, (y+1)·res)``.
 
 * The border cells are walls; grids larger than :data:`MAX_ROOM_CELLS` are
@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lcom.grid import FREE, FURNITURE, WALL, GridMap
+from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
 from . import objects as lib
 

@@ -1,6 +1,6 @@
 """Task suites fixed by seed: ``paper``, ``large``, ``big`` (and ``smoke`` for quick checks).
 
-A suite is a list of scenes, each with a few targets; a :class:`lcom.interfaces.Task`
+A suite is a list of scenes, each with a few targets; a :class:`lcom.run.interfaces.Task`
 per (scene, target) carries the grid, a start pose on a free cell, the target's
 cell, the referring expression (unique in the scene, with viewpoint relations
 relative to the start pose) and the :class:`~.scene.Scene` itself.
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.grid import FREE, Pose
-from lcom.interfaces import Task
+from lcom.model.grid import FREE, Pose
+from lcom.run.interfaces import Task
 
 from . import language
 from .generate import generate_scene
@@ -81,7 +81,7 @@ def pick_start(scene: Scene, target: int, rng: random.Random, min_dist: float = 
 def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None) -> list[Task]:
     """``k`` tasks in ``scene``: targets with distractors first, each with a unique expression.
 
-    With ``fan`` (a :class:`lcom.fan.FanParams`), targets must lie in the fan
+    With ``fan`` (a :class:`lcom.model.fan.FanParams`), targets must lie in the fan
     region V of at least one pose reachable from the start.
     """
     order = list(range(len(scene.objects)))
@@ -90,7 +90,7 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None)
     grid = scene.gridmap
     table = None
     if fan is not None:
-        from lcom.fan import FanTable
+        from lcom.model.fan import FanTable
 
         table = FanTable(grid, fan)
     out: list[Task] = []
@@ -100,7 +100,7 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None)
         start = pick_start(scene, i, rng)
         cell = tuple(scene.objects[i].cell)
         if table is not None:
-            from lcom.navigation import bfs, poses_seeing
+            from lcom.model.navigation import bfs, poses_seeing
 
             dist, _ = bfs(grid, start)
             seen = poses_seeing(table, cell)

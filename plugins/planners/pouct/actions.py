@@ -1,4 +1,4 @@
-"""pomdp_py Actions mirroring :mod:`lcom.actions`, interned so that tree lookups are cheap.
+"""pomdp_py Actions mirroring :mod:`lcom.model.actions`, interned so that tree lookups are cheap.
 
 Every action exists once per episode (:class:`ActionSpace` hands out the
 same object for the same action), so equality and hashing are by identity,
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import pomdp_py
 
-from lcom.actions import LOOK as CORE_LOOK
-from lcom.actions import MOVES as CORE_MOVES
-from lcom.actions import Find, Look, Move
+from lcom.model.actions import LOOK as CORE_LOOK
+from lcom.model.actions import MOVES as CORE_MOVES
+from lcom.model.actions import Find, Look, Move
 
 MOVE, LOOK, FIND = 0, 1, 2
 
@@ -56,7 +56,7 @@ class ActionSpace:
         return a
 
     def from_core(self, action) -> PlanAction:
-        """The planner's action for a core :mod:`lcom.actions` action."""
+        """The planner's action for a core :mod:`lcom.model.actions` action."""
         if isinstance(action, Move):
             return self.moves[int(action.direction)]
         if isinstance(action, Look):

@@ -2,7 +2,7 @@
 
 PO-UCT samples a root state per simulation via ``agent.belief.random()``.
 pomdp_py's ``Histogram.random`` scans every state (O(n)); this wrapper takes
-the core :class:`lcom.belief.Belief` once per plan, keeps the CDF of its
+the core :class:`lcom.model.belief.Belief` once per plan, keeps the CDF of its
 non-zero cells as a Python list, and draws by bisection: O(log n) per
 simulation with no numpy call on the hot path. The robot pose is fully
 observed, so every root state carries the current pose.

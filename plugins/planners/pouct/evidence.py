@@ -1,7 +1,7 @@
 """The evidence planning model (``planning_model: evidence``): simulated looks as (z, confidence bin).
 
 With ``noise=evidence`` the core updates the real belief with the fitted
-(z, c) model of :mod:`lcom.evidence` (docs/design.md §4b). Planning with the
+(z, c) model of :mod:`lcom.model.evidence` (docs/design.md §4b). Planning with the
 paper's static sensor model then disagrees with the update (docs/pouct.md,
 "Planning with the evidence model"). This module makes the planner simulate
 and reason with the same model, the confidence discretised into B bins:
@@ -41,8 +41,8 @@ import random
 
 import numpy as np
 
-from lcom.evidence import EVENTS, EvidenceParams
-from lcom.noise import NoiseParams
+from lcom.model.evidence import EVENTS, EvidenceParams
+from lcom.model.noise import NoiseParams
 
 from .actions import LOOK
 from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel

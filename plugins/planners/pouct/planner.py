@@ -46,7 +46,7 @@ import random
 from dataclasses import fields
 from typing import Any
 
-from lcom.interfaces import Planner
+from lcom.run.interfaces import Planner
 
 from .settings import PouctConfig
 from .tables import tables_for

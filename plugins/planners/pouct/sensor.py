@@ -41,7 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-#: the events of a look, in lcom.evidence.EVENTS order (rows of ``bin_cdf``)
+#: the events of a look, in lcom.model.evidence.EVENTS order (rows of ``bin_cdf``)
 TP, WP, MISS, FP, TN = range(5)
 
 

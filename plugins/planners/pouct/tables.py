@@ -4,14 +4,14 @@ The simulator runs tens of thousands of steps per second, so nothing on its
 hot path touches numpy or builds geometry: every quantity it needs is a list
 index or a dict lookup into the tables below, built once per problem.
 
-Pose index as in :class:`lcom.fan.FanTable`: ``flat(x, y) * 4 + θ``.
+Pose index as in :class:`lcom.model.fan.FanTable`: ``flat(x, y) * 4 + θ``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from lcom.problem import SearchProblem
+from lcom.model.problem import SearchProblem
 
 #: rollout policies of leaf=rollout (the planner validates, the policy runs them)
 ROLLOUTS = ("heuristic", "random")

@@ -1,0 +1,86 @@
+"""Base class for detectors that segment the image: h_L = projection ∘ segmentation.
+
+A subclass implements :meth:`MaskDetector.segment` (image + language → mask and
+confidence); the base class turns the mask into z with :mod:`lcom.model.projection`,
+so every mask-producing detector, simulated or on a real robot, shares one
+projection.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lcom.run.interfaces import Detection, Detector, Frame
+from lcom.model.projection import mask_to_cell
+
+if TYPE_CHECKING:  # pragma: no cover
+    from lcom.model.problem import SearchProblem
+
+
+class FrameError(ValueError):
+    """A frame a detector cannot use (missing images, wrong size or dtype)."""
+
+
+def check_frame(frame: Frame) -> None:
+    """Raise FrameError unless ``frame`` carries matching rgb (uint8 H×W×3), depth (H×W) and camera."""
+    if frame.rgb is None or frame.depth is None or frame.camera is None:
+        raise FrameError(
+            "this detector needs RGB-D frames with a camera; use an environment that renders images "
+            "(env=household) or a detector that does not (detector=simulated)"
+        )
+    rgb, depth = np.asarray(frame.rgb), np.asarray(frame.depth)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
+    if depth.ndim != 2 or not np.issubdtype(depth.dtype, np.floating):
+        raise FrameError(f"depth must be an HxW float image in metres, got {depth.dtype} {depth.shape}")
+    if frame.depth_camera is not None:
+        kd = frame.depth_camera.intrinsics
+        if depth.shape != (kd.height, kd.width):
+            raise FrameError(f"depth is {depth.shape[1]}x{depth.shape[0]} but depth_camera's intrinsics are "
+                             f"{kd.width}x{kd.height}")
+    elif depth.shape != rgb.shape[:2]:
+        raise FrameError(
+            f"depth shape {depth.shape} does not match rgb {rgb.shape[:2]}; depth from a separate camera needs "
+            "Frame.depth_camera (its intrinsics and extrinsics) to be registered into the RGB image"
+        )
+    k = frame.camera.intrinsics
+    if (k.height, k.width) != rgb.shape[:2]:
+        raise FrameError(f"camera intrinsics are {k.width}x{k.height} but the image is {rgb.shape[1]}x{rgb.shape[0]}")
+
+
+def aligned_depth(frame: Frame) -> np.ndarray:
+    """The frame's depth in the RGB camera's pixels (registered from a separate depth camera if it has one)."""
+    if frame.depth_camera is None:
+        return frame.depth
+    from lcom.model.registration import register_depth
+
+    return register_depth(frame.depth, frame.depth_camera, frame.camera)
+
+
+class MaskDetector(Detector):
+    """A detector that returns a per-pixel mask for the expression."""
+
+    needs_images = True
+
+    @abc.abstractmethod
+    def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
+        """Return (mask bool H×W, confidence). An all-False mask means "not seen".
+
+        The confidence must be reported for empty masks too (e.g. the maximum
+        raw score over the image).
+        """
+
+    def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
+        check_frame(frame)
+        if not language or not language.strip():
+            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
+        depth = aligned_depth(frame)
+        mask, confidence = self.segment(frame.rgb, depth, language)
+        mask = np.asarray(mask, dtype=bool)
+        cell = None
+        if mask.any():
+            cell = mask_to_cell(mask, depth, frame.camera, problem.grid, problem.view(frame.pose))
+        return Detection(cell, float(confidence), mask=mask)

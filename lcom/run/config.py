@@ -1,0 +1,201 @@
+"""Structured configs (types and defaults) for ``python -m lcom``.
+
+The swappable parts (``env``, ``detector``, ``planner``) are open sections
+chosen from Hydra config groups by their ``name`` (a registry key, never a
+module path); every other key of a section becomes a constructor keyword of
+the plugin. A detector section may carry ``calibration`` (its g_L values),
+which the core reads and does not pass on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import MISSING
+
+from lcom.run.episode import Limits
+from lcom.model.fan import FanParams
+from lcom.model.noise import DEFAULT_NULL_POLICY
+from lcom.model.problem import Rewards
+
+
+def _config_of(cls: type) -> type:
+    """A structured-config dataclass with ``cls``'s fields, types and defaults.
+
+    The core's value classes (``FanParams``, ``Limits``, ``Rewards``) are the
+    one place their defaults are written; the config schema is derived from
+    them (they are frozen and validate in ``__post_init__``, which a Hydra
+    node cannot be), and the runner builds them from the composed section.
+    """
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    return dataclasses.make_dataclass(
+        f"{cls.__name__}Config",
+        [(f.name, hints[f.name], dataclasses.field(default=f.default)) for f in dataclasses.fields(cls)],
+    )
+
+
+FanConfig = _config_of(FanParams)
+LimitsConfig = _config_of(Limits)
+RewardsConfig = _config_of(Rewards)
+
+
+@dataclass
+class NoiseConfig:
+    mode: str = "auto"  # auto (evidence if fitted, else dynamic_both) | static | dynamic_sigma | dynamic_eps | dynamic_tpr | dynamic_tnr | dynamic_both | calibrated | evidence
+    # what g_L does with a NULL look's confidence: reported (bin it like any other; a null's confidence,
+    # e.g. the image's max raw score, is informative) | low_bin (the paper: every null falls in the low bin)
+    # | static (the static values)
+    null_policy: str = DEFAULT_NULL_POLICY
+
+
+@dataclass
+class LcomConfig:
+    env: Any = MISSING
+    detector: Any = MISSING
+    planner: Any = MISSING
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    seed: int = 0
+    tasks: int | None = 4  # tasks taken from the environment's suite (null = all)
+    repeats: int = 1
+    fan: FanConfig = field(default_factory=FanConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    rewards: RewardsConfig = field(default_factory=RewardsConfig)
+    discount: float = 0.9
+    delta: float = 1e-3  # additive smoothing of the null event
+    # A second look from the same pose: auto (independent only for simulated
+    # sensors), independent (the paper: update again), skip (no update).
+    repeat_looks: str = "auto"
+    # Spatial-language hints from the environment ("it is in the kitchen") as
+    # the initial belief, trusted with this probability (0: ignore hints).
+    hint_confidence: float = 0.0
+    spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
+    traces: bool = True  # keep per-step traces in episodes.jsonl
+    resume: bool = True  # skip episodes already in episodes.jsonl
+    quiet: bool = False
+    # write every episode (frames, cameras, poses, actions, detections, noise, beliefs) to
+    # <run dir>/recordings/<task>_r<repeat>.mcap; replay with python -m lcom.replay
+    record: bool = False
+    # a live view: rerun (the belief over the map, the robot, its fan, RGB, depth, the mask) saved to
+    # <run dir>/viz/<task>_r<repeat>.rrd, or streamed to a Rerun viewer it spawns with viz_spawn=true
+    viz: str | None = None
+    viz_spawn: bool = False
+    output_dir: str | None = None  # default: Hydra's run directory
+
+
+def config_dir() -> str:
+    """Absolute path of the installed ``conf/`` directory (works editable and installed)."""
+    import importlib.resources
+
+    return str(Path(str(importlib.resources.files("lcom_conf"))).resolve())
+
+
+GROUPS = {"detector": "detector", "planner": "planner", "environment": "env"}
+
+
+def register_schema(host=None) -> None:
+    """Store the schema, and the default configs of plugins that ship no YAML, in Hydra's ConfigStore.
+
+    Every compose calls this; converting a node with ``OmegaConf.structured`` costs tens of
+    milliseconds, so an entry that the store still holds from the same source object (the same
+    dataclass, or the same plugin's config dict) is not stored again.
+    """
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    _store(cs, None, "lcom_schema", LcomConfig, LcomConfig)
+    if host is None:
+        from lcom.run.plugins import get_plugin_host
+
+        host = get_plugin_host()
+    root = Path(config_dir())
+    for kind, group in GROUPS.items():
+        for reg in host.registry(kind):
+            if not (root / group / f"{reg.name}.yaml").exists():  # a file in conf/ would take precedence
+                _store(cs, group, reg.name, reg.config,
+                       lambda reg=reg: reg.config if isinstance(reg.config, type)
+                       else {"name": reg.name, **(reg.config or {})})
+            if reg.train_config is not None and not (root / "train" / f"{reg.name}.yaml").exists():
+                tc = reg.train_config
+                _store(cs, "train", reg.name, tc, lambda tc=tc: tc if isinstance(tc, type) else dict(tc))
+
+
+#: (ConfigStore id, group, name) → (the source object, the ConfigNode stored from it)
+_STORED: dict = {}
+
+
+def _held(cs, group, name: str):
+    """The ConfigNode ``cs`` holds for ``group/name``, or None."""
+    cur = cs.repo
+    for d in (group.split("/") if group else []):
+        cur = cur.get(d) if isinstance(cur, dict) else None
+    return cur.get(f"{name}.yaml") if isinstance(cur, dict) else None
+
+
+def _store(cs, group, name: str, source, node) -> None:
+    """``cs.store(group=group, name=name, node=node())`` unless that entry is already there from ``source``."""
+    key = (id(cs), group, name)
+    held, prev = _held(cs, group, name), _STORED.get(key)
+    if held is not None and prev is not None and prev[0] is source and prev[1] is held:
+        return
+    cs.store(name=name, node=node() if callable(node) and not isinstance(node, type) else node, group=group)
+    _STORED[key] = (source, _held(cs, group, name))
+
+
+def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):
+    """The config ``python -m lcom <overrides>`` would run (for tests, notebooks, scripts).
+
+    ``config_name="stats"`` / ``"train"``: the configs of ``python -m lcom.stats`` / ``lcom.tools.train``.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    register_schema()
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return hydra_compose(config_name=config_name, overrides=list(overrides or []),
+                             return_hydra_config=return_hydra_config)
+
+
+def check_sections(cfg) -> None:
+    """Run the value checks of every plugin section that has a structured config, on a composed config.
+
+    Hydra checks each key's type as it composes; a plugin's dataclass checks
+    the values in ``__post_init__`` (``env.width=-5``, ``env.suite=nope``).
+    Building the dataclass from the composed section runs those checks before
+    any run starts; a ``ValueError`` names the key.
+    """
+    import dataclasses
+
+    from omegaconf import DictConfig, OmegaConf
+
+    for key in ("env", "detector", "planner", "train"):
+        node = cfg.get(key) if isinstance(cfg, DictConfig) else None
+        if isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node)):
+            OmegaConf.to_object(node)
+
+
+def detector_calibration(name: str) -> dict:
+    """The ``calibration`` section of detector ``name``'s default config (its YAML, or its plugin's config).
+
+    What ``detector.profile=<name>`` borrows: a simulated sensor then draws
+    (z, c) from that detector's fitted statistics and g_L uses them too.
+    """
+    from omegaconf import OmegaConf
+
+    from lcom.run.plugins import get_plugin_host
+
+    path = Path(config_dir()) / "detector" / f"{name}.yaml"
+    if path.exists():
+        section = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    else:
+        config = get_plugin_host().detectors.get(name).config  # unknown: lists the installed ones
+        section = OmegaConf.to_container(OmegaConf.structured(config)) if isinstance(config, type) else dict(config or {})
+    cal = section.get("calibration") if isinstance(section, dict) else None
+    if not cal:
+        raise ValueError(f"detector {name!r} has no calibration section to borrow as detector.profile; "
+                         f"measure one with `python -m lcom.stats detector={name} split=val`")
+    return cal

@@ -1,0 +1,229 @@
+"""``python -m lcom.pictures RUN_DIR [--task ID] [--repeat R]``: one episode's belief, step by step.
+
+The belief is not stored in ``episodes.jsonl``; it is *recomputed* from the
+episode's trace, which is exact: the trace holds every look's z and c (and
+whether it repeated a view), the run directory's ``run_config.json`` holds the
+config, so the observation model of the run (the LCOM at the noise g_L chose,
+or the evidence model) replays each Bayes update and each failed Find. A
+check that the replay is right: its entropy after every step equals the one
+the run logged (``--check`` fails otherwise; the test asserts it).
+
+Writes ``<task>-r<repeat>.png`` (a strip of up to ``--frames`` steps: every
+detection, the first and the last step, evenly spread otherwise) and
+``<task>-r<repeat>.gif`` (every step): the belief as a heatmap over the
+top-down map (walls black, furniture hatched), the robot and its fan V, the
+detection z (a cross) and the true object (a star).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+class PictureError(ValueError):
+    """A run directory or episode that cannot be pictured."""
+
+
+def _load(run_dir: Path, task_id: str | None, repeat: int):
+    from omegaconf import OmegaConf
+
+    from lcom.run.app import read_episodes
+
+    cfg_path = run_dir / "run_config.json"
+    if not cfg_path.exists():
+        raise PictureError(f"{run_dir} has no run_config.json (written by `python -m lcom` since resume checks)")
+    eps = {k: r for k, r in read_episodes(run_dir / "episodes.jsonl").items() if k[0] == "main"}
+    if not eps:
+        raise PictureError(f"{run_dir} holds no finished episode")
+    if task_id is None:
+        task_id = next(iter(eps))[1]
+    rec = eps.get(("main", task_id, repeat))
+    if rec is None:
+        ids = sorted({k[1] for k in eps})
+        raise PictureError(f"no episode {task_id!r} (repeat {repeat}) in {run_dir}; it has {', '.join(ids[:8])}"
+                           + (" ..." if len(ids) > 8 else ""))
+    if not rec.get("trace"):
+        raise PictureError(f"episode {task_id!r} has no trace (run with traces=true)")
+    return OmegaConf.create(json.loads(cfg_path.read_text(encoding="utf-8"))), rec
+
+
+def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> dict:
+    """The episode's task, fan and the belief after every step (recomputed from its trace)."""
+    from omegaconf import OmegaConf
+
+    from lcom.run.app import noise_model
+    from lcom.model.belief import Belief
+    from lcom.run.episode import repeats_informative
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.hints import hint_prior
+    from lcom.model.noise import NoiseParams
+    from lcom.model.observation_model import LCOM, EvidenceModel
+    from lcom.run.plugins import build, get_plugin_host
+    from lcom.model.problem import SearchProblem
+
+    run_dir = Path(run_dir)
+    cfg, rec = _load(run_dir, task_id, repeat)
+    host = get_plugin_host()
+    env_kw = OmegaConf.to_container(cfg.env, resolve=True)
+    det_kw = OmegaConf.to_container(cfg.detector, resolve=True)
+    env_name, det_name = env_kw.pop("name"), det_kw.pop("name")
+    noise = noise_model(cfg, det_name, det_kw)
+    env = build(host.environments.get(env_name), env_kw)
+    try:
+        task = next((t for t in env.tasks(None, int(cfg.seed)) if t.task_id == rec["task_id"]), None)
+        hints = env.hints(task) if task is not None and float(cfg.hint_confidence) > 0 else []
+    finally:
+        env.close()
+    if task is None:
+        raise PictureError(f"the environment no longer makes task {rec['task_id']!r} from seed {cfg.seed}")
+    fan = FanTable(task.grid, FanParams(**OmegaConf.to_container(cfg.fan)))
+    problem = SearchProblem(task.grid, fan, noise.planning_params, delta=float(cfg.delta), evidence=noise.evidence)
+    lcom = LCOM(problem)
+    ev = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
+    prior = hint_prior(task.grid, hints, float(cfg.hint_confidence)) if hints else None
+    belief = Belief(task.grid, prior)
+    # the class attribute is what repeats_informative reads, so the class will do for the instance
+    informative = repeats_informative(host.detectors.get(det_name).factory, str(cfg.repeat_looks))
+    frames = [belief.probs.copy()]
+    logged, ours = [], []
+    for step in rec["trace"]:
+        a = step["action"]
+        if a == "Look":
+            z = tuple(step["z"]) if step.get("z") is not None else None
+            if not step.get("repeat") or informative:
+                if ev is not None:
+                    belief.update(ev.likelihood(tuple(step["pose"]), z, float(step["c"])))
+                else:
+                    noise_here = NoiseParams(step["sigma"], step["tpr"], step["tnr"])
+                    belief.update(lcom.likelihood(tuple(step["pose"]), z, noise_here))
+        elif a.startswith("Find(") and step.get("reward", 0) < 0:
+            x, y = (int(v) for v in a[5:-1].split(","))
+            belief.zero((x, y))
+        frames.append(belief.probs.copy())
+        logged.append(step.get("entropy"))
+        ours.append(round(belief.entropy(), 6))
+    return {"task": task, "fan": fan, "record": rec, "beliefs": frames, "entropy_logged": logged,
+            "entropy_replayed": ours}
+
+
+def _draw(ax, rep: dict, i: int) -> None:
+    """Step i (0 = the initial belief) on one axis."""
+    import matplotlib.patches as mpatches
+
+    from lcom.model.grid import FURNITURE, WALL
+
+    task, fan, trace = rep["task"], rep["fan"], rep["record"]["trace"]
+    g = task.grid
+    b = rep["beliefs"][i].reshape(g.height, g.width)
+    shown = np.ma.masked_where(g.cells == WALL, b)
+    ax.imshow(shown, origin="lower", cmap="magma", vmin=0, vmax=max(float(b.max()), 1e-12), interpolation="nearest")
+    ax.imshow(np.ma.masked_where(g.cells != WALL, np.ones_like(b)), origin="lower", cmap="gray", vmin=0, vmax=2,
+              interpolation="nearest")
+    fy, fx = np.nonzero(g.cells == FURNITURE)
+    ax.scatter(fx, fy, marker="s", s=14, facecolors="none", edgecolors="#6a9", linewidths=0.6)
+    step = trace[i - 1] if i > 0 else None  # the step that led to frame i
+    # the pose after that step is the next step's pose (the last Move's end is not logged: its start is shown)
+    pose = tuple(trace[min(i, len(trace) - 1)]["pose"])
+    view = fan.cells(pose)
+    vx, vy = view % g.width, view // g.width
+    ax.scatter(vx, vy, marker="s", s=14, facecolors="none", edgecolors="#4cf", linewidths=0.5)
+    dx, dy = ((0, 1), (1, 0), (0, -1), (-1, 0))[pose[2]]
+    ax.add_patch(mpatches.FancyArrow(pose[0] - 0.35 * dx, pose[1] - 0.35 * dy, 0.7 * dx, 0.7 * dy, width=0.25,
+                                     head_width=0.6, head_length=0.35, color="#4cf", length_includes_head=True))
+    if step is not None and step["action"] == "Look" and step.get("z") is not None:
+        ax.scatter([step["z"][0]], [step["z"][1]], marker="x", s=60, c="#0f0", linewidths=2)
+    tx, ty = task.target_cell
+    ax.scatter([tx], [ty], marker="*", s=120, c="white", edgecolors="k", linewidths=0.7)
+    what = "start" if step is None else step["action"] + (
+        f"  c={step['c']:.2f}" if step["action"] == "Look" else "")
+    ax.set_title(f"t={i}: {what}", fontsize=7)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def strip_steps(rep: dict, frames: int) -> list[int]:
+    """Up to ``frames`` steps: the first, the last, every detection, then evenly spread ones."""
+    n = len(rep["beliefs"])
+    trace = rep["record"]["trace"]
+    must = [0, n - 1] + [i + 1 for i, s in enumerate(trace) if s["action"] == "Look" and s.get("z") is not None]
+    chosen = list(dict.fromkeys(must))[:frames]
+    for i in np.linspace(0, n - 1, frames).round().astype(int).tolist():
+        if len(chosen) >= frames:
+            break
+        if i not in chosen:
+            chosen.append(i)
+    return sorted(chosen)
+
+
+def write(rep: dict, out_dir: str | Path, frames: int = 8, gif: bool = True) -> list[Path]:
+    """The PNG strip (and GIF) of a replayed episode; returns the paths written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rec = rep["record"]
+    stem = f"{rec['task_id']}-r{int(rec.get('repeat', 0))}"
+    steps = strip_steps(rep, frames)
+    fig, axes = plt.subplots(1, len(steps), figsize=(1.9 * len(steps), 2.3))
+    for ax, i in zip(np.atleast_1d(axes), steps):
+        _draw(ax, rep, i)
+    fig.suptitle(f"{rec['task_id']}: \"{rep['task'].language}\" — {'found' if rec['success'] else rec['end']} "
+                 f"in {rec['actions']} actions ({rec.get('detector')}, {rec.get('noise')})", fontsize=8)
+    fig.tight_layout()
+    paths = [out / f"{stem}.png"]
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
+    if gif:
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        fig, ax = plt.subplots(figsize=(3.2, 3.4))
+
+        def frame(i):
+            ax.clear()
+            _draw(ax, rep, i)
+
+        anim = FuncAnimation(fig, frame, frames=len(rep["beliefs"]), interval=400)
+        paths.append(out / f"{stem}.gif")
+        anim.save(paths[1], writer=PillowWriter(fps=3), dpi=80)
+        plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lcom.pictures", description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir", help="a run directory of `python -m lcom`")
+    p.add_argument("--task", help="task id (default: the first episode of the run)")
+    p.add_argument("--repeat", type=int, default=0)
+    p.add_argument("--out", help="output folder (default: RUN_DIR/pictures)")
+    p.add_argument("--frames", type=int, default=8, help="steps in the PNG strip")
+    p.add_argument("--no-gif", action="store_true")
+    a = p.parse_args(argv)
+    try:
+        if a.frames < 1:
+            raise PictureError(f"--frames {a.frames}: give at least 1")
+        rep = replay(a.run_dir, a.task, a.repeat)
+        bad = [i for i, (x, y) in enumerate(zip(rep["entropy_logged"], rep["entropy_replayed"]))
+               if x is not None and not math.isclose(x, y, abs_tol=1e-5)]
+        if bad:
+            raise PictureError(f"the replayed belief differs from the run's from step {bad[0]} (entropy "
+                               f"{rep['entropy_replayed'][bad[0]]} vs {rep['entropy_logged'][bad[0]]}); "
+                               "was the run made by another version of lcom?")
+        for path in write(rep, a.out or Path(a.run_dir) / "pictures", a.frames, not a.no_gif):
+            print(path)
+    except (PictureError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

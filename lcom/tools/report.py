@@ -1,0 +1,237 @@
+"""``python -m lcom.report DIR [DIR ...] [--baseline DIR]``: one table over runs, with paired differences.
+
+Each DIR is a run directory (one ``episodes.jsonl``) or a folder holding
+several (a Hydra multirun: every ``episodes.jsonl`` below it is one run).
+For every run: completion, SPL, SPL_geo, actions and seconds, mean ± SE
+(:func:`lcom.model.metrics.summarise`), and beside them the detector's measured
+statistics the run searched with (TPR / TNR / σ: the static values of its
+calibration, from the run's ``run_config.json``). ``--markdown``, ``--csv``
+and ``--plot`` write the table and bar charts to files. Against a baseline run, the **paired**
+differences: for each (task, repeat) that both runs finished, the
+difference of the episode's success, SPL terms and actions, then the mean
+and standard error of those differences — the comparison that resolves a
+gain of a few points, where two independent means' error bars overlap.
+
+The baseline is ``--baseline DIR``, or by default, for each run, the run
+with the same detector and planner whose noise is ``static``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from lcom.model.metrics import mean_se, spl_terms, summarise
+
+KEYS = ("completion", "spl", "spl_geo", "actions")
+COLUMNS = KEYS + ("seconds",)
+
+
+class ReportError(ValueError):
+    """Nothing to report (no episodes), or an unreadable run."""
+
+
+def load_run(path: Path) -> dict:
+    """A run's main and perfect-sensor records by (task_id, repeat), and its meta (detector, planner, noise)."""
+    from lcom.run.app import read_episodes
+
+    main, ref = {}, {}
+    for (role, task_id, repeat), r in read_episodes(path).items():
+        (main if role == "main" else ref)[(task_id, int(repeat))] = r
+    if not main:
+        raise ReportError(f"{path} holds no finished episode")
+    first = next(iter(main.values()))
+    meta = {k: first.get(k, "?") for k in ("env", "detector", "planner", "noise")}
+    return {"path": path, "main": main, "ref": ref, "meta": meta, "detector_stats": detector_stats(path)}
+
+
+def detector_stats(episodes_path: Path) -> dict | None:
+    """The static (TPR, TNR, σ) the run's detector was calibrated with, from its ``run_config.json``."""
+    import json
+
+    cfg_path = Path(episodes_path).parent / "run_config.json"
+    try:
+        det = json.loads(cfg_path.read_text(encoding="utf-8"))["detector"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    cal = det.get("calibration") or {}
+    if det.get("profile"):  # a simulated sensor imitating a detector uses that detector's calibration
+        from lcom.run.config import detector_calibration
+
+        try:
+            cal = detector_calibration(det["profile"])
+        except Exception:
+            return None
+    st = cal.get("static") or {}
+    return {k: float(st[k]) for k in ("tpr", "tnr", "sigma") if k in st} or None
+
+
+def _job_order(path: Path):
+    """Sort key of a run's episodes.jsonl: a multirun's numbered job folders in numeric order (2 before 10)."""
+    return [(0, int(part), "") if part.isdigit() else (1, 0, part) for part in path.parts]
+
+
+def find_runs(dirs: list[str]) -> list[dict]:
+    runs = []
+    for d in dirs:
+        p = Path(d)
+        files = [p] if p.is_file() else sorted(p.rglob("episodes.jsonl"), key=_job_order)
+        if not files:
+            raise ReportError(f"no episodes.jsonl in {d}; pass a run directory of `python -m lcom` (or a multirun folder)")
+        runs += [load_run(f) for f in files]
+    return runs
+
+
+def episode_terms(run: dict, key) -> dict:
+    """One episode's success, SPL terms and actions."""
+    r = run["main"][key]
+    s = bool(r["success"])
+    ref = run["ref"].get(key)
+    lb = ref["actions"] if ref is not None and ref.get("success") else None
+    return {
+        "completion": float(s),
+        "spl": spl_terms([s], [r["actions"]], [lb])[0] if lb else math.nan,
+        "spl_geo": spl_terms([s], [r["actions"]], [r.get("lower_bound", -1)])[0],
+        "actions": float(r["actions"]),
+    }
+
+
+def paired(run: dict, base: dict) -> dict:
+    """Mean ± SE of run − base over the (task, repeat) pairs both finished."""
+    keys = sorted(set(run["main"]) & set(base["main"]))
+    out = {"pairs": len(keys)}
+    for k in KEYS:
+        d = []
+        for key in keys:
+            a, b = episode_terms(run, key)[k], episode_terms(base, key)[k]
+            if not (math.isnan(a) or math.isnan(b)):
+                d.append(a - b)
+        out[k], out[k + "_se"] = mean_se(d)
+    return out
+
+
+def label(run: dict) -> str:
+    m = run["meta"]
+    return f"{m['detector']}/{m['planner']}/{m['noise']}"
+
+
+HEADER = ["run", "episodes", "completion", "SPL", "SPL_geo", "actions", "seconds", "detector TPR/TNR/σ", "vs",
+          "Δ completion", "Δ SPL", "Δ SPL_geo", "Δ actions"]
+
+
+def _baseline_of(run: dict, runs: list[dict], baseline: dict | None) -> dict | None:
+    if baseline is not None:
+        return baseline if baseline is not run else None
+    cands = [b for b in runs if b is not run and b["meta"]["noise"] == "static"
+             and all(b["meta"][k] == run["meta"][k] for k in ("env", "detector", "planner"))]
+    return cands[0] if cands else None
+
+
+def rows(runs: list[dict], baseline: dict | None = None) -> list[dict]:
+    """Per run: its label, means ± SE, detector statistics, and paired differences against its baseline."""
+    out = []
+    for run in runs:
+        s = summarise(run["main"].values(), run["ref"] or None)
+        row = {"run": f"{label(run)} ({run['path'].parent.name})", "episodes": s["episodes"]}
+        for k in COLUMNS:
+            row[k], row[k + "_se"] = s[k], s[k + "_se"]
+        row["detector_stats"] = run.get("detector_stats")
+        base = _baseline_of(run, runs, baseline)
+        row["vs"] = None
+        if base is not None:
+            d = paired(run, base)
+            row["vs"] = f"{label(base)} ({d['pairs']} pairs)"
+            for k in KEYS:
+                row["d_" + k], row["d_" + k + "_se"] = d[k], d[k + "_se"]
+        out.append(row)
+    return out
+
+
+def _pm(m, s) -> str:
+    return "–" if m is None or (isinstance(m, float) and math.isnan(m)) else f"{m:.3f} ± {s:.3f}"
+
+
+def _stats(st: dict | None) -> str:
+    return "–" if not st else "/".join(f"{st[k]:.3f}" if k in st else "?" for k in ("tpr", "tnr", "sigma"))
+
+
+def report(runs: list[dict], baseline: dict | None = None) -> str:
+    """The Markdown table: each run's means, the detector's statistics, and its paired differences."""
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    for r in rows(runs, baseline):
+        cells = [r["run"], str(r["episodes"])] + [_pm(r[k], r[k + "_se"]) for k in COLUMNS] + [_stats(r["detector_stats"])]
+        if r["vs"]:
+            cells += [r["vs"]] + [_pm(r["d_" + k], r["d_" + k + "_se"]) for k in KEYS]
+        else:
+            cells += ["–"] * 5
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(runs: list[dict], path: str, baseline: dict | None = None) -> None:
+    """The table as CSV: one row per run, means and SEs in their own columns."""
+    import csv
+
+    fields = ["run", "episodes"] + [x for k in COLUMNS for x in (k, k + "_se")] + ["detector_tpr", "detector_tnr",
+                                                                                    "detector_sigma", "vs"]
+    fields += [x for k in KEYS for x in ("d_" + k, "d_" + k + "_se")]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        for r in rows(runs, baseline):
+            st = r.pop("detector_stats") or {}
+            w.writerow({**r, **{"detector_" + k: st.get(k, "") for k in ("tpr", "tnr", "sigma")}})
+
+
+def plot(runs: list[dict], path: str) -> None:
+    """Bar charts of completion and SPL (mean ± SE) per run, like the paper's figures (matplotlib PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sums = [summarise(r["main"].values(), r["ref"] or None) for r in runs]
+    names = [label(r) for r in runs]
+    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.1 * len(runs) + 3), 3.8))
+    for ax, key, title in ((axes[0], "completion", "task completion"), (axes[1], "spl", "SPL")):
+        m = [s[key] for s in sums]
+        e = [s[key + "_se"] for s in sums]
+        ax.bar(range(len(runs)), m, yerr=e, capsize=4, color="tab:blue", alpha=0.8)
+        ax.set_xticks(range(len(runs)), names, rotation=30, ha="right", fontsize=8)
+        ax.set_title(title)
+        ax.set_ylim(0, 1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lcom.report", description=__doc__.split("\n\n")[0])
+    p.add_argument("dirs", nargs="+", help="run directories or multirun folders")
+    p.add_argument("--baseline", help="the run every other is paired against (default: the static-noise run "
+                                      "with the same detector and planner)")
+    p.add_argument("--markdown", help="also write the table to this file")
+    p.add_argument("--csv", help="also write the table as CSV to this file")
+    p.add_argument("--plot", help="write bar charts of completion and SPL (mean ± SE) to this PNG")
+    a = p.parse_args(argv)
+    try:
+        runs = find_runs(a.dirs)
+        base = find_runs([a.baseline])[0] if a.baseline else None
+        text = report(runs, base)
+        print(text, end="")
+        if a.markdown:
+            Path(a.markdown).write_text(text, encoding="utf-8")
+        if a.csv:
+            write_csv(runs, a.csv, base)
+        if a.plot:
+            plot(runs, a.plot)
+    except ReportError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
