@@ -5,7 +5,7 @@ Plugins import only the marker: ``from lcom import hookimpl``.
 
 import pluggy
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 hookimpl = pluggy.HookimplMarker("lcom")
 
