@@ -17,37 +17,20 @@ import json
 import os
 import zlib
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from lcom.run.agent import SearchAgent
-from lcom.run.episode import Limits, repeats_informative, run_episode
-from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.model.hints import hint_prior
-from lcom.run.interfaces import Environment, Frame, Task
 from lcom.model.metrics import format_table, summarise
 from lcom.model.navigation import geometric_lower_bound
-from lcom.model.noise import Calibration, NoiseModel
 from lcom.model.observation_model import LCOM
-from lcom.run.plugins import PluginError, build, get_plugin_host
-from lcom.model.problem import Rewards, SearchProblem
-from lcom.run.reference import PERFECT_NOISE, PerfectDetector
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot run, with what to change."""
-
-
-def _section(cfg: DictConfig, key: str) -> tuple[str, dict]:
-    sec = cfg.get(key)
-    if sec is None or "name" not in sec:
-        raise ConfigError(f"config has no {key}.name; choose one with {key}=<name> (see `python -m lcom plugins`)")
-    d = OmegaConf.to_container(sec, resolve=True)
-    assert isinstance(d, dict)
-    return str(d.pop("name")), d
+from lcom.run.agent import SearchAgent
+from lcom.run.episode import repeats_informative, run_episode
+from lcom.run.factory import ConfigError, build_search, noise_model, perfect_reference  # noqa: F401 (re-exported)
+from lcom.run.factory import section as _section  # noqa: F401 (re-exported)
+from lcom.run.interfaces import Environment, Frame, Task
+from lcom.run.plugins import PluginError
 
 
 def episode_seed(seed: int, task_id: str, repeat: int) -> int:
@@ -116,31 +99,6 @@ def _repair_torn_tail(path: Path) -> None:
         f.truncate(cut)
 
 
-def noise_model(cfg: DictConfig, det_name: str, det_kw: dict) -> NoiseModel:
-    """g_L (or the evidence model) of a run: the detector's calibration and ``cfg.noise``.
-
-    Pops ``calibration`` from ``det_kw`` (the core reads it; the plugin does not get it).
-    """
-    cal_cfg = det_kw.pop("calibration", None)
-    if det_kw.get("profile") is not None:
-        # a sensor that imitates another detector (detector=simulated detector.profile=vild) uses that
-        # detector's fitted calibration, evidence densities included, for g_L and for its own draws
-        from lcom.run.config import detector_calibration
-
-        cal_cfg = detector_calibration(str(det_kw["profile"]))
-    if cal_cfg is None:
-        raise ConfigError(
-            f"detector {det_name!r} has no calibration section; add calibration: {{static: {{sigma, tpr, tnr}}, "
-            "threshold, high, low}} to its config (measure it with python -m lcom.stats)"
-        )
-    calibration = Calibration.from_config(cal_cfg, det_name)
-    mode = str(cfg.noise.mode)
-    if mode == "auto":  # the evidence model where the detector has fitted densities, else the paper's g_L
-        mode = "evidence" if calibration.evidence is not None else "dynamic_both"
-    return NoiseModel(calibration, mode, cfg.noise.null_policy, det_name)
-
-
-
 def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list[str] | tuple = (), seed: int = 0,
                       target_cell=None, task_id: str = "robot") -> SearchAgent:
     """A SearchAgent from a map, an expression, a start pose and the usual overrides (``detector=hu``,
@@ -151,19 +109,10 @@ def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list
     from lcom.run.config import compose
 
     cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
-    det_name, det_kw = _section(cfg, "detector")
-    plan_name, plan_kw = _section(cfg, "planner")
-    noise = noise_model(cfg, det_name, det_kw)
-    detector = build(get_plugin_host().detectors.get(det_name), det_kw)
-    if callable(getattr(detector, "set_calibration", None)):
-        detector.set_calibration(noise.calibration)
-    planner = build(get_plugin_host().planners.get(plan_name), plan_kw)
+    s = build_search(cfg)
     task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None, language)
-    problem = SearchProblem(grid, FanTable(grid, FanParams(**cfg.fan)), noise.planning_params, Rewards(**cfg.rewards),
-                            float(cfg.discount), float(cfg.delta), repeats_informative(detector, cfg.repeat_looks),
-                            noise.evidence)
-    agent = SearchAgent(problem, task, detector, planner, noise, seed=seed)
-    agent.names = {"detector": det_name, "planner": plan_name, "noise": noise.mode}
+    agent = SearchAgent(s.problem(grid), task, s.detector, s.planner, s.noise, seed=seed)
+    agent.names = {"detector": s.detector_name, "planner": s.planner_name, "noise": s.noise.mode}
     return agent
 
 
@@ -175,34 +124,9 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
         raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
     if cfg.viz not in (None, "rerun"):
         raise ConfigError(f"viz={cfg.viz!r} is not a viewer; use viz=rerun (or viz=null for none)")
-    host = get_plugin_host()
-    env_name, env_kw = _section(cfg, "env")
-    det_name, det_kw = _section(cfg, "detector")
-    plan_name, plan_kw = _section(cfg, "planner")
-    env_reg, det_reg, plan_reg = (
-        host.environments.get(env_name),
-        host.detectors.get(det_name),
-        host.planners.get(plan_name),
-    )
-    noise = noise_model(cfg, det_name, det_kw)
-    calibration = noise.calibration
-    limits = Limits(**OmegaConf.to_container(cfg.limits))
-    rewards = Rewards(**OmegaConf.to_container(cfg.rewards))
-    fan_params = FanParams(**OmegaConf.to_container(cfg.fan))
-
-    # Checked on the classes, before building anything heavy (weights, renderers).
-    if getattr(det_reg.factory, "needs_images", False) and not getattr(env_reg.factory, "renders_images", False):
-        raise ConfigError(
-            f"detector {det_name!r} needs RGB-D images but env {env_name!r} renders none; "
-            "use env=household, or detector=simulated / detector=perfect"
-        )
-    env = build(env_reg, env_kw)
-    detector = build(det_reg, det_kw)
-    if callable(getattr(detector, "set_calibration", None)):  # Detector.set_calibration (an extension point)
-        detector.set_calibration(calibration)
-    planner = build(plan_reg, plan_kw)
-    perfect = PerfectDetector() if cfg.spl_reference else None
-    perfect_noise = NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")
+    search = build_search(cfg, env=True)
+    env, detector, planner, noise, limits = search.env, search.detector, search.planner, search.noise, search.limits
+    perfect, perfect_noise = perfect_reference() if cfg.spl_reference else (None, None)
 
     out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
     out.mkdir(parents=True, exist_ok=True)
@@ -216,31 +140,25 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     _check_resume(out, run_fingerprint(cfg), bool(done))
 
     tasks = env.tasks(cfg.tasks, cfg.seed)
-    fans: dict[Any, FanTable] = {}
     repeats_informative(detector, cfg.repeat_looks)  # validate before the first episode
-    # a sensor imitating a detector is labelled with it: simulated:vild (paired reports group by this)
-    det_label = f"{det_name}:{det_kw['profile']}" if det_kw.get("profile") is not None else det_name
-    meta = {"env": env_name, "detector": det_label, "planner": plan_name, "noise": noise.mode}
+    meta = {"env": search.env_name, "detector": search.detector_label, "planner": search.planner_name,
+            "noise": noise.mode}
     progress = _progress(len(tasks) * cfg.repeats, quiet=cfg.quiet)
     try:
         with jsonl.open("a", encoding="utf-8") as f:
             for repeat in range(cfg.repeats):
                 for task in tasks:
-                    fan = fans.get(task.grid)
-                    if fan is None:
-                        fan = fans[task.grid] = FanTable(task.grid, fan_params)
+                    fan = search.fan(task.grid)
                     seed = episode_seed(cfg.seed, task.task_id, repeat)
-                    roles = [("main", detector, noise, noise.planning_params)]
+                    roles = [("main", detector, noise)]
                     if perfect is not None:
-                        roles.append(("perfect", perfect, perfect_noise, PERFECT_NOISE))
-                    for role, det, nm, plan_noise in roles:
+                        roles.append(("perfect", perfect, perfect_noise))
+                    for role, det, nm in roles:
                         key = (role, task.task_id, repeat)
                         if key in done:
                             continue
-                        problem = SearchProblem(task.grid, fan, plan_noise, rewards, cfg.discount, cfg.delta,
-                                                repeats_informative(det, cfg.repeat_looks), nm.evidence)
-                        hints = env.hints(task) if cfg.hint_confidence > 0 else []
-                        prior = hint_prior(task.grid, hints, cfg.hint_confidence) if hints else None
+                        problem = search.problem(task.grid, fan, detector=det, noise=nm)
+                        hints, prior = search.hints(task)
                         observers = _observers(cfg, out, task, repeat) if role == "main" else []
                         try:
                             rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior,
@@ -266,7 +184,7 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     ref = ({(t, rp): r for (role, t, rp), r in done.items() if role == "perfect" and (t, rp) in wanted}
            if cfg.spl_reference else None)
     summary = summarise(main_recs, ref)
-    summary.update(meta, config=f"{det_name}/{plan_name}/{noise.mode}")
+    summary.update(meta, config=f"{search.detector_name}/{search.planner_name}/{noise.mode}")
     with (out / "summary.csv").open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(summary))
         w.writeheader()
