@@ -137,3 +137,30 @@ def test_the_top_level_holds_the_sub_packages_and_only_entry_points():
     # every top-level module other than the package's own is a ``python -m lcom.<tool>`` shim into lcom.tools
     for name in set(top) - {"__init__", "__main__"}:
         assert f'run_module("lcom.tools.{name}"' in (ROOT / "lcom" / f"{name}.py").read_text(), name
+
+
+def unnamed_modules(doc: str, files: list[Path]) -> list[str]:
+    """The modules of lcom/ that ``doc`` does not name: a module by its path (``lcom/model/grid.py``), a
+    package's ``__init__.py`` by its folder (``lcom/model/``) or its path."""
+    missing = []
+    for f in files:
+        rel = f.relative_to(ROOT).as_posix()
+        names = {rel} | ({rel.removesuffix("__init__.py")} if f.name == "__init__.py" and f.parent != ROOT / "lcom" else set())
+        if not any(f"`{n}`" in doc for n in names):
+            missing.append(rel)
+    return sorted(missing)
+
+
+def test_docs_architecture_names_every_module_of_the_core():
+    files = [p for p in (ROOT / "lcom").rglob("*.py") if "__pycache__" not in p.parts]
+    assert len(files) > 40
+    assert unnamed_modules((ROOT / "docs" / "architecture.md").read_text(), files) == []
+
+
+def test_the_naming_check_sees_a_module_the_page_leaves_out():
+    lcom = ROOT / "lcom"
+    files = [lcom / "model" / "grid.py", lcom / "model" / "__init__.py", lcom / "__init__.py", lcom / "run" / "new.py"]
+    doc = "| `lcom/model/grid.py` | M |\n| `lcom/model/` | the package |\n| `lcom/__init__.py` | marker |\nlcom/run/new.py"
+    # a bare mention outside backticks is not a name in the module tables
+    assert unnamed_modules(doc, files) == ["lcom/run/new.py"]
+    assert unnamed_modules(doc.replace("`lcom/model/`", "model"), files) == ["lcom/model/__init__.py", "lcom/run/new.py"]
