@@ -4,7 +4,7 @@
 
 Prints ms per update for both on 16×16 and 64×64 open rooms (null look and a
 detection), the speed-up ratio measured in this run, and fan-table build time.
-Targets (issue 2): ≥ 30× faster than pomdp_py and < 0.1 ms per update at 64×64.
+Targets: ≥ 30× faster than pomdp_py and < 0.1 ms per update at 64×64.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ default noise) with timers wrapped around each stage of a step:
 
 It prints p50 and p95 (ms) per stage after ``--warmup`` actions, and, as the
 ratio against a baseline measured in the same run, each stage's share of a
-Look. Targets (issue 13): action p95 ≤ 50 ms with detector=hu, ≤ 100 ms with
+Look. Targets: action p95 ≤ 50 ms with detector=hu, ≤ 100 ms with
 detector=vild, on 2 cores. SPL's perfect-sensor reference runs are off.
 """
 

@@ -1,4 +1,4 @@
-"""Benchmark of planner=pouct (issue 6).
+"""Benchmark of planner=pouct.
 
 1. Speed: simulations per second of planner=pouct and of a MOS-style
    deepcopy baseline (benchmarks/mos_style_baseline.py) on the same problem,

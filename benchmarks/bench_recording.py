@@ -8,7 +8,7 @@ actions), and prints the seconds per action of each, the overhead ratio,
 and the log size per Look. On a busy machine the two wall times are noisy,
 so it also times the recorder's own calls (episode, frame, step) inside the
 recorded runs: their share of those runs' time is the overhead measured
-directly. Target (issue 14): overhead ≤ 10 % of an action's time.
+directly. Target: overhead ≤ 10 % of an action's time.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ Frame time is measured over poses of several ``paper``-style rooms (all four
 headings), at 160×120 and at the default 320×240, with and without the
 segmentation pass. Scene build = generate the scene from its seed + build the
 MJCF + compile it + upload it to the GL context (``SceneRenderer.load``).
-Targets (issue 3): ≤ 7 ms a frame at 160×120, scene build ≤ 200 ms.
+Targets: ≤ 7 ms a frame at 160×120, scene build ≤ 200 ms.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ own in-process agent (the baseline, measured in the same run). Printed,
 p50 / p95 in ms: an empty ``ping``; ``act``; ``observe`` with a 320x240
 RGB + float32 depth frame (537 kB, the simulated detector ignores the
 pixels); and a step's round trip minus its in-process work.
-Target (issue 14): the round trip for one step <= 5 ms on loopback.
+Target: the round trip for one step <= 5 ms on loopback.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ prints episodes per minute of each and their ratio. ``--experiment NAME`` times
 ``python -m lcom -m +experiment=NAME`` instead (its own jobs; ``--tasks`` and
 ``--jobs`` unused). Each job is a separate
 process with its own seeds and no shared state, so the ratio is what a
-second core buys; the machine must otherwise be idle (the target, issue 13:
+second core buys; the machine must otherwise be idle (the target:
 ≥ 1.7× with 2 workers). Default sweep: the household rooms with vild and
 PO-UCT, ``python -m lcom``'s embedded default.
 """

@@ -11,7 +11,7 @@ test layouts. Times, per frame (median and p90 over the frames, ms), in this run
 * the baseline: open_clip ViT-B-32 (random init: the cost is the same as
   real weights) on the same proposals, 1× crops only.
 
-Target (issue 5): offline default ≤ 50 ms a frame on 2 cores.
+Target: offline default ≤ 50 ms a frame on 2 cores.
 """
 
 from __future__ import annotations

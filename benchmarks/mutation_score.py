@@ -1,4 +1,4 @@
-"""Mutation score of lcom/ (issue 15.10): the share of mutants the tests kill, per module and overall.
+"""Mutation score of lcom/: the share of mutants the tests kill, per module and overall.
 
 Drives mutmut 3 (``pip install -e ".[dev,mutation]"``) **one module at a time, against a mapped subset
 of the tests**: lcom/model/belief.py is mutated and judged by tests/test_belief.py + tests/test_mutations.py,
@@ -124,11 +124,10 @@ def prepare(work: Path, module: str, tests: list[str], timeout: float) -> None:
     if "[tool.mutmut]" in text:
         raise SystemExit("pyproject.toml has its own [tool.mutmut] table; this script writes one per module")
     # mutmut 3.8 limits each mutant to ceil((t_tests + timeout_constant) * timeout_multiplier * 2) CPU-seconds
-    # and to half that in wall time. The multiplier was 0.5 until session 7: a wall limit of
-    # 0.5 * t_tests + 5 s stopped the survivors of any test set slower than ~10 s before their tests
-    # ended, and the timeouts counted as kills (8 of 10 timeouts read by hand were survivors or
-    # equivalent mutants). With 2, a mutant must run past 2 * (t_tests + timeout) wall seconds to count
-    # as a hang.
+    # and to half that in wall time. A multiplier of 0.5 (a wall limit of 0.5 * t_tests + 5 s) stops the
+    # survivors of any test set slower than ~10 s before their tests end, and the timeouts count as kills
+    # (8 of 10 such timeouts read by hand were survivors or equivalent mutants). With 2, a mutant must run
+    # past 2 * (t_tests + timeout) wall seconds to count as a hang.
     text += f"""
 [tool.mutmut]
 source_paths = ["lcom"]

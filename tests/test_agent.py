@@ -112,7 +112,7 @@ def test_an_agent_is_built_from_a_map_an_expression_and_the_usual_overrides():
     assert isinstance(agent.act(), (Move, Look, Find))
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 class _Rec(GreedyPlanner):
     """Greedy, recording every update it is given."""
 

@@ -266,7 +266,7 @@ def test_stats_and_train_errors_are_one_line_too(tmp_path, module, args):
     assert len(lines) == 1 and "/nonexistent/ds" in lines[0] and "Traceback" not in out.stderr
 
 
-# ----------------------------------------------------------------------------- in process, by hand (issue 15.10)
+# ----------------------------------------------------------------------------- in process, by hand
 ROOM = """
 #######
 #.....#

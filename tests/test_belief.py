@@ -128,7 +128,7 @@ def test_impossible_observation_is_a_clear_error(problem):
         Belief(g, np.zeros(g.n_cells))
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 OPEN = """
 ...
 ...

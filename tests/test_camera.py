@@ -42,7 +42,7 @@ def test_intrinsics_from_fov_by_hand():
         Intrinsics.from_fov(320, 240, 180.0)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 def test_intrinsics_from_fov_fields_and_bounds():
     k = Intrinsics.from_fov(640, 480, 90.0)  # tan(45°) = 1: f = half the width
     assert (k.fx, k.fy, k.cx, k.cy, k.width, k.height) == (pytest.approx(320.0), pytest.approx(320.0), 319.5,

@@ -84,7 +84,7 @@ def test_empty_language_is_refused():
         run_episode(bad, env, det, GreedyPlanner(), NoiseModel(CAL, "static"), problem, seed=0)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 from lcom.model.actions import LOOK, Find, Move  # noqa: E402
 from lcom.model.grid import GridMap, Pose  # noqa: E402
 from lcom.run.interfaces import Environment, Frame, Planner  # noqa: E402

@@ -212,7 +212,7 @@ def test_noise_model_evidence_mode_round_trips_a_config():
     assert NoiseModel(Calibration.from_config(cfg), "static").evidence is None
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 FLAT = np.ones((5, 2))
 
 

@@ -96,7 +96,7 @@ def test_non_free_poses_have_empty_views_and_views_are_sorted():
     assert list(v) == sorted(v) and len(v) == 2  # (2,1), (3,1)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 def test_fan_params_bounds():
     for ok in (dict(fov_deg=0.5), dict(fov_deg=360), dict(min_range=0.0, max_range=0.1)):
         FanParams(**ok)

@@ -88,7 +88,7 @@ def test_a_map_with_one_free_cell_is_a_clear_error(tmp_path):
         GridEnvironment(maps=[str(one)]).tasks(1, 0)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 def test_array_maps_are_checked_copied_and_read_only():
     with pytest.raises(MapError, match="non-empty 2-D array of cells, got shape \\(5,\\)"):
         GridMap(np.zeros(5, dtype=np.int8))

@@ -50,7 +50,7 @@ def test_format_table_aligns_columns_to_the_widest_cell():
                for line, tok in zip(lines[1:], ("4", "300")))
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 def test_spl_needs_a_positive_reference_for_each_success_only():
     assert spl_terms([False, False], [5, 5], [None, 0]) == [0.0, 0.0]  # failures need no reference
     for bad in (None, 0, math.nan):

@@ -1,4 +1,4 @@
-"""Tests that fail on the plausible one-line bugs a mutation review found the suite missed (issue 15.10).
+"""Tests that fail on the plausible one-line bugs a mutation review found the suite missed.
 
 Each test names the bug it catches; each is a hand-computed case.
 """

@@ -42,7 +42,7 @@ def test_geometric_lower_bound_is_moves_to_the_nearest_seeing_pose_plus_look_and
         FanParams(min_range=1.0, max_range=0.5)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 ROOM = """
 #####
 #...#

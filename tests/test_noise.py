@@ -89,7 +89,7 @@ def test_calibrated_needs_a_valid_curve():
         Calibration.from_config(bad)
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 @pytest.mark.parametrize("sigma", [0.0, -1.0, math.inf, math.nan])
 def test_sigma_must_be_a_positive_finite_variance(sigma):
     with pytest.raises(ValueError, match="sigma must be a positive variance"):

@@ -116,7 +116,7 @@ def test_empty_view_leaves_belief_unchanged(problem):
     assert g.n_cells == lik.size
 
 
-# ---------------------------------------------------------------- mutation testing (issue 15.10)
+# ---------------------------------------------------------------- mutation testing
 LINE = """
 ######
 #....#

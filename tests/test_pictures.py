@@ -46,7 +46,7 @@ def test_strip_steps_keep_every_detection_first_and_last():
     assert json.dumps(pictures.strip_steps(rep, 10)) == "[0, 1, 2, 3, 4, 5]"
 
 
-# ----------------------------------------------------------------------------- by hand (issue 15.10)
+# ----------------------------------------------------------------------------- by hand
 import math  # noqa: E402
 import shutil  # noqa: E402
 

@@ -214,7 +214,7 @@ def test_idle_sessions_are_dropped(served):
     c.close()
 
 
-# ----------------------------------------------------------------------------- by hand, in process (issue 15.10)
+# ----------------------------------------------------------------------------- by hand, in process
 def _req(op, *buffers, token="s3cret", **fields):
     """A request's frames: the header (with each buffer's spec) and the buffers' bytes."""
     specs = [{"name": n, "dtype": str(a.dtype), "shape": list(a.shape)} for n, a in buffers]

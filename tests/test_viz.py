@@ -109,7 +109,7 @@ def test_an_unknown_viewer_is_a_one_line_error(tmp_path):
     assert r.returncode == 2 and r.stderr.strip() == "error: viz='matplotlib' is not a viewer; use viz=rerun (or viz=null for none)"
 
 
-# ----------------------------------------------------------------------------- by hand (issue 15.10)
+# ----------------------------------------------------------------------------- by hand
 class Recording:
     """A fake of the rerun module that keeps every call: (entity, kind, args, kwargs, static, time)."""
 

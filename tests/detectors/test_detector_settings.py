@@ -125,14 +125,14 @@ def test_vild_thresholds_that_mean_always_return_a_region():
 
 
 # the training options the plugins' train.yaml files held before their structured configs (HuTrainConfig,
-# VildTrainConfig), written out: python -m lcom.train must compose exactly these by default (hu's "init",
-# added in session 7, defaults to None: train from scratch, as before)
+# VildTrainConfig), written out: python -m lcom.train must compose exactly these by default (hu's "init"
+# defaults to None: train from scratch)
 OLD_TRAIN = {
     "hu": {"data": "data/household", "out": None, "negatives": True, "seed": 0, "epochs": 6, "max_minutes": 0,
            "batch_size": 12, "lr": 0.002, "weight_decay": 0.0001, "pixel_loss": "balanced", "fg_weight": 1.0,
            "image_loss_weight": 1.0, "topk": 8, "margin_px": 4, "other_objects": 3, "cross_negatives": 2,
            "min_object_pixels": 4, "swap_captions": 2, "swap_from_step": 0, "aux_weight": 1.0, "flip": True,
-           "num_threads": 2, "device": "auto",  # device: added in session 10 (the GPU when torch sees one)
+           "num_threads": 2, "device": "auto",  # the GPU when torch sees one
            "resume": True, "init": None, "checkpoint_every": 100, "limit_train": None, "limit_val": 256,
            "val_split": "val", "progress_interval": 5, "export": None,
            "model": {"widths": [16, 40, 80, 128], "dim": 64, "hidden": 64, "text_hidden": 256}},

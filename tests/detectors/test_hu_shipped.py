@@ -113,7 +113,7 @@ def _problem(scene):
 
 
 def test_detects_a_plainly_visible_target(cases, det):
-    # Held-out test TPR 0.475 (MODEL_CARD.md); a plainly visible target 1-2 m ahead is found at the
+    # Held-out TPR 0.702 on the fresh test set (MODEL_CARD.md); a plainly visible target 1-2 m ahead is found at the
     # right cell in most of these unseen scenes, and the trained confidence P(hit) separates the
     # visible targets from absent objects in the same frames.
     hits, c_visible, c_absent = 0, [], []
@@ -137,7 +137,7 @@ def test_absent_object_gives_null(cases, det):
 
 def test_the_ablation_without_negatives_says_null_less_often(cases, det):
     # the paper's point: trained without negatives, the segmenter marks *something* for an absent object.
-    # Held-out TNR 0.504 against 0.926 (stage 3, fresh test set; MODEL_CARD.md); on these 12 plain cases
+    # Held-out TNR 0.504 against 0.926 (fresh test set; MODEL_CARD.md); on these 12 plain cases
     # 9 NULLs against 12.
     ablation = HuDetector(checkpoint="hu_no_negatives")
     nulls = sum(ablation.detect(f, absent, _problem(sc)).cell is None for sc, _, f, _, _, absent in cases)
