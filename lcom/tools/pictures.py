@@ -33,12 +33,17 @@ class PictureError(ValueError):
 def _load(run_dir: Path, task_id: str | None, repeat: int):
     from omegaconf import OmegaConf
 
-    from lcom.run.app import read_episodes
+    from lcom.run.rundir import CONFIG, EPISODES, read_episodes
 
-    cfg_path = run_dir / "run_config.json"
+    if not run_dir.is_dir():
+        raise PictureError(f"{run_dir} is not a folder; pass the run directory of a `python -m lcom` run")
+    cfg_path = run_dir / CONFIG
     if not cfg_path.exists():
-        raise PictureError(f"{run_dir} has no run_config.json (written by `python -m lcom` since resume checks)")
-    eps = {k: r for k, r in read_episodes(run_dir / "episodes.jsonl").items() if k[0] == "main"}
+        runs = sorted(str(p.parent.relative_to(run_dir)) for p in run_dir.glob(f"*/{CONFIG}"))
+        hint = (f"; its subfolders {', '.join(runs[:4])}{' ...' if len(runs) > 4 else ''} are" if runs else
+                f" (a run writes {CONFIG} beside its {EPISODES}): pass the folder a run wrote, its hydra.run.dir")
+        raise PictureError(f"{run_dir} is not a run directory of `python -m lcom`: it has no {CONFIG}{hint}")
+    eps = {k: r for k, r in read_episodes(run_dir / EPISODES).items() if k[0] == "main"}
     if not eps:
         raise PictureError(f"{run_dir} holds no finished episode")
     if task_id is None:
@@ -55,41 +60,29 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
 
 def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> dict:
     """The episode's task, fan and the belief after every step (recomputed from its trace)."""
-    from omegaconf import OmegaConf
-
-    from lcom.run.app import noise_model
     from lcom.model.belief import Belief
-    from lcom.run.episode import repeats_informative
-    from lcom.model.fan import FanParams, FanTable
-    from lcom.model.hints import hint_prior
     from lcom.model.noise import NoiseParams
     from lcom.model.observation_model import LCOM, EvidenceModel
-    from lcom.run.plugins import build, get_plugin_host
-    from lcom.model.problem import SearchProblem
+    from lcom.run.factory import build_search
 
     run_dir = Path(run_dir)
     cfg, rec = _load(run_dir, task_id, repeat)
-    host = get_plugin_host()
-    env_kw = OmegaConf.to_container(cfg.env, resolve=True)
-    det_kw = OmegaConf.to_container(cfg.detector, resolve=True)
-    env_name, det_name = env_kw.pop("name"), det_kw.pop("name")
-    noise = noise_model(cfg, det_name, det_kw)
-    env = build(host.environments.get(env_name), env_kw)
+    # the trace holds every detection: no detector or planner is built, only the tasks' environment
+    search = build_search(cfg, env=True, detector=False, planner=False)
+    noise = search.noise
     try:
-        task = next((t for t in env.tasks(None, int(cfg.seed)) if t.task_id == rec["task_id"]), None)
-        hints = env.hints(task) if task is not None and float(cfg.hint_confidence) > 0 else []
+        task = next((t for t in search.env.tasks(None, int(cfg.seed)) if t.task_id == rec["task_id"]), None)
+        hints, prior = search.hints(task) if task is not None else ([], None)
     finally:
-        env.close()
+        search.env.close()
     if task is None:
         raise PictureError(f"the environment no longer makes task {rec['task_id']!r} from seed {cfg.seed}")
-    fan = FanTable(task.grid, FanParams(**OmegaConf.to_container(cfg.fan)))
-    problem = SearchProblem(task.grid, fan, noise.planning_params, delta=float(cfg.delta), evidence=noise.evidence)
+    problem = search.problem(task.grid)  # the detector's class: repeats_informative reads a class attribute
+    fan = problem.fan
     lcom = LCOM(problem)
     ev = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
-    prior = hint_prior(task.grid, hints, float(cfg.hint_confidence)) if hints else None
     belief = Belief(task.grid, prior)
-    # the class attribute is what repeats_informative reads, so the class will do for the instance
-    informative = repeats_informative(host.detectors.get(det_name).factory, str(cfg.repeat_looks))
+    informative = problem.repeat_looks_informative
     frames = [belief.probs.copy()]
     logged, ours = [], []
     for step in rec["trace"]:

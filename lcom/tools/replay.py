@@ -41,17 +41,15 @@ def parse_action(text: str):
 
 def replay(log, detector, noise, cfg) -> dict:
     """Re-run ``log``'s actions with ``detector`` and ``noise``; per-step masses on the true cell and the diff."""
-    from lcom.run.agent import ScriptedPlanner, SearchAgent
-    from lcom.run.episode import repeats_informative
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import Pose
+    from lcom.run.agent import ScriptedPlanner, SearchAgent
+    from lcom.run.factory import search_problem
     from lcom.run.interfaces import Task
-    from lcom.model.problem import Rewards, SearchProblem
 
     grid = log.grid()
-    fan = FanTable(grid, FanParams(**log.meta["fan"]))
-    problem = SearchProblem(grid, fan, noise.planning_params, Rewards(**cfg.rewards), float(cfg.discount),
-                            float(cfg.delta), repeats_informative(detector, cfg.repeat_looks), noise.evidence)
+    # the recording's own fan: its looks saw these cells, whatever cfg.fan says now
+    problem = search_problem(cfg, grid, noise, detector, FanTable(grid, FanParams(**log.meta["fan"])))
     target = tuple(log.meta["target_cell"]) if log.meta.get("target_cell") is not None else None
     task = Task(log.meta["task_id"], grid, Pose(*log.meta["start"]), target, log.meta["language"])
     actions = [parse_action(s["action"]) for s in log.steps]
@@ -114,10 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     if not logs:
         p.error("name recordings to replay, or a ROS 2 bag with --bag")
     try:
-        from lcom.run.app import _section, noise_model
         from lcom.run.cli import check_overrides
         from lcom.run.config import compose
-        from lcom.run.plugins import build, get_plugin_host
+        from lcom.run.factory import build_search
         from lcom.run.recording import LogError, log_paths, read_log
 
         paths = log_paths(logs)
@@ -133,13 +130,9 @@ def main(argv: list[str] | None = None) -> int:
             names = {o.split("=")[0] for o in overrides}
             chosen = [o for o in own if o.split("=")[0] not in names] + overrides
             check_overrides(chosen)
-            cfg = compose(chosen)
-            det_name, det_kw = _section(cfg, "detector")
-            noise = noise_model(cfg, det_name, det_kw)  # takes the calibration section out of det_kw
-            detector = build(get_plugin_host().detectors.get(det_name), det_kw)
-            if callable(getattr(detector, "set_calibration", None)):
-                detector.set_calibration(noise.calibration)
-            r = replay(log, detector, noise, cfg)
+            s = build_search(compose(chosen), planner=False)  # the recorded actions are the planner
+            det_name, noise = s.detector_name, s.noise
+            r = replay(log, s.detector, noise, s.cfg)
             r.update(detector=det_name, noise=noise.mode)
             results.append(r)
             fmt = lambda v: "–" if v is None else f"{v:.3f}"  # noqa: E731
@@ -159,10 +152,9 @@ def _replay_bag(a, overrides: list[str]) -> int:
     from lcom.run.cli import check_overrides, fail, user_errors
 
     try:
-        from lcom.run.app import _section, noise_model
-        from lcom.run.config import compose
         from lcom.model.grid import GridMap
-        from lcom.run.plugins import build, get_plugin_host
+        from lcom.run.config import compose
+        from lcom.run.factory import build_search
         from lcom.tools.rosbag import BagTopics, read_frames, replay_frames
 
         if not a.map or not a.language:
@@ -173,12 +165,10 @@ def _replay_bag(a, overrides: list[str]) -> int:
                            a.depth_pose_topic)
         chosen = ["detector=vild", *overrides] if not any(o.startswith("detector=") for o in overrides) else overrides
         check_overrides(chosen)
-        cfg = compose(chosen)
-        name, kw = _section(cfg, "detector")
-        noise = noise_model(cfg, name, kw)
-        det = build(get_plugin_host().detectors.get(name), kw)
+        s = build_search(compose(chosen), planner=False)  # each frame is a Look from its camera's pose
+        name, noise = s.detector_name, s.noise
         frames = read_frames(a.bag, topics)
-        r = replay_frames(frames, grid, a.language, det, noise, cfg, target)
+        r = replay_frames(frames, grid, a.language, s.detector, noise, s.cfg, target)
         mass = "" if r["final_mass"] is None else f"; mass on the target after the last look {r['final_mass']:.3f}"
         print(f"{a.bag}: {r['looks']} looks through {name}/{noise.mode}; MAP cell {tuple(r['map_cell'])}{mass}")
         if a.out:

@@ -162,17 +162,13 @@ def replay_frames(frames, grid, language: str, detector, noise, cfg, target=None
 
     from lcom.model.actions import LOOK, Move
     from lcom.run.agent import ScriptedPlanner, SearchAgent
-    from lcom.run.episode import repeats_informative
-    from lcom.model.fan import FanParams, FanTable
+    from lcom.run.factory import search_problem
     from lcom.run.interfaces import Task
-    from lcom.model.problem import Rewards, SearchProblem
 
     poses = [camera_grid_pose(grid, f.camera) for f in frames]
     if not poses:
         raise ValueError("the bag gave no frame with depth and pose; check the topics and max_dt")
-    problem = SearchProblem(grid, FanTable(grid, FanParams(**cfg.fan)), noise.planning_params, Rewards(**cfg.rewards),
-                            float(cfg.discount), float(cfg.delta), repeats_informative(detector, cfg.repeat_looks),
-                            noise.evidence)
+    problem = search_problem(cfg, grid, noise, detector)
     task = Task("bag", grid, poses[0], target, language)
     script = [a for p in poses for a in (Move(0), LOOK)]
     agent = SearchAgent(problem, task, detector, ScriptedPlanner(script), noise, seed=seed)
