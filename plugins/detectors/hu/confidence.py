@@ -19,7 +19,7 @@ a few statistics of the score map ``s`` and the mask (``features``):
   "is this the expression's object?"; the auxiliary heads answer "which
   category, colour and size is this?" from the same pixel features, so a mask
   on a mug for "the cup", or on the red mug for "the blue mug", reads lower;
-  and (session 9, ``--language yes``, the default) the **expression** feature:
+  and (``--language yes``, the default) the **expression** feature:
   whether the expression picks its object by a spatial relation ("on the
   desk", "on your left", "behind you"; ``head.RELATION``). The segmenter
   confuses same-looking objects that only a relation tells apart, and no
@@ -29,10 +29,10 @@ a few statistics of the score map ``s`` and the mask (``features``):
   f_n = [max s, mean of the 16 highest s]: a near miss reads higher than a
   clear null.
 
-P(hit) reads the features and (session 10, ``--quadratic yes``, the
-default) their pairwise products (``head.Logistic``): what one feature says
+P(hit) reads the features and (``--quadratic yes``, the default) their
+pairwise products (``head.Logistic``): what one feature says
 about a hit depends on the others, which a sum of one-feature terms cannot
-express; on the validation looks the quadratic P(hit) ranks stage 3's masks
+express; on the validation looks the quadratic P(hit) ranks the shipped weights' masks
 better (AUROC 0.83 against 0.80, docs/hu.md).
 
 Fitted on search looks of scenes the detector's operating point was not
@@ -124,7 +124,7 @@ def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float
                language: bool = False):
     """``collect``'s rows at each operating point (τ, min_pixels, min_confidence): {point: rows}.
 
-    One forward pass per sample serves every point (``tune --head-data`` fits a head per point); the
+    One forward pass per sample serves every operating point (``tune --head-data`` fits a head at each); the
     detector's own point is restored afterwards.
     """
     from lcom.model.projection import mask_to_point

@@ -122,8 +122,8 @@ class Logistic:
     """σ(w · φ(z) + b) on standardised features z = (f − μ)/σ_f, a plain-number model that lives in checkpoint meta.
 
     φ(z) = z (linear), or with ``quadratic`` z followed by every product z_i z_j, i ≤ j: what one feature
-    says about a hit depends on the others, and on the validation looks the quadratic P(hit) ranks stage 3's
-    masks better than the linear one (AUROC 0.83 against 0.80, docs/hu.md). The products of standardised
+    says about a hit depends on the others, and on the validation looks the quadratic P(hit) ranks the shipped
+    weights' masks better than the linear one (AUROC 0.83 against 0.80, docs/hu.md). The products of standardised
     features keep about unit scale, so one L2 penalty serves both kinds of term.
     """
 

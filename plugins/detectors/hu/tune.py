@@ -103,7 +103,7 @@ def gated_sweep(det, head_samples, samples, points, hit_probabilities, resolutio
     """TPR / TNR at each (τ, min_pixels, min_confidence) × ``min_hit_probability``, and the head rows.
 
     At each point of ``points`` a confidence head's P(hit) is fitted on ``head_samples`` (search looks of
-    training scenes, ``confidence.collect_at``'s rows at that point); on ``samples`` a mask whose P(hit) is
+    training scenes, ``confidence.collect_at``'s rows there); on ``samples`` a mask whose P(hit) is
     below the filter value is NULL (``confidence.filter_sweep``). Returns (rows, {point: head_samples' rows}):
     ``confidence.fit(those rows, verify, min_hit_probability, language, quadratic)`` is the head to ship with a chosen row (its
     NULL regression is fitted on what that filter reports as NULL).
