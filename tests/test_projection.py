@@ -159,7 +159,7 @@ def test_pixel_offsets_use_fx_for_columns_and_fy_for_rows():
 
 def test_leak_onto_the_wall_behind_does_not_drag_the_cell():
     # Four box pixels at 1.825 m plus two leaking onto a wall at 4 m (columns 3, 4 of row 1):
-    # the old mean depth (4·1.825 + 2·4)/6 = 2.55 m would put the point at y = 2.675, cell (2, 10);
+    # a mean depth (4·1.825 + 2·4)/6 = 2.55 m would put the point at y = 2.675, cell (2, 10);
     # the majority cell is the box's (2, 8) and the point is the mean of the box's four points.
     mask, depth = _box_front(extra=[(3, 1, 4.0), (4, 1, 4.0)])
     p = mask_to_point(mask, depth, CAM86)

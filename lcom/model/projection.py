@@ -21,7 +21,7 @@ Why (measured on household_large/val, docs/hu.md "Localisation"):
   δ = :data:`DEPTH_OFFSET` = 8 cm, about the half-depth of a typical household
   object (footprint radii 5–20 cm). 0 projects the visible surface itself.
 * the vote: a detector's mask often leaks onto the furniture, the floor or
-  the wall around the object; a mean (or the old centroid pixel at the mean
+  the wall around the object; a mean (or the centroid pixel at the mean
   depth) is dragged a cell or more by those pixels, the majority cell is not
   while most pixels are the object's.
 
