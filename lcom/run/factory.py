@@ -169,7 +169,7 @@ def build_search(cfg: DictConfig, *, env: bool = False, detector: bool = True, p
         search.env = build(env_reg, env_kw)
     if detector:
         search.detector = build(det_reg, dict(det_kw))
-        if callable(getattr(search.detector, "set_calibration", None)):  # Detector.set_calibration (an extension point)
+        if callable(getattr(search.detector, "set_calibration", None)):  # Detector.set_calibration: an optional extension
             search.detector.set_calibration(noise.calibration)
     if plan_reg is not None:
         search.planner = build(plan_reg, plan_kw)

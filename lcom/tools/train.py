@@ -31,7 +31,7 @@ def trainer_for(name: str):
     from lcom.run.plugins import get_plugin_host
 
     reg = get_plugin_host().detectors.get(name)
-    fn = getattr(reg.factory, "train_from_config", None)  # Detector.train_from_config (an extension point)
+    fn = getattr(reg.factory, "train_from_config", None)  # Detector.train_from_config: an optional extension
     if fn is None:
         raise NotTrainableError(
             f"detector {name!r} ({reg.source}) has no training command; trainable detectors define "
