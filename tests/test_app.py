@@ -9,6 +9,7 @@ import pytest
 from lcom.run.app import ConfigError, run
 from lcom.run.config import compose
 from lcom.run.plugins import PluginNotFoundError
+from lcom.run.rundir import RunDirError
 
 
 def small(*extra):
@@ -207,44 +208,84 @@ def test_user_errors_print_one_line_and_exit_2(tmp_path, bad, says):
 
 def test_resume_refuses_another_config_and_never_mixes(tmp_path):
     run(small("seed=1"), output_dir=str(tmp_path))
-    with pytest.raises(ConfigError, match="another config .*differs in planner"):
+    with pytest.raises(RunDirError, match="another config .*differs in planner"):
         run(small("seed=1", "planner=pouct"), output_dir=str(tmp_path))
-    with pytest.raises(ConfigError, match="differs in seed"):
+    with pytest.raises(RunDirError, match="differs in seed"):
         run(small("seed=2"), output_dir=str(tmp_path))
     # fewer tasks: the summary counts only this invocation's episodes
     assert run(small("seed=1", "tasks=1"), output_dir=str(tmp_path))["episodes"] == 1
-    # resume=false starts afresh with the new config
+    # resume=false starts afresh with the new config, the earlier run kept beside it
+    old = (tmp_path / "episodes.jsonl").read_text()
     s = run(small("seed=2", "resume=false"), output_dir=str(tmp_path))
     lines = (tmp_path / "episodes.jsonl").read_text().splitlines()
     assert s["episodes"] == 2 and len(lines) == 4
     assert json.loads((tmp_path / "run_config.json").read_text())["seed"] == 2
+    (kept,) = tmp_path.glob("episodes.*Z.jsonl")
+    assert kept.read_text() == old
 
 
-def test_a_torn_last_line_is_cut_and_its_episode_rerun(tmp_path):
+def test_a_torn_last_line_is_moved_aside_and_its_episode_rerun(tmp_path, capsys):
     run(small("seed=1"), output_dir=str(tmp_path))
     path = tmp_path / "episodes.jsonl"
     whole = path.read_text()
     lines = whole.splitlines(keepends=True)
-    path.write_text("".join(lines[:-1]) + lines[-1][: len(lines[-1]) // 2])  # killed mid-write
+    torn = lines[-1][: len(lines[-1]) // 2]
+    path.write_text("".join(lines[:-1]) + torn)  # killed mid-write
+    capsys.readouterr()
     s = run(small("seed=1"), output_dir=str(tmp_path))
     again = path.read_text().splitlines()
     assert len(again) == len(lines) and all(json.loads(x) for x in again)  # every line parses again
     strip = lambda x: {k: v for k, v in json.loads(x).items() if k != "seconds"}  # noqa: E731
     assert strip(again[-1]) == strip(lines[-1])  # the same episode, rerun
     assert s["episodes"] == 2
+    assert (tmp_path / "episodes.corrupt.jsonl").read_text() == torn + "\n"  # kept, not deleted
+    assert "1 unreadable line (line 4) moved to episodes.corrupt.jsonl" in capsys.readouterr().err
+
+
+def test_a_corrupt_middle_line_is_moved_aside_rewritten_and_its_episode_rerun(tmp_path, capsys):
+    """A middle line cut to 300 characters: afterwards every line parses and each episode is there once."""
+    run(small("seed=1", "tasks=3"), output_dir=str(tmp_path))
+    path = tmp_path / "episodes.jsonl"
+    lines = path.read_text().splitlines()
+    assert len(lines) == 6 and all(len(x) > 300 for x in lines)
+    cut = json.loads(lines[2])
+    path.write_text("\n".join(lines[:2] + [lines[2][:300]] + lines[3:]) + "\n")
+    capsys.readouterr()
+    run(small("seed=1", "tasks=3"), output_dir=str(tmp_path))
+    err = capsys.readouterr().err
+    assert "warning:" in err and "1 unreadable line (line 3) moved to episodes.corrupt.jsonl" in err
+    again = [json.loads(x) for x in path.read_text().splitlines()]  # every line parses
+    keys = [(r["role"], r["task_id"], r["repeat"]) for r in again]
+    assert len(keys) == len(set(keys)) == 6  # each episode once
+    assert keys[-1] == (cut["role"], cut["task_id"], cut["repeat"])  # the cut one ran again, last
+    strip = lambda r: {k: v for k, v in r.items() if k != "seconds"}  # noqa: E731
+    assert strip(again[-1]) == strip(cut)  # ... to the same record
+    assert (tmp_path / "episodes.corrupt.jsonl").read_text() == lines[2][:300] + "\n"
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_resume_says_how_many_episodes_are_already_done(tmp_path, capsys):
+    run(small("seed=1", "tasks=4"), output_dir=str(tmp_path))
+    assert "resuming" not in capsys.readouterr().err  # a fresh directory: nothing to resume
+    run(small("seed=1", "tasks=4"), output_dir=str(tmp_path))
+    assert "resuming: 4 of 4 episodes already done (same config)" in capsys.readouterr().err
+    run(small("seed=1", "tasks=5"), output_dir=str(tmp_path))
+    assert "resuming: 4 of 5 episodes already done (same config)" in capsys.readouterr().err
 
 
 def test_a_directory_with_episodes_of_unknown_config_is_refused(tmp_path):
     run(small("seed=1"), output_dir=str(tmp_path))
     (tmp_path / "run_config.json").unlink()
-    with pytest.raises(ConfigError, match="no run_config.json"):
+    with pytest.raises(RunDirError, match="no run_config.json"):
         run(small("seed=1"), output_dir=str(tmp_path))
 
 
-@pytest.mark.parametrize("bad", ["tasks=0", "tasks=-1", "repeats=0"])
-def test_a_batch_that_runs_nothing_is_an_error(tmp_path, bad):
-    with pytest.raises(ConfigError, match="runs nothing"):
-        run(small(bad), output_dir=str(tmp_path))
+@pytest.mark.parametrize("bad, says", [("tasks=0", "give tasks >= 1, or null for the whole suite"),
+                                       ("tasks=-1", "give tasks >= 1"), ("repeats=0", "give repeats >= 1")])
+def test_a_batch_that_runs_nothing_is_refused_before_the_directory_is_touched(tmp_path, bad, says):
+    with pytest.raises(ValueError, match=says):
+        run(small(bad), output_dir=str(tmp_path / "run"))
+    assert not (tmp_path / "run").exists()
 
 
 def test_help_shows_examples_plugins_resume_and_experiment_syntax(tmp_path):
@@ -376,37 +417,11 @@ def test_episode_seed_depends_on_the_run_seed_the_task_and_the_repeat_only():
     assert s not in others and len(others) == 3
 
 
-def test_read_episodes_keys_by_role_task_repeat_and_skips_blank_and_torn_lines(tmp_path):
-    from lcom.run.app import read_episodes
-
-    assert read_episodes(tmp_path / "none.jsonl") == {}
-    p = tmp_path / "episodes.jsonl"
-    rows = [{"role": "main", "task_id": "a", "repeat": 0, "n": 1}, {"role": "perfect", "task_id": "a", "repeat": 0},
-            {"role": "main", "task_id": "a", "repeat": 1}, {"role": "main", "task_id": "a", "repeat": 0, "n": 2}]
-    p.write_text("\n".join(json.dumps(r) for r in rows[:2]) + "\n\n   \n" + json.dumps(rows[2]) + "\n"
-                 + json.dumps(rows[3]) + "\n" + '{"role": "main", "task_id": "b", "rep')
-    done = read_episodes(p)
-    assert set(done) == {("main", "a", 0), ("perfect", "a", 0), ("main", "a", 1)}
-    assert done[("main", "a", 0)]["n"] == 2  # a later line of the same episode wins
-
-
-def test_repair_torn_tail_cuts_only_an_unterminated_last_line(tmp_path):
-    from lcom.run.app import _repair_torn_tail
-
-    p = tmp_path / "e.jsonl"
-    _repair_torn_tail(p)  # no file: nothing to do
-    assert not p.exists()
-    for before, after in [(b"", b""), (b'{"a": 1}\n', b'{"a": 1}\n'), (b'{"a": 1}\n{"b', b'{"a": 1}\n'),
-                          (b'{"b', b""), (b'1\n2\n3', b"1\n2\n")]:
-        p.write_bytes(before)
-        _repair_torn_tail(p)
-        assert p.read_bytes() == after, before
-
-
 def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_names_the_differences(tmp_path):
     from omegaconf import OmegaConf
 
-    from lcom.run.app import _check_resume, run_fingerprint
+    from lcom.run.app import run_fingerprint
+    from lcom.run.rundir import check_resume as _check_resume
 
     skip = {"tasks": 2, "repeats": 3, "quiet": True, "resume": False, "output_dir": "x", "traces": False,
             "record": True, "viz": "rerun", "viz_spawn": True, "hydra": {"run": 1}}
@@ -417,11 +432,11 @@ def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_
     assert json.loads((tmp_path / "run_config.json").read_text()) == fp
     assert (tmp_path / "run_config.json").read_text() == json.dumps(fp, indent=1, sort_keys=True)
     _check_resume(tmp_path, fp, has_episodes=True)  # the same config resumes
-    with pytest.raises(ConfigError, match=r"another config \(differs in a, seed, z\); pick a new hydra.run.dir"):
+    with pytest.raises(RunDirError, match=r"another config \(differs in a, seed, z\); pick a new hydra.run.dir"):
         _check_resume(tmp_path, {"seed": 2, "a": {"b": 2}, "z": 0}, has_episodes=True)
     assert json.loads((tmp_path / "run_config.json").read_text()) == fp  # a refused config is not remembered
     (tmp_path / "run_config.json").unlink()
-    with pytest.raises(ConfigError, match="no run_config.json"):
+    with pytest.raises(RunDirError, match="no run_config.json"):
         _check_resume(tmp_path, fp, has_episodes=True)
     assert not (tmp_path / "run_config.json").exists()
 
@@ -499,12 +514,23 @@ def test_run_writes_where_it_is_told(tmp_path, monkeypatch):
                                                                      "summary.csv"]
 
 
-def test_resume_false_removes_the_old_episodes_and_config(tmp_path):
-    (tmp_path / "episodes.jsonl").write_text('{"role": "main", "task_id": "grid-0-000", "repeat": 0}\n')
+def test_resume_false_moves_the_old_episodes_and_config_aside_and_says_so(tmp_path, capsys):
+    old = '{"role": "main", "task_id": "grid-0-000", "repeat": 0}\n'
+    (tmp_path / "episodes.jsonl").write_text(old)
     (tmp_path / "run_config.json").write_text('{"seed": 99}')
+    (tmp_path / "summary.csv").write_text("episodes\n1\n")
     run(tiny("resume=false"), output_dir=str(tmp_path))
     (r,) = _lines(tmp_path / "episodes.jsonl")
     assert r["trace"] and json.loads((tmp_path / "run_config.json").read_text())["seed"] == 0
+    (ep,) = tmp_path.glob("episodes.*Z.jsonl")
+    stamp = ep.name.split(".")[1]
+    assert ep.read_text() == old  # never deleted
+    assert (tmp_path / f"run_config.{stamp}.json").read_text() == '{"seed": 99}'
+    assert (tmp_path / f"summary.{stamp}.csv").read_text() == "episodes\n1\n"
+    err = capsys.readouterr().err
+    assert f"resume=false: moved the earlier run's files aside (1 episode): episodes.jsonl -> {ep.name}" in err
+    run(tiny("resume=false"), output_dir=str(tmp_path))  # again within the same second: its own names
+    assert len(list(tmp_path.glob("episodes.*.jsonl"))) == 2
 
 
 def test_tasks_null_runs_the_whole_suite(tmp_path):

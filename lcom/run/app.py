@@ -31,29 +31,12 @@ from lcom.run.factory import ConfigError, build_search, noise_model, perfect_ref
 from lcom.run.factory import section as _section  # noqa: F401 (re-exported)
 from lcom.run.interfaces import Environment, Frame, Task
 from lcom.run.plugins import PluginError
+from lcom.run.rundir import RunLock, prepare, read_episodes, resume_note, say  # noqa: F401 (read_episodes re-exported)
 
 
 def episode_seed(seed: int, task_id: str, repeat: int) -> int:
     """Seed of one episode: a function of the run seed, the task and the repeat only."""
     return int(np.random.SeedSequence([seed, zlib.crc32(task_id.encode()), repeat]).generate_state(1)[0])
-
-
-def read_episodes(path: Path) -> dict[tuple, dict]:
-    """The finished episodes of an ``episodes.jsonl`` by (role, task_id, repeat); a torn line is skipped."""
-    done: dict[tuple, dict] = {}
-    if not path.exists():
-        return done
-    with path.open(encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut by a crash: that episode is run again
-            done[(r["role"], r["task_id"], r["repeat"])] = r
-    return done
 
 
 #: config keys that do not change an episode's result: a rerun may differ in them and still resume
@@ -66,37 +49,6 @@ def run_fingerprint(cfg: DictConfig) -> dict:
     d = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(d, dict)
     return {k: v for k, v in d.items() if k not in _NOT_IN_FINGERPRINT and k != "hydra"}
-
-
-def _check_resume(out: Path, fingerprint: dict, has_episodes: bool) -> None:
-    """Refuse to resume a run directory whose episodes came from another config; remember this one."""
-    path = out / "run_config.json"
-    if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        if old != fingerprint:
-            keys = sorted(k for k in set(old) | set(fingerprint) if old.get(k) != fingerprint.get(k))
-            raise ConfigError(
-                f"{out} holds episodes of another config (differs in {', '.join(keys)}); "
-                "pick a new hydra.run.dir, or pass resume=false to start this one afresh"
-            )
-    elif has_episodes:
-        raise ConfigError(
-            f"{out} holds episodes but no run_config.json, so their config is unknown; "
-            "pick a new hydra.run.dir, or pass resume=false to start afresh"
-        )
-    path.write_text(json.dumps(fingerprint, indent=1, sort_keys=True), encoding="utf-8")
-
-
-def _repair_torn_tail(path: Path) -> None:
-    """Cut a last line that a killed job left half-written, so the next record starts on its own line."""
-    if not path.exists() or path.stat().st_size == 0:
-        return
-    with path.open("rb+") as f:
-        data = f.read()
-        if data.endswith(b"\n"):
-            return
-        cut = data.rfind(b"\n") + 1  # 0 when the only line is torn
-        f.truncate(cut)
 
 
 def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list[str] | tuple = (), seed: int = 0,
@@ -117,29 +69,37 @@ def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list
 
 
 def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
-    """Run the configured batch; returns the summary dict (also written to summary.csv)."""
-    if cfg.tasks is not None and int(cfg.tasks) < 1:
-        raise ConfigError(f"tasks={cfg.tasks} runs nothing; give tasks >= 1, or tasks=null for the whole suite")
-    if int(cfg.repeats) < 1:
-        raise ConfigError(f"repeats={cfg.repeats} runs nothing; give repeats >= 1")
+    """Run the configured batch; returns the summary dict (also written to summary.csv).
+
+    Before any work: every value against its range (lcom.run.config.RANGES) and the extras it needs
+    (lcom.run.extras); then the run directory is locked for this run alone and readied
+    (lcom.run.rundir: resume=wait waits for another writer, resume=false moves the earlier run aside).
+    """
+    from lcom.run.config import check_values
+    from lcom.run.extras import check_run
+
+    check_values(cfg)
+    check_run(cfg)
     if cfg.viz not in (None, "rerun"):
         raise ConfigError(f"viz={cfg.viz!r} is not a viewer; use viz=rerun (or viz=null for none)")
+    out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
+    with RunLock(out, wait=cfg.resume == "wait"):
+        done = prepare(out, run_fingerprint(cfg), cfg.resume)
+        return _run_locked(cfg, out, done)
+
+
+def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
+    """:func:`run` in its locked run directory ``out``, whose finished episodes are ``done``."""
     search = build_search(cfg, env=True)
     env, detector, planner, noise, limits = search.env, search.detector, search.planner, search.noise, search.limits
     perfect, perfect_noise = perfect_reference() if cfg.spl_reference else (None, None)
 
-    out = Path(output_dir or cfg.get("output_dir") or os.getcwd())
-    out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
-    if not cfg.resume:
-        for stale in (jsonl, out / "run_config.json"):
-            if stale.exists():
-                stale.unlink()
-    _repair_torn_tail(jsonl)  # its episode is not in `done` and runs again
-    done = read_episodes(jsonl)
-    _check_resume(out, run_fingerprint(cfg), bool(done))
-
     tasks = env.tasks(cfg.tasks, cfg.seed)
+    roles_run = ("main", "perfect") if perfect is not None else ("main",)
+    note = resume_note(done, [(r, t.task_id, rp) for rp in range(cfg.repeats) for t in tasks for r in roles_run])
+    if note:  # "resuming: 4 of 4 episodes already done (same config)"
+        say(note)
     repeats_informative(detector, cfg.repeat_looks)  # validate before the first episode
     meta = {"env": search.env_name, "detector": search.detector_label, "planner": search.planner_name,
             "noise": noise.mode}

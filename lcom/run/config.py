@@ -15,10 +15,10 @@ from typing import Any
 
 from omegaconf import MISSING
 
-from lcom.run.episode import Limits
 from lcom.model.fan import FanParams
 from lcom.model.noise import DEFAULT_NULL_POLICY
 from lcom.model.problem import Rewards
+from lcom.run.episode import Limits
 
 
 def _config_of(cls: type) -> type:
@@ -75,7 +75,9 @@ class LcomConfig:
     hint_confidence: float = 0.0
     spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
     traces: bool = True  # keep per-step traces in episodes.jsonl
-    resume: bool = True  # skip episodes already in episodes.jsonl
+    # true: skip episodes already in episodes.jsonl | false: move the earlier run's files aside and start
+    # afresh | wait: as true, after waiting for another run writing the same directory (lcom/run/rundir.py)
+    resume: Any = True
     quiet: bool = False
     # write every episode (frames, cameras, poses, actions, detections, noise, beliefs) to
     # <run dir>/recordings/<task>_r<repeat>.mcap; replay with python -m lcom.replay
@@ -85,6 +87,86 @@ class LcomConfig:
     viz: str | None = None
     viz_spawn: bool = False
     output_dir: str | None = None  # default: Hydra's run directory
+
+
+@dataclass(frozen=True)
+class Range:
+    """The values a numeric option accepts: ``low``/``high`` (None: unbounded), each end open or closed.
+
+    ``null``: what a null value means, when the option may be null (``tasks=null``: the whole suite).
+    """
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    null: str | None = None
+
+    def __contains__(self, v) -> bool:
+        if v is None:
+            return self.null is not None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return False
+        # written as `not (...)` of the accepted side, so that NaN is out of every range
+        if self.low is not None and not (v > self.low if self.low_open else v >= self.low):
+            return False
+        return self.high is None or bool(v < self.high if self.high_open else v <= self.high)
+
+    def text(self, key: str) -> str:
+        if self.low is not None and self.high is not None:
+            t = f"{key} in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
+        elif self.low is not None:
+            t = f"{key} {'>' if self.low_open else '>='} {self.low:g}"
+        elif self.high is not None:
+            t = f"{key} {'<' if self.high_open else '<='} {self.high:g}"
+        else:
+            t = f"{key} a number"
+        return t + (f", or null for {self.null}" if self.null else "")
+
+
+#: The range of every numeric option of :class:`LcomConfig` (the one table: ``check_values`` reads it;
+#: the plugins' sections check their own options in their dataclasses). The value classes (FanParams,
+#: Limits) also refuse what they cannot hold; this table refuses it at compose time, naming the key.
+RANGES: dict[str, Range] = {
+    "seed": Range(0),  # numpy's SeedSequence takes non-negative integers
+    "tasks": Range(1, null="the whole suite"),  # fewer than 1 runs nothing
+    "repeats": Range(1),
+    "fan.fov_deg": Range(0, 360, low_open=True),
+    "fan.min_range": Range(0),
+    "fan.max_range": Range(0, low_open=True),
+    "limits.max_finds": Range(1),
+    "limits.max_steps": Range(1),
+    "limits.max_seconds": Range(0, low_open=True, null="no time limit"),
+    # R (docs/design.md §2): moving and looking cost, a right Find pays, a wrong one costs
+    "rewards.move": Range(high=0),
+    "rewards.look": Range(high=0),
+    "rewards.find_success": Range(0, low_open=True),
+    "rewards.find_failure": Range(high=0),
+    "discount": Range(0, 1, low_open=True),  # γ
+    "delta": Range(0, 1, high_open=True),  # δ: p(z = NULL | C) = 1 − δ (docs/design.md §4)
+    "hint_confidence": Range(0, 1),  # a probability; 0: hints are ignored
+}
+
+#: options that take one of a few values (beside the plugin groups, which Hydra checks)
+CHOICES: dict[str, tuple] = {
+    "resume": (True, False, "wait"),
+}
+
+
+def check_values(cfg) -> None:
+    """Refuse a value outside its :data:`RANGES` entry (or :data:`CHOICES`): one ``ValueError`` naming the key,
+    the range and the value. Run on the composed config, before any work starts."""
+    from omegaconf import OmegaConf
+
+    for key, rng in RANGES.items():
+        v = OmegaConf.select(cfg, key, default=None)
+        if v not in rng:
+            raise ValueError(f"{key}={v if v is not None else 'null'} is out of range; give {rng.text(key)}")
+    for key, allowed in CHOICES.items():
+        v = OmegaConf.select(cfg, key, default=None)
+        if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
+            names = ", ".join(str(a).lower() if isinstance(a, bool) else str(a) for a in allowed)
+            raise ValueError(f"{key}={v} is not one of {names}")
 
 
 def config_dir() -> str:

@@ -35,10 +35,20 @@ class ReportError(ValueError):
 
 def load_run(path: Path) -> dict:
     """A run's main and perfect-sensor records by (task_id, repeat), and its meta (detector, planner, noise)."""
-    from lcom.run.app import read_episodes
+    from lcom.run.rundir import CORRUPT, read_episodes
 
     main, ref = {}, {}
-    for (role, task_id, repeat), r in read_episodes(path).items():
+    bad: list[int] = []
+    try:
+        episodes = read_episodes(path, bad)
+    except OSError as e:
+        raise ReportError(f"cannot read {path} ({e.strerror or e})") from None
+    if bad:  # said, not skipped silently: the table leaves those episodes out
+        where = ", ".join(map(str, bad[:5])) + (" ..." if len(bad) > 5 else "")
+        print(f"warning: {path}: {len(bad)} unreadable line{'s' * (len(bad) > 1)} (line {where}) left out; "
+              f"a rerun of `python -m lcom` in that directory moves them to {CORRUPT} and reruns their episodes",
+              file=sys.stderr)
+    for (role, task_id, repeat), r in episodes.items():
         (main if role == "main" else ref)[(task_id, int(repeat))] = r
     if not main:
         raise ReportError(f"{path} holds no finished episode")
@@ -77,6 +87,8 @@ def find_runs(dirs: list[str]) -> list[dict]:
     runs = []
     for d in dirs:
         p = Path(d)
+        if not p.exists():
+            raise ReportError(f"{d} does not exist; pass a run directory of `python -m lcom` (or a multirun folder)")
         files = [p] if p.is_file() else sorted(p.rglob("episodes.jsonl"), key=_job_order)
         if not files:
             raise ReportError(f"no episodes.jsonl in {d}; pass a run directory of `python -m lcom` (or a multirun folder)")
@@ -207,6 +219,29 @@ def plot(runs: list[dict], path: str) -> None:
     plt.close(fig)
 
 
+def check_writable(path: str, option: str) -> None:
+    """Refuse an output file that cannot be written, before any run is read (``--plot /proc/x.png``).
+
+    The folder must exist and take a new file: a trial file is made beside it and removed, which
+    also catches the file systems that refuse even root.
+    """
+    import os
+    import tempfile
+
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ReportError(f"{option} {path} is a folder; give a file name")
+    if not folder.is_dir():
+        raise ReportError(f"{option} {path}: no folder {folder}; create it or give another path")
+    try:
+        fd, trial = tempfile.mkstemp(prefix=".lcom-report-", dir=folder)
+        os.close(fd)
+        os.unlink(trial)
+    except OSError as e:
+        raise ReportError(f"{option} {path}: cannot write in {folder} ({e.strerror or e}); give another path") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom.report", description=__doc__.split("\n\n")[0])
     p.add_argument("dirs", nargs="+", help="run directories or multirun folders")
@@ -216,19 +251,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--csv", help="also write the table as CSV to this file")
     p.add_argument("--plot", help="write bar charts of completion and SPL (mean ± SE) to this PNG")
     a = p.parse_args(argv)
+    outputs = [(opt, path) for opt, path in (("--markdown", a.markdown), ("--csv", a.csv), ("--plot", a.plot))
+               if path]
     try:
+        for opt, path in outputs:
+            check_writable(path, opt)
         runs = find_runs(a.dirs)
         base = find_runs([a.baseline])[0] if a.baseline else None
         text = report(runs, base)
         print(text, end="")
-        if a.markdown:
-            Path(a.markdown).write_text(text, encoding="utf-8")
-        if a.csv:
-            write_csv(runs, a.csv, base)
-        if a.plot:
-            plot(runs, a.plot)
+        for opt, path in outputs:
+            try:
+                if opt == "--markdown":
+                    Path(path).write_text(text, encoding="utf-8")
+                elif opt == "--csv":
+                    write_csv(runs, path, base)
+                else:
+                    plot(runs, path)
+            except OSError as e:  # the check above passed, the write did not (disk full, a race)
+                raise ReportError(f"{opt} {path}: cannot write ({e.strerror or e})") from None
     except ReportError as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     return 0
 
