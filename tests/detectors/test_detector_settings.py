@@ -1,5 +1,5 @@
 """The detectors' structured configs (SimulatedConfig, PerfectConfig, HuConfig, VildConfig): the composed
-defaults are the ones the plugins' YAML files held before, the fitted calibration still comes from the YAML
+defaults are the documented ones written out below, the fitted calibration still comes from the YAML
 beside each plugin (and only from there), a wrong type fails at compose time naming the key, and a bad value
 fails when the dataclass is built, naming the key."""
 
@@ -23,8 +23,8 @@ YAML = {"simulated": DETECTORS / "simulated.yaml", "perfect": DETECTORS / "perfe
         "hu": DETECTORS / "hu" / "config.yaml", "vild": DETECTORS / "vild" / "config.yaml"}
 SCHEMA = {"simulated": SimulatedConfig, "perfect": PerfectConfig, "hu": HuConfig, "vild": VildConfig}
 
-# the options (everything but calibration) the plugins' YAML files held before the structured configs
-OLD_OPTIONS = {
+# the documented options (everything but calibration), written out: the composed defaults must be these
+PINNED_OPTIONS = {
     "simulated": {"name": "simulated", "p_high": 0.5, "profile": None, "high_range": [1.0, 2.0],
                   "low_range": [0.0, 1.0]},
     "perfect": {"name": "perfect"},
@@ -36,20 +36,20 @@ OLD_OPTIONS = {
              "proposals": {"color_edges": [10.0, 22.0], "depth_edges": [0.03, 0.08], "min_area": 6, "max_area": 0.25,
                            "nms_iou": 0.8, "max_proposals": 64}},
 }
-OLD_STATIC = {"simulated": {"sigma": 0.827, "tpr": 0.6, "tnr": 0.918}, "perfect": {"sigma": 0.05, "tpr": 1.0, "tnr": 1.0},
+PINNED_STATIC = {"simulated": {"sigma": 0.827, "tpr": 0.6, "tnr": 0.918}, "perfect": {"sigma": 0.05, "tpr": 1.0, "tnr": 1.0},
               "hu": {"sigma": 0.05, "tpr": 0.604, "tnr": 0.941}, "vild": {"sigma": 0.055, "tpr": 0.757, "tnr": 0.18}}
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMA))
-def test_the_composed_defaults_are_the_old_yaml_values(name):
+def test_the_composed_defaults_are_the_pinned_values(name):
     cfg = compose([f"detector={name}"])
     assert OmegaConf.get_type(cfg.detector) is SCHEMA[name]
     section = OmegaConf.to_container(cfg.detector, resolve=True)
     calibration = section.pop("calibration")
-    assert section == OLD_OPTIONS[name]
+    assert section == PINNED_OPTIONS[name]
     # the fitted data is defined once: in the YAML beside the plugin, which holds nothing else
     assert set(load_config(YAML[name])) == {"calibration"}
-    assert calibration == load_config(YAML[name])["calibration"] and calibration["static"] == OLD_STATIC[name]
+    assert calibration == load_config(YAML[name])["calibration"] and calibration["static"] == PINNED_STATIC[name]
 
 
 def test_vild_proposal_defaults_are_proposal_configs():
@@ -109,7 +109,7 @@ def test_a_bad_value_fails_when_the_config_is_checked_naming_the_key(detector, o
     assert message in str(built.value)
 
 
-def test_the_simulated_sensor_built_in_python_has_the_old_defaults_and_checks():
+def test_the_simulated_sensor_built_in_python_has_the_pinned_defaults_and_checks():
     det = SimulatedDetector()
     assert (det.p_high, det.high_range, det.low_range, det.profile) == (0.5, (1.0, 2.0), (0.0, 1.0), None)
     with pytest.raises(ValueError, match="detector.p_high must be a probability"):
@@ -124,10 +124,10 @@ def test_vild_thresholds_that_mean_always_return_a_region():
     assert VildConfig(threshold=0.3, calibration=None).threshold == 0.3
 
 
-# the training options the plugins' train.yaml files held before their structured configs (HuTrainConfig,
-# VildTrainConfig), written out: python -m lcom.train must compose exactly these by default (hu's "init"
+# the documented training options of the structured configs (HuTrainConfig, VildTrainConfig), written
+# out: python -m lcom.train must compose exactly these by default (hu's "init"
 # defaults to None: train from scratch)
-OLD_TRAIN = {
+PINNED_TRAIN = {
     "hu": {"data": "data/household", "out": None, "negatives": True, "seed": 0, "epochs": 6, "max_minutes": 0,
            "batch_size": 12, "lr": 0.002, "weight_decay": 0.0001, "pixel_loss": "balanced", "fg_weight": 1.0,
            "image_loss_weight": 1.0, "topk": 8, "margin_px": 4, "other_objects": 3, "cross_negatives": 2,
@@ -142,10 +142,10 @@ OLD_TRAIN = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(OLD_TRAIN))
-def test_the_composed_training_defaults_are_the_old_train_yaml_values(name):
+@pytest.mark.parametrize("name", sorted(PINNED_TRAIN))
+def test_the_composed_training_defaults_are_the_pinned_values(name):
     cfg = compose([f"detector={name}"], config_name="train")
-    assert OmegaConf.to_container(cfg.train, resolve=True) == OLD_TRAIN[name]
+    assert OmegaConf.to_container(cfg.train, resolve=True) == PINNED_TRAIN[name]
 
 
 @pytest.mark.parametrize("detector, override, key", [

@@ -1,5 +1,5 @@
 """env=grid and env=household's structured configs (GridConfig, HouseholdConfig): the composed defaults are
-the ones the plugins' YAML files held before, a wrong type fails at compose time naming the key, and a bad
+the documented ones written out below, a wrong type fails at compose time naming the key, and a bad
 value fails when the dataclass is built (at compose time through lcom.run.config.check_sections), naming the key."""
 
 import pytest
@@ -15,19 +15,20 @@ from lcom_plugins.environments.household.settings import DepthCameraConfig, Hous
 
 FAN = {"fov_deg": 90.0, "min_range": 0.5, "max_range": 4.0}  # conf's fan section (FanParams' defaults)
 
-# what plugins/environments/grid.yaml and household/config.yaml held before the structured configs
-OLD_GRID = {"name": "grid", "maps": [], "width": 16, "height": 16, "n_tasks": 30, "furniture": 4, "fan": FAN}
-OLD_HOUSEHOLD = {"name": "household", "suite": "paper", "scene_files": None, "targets_per_scene": 2, "width": 320,
+# the documented defaults of env=grid and env=household, written out: the composed defaults must be these
+PINNED_GRID = {"name": "grid", "maps": [], "width": 16, "height": 16, "n_tasks": 30, "furniture": 4, "fan": FAN}
+PINNED_HOUSEHOLD = {"name": "household", "suite": "paper", "scene_files": None, "targets_per_scene": 2, "width": 320,
                  "height": 240, "hfov_deg": 90.0, "camera_height": 1.1, "pitch_deg": 20.0, "depth_noise": 0.0,
-                 "rgb_noise": 0.0, "segmentation": True, "fan": FAN, "depth_camera": None}
+                 "rgb_noise": 0.0, "segmentation": True, "fan": FAN, "depth_camera": None, "objects": "primitives",
+                 "split": "all", "catalogue": None, "world": "procedural"}
 
 
-@pytest.mark.parametrize("name,old,schema", [("grid", OLD_GRID, GridConfig), ("household", OLD_HOUSEHOLD,
+@pytest.mark.parametrize("name,pinned,schema", [("grid", PINNED_GRID, GridConfig), ("household", PINNED_HOUSEHOLD,
                                                                              HouseholdConfig)])
-def test_the_composed_defaults_are_the_old_yaml_values(name, old, schema):
+def test_the_composed_defaults_are_the_pinned_values(name, pinned, schema):
     cfg = compose([f"env={name}"])
     assert OmegaConf.get_type(cfg.env) is schema
-    assert OmegaConf.to_container(cfg.env, resolve=True) == old
+    assert OmegaConf.to_container(cfg.env, resolve=True) == pinned
     assert OmegaConf.to_container(compose([f"env={name}", "fan.max_range=3.0"]).env, resolve=True)["fan"] == \
         {**FAN, "max_range": 3.0}  # the env's fan is the run's
 
@@ -57,6 +58,10 @@ def test_a_wrong_type_fails_at_compose_time_naming_the_key(env, override, key):
     ("household", "env.depth_camera={bogus:1}", "env.depth_camera has unknown keys ['bogus']"),
     ("household", "env.depth_camera={offset:[1,2]}", "env.depth_camera.offset must be a list of 3"),
     ("household", "env.depth_camera={width:0}", "env.depth_camera.width must be an integer >= 1"),
+    ("household", "env.objects=clay", "unknown env.objects 'clay'; choose one of primitives, assets, mixed"),
+    ("household", "env.split=test", "unknown env.split 'test'; choose one of train, heldout_asset, heldout_category"),
+    ("household", "env.world=moon", "unknown env.world 'moon'; choose one of procedural, assets"),
+    ("household", "env.catalogue=3", "env.catalogue must be a catalogue file"),
 ])
 def test_a_bad_value_fails_when_the_config_is_checked_naming_the_key(env, override, message):
     cfg = compose([f"env={env}", override])  # the type is right: composing succeeds
@@ -71,10 +76,10 @@ def test_a_bad_value_fails_when_the_config_is_checked_naming_the_key(env, overri
     assert message in str(built.value)
 
 
-def test_built_in_python_the_defaults_are_the_constructors_old_ones():
+def test_built_in_python_the_defaults_are_the_pinned_constructor_defaults():
     grid = GridEnvironment()
     assert (grid.width, grid.height, grid.n_tasks, grid.furniture, grid.map_files) == (16, 16, 30, 4, [])
-    assert grid.fan_params == FanParams()  # fan unresolved (no run) or null: FanParams' defaults, as before
+    assert grid.fan_params == FanParams()  # fan unresolved (no run) or null: FanParams' defaults
     assert GridEnvironment(fan={"max_range": 3.0}).fan_params == FanParams(max_range=3.0)
     house = HouseholdEnv()
     assert (house.suite, house.width, house.height, house.hfov_deg, house.camera_height, house.pitch_deg) == \
