@@ -56,12 +56,12 @@ def test_a_grid_session_through_the_socket(served):
 @pytest.mark.render
 def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served):
     household = pytest.importorskip("lcom_plugins.environments.household")
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.problem import Rewards, SearchProblem
     from lcom.run.app import _section, noise_model
     from lcom.run.config import compose
     from lcom.run.episode import repeats_informative, run_episode
-    from lcom.model.fan import FanParams, FanTable
     from lcom.run.plugins import build, get_plugin_host
-    from lcom.model.problem import Rewards, SearchProblem
 
     addr, _ = served
     env = household.HouseholdEnv(suite="smoke")
@@ -139,14 +139,16 @@ def test_malformed_requests_are_refused_and_the_server_keeps_serving(served):
         ([_header(op="__init__")], "unknown op"),
         ([_header(op=7)], "unknown op"),
         ([_header(op="act", session="nope")], "unknown session"),
-        ([_header(op="act")], "unknown session"),
-        ([_header(op="start")], "language"),
-        ([_header(op="start", language="mug")], "map must be"),
+        ([_header(op="act")], "act needs session: the id op=start returned"),
+        ([_header(op="act", session=3)], "session = 3: expected str, got int"),
+        ([_header(op="start")], "start needs language: the expression to find"),
+        ([_header(op="start", language="mug")], 'start needs map: {"rows"'),
         ([_header(op="start", language="mug", map={"rows": []})], "non-empty"),
         ([_header(op="start", language="mug", map={"rows": ["..", "...."]}, start=[0, 0, 0])], "row 2"),
-        ([_header(op="start", language="mug", map={"rows": GRID}, start=[0, 0])], "start must be"),
+        ([_header(op="start", language="mug", map={"rows": GRID}, start=[0, 0])],
+         "start = [0, 0]: expected array of length 3, got 2; the robot's grid pose [x, y, heading 0-3]"),
         ([_header(op="start", language="mug", map={"rows": GRID}, start=[0, 0, 0], overrides="detector=x")],
-         "overrides must be"),
+         'overrides = "detector=x": expected array, got str; a list of key=value strings'),
         ([_header(op="start", language="mug", map={"rows": GRID}, start=[0, 0, 0], overrides=["detector=nope"])],
          "Available options in 'detector'"),
         ([_header(op="start", language="mug", map={"rows": GRID}, start=[4, 2, 0], overrides=["detector=simulated",
@@ -161,10 +163,13 @@ def test_malformed_requests_are_refused_and_the_server_keeps_serving(served):
         ([_header(op="observe", session=sid, buffers=[{**img, "shape": "4x4"}]), b""], "positive integers"),
         ([_header(op="observe", session=sid, buffers=[{**img, "shape": [1, 1, 1, 1]}]), b"\x00"], "1-3"),
         ([_header(op="observe", session=sid, buffers=[{"dtype": "uint8", "shape": [1]}]), b"\x00"], "name"),
-        ([_header(op="observe", session=sid, buffers=[img, dep]), b"\x00" * 48, b"\x00" * 64], "K is missing"),
-        ([_header(op="declared", session=sid, success="yes")], "success: true or false"),
+        ([_header(op="observe", session=sid, buffers=[img, dep]), b"\x00" * 48, b"\x00" * 64],
+         "observe needs K: the RGB camera's 3x3 intrinsics"),
+        ([_header(op="declared", session=sid, success="yes")],
+         'success = "yes": expected bool, got str; true or false'),
         ([_header(op="ping"), b"x" * (9 << 20)], "exceeds"),
-        ([_header(op="moved", session=sid, metric=[1.0, "a", 0])], "metric must be"),
+        ([_header(op="moved", session=sid, metric=[1.0, "a", 0])],
+         'metric[1] = "a": expected float, got str; odometry [x metres, y metres, yaw radians]'),
     ]
     raw = _raw(addr)
     for frames, needle in bad:
@@ -183,7 +188,8 @@ def test_malformed_requests_are_refused_and_the_server_keeps_serving(served):
     frames = [_header(op="observe", session=sid, K=[[1, 2]], T_world_cam=T, buffers=[img, dep]),
               np.zeros((4, 4, 3), np.uint8).tobytes(), np.ones((4, 4), np.float32).tobytes()]
     raw.send_multipart(frames)
-    assert "K must be a finite 3x3" in json.loads(raw.recv_multipart()[0])["error"]
+    assert json.loads(raw.recv_multipart()[0])["error"] == (
+        "K = [[1, 2]]: expected array of length 3, got 1; the RGB camera's 3x3 intrinsics, a list of rows")
     frames[0] = _header(op="observe", session=sid, K=K, T_world_cam=T, buffers=[img, dep])
     raw.send_multipart(frames)
     assert json.loads(raw.recv_multipart()[0])["ok"]
@@ -252,15 +258,21 @@ def test_decode_reads_every_dtype_and_checks_each_spec_by_hand():
         (one([5, 1], 5), "[5, 1] exceeds the server's 4 pixels a side"),
         (one([5], 5), "exceeds"),  # a 1-D buffer's length is its side
         (one([1, 1, 5], 5), None),  # the third axis is channels, not a side
-        (one([True]), "positive integers, got [True]"),
-        (one([0], 0), "positive integers"),
-        (one([1.0]), "positive integers"),
-        (one([]), "1-3 positive integers"),
-        ([json.dumps({"buffers": "rgb"}).encode()], "describes ? buffers but 0 were sent"),
-        ([json.dumps({"buffers": [{"name": 3, "dtype": "uint8", "shape": [1]}]}).encode(), b"\x00"], "needs a name"),
-        ([json.dumps({"buffers": ["rgb"]}).encode(), b"\x00"], "needs a name"),
-        ([b'{"op": "\xff"}'], "not JSON (UnicodeDecodeError"),
-        ([b"{"], "not JSON (JSONDecodeError"),
+        (one([True]), "buffers[0].shape[0] = true: expected int, got bool; 1-3 positive integers: height, width"),
+        (one([0], 0), "buffers[0].shape[0] = 0: expected int >= 1; 1-3 positive integers"),
+        (one([1.0]), "buffers[0].shape[0] = 1.0: expected int, got float"),
+        (one([]), "buffers[0].shape = []: expected array of length >= 1; 1-3 positive integers"),
+        ([json.dumps({"buffers": "rgb"}).encode()], 'buffers = "rgb": expected array, got str; a list of {"name"'),
+        ([json.dumps({"buffers": [{"name": 3, "dtype": "uint8", "shape": [1]}]}).encode(), b"\x00"],
+         "buffers[0].name = 3: expected str, got int; the buffer's name"),
+        ([json.dumps({"buffers": ["rgb"]}).encode(), b"\x00"], 'buffers[0] = "rgb": expected object, got str'),
+        ([json.dumps({"op": "observe", "buffers": [{"dtype": "uint8", "shape": [1]}]}).encode(), b"\x00"],
+         "observe needs buffers[0].name: the buffer's name, e.g. rgb or depth"),
+        ([json.dumps({"buffers": [{"name": "b", "dtype": "uint8", "shape": [1], "order": "F"}]}).encode(), b"\x00"],
+         "unknown field 'buffers[0].order'"),
+        ([b'{"op": "\xff"}'], "the header is not JSON (Invalid UTF-8 encoded string)"),
+        ([b"{"], "the header is not JSON (Input data was truncated)"),
+        ([b"[" * 200_000 + b"]" * 200_000], "the header nests arrays/objects deeper than the server parses"),
         ([b'"text"'], "must be a JSON object"),
         ([], "empty message"),
     ]:
@@ -276,16 +288,11 @@ def test_matrices_and_cameras_from_a_header_by_hand():
     from lcom.tools.server import _camera, _matrix
 
     K = [[10, 0, 3.5], [0, 20, 2.5], [0, 0, 1]]
-    m = _matrix({"K": K}, "K", (3, 3))
+    m = _matrix(K, "K")
     assert m.dtype == np.float64 and m.tolist() == K
-    assert _matrix({}, "depth_K", (3, 3), required=False) is None
-    for header, says in [({}, "K is missing: a 3x3 matrix (list of rows)"), ({"K": [["a"]]}, "3x3 matrix of numbers"),
-                         ({"K": [[1, 2], [3]]}, "3x3 matrix of numbers"),
-                         ({"K": np.eye(4).tolist()}, "finite 3x3 matrix, got shape (4, 4)"),
-                         ({"K": [[float("nan"), 0, 0], [0, 1, 0], [0, 0, 1]]}, "finite 3x3")]:
-        with pytest.raises(RequestError) as e:
-            _matrix(header, "K", (3, 3))
-        assert says in str(e.value), (header, str(e.value))
+    assert _matrix(None, "depth_K") is None
+    with pytest.raises(RequestError, match=r"^K must be a finite 3x3 matrix, got \[\[nan, 0.0, 0.0\]"):
+        _matrix([[float("nan"), 0, 0], [0, 1, 0], [0, 0, 1]], "K")
     T = np.eye(4)
     T[:3, 3] = [1, 2, 3]
     cam = _camera(m, T, 6, 8)
@@ -331,8 +338,8 @@ def test_idle_sessions_expire_after_strictly_more_than_idle_seconds(monkeypatch,
     import logging
     import types
 
-    from lcom.tools import server as srv
     from lcom.model.actions import Find, Look, Move
+    from lcom.tools import server as srv
     from lcom.tools.server import Session
 
     now = {"t": 200.0}
@@ -411,7 +418,8 @@ def test_a_session_through_handle_by_hand(monkeypatch):
     assert b[2, 6] == 0.0 and b.sum() == pytest.approx(1.0)  # the failed Find's cell (6, 2) is row y = 2
     assert np.array_equal(b.ravel(), agent.belief.probs)
     assert ask("act")["cell"] == [5, 2]
-    assert "success: true or false" in ask("declared", success=1)["error"]
+    assert ask("declared", success=1)["error"] == (
+        "success = 1: expected bool, got int; true or false: was the object at the Find's cell?")
     assert ask("declared", success=True) == {"ok": True, "done": True}
     assert ask("end") == {"ok": True, "done": True} and s.sessions == {}
     assert "unknown session" in ask("act")["error"]
@@ -453,19 +461,48 @@ def test_observe_depth_in_metres_and_a_reply_without_nan(monkeypatch):
 
 
 def test_start_refuses_malformed_fields_too_many_sessions_and_too_large_maps():
-    s = SearchServer(max_side=3, max_sessions=1)
+    s = SearchServer(max_cells=9, max_sessions=1)
     base = {"language": "mug", "map": {"rows": ["...", "...", "..."]}, "start": [0, 0, 0],
             "overrides": ["detector=simulated", "planner=greedy"]}
-    for change, says in [({"language": "   "}, "language must be the expression"), ({"language": 3}, "language"),
-                         ({"map": ["..."]}, "map must be"), ({"map": {"rows": "..."}}, "map.rows must be a non-empty"),
-                         ({"map": {"rows": ["...", 4]}}, "map.rows must be"),
-                         ({"map": {"rows": ["...", "...", "...."]}}, "larger than the server accepts"),
-                         ({"overrides": ["x", 1]}, "overrides must be a list"),
-                         ({"start": [0, 0.0, 0]}, "start must be"), ({"start": "0 0 0"}, "start must be")]:
-        assert says in _reply(s.handle(_req("start", token=None, **{**base, **change})))["error"], change
-    assert s.sessions == {}
-    assert _reply(s.handle(_req("start", token=None, **base)))["ok"]  # 3 x 3 = max_side² cells is allowed
-    assert _reply(s.handle(_req("start", token=None, **base)))["error"] == "the server holds 1 sessions; end one first"
+    pose = "; the robot's grid pose [x, y, heading 0-3], heading 0 N, 1 E, 2 S, 3 W"
+    for change, says in [
+        ({"language": "   "}, 'language = " ": expected the expression to find, e.g. "the red mug"'),
+        ({"language": 3}, 'language = 3: expected str, got int; the expression to find, e.g. "the red mug"'),
+        ({"language": ""}, "language = \"\": expected str of length >= 1; the expression to find, e.g. \"the red mug\""),
+        ({"map": ["..."]}, 'map = ["..."]: expected object, got array; {"rows": ["..#=", ...], "resolution": metres}, '
+                         'north at the top, "." free, "=" furniture, "#" wall'),
+        ({"map": {"rows": "..."}}, 'map.rows = "...": expected array, got str; a non-empty list of strings'),
+        ({"map": {"rows": ["...", 4]}}, "map.rows[1] = 4: expected str, got int"),
+        ({"map": {"rows": ["..."], "resolution": "0.5"}}, 'map.resolution = "0.5": expected float, got str; metres'),
+        ({"map": {"rows": ["..."], "resolution": 0}}, "map.resolution = 0: expected float > 0.0"),
+        ({"map": {"rows": ["...", "...", "...."]}},
+         "map: 4x3 = 12 cells exceeds the server's 9-cell limit (--max-cells); send a smaller map"),
+        ({"overrides": ["x", 1]}, "overrides[1] = 1: expected str, got int; a list of key=value strings"),
+        ({"start": [0, 0.0, 0]}, "start[1] = 0.0: expected int, got float" + pose),
+        ({"start": [True, 1, 0]}, "start[0] = true: expected int, got bool" + pose),
+        ({"start": [0, 0, 4]}, "start[2] = 4: expected int <= 3" + pose),
+        ({"start": [-1, 0, 0]}, "start[0] = -1: expected int >= 0" + pose),
+        ({"start": "0 0 0"}, 'start = "0 0 0": expected array, got str' + pose),
+        ({"start": [3, 0, 0]}, "start = [3, 0, 0]: outside the 3x3 map (x 0-2, y 0-2, y = 0 at the bottom row)"),
+        ({"target_cell": [50, 50]},
+         "target_cell = [50, 50]: outside the 3x3 map (x 0-2, y 0-2, y = 0 at the bottom row)"),
+        ({"target_cell": [1, 1, 1]}, "target_cell = [1, 1, 1]: expected array of length 2, got 3; the object's cell"),
+        ({"seed": "abc"}, 'seed = "abc": expected int, got str; the episode seed, an integer >= 0'),
+        ({"seed": -3}, "seed = -3: expected int >= 0; the episode seed"),
+        ({"seed": True}, "seed = true: expected int, got bool"),
+        ({"task_id": 5}, "task_id = 5: expected str, got int"),
+        ({"target": [1, 1]}, "unknown field 'target'; a start request has session, language, map, start, overrides, "
+                             "seed, target_cell, task_id"),
+        ({"map": {"rows": ["..."], "res": 1}}, "unknown field 'map.res'"),
+    ]:
+        err = _reply(s.handle(_req("start", token=None, **{**base, **change})))["error"]
+        assert err.startswith(says), (change, err)
+    assert s.sessions == {} and s.starting == 0
+    assert _reply(s.handle(_req("start", token=None, **base)))["ok"]  # 3 x 3 = max_cells is allowed
+    assert _reply(s.handle(_req("start", token=None, **base)))["error"] == (
+        "the server holds 1 sessions (--max-sessions); end one first (op=end), or wait for idle ones to be dropped "
+        "after 600 s")
+    assert s.starting == 0
 
 
 def test_moved_by_pose_and_malformed_poses(monkeypatch):
@@ -478,10 +515,19 @@ def test_moved_by_pose_and_malformed_poses(monkeypatch):
     s.sessions[sid].agent.planner = ScriptedPlanner([Move(0)] * 3)
     ask = lambda op, **kw: _reply(s.handle(_req(op, token=None, session=sid, **kw)))  # noqa: E731
     ask("act")
-    for bad in ([0, 1], [0, 1.0, 0], "0,1,0", None):
-        assert "moved needs pose [x, y, heading 0-3]" in ask("moved", pose=bad)["error"], bad
-    for bad in ([0.1, 0.2], [0, 0, "n"], 5):
-        assert "metric must be [x metres, y metres, yaw radians]" in ask("moved", metric=bad)["error"], bad
+    grid_pose = "the robot's grid pose [x, y, heading 0-3], heading 0 N, 1 E, 2 S, 3 W"
+    for bad, says in [([0, 1], "pose = [0, 1]: expected array of length 3, got 2; "),
+                      ([0, 1.0, 0], "pose[1] = 1.0: expected int, got float; "),
+                      ("0,1,0", 'pose = "0,1,0": expected array | null, got str; ')]:
+        assert ask("moved", pose=bad)["error"] == says + grid_pose, bad
+    odometry = "odometry [x metres, y metres, yaw radians] in the map frame"
+    for bad, says in [([0.1, 0.2], "metric = [0.1, 0.2]: expected array of length 3, got 2; "),
+                      ([0, 0, "n"], 'metric[2] = "n": expected float, got str; '),
+                      ([0, 0, True], "metric[2] = true: expected float, got bool; "), (5, "metric = 5: expected array | null, got int; ")]:
+        assert ask("moved", metric=bad)["error"] == says + odometry, bad
+    for fields in ({}, {"pose": None}, {"pose": [0, 1, 0], "metric": [0, 0, 0]}):
+        assert ask("moved", **fields)["error"] == (
+            "moved needs pose [x, y, heading 0-3] or metric [x metres, y metres, yaw radians], one of the two")
     assert ask("moved", pose=[0, 1, 0]) == {"ok": True, "pose": [0, 1, 0]}
     ask("act")
     assert ask("moved", metric=[0, 0.5, 1]) == {"ok": True, "pose": [0, 2, 0]}  # ints are numbers; 1 rad: north

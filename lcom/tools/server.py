@@ -94,8 +94,21 @@ def _bind_error(bind: str, e: Exception) -> str:
     if getattr(e, "errno", None) == getattr(zmq, "EACCES", 13):
         return f"cannot listen on {bind}: permission denied (ports below 1024 need root; an ipc path needs a " \
                f"writable folder); {fix}"
-    return (f"cannot listen on {bind}: {e} (an address is tcp://HOST:PORT with PORT 1-65535, or ipc://PATH); "
-            f"{fix}")
+    reason = zmq.strerror(e.errno) if getattr(e, "errno", None) else str(e)
+    return f"cannot listen on {bind}: {reason} (an address is tcp://HOST:PORT, PORT 1-65535, or ipc://PATH); {fix}"
+
+
+def check_address(bind: str) -> None:
+    """ValueError unless ``bind`` is a ZeroMQ address with a port in range (zmq itself wraps tcp://h:99999)."""
+    fix = f"use tcp://HOST:PORT (e.g. {DEFAULT_BIND}) or ipc://PATH"
+    if not bind.startswith(SCHEMES):
+        raise ValueError(f"--bind {bind!r} is not a ZeroMQ address; {fix}")
+    if bind.startswith("tcp://"):
+        host, sep, port = bind[len("tcp://"):].rpartition(":")
+        if not sep or not host:
+            raise ValueError(f"--bind {bind!r} needs HOST:PORT after tcp://; {fix}")
+        if port != "*" and not (port.isdigit() and 1 <= int(port) <= 65535):
+            raise ValueError(f"--bind {bind!r}: the port {port!r} is not a number 1-65535 (or * for any); {fix}")
 
 
 def release_memory() -> None:
@@ -401,9 +414,7 @@ class SearchServer:
         requests in flight get up to ``grace_seconds`` to finish (none with ``hurry``), new ones are refused."""
         import zmq
 
-        if not bind.startswith(SCHEMES):
-            raise ValueError(f"--bind {bind!r} is not a ZeroMQ address; use tcp://HOST:PORT (e.g. {DEFAULT_BIND}) "
-                             "or ipc://PATH")
+        check_address(bind)
         if not _loopback(bind):
             if not allow_remote:
                 raise ValueError(f"{bind} is not a loopback address; listening on another interface needs "
