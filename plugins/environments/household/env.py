@@ -36,7 +36,9 @@ class HouseholdEnv(Environment):
     (``{width, height, hfov_deg, offset}``, offset ``[right, down, forward]``
     metres in the RGB camera's frame): frames then carry that camera's depth
     and ``depth_camera``; detectors register it into the RGB image
-    (:mod:`lcom.model.registration`).
+    (:mod:`lcom.model.registration`). ``objects`` / ``split``: catalogued mesh
+    objects in the rooms and the split their targets come from; ``catalogue``: your
+    own catalogue files; ``world``: ``assets`` dresses the rooms with the packs' textures.
     """
 
     renders_images = True
@@ -68,13 +70,19 @@ class HouseholdEnv(Environment):
         self._task: Task | None = None
         self._scene: Scene | None = None
         self._rng = np.random.default_rng(0)
+        self.objects, self.split, self.world = cfg.objects, cfg.split, cfg.world
+        if cfg.catalogue is not None:  # the user's own objects (docs/household.md, "Your own objects")
+            from .catalogue import use_catalogue
+
+            use_catalogue(*([cfg.catalogue] if isinstance(cfg.catalogue, str) else cfg.catalogue))
         for path in self.scene_files:  # fail at construction, naming the file and field
             Scene.load(path)
 
     # ---------------------------------------------------------------- tasks
     def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
         if not self.scene_files:
-            return build_suite(self.suite, seed, n, fan=self.fan_params)
+            return build_suite(self.suite, seed, n, fan=self.fan_params, objects=self.objects, split=self.split,
+                               world=self.world)
         out: list[Task] = []
         for i, path in enumerate(self.scene_files):
             if n is not None and len(out) >= n:
@@ -82,7 +90,8 @@ class HouseholdEnv(Environment):
             scene = Scene.load(path)
             rng = random.Random(derive_seed("files", seed, i))
             name = os.path.splitext(os.path.basename(path))[0]
-            out.extend(scene_tasks(scene, self.targets_per_scene, rng, f"household-file-{name}", fan=self.fan_params))
+            out.extend(scene_tasks(scene, self.targets_per_scene, rng, f"household-file-{name}", fan=self.fan_params,
+                                   split=None if self.split == "all" else self.split))
         return out if n is None else out[:n]
 
     # ---------------------------------------------------------------- rendering

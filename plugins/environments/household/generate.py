@@ -15,6 +15,7 @@ import numpy as np
 
 from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
+from . import catalogue as cat_lib
 from . import objects as lib
 from .scene import (
     _FLOORS,
@@ -161,13 +162,15 @@ class _Placer:
             out.append("floor")
         return out
 
-    def place(self, room: int, cat_name: str, colour: str, size: str) -> ObjectInstance | None:
+    def place(self, room: int, cat_name: str, colour: str, size: str, asset: str = "") -> ObjectInstance | None:
+        """Place one instance (``asset``: a catalogued mesh object, whose footprint comes from its mesh)."""
         cat = lib.category(cat_name)
         sups = self.supports_in_room(room, cat)
         self.rng.shuffle(sups)
         # furniture first: objects on furniture are what the paper's scenes mostly hold
         sups.sort(key=lambda s: (s == "floor" and self.rng.random() < 0.7))
-        r = lib.footprint_radius(cat_name, size)
+        r = (cat_lib.asset(asset)["radius"] * lib.check_size(size) if asset
+             else lib.footprint_radius(cat_name, size))
         res = self.res
         for sup in sups:
             if sup == "floor":
@@ -197,28 +200,108 @@ class _Placer:
                            and abs(o.pos[2] - z) < 0.3 for o in self.placed):
                         continue
                     obj = ObjectInstance(cat_name, colour, size, [gx, gy], [round(px, 4), round(py, 4), z],
-                                         round(self.rng.uniform(0, 360), 2), sup, room)
+                                         round(self.rng.uniform(0, 360), 2), sup, room, asset)
                     self.used.add((gx, gy))
                     self.placed.append(obj)
                     return obj
         return None
 
 
+def place_object(scene: Scene, category: str, colour: str, size: str = "medium", asset: str = "", seed: int = 0,
+                 room: int | None = None) -> ObjectInstance:
+    """Put one more object into ``scene`` (in place) with the generator's rules; return it.
+
+    ``asset``: a catalogued mesh object (``category`` and ``colour`` are then the
+    asset's). It lands in a free cell of ``room`` (None: any room, tried in a seeded
+    order), on a surface its category allows, clear of walls and of the objects
+    already there. Raises :class:`~.scene.SceneError` if no cell fits.
+    """
+    if asset:
+        e = cat_lib.asset(asset)
+        cat_lib.check_available(e)
+        category, colour = e["category"], e["colour"]
+    rng = random.Random(seed)
+    cells = scene.gridmap.cells
+    placer = _Placer(cells, scene.furniture, scene.rooms, scene.resolution, np.zeros(cells.shape, dtype=bool), rng)
+    placer.used = {tuple(o.cell) for o in scene.objects}
+    placer.placed = list(scene.objects)
+    rooms = [room] if room is not None else rng.sample(range(len(scene.rooms)), len(scene.rooms))
+    for ri in rooms:
+        obj = placer.place(ri, category, colour, size, asset)
+        if obj is not None:
+            scene.objects.append(obj)
+            return obj
+    raise SceneError(f"no free cell of the scene fits a {size} {category}")
+
+
 def _disc_inside_rect(px: float, py: float, r: float, f: Furniture, res: float) -> bool:
     return (f.x * res + r <= px <= (f.x + f.w) * res - r) and (f.y * res + r <= py <= (f.y + f.h) * res - r)
 
 
+#: what a scene's objects are made of (``objects=``)
+OBJECT_KINDS = ("primitives", "assets", "mixed")
+
+
+def check_objects(kind: str, key: str = "objects") -> str:
+    if kind not in OBJECT_KINDS:
+        raise SceneError(f"unknown {key} {kind!r}; choose one of {', '.join(OBJECT_KINDS)}")
+    return kind
+
+
+def asset_pool(split: str) -> list[dict]:
+    """The catalogued assets a scene of ``split`` draws from: the split's, plus the train assets as distractors.
+
+    Sorted by id, so a seed gives the same scene whatever order the catalogue files list them in.
+    """
+    cat_lib.check_split(split)
+    pool = [e for e in cat_lib.assets().values() if cat_lib.in_split(e, split) or e["split"] == "train"]
+    usable = []
+    for e in pool:
+        try:
+            cat_lib.check_available(e)
+            usable.append(e)
+        except cat_lib.CatalogueError:
+            pass  # the packs' entries without the packs: a user's own objects still make asset rooms
+    if not usable:
+        hint = f"; {cat_lib.INSTALL_HINT}" if not cat_lib.packs_installed() else ""
+        raise cat_lib.CatalogueError(f"no usable catalogued asset in split {split!r}{hint}")
+    return sorted(usable, key=lambda e: e["id"])
+
+
+def _pick_asset(rng: random.Random, pool: list[dict], room_type: str, prev: list[ObjectInstance]) -> dict | None:
+    """An asset for the next object: distractors as for primitives (same category, or same colour), else any."""
+    here = [e for e in pool if room_type in cat_lib.category_supports(e["category"])[1]] or pool
+    used = {o.asset for o in prev}
+    r = rng.random()
+    base = rng.choice(prev) if prev else None
+    if base is not None and r < 0.3:  # same category, another asset
+        options = [e for e in pool if e["category"] == base.category and e["id"] not in used]
+    elif base is not None and r < 0.5:  # same colour, another category
+        options = [e for e in here if e["colour"] == base.colour and e["category"] != base.category
+                   and e["id"] not in used]
+    else:
+        options = [e for e in here if e["id"] not in used]
+    return rng.choice(options) if options else None
+
+
 def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str | None = None,
-                   objects_per_room: int | None = None, name: str = "") -> Scene:
+                   objects_per_room: int | None = None, name: str = "", objects: str = "primitives",
+                   split: str = "all", world: str = "procedural") -> Scene:
     """Generate a scene from ``seed``.
 
     ``room_type``: one of :data:`ROOM_TYPES` for every room (None: drawn by seed).
     ``objects_per_room``: instances per room (None: 7–10 in a 16×16 room,
     scaled by area). Distractors share the category or the colour of other
     instances so that referring expressions need colour, size or relations.
+    ``objects``: ``primitives`` (the built-in library), ``assets`` (catalogued
+    mesh objects of :func:`asset_pool` ``(split)``) or ``mixed`` (each object
+    either, with probability ½). Rooms and furniture depend on the seed only.
+    ``world``: ``procedural`` looks, or ``assets`` (the packs' textures: :func:`.world.dress`).
     """
     if room_type is not None:
         check_room_type(room_type)
+    check_objects(objects)
+    pool = asset_pool(split) if objects != "primitives" else []
     if width < 8 or height < 8:
         raise SceneError(f"a household scene needs at least 8x8 cells, got {width}x{height}")
     if width > 256 or height > 256:
@@ -263,8 +346,14 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
         tries = 0
         while made < n and tries < 4 * n + 10:
             tries += 1
-            r = rng.random()
             prev = [o for o in placer.placed if o.room == ri]
+            if objects == "assets" or (objects == "mixed" and rng.random() < 0.5):
+                e = _pick_asset(rng, pool, room.type, [o for o in prev if o.asset])
+                if e is not None and placer.place(ri, e["category"], e["colour"], "medium", e["id"]) is not None:
+                    made += 1
+                continue
+            prev = [o for o in prev if not o.asset]  # a primitive's distractors are primitives
+            r = rng.random()
             if prev and r < 0.3:  # same category, another colour (or size)
                 base = rng.choice(prev)
                 cat = base.category
@@ -286,9 +375,17 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
                 made += 1
     gm = GridMap(cells, res)
     light = [round(rng.uniform(-0.5, 0.5), 3), round(rng.uniform(-0.5, 0.5), 3), -1.0]
-    return Scene(seed=seed, width=width, height=height, grid=gm.to_text().splitlines(), rooms=rooms,
-                 furniture=furniture, objects=placer.placed, light_dir=light,
-                 light_diffuse=round(rng.uniform(0.45, 0.75), 3), ambient=round(rng.uniform(0.25, 0.4), 3),
-                 resolution=res, name=name or f"household-{seed}")
+    scene = Scene(seed=seed, width=width, height=height, grid=gm.to_text().splitlines(), rooms=rooms,
+                  furniture=furniture, objects=placer.placed, light_dir=light,
+                  light_diffuse=round(rng.uniform(0.45, 0.75), 3), ambient=round(rng.uniform(0.25, 0.4), 3),
+                  resolution=res, name=name or f"household-{seed}")
+    if world == "assets":
+        from .world import dress
+
+        cat_lib.pack_root()  # the install hint, before anything else
+        dress(scene)
+    elif world != "procedural":
+        raise SceneError(f"unknown world {world!r}; choose procedural or assets")
+    return scene
 
 

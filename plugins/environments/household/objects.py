@@ -207,13 +207,29 @@ CATEGORIES: dict[str, Category] = {c.name: c for c in _LIST}
 
 
 def category(name: str) -> Category:
-    """Look up a category; an unknown name raises an error that lists the valid ones."""
+    """Look up a category (built-in, or of catalogued mesh objects); an unknown name lists the valid ones."""
     try:
         return CATEGORIES[name]
     except KeyError:
+        c = _catalogued_category(name)
+        if c is not None:
+            return c
         raise UnknownCategoryError(
             f"unknown object category {name!r}; valid categories: {', '.join(sorted(CATEGORIES))}"
         ) from None
+
+
+def _catalogued_category(name: str) -> Category | None:
+    """A category only mesh objects have (:mod:`.catalogue`): no parts; colours, sizes from its assets."""
+    from . import catalogue
+
+    entries = [e for e in catalogue.assets().values() if e["category"] == name]
+    if not entries and name not in catalogue.NEW_CATEGORIES:
+        return None
+    supports, rooms = catalogue.category_supports(name)
+    colours = tuple(dict.fromkeys(e["colour"] for e in entries))
+    return Category(name, (), colours, supports, max((e["radius"] for e in entries), default=0.1),
+                    max((e["height"] for e in entries), default=0.1), rooms)
 
 
 def check_colour(name: str) -> tuple[float, float, float]:

@@ -33,8 +33,10 @@ import numpy as np
 
 from lcom.model.camera import Intrinsics
 
+from . import catalogue as cat_lib
 from . import objects as lib
 from .scene import FURNITURE_KINDS, Furniture, Scene
+from .world import TEXTURE_METRES, image_path
 
 FURNITURE_ID_BASE = 1000
 ZNEAR, ZFAR = 0.02, 60.0  # metres (the model's extent is fixed at 1)
@@ -125,6 +127,14 @@ def _merge_wall_cells(cells: np.ndarray) -> list[tuple[int, int, int, int]]:
 
 
 _YAW_OF_FACING = {0: 0.0, 1: -90.0, 2: 180.0, 3: 90.0}
+#: a textured piece's material shades: its colour's geoms, their darker and lighter parts (_furniture_geoms)
+_SHADES = {"": 1.0, "d": 0.6, "l": 1.0}
+
+
+def _shades_of(f: Furniture) -> dict[tuple, str]:
+    """Which of a piece's geom colours take its texture (body, dark, light parts); metal and black stay."""
+    c = tuple(f.rgb)
+    return {c: "", tuple(0.6 * v for v in c): "d", tuple(min(1.0, 0.3 + 0.8 * v) for v in c): "l"}
 
 
 def _furniture_geoms(f: Furniture, res: float) -> list[tuple[str, tuple, tuple, tuple, tuple]]:
@@ -209,6 +219,54 @@ def _furniture_geoms(f: Furniture, res: float) -> list[tuple[str, tuple, tuple, 
     return g
 
 
+def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]]]:
+    """MJCF assets (meshes, textures, materials) of the scene's catalogued objects, and each one's geoms.
+
+    Every part becomes a geom directly in the object's body ``o<i>`` (segmentation
+    labels the geoms of that body only), in the part's frame scaled by the
+    instance's size word; a mesh shared by several instances of one size is loaded once.
+    """
+    assets: list[str] = []
+    geoms: dict[int, list[str]] = {}
+    meshes: dict[tuple, str] = {}
+    textures: dict[str, str] = {}
+    materials: dict[tuple, str] = {}
+    for i, o in enumerate(scene.objects):
+        if not o.asset:
+            continue
+        entry = cat_lib.asset(o.asset)
+        cat_lib.check_available(entry)
+        s = lib.check_size(o.size)
+        out = []
+        for j, p in enumerate(entry["parts"]):
+            mat_key = (o.asset, j)
+            if mat_key not in materials:
+                name = f"am{len(materials)}"
+                tex = ""
+                if p.get("texture"):
+                    f = cat_lib.resolve_path(entry, p["texture"])
+                    if f not in textures:
+                        textures[f] = f"at{len(textures)}"
+                        assets.append(f'    <texture name="{textures[f]}" type="2d" file="{f}"/>')
+                    rep = p.get("texrepeat", [1, 1])
+                    tex = f' texture="{textures[f]}" texrepeat="{_v(rep)}"'
+                assets.append(f'    <material name="{name}"{tex} rgba="{_v(p["rgba"])}" specular="0.2"/>')
+                materials[mat_key] = name
+            pos = _v(v * s for v in p["pos"])
+            common = f'pos="{pos}" quat="{_v(p["quat"])}" material="{materials[mat_key]}" contype="0" conaffinity="0"'
+            if p["type"] == "mesh":
+                key = (o.asset, j, s)
+                if key not in meshes:
+                    meshes[key] = f"amesh{len(meshes)}"
+                    f = cat_lib.resolve_path(entry, p["mesh"])
+                    assets.append(f'    <mesh name="{meshes[key]}" file="{f}" scale="{_v(v * s for v in p["mesh_scale"])}"/>')
+                out.append(f'      <geom type="mesh" mesh="{meshes[key]}" {common}/>')
+            else:
+                out.append(f'      <geom type="{p["type"]}" size="{_v(v * s for v in p["size"])}" {common}/>')
+        geoms[i] = out
+    return assets, geoms
+
+
 def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: float = 90.0) -> str:
     """The MJCF model of ``scene`` with one camera ``robot`` of the given resolution and horizontal FOV."""
     k = Intrinsics.from_fov(width, height, hfov_deg)
@@ -228,19 +286,43 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     a('    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.82 0.9" rgb2="0.95 0.95 0.97" '
       'width="32" height="32"/>')
     for i, r in enumerate(scene.rooms):
+        if r.floor_image:  # world=assets: a pack texture, one image per TEXTURE_METRES["floor"]
+            rep = 1.0 / TEXTURE_METRES["floor"]
+            a(f'    <texture name="floor{i}" type="2d" file="{image_path(r.floor_image)}"/>')
+            a(f'    <material name="floor{i}" texture="floor{i}" texrepeat="{_f(rep)} {_f(rep)}" texuniform="true" '
+              'specular="0.1"/>')
+            continue
         extra = ' mark="random" random="0.04" markrgb="' + _v(r.floor_rgb2) + '"' if r.floor_texture == "flat" else ""
         a(f'    <texture name="floor{i}" type="2d" builtin="{r.floor_texture}" rgb1="{_v(r.floor_rgb1)}" '
           f'rgb2="{_v(r.floor_rgb2)}" width="64" height="64"{extra}/>')
         a(f'    <material name="floor{i}" texture="floor{i}" texrepeat="2 2" texuniform="true" specular="0.1"/>')
+    wall_image = scene.rooms[0].wall_image
+    if wall_image:
+        rep = 1.0 / TEXTURE_METRES["wall"]
+        a(f'    <texture name="wall" type="2d" file="{image_path(wall_image)}"/>')
+        a(f'    <material name="wall" texture="wall" texrepeat="{_f(rep)} {_f(rep)}" texuniform="true" specular="0"/>')
+    furniture_images: dict[str, str] = {}
+    for f in scene.furniture:
+        if f.image and f.image not in furniture_images:
+            name = f"fimg{len(furniture_images)}"
+            furniture_images[f.image] = name
+            rep = 1.0 / TEXTURE_METRES["furniture"]
+            a(f'    <texture name="{name}" type="2d" file="{image_path(f.image)}"/>')
+            for shade, b in _SHADES.items():
+                a(f'    <material name="{name}{shade}" texture="{name}" texrepeat="{_f(rep)} {_f(rep)}" '
+                  f'texuniform="true" rgba="{_v((b, b, b))} 1" specular="0.15"/>')
+    asset_lines, asset_geoms = _asset_xml(scene)
+    out.extend(asset_lines)
     a('  </asset>')
     a('  <worldbody>')
     ld = np.asarray(scene.light_dir, dtype=float)
     ld = ld / (np.linalg.norm(ld) or 1.0)
     dif = scene.light_diffuse
+    tint = np.asarray(scene.light_tint, dtype=float)
     a(f'    <light directional="true" castshadow="false" pos="{_f(Wm / 2)} {_f(Hm / 2)} 5" dir="{_v(ld)}" '
-      f'diffuse="{_v((dif,) * 3)}" specular="0.1 0.1 0.1"/>')
+      f'diffuse="{_v(dif * tint)}" specular="0.1 0.1 0.1"/>')
     a(f'    <light directional="true" castshadow="false" pos="0 0 5" dir="{_v((-ld[0], -ld[1], -1.0))}" '
-      f'diffuse="{_v((0.35 * dif,) * 3)}" specular="0 0 0"/>')
+      f'diffuse="{_v(0.35 * dif * tint)}" specular="0 0 0"/>')
     # the camera: its pose is overwritten per frame (SceneRenderer.render)
     a(f'    <camera name="robot" pos="0 0 1" fovy="{_f(k.vfov_deg)}"/>')
     a(f'    <geom name="ground" type="box" size="{_f(Wm / 2)} {_f(Hm / 2)} 0.01" pos="{_f(Wm / 2)} {_f(Hm / 2)} -0.012" '
@@ -250,21 +332,29 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
         a(f'    <geom name="floor{i}" type="box" size="{_f((x1 - x0) / 2)} {_f((y1 - y0) / 2)} 0.01" '
           f'pos="{_f((x0 + x1) / 2)} {_f((y0 + y1) / 2)} -0.01" material="floor{i}" contype="0" conaffinity="0"/>')
     wall_rgb = scene.rooms[0].wall_rgb
+    wall_look = 'material="wall"' if wall_image else f'rgba="{_v(wall_rgb)} 1"'
     wh = scene.wall_height
     for j, (x0, y0, x1, y1) in enumerate(_merge_wall_cells(cells)):
         sx, sy = (x1 - x0 + 1) * res / 2, (y1 - y0 + 1) * res / 2
         a(f'    <geom name="wall{j}" type="box" size="{_f(sx)} {_f(sy)} {_f(wh / 2)}" '
-          f'pos="{_f(x0 * res + sx)} {_f(y0 * res + sy)} {_f(wh / 2)}" rgba="{_v(wall_rgb)} 1" '
+          f'pos="{_f(x0 * res + sx)} {_f(y0 * res + sy)} {_f(wh / 2)}" {wall_look} '
           'contype="0" conaffinity="0"/>')
     for j, f in enumerate(scene.furniture):
         cx, cy = (f.x + f.w / 2) * res, (f.y + f.h / 2) * res
         a(f'    <body name="f{j}" pos="{_f(cx)} {_f(cy)} 0" euler="0 0 {_f(_YAW_OF_FACING[f.facing])}">')
+        shades = _shades_of(f) if f.image else {}
         for t, size, pos, rgb, euler in _furniture_geoms(f, res):
-            a(f'      <geom type="{t}" size="{_v(size)}" pos="{_v(pos)}" euler="{_v(euler)}" rgba="{_v(rgb)} 1" '
+            shade = shades.get(tuple(rgb))
+            look = f'material="{furniture_images[f.image]}{shade}"' if shade else f'rgba="{_v(rgb)} 1"'
+            a(f'      <geom type="{t}" size="{_v(size)}" pos="{_v(pos)}" euler="{_v(euler)}" {look} '
               'contype="0" conaffinity="0"/>')
         a('    </body>')
     for i, o in enumerate(scene.objects):
         a(f'    <body name="o{i}" pos="{_v(o.pos)}" euler="0 0 {_f(o.yaw)}">')
+        if o.asset:
+            out.extend(asset_geoms[i])
+            a('    </body>')
+            continue
         for p, rgb in lib.object_parts(o.category, o.colour, o.size):
             a(f'      <geom type="{p.type}" size="{_v(p.size)}" pos="{_v(p.pos)}" euler="{_v(p.euler)}" '
               f'rgba="{_v(rgb)} 1" contype="0" conaffinity="0"/>')

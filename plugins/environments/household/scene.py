@@ -29,6 +29,7 @@ import numpy as np
 
 from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
+from . import catalogue as cat_lib
 from . import objects as lib
 
 FORMAT = "lcom-household-scene"
@@ -133,6 +134,8 @@ class Room:
     floor_rgb2: list[float]
     floor_texture: str  # "checker" | "gradient" | "flat"
     wall_rgb: list[float]
+    floor_image: str = ""  # a pack texture (world=assets, :mod:`.world`), "" for the procedural floor
+    wall_image: str = ""
 
 
 @dataclass
@@ -147,6 +150,7 @@ class Furniture:
     facing: int
     rgb: list[float]
     room: int
+    image: str = ""  # a pack texture on its surfaces (world=assets), "" for flat colour
 
     def cells(self) -> list[tuple[int, int]]:
         return [(cx, cy) for cy in range(self.y, self.y + self.h) for cx in range(self.x, self.x + self.w)]
@@ -158,7 +162,11 @@ class Furniture:
 
 @dataclass
 class ObjectInstance:
-    """An object: its attributes, the cell it is in, its world position (base centre) and yaw (degrees)."""
+    """An object: its attributes, the cell it is in, its world position (base centre) and yaw (degrees).
+
+    ``asset``: the id of a catalogued mesh object (:mod:`.catalogue`), or "" for the
+    category's primitive model.
+    """
 
     category: str
     colour: str
@@ -168,9 +176,12 @@ class ObjectInstance:
     yaw: float
     support: Any  # "floor" or a furniture index
     room: int
+    asset: str = ""
 
     @property
     def radius(self) -> float:
+        if self.asset:
+            return cat_lib.asset(self.asset)["radius"] * lib.check_size(self.size)
         return lib.footprint_radius(self.category, self.size)
 
 
@@ -188,6 +199,7 @@ class Scene:
     light_dir: list[float]
     light_diffuse: float
     ambient: float
+    light_tint: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])  # the lights' RGB factors
     resolution: float = RESOLUTION
     wall_height: float = WALL_HEIGHT
     name: str = ""
@@ -216,6 +228,19 @@ class Scene:
     def to_dict(self) -> dict:
         d = asdict(self)
         d.pop("_grid_cache", None)
+        # fields at their defaults are left out: a procedural scene's file is what it always was
+        for o in d["objects"]:
+            if not o.get("asset"):
+                o.pop("asset", None)
+        for r in d["rooms"]:
+            for k in ("floor_image", "wall_image"):
+                if not r.get(k):
+                    r.pop(k, None)
+        for f in d["furniture"]:
+            if not f.get("image"):
+                f.pop("image", None)
+        if d.get("light_tint") == [1.0, 1.0, 1.0]:
+            d.pop("light_tint")
         return d
 
     def to_json(self, indent: int | None = 1) -> str:
@@ -265,6 +290,24 @@ def _rgb(v, where: str) -> list[float]:
     return [float(c) for c in v]
 
 
+def _image(d: dict, key: str, where: str) -> str:
+    from .world import check_image
+
+    v = d.get(key, "")
+    if not isinstance(v, str):
+        raise SceneError(f"field '{where}{key}' must be a pack texture path (a string), got {v!r}")
+    try:
+        return check_image(v, where + key)
+    except ValueError as e:
+        raise SceneError(str(e)) from None
+
+
+def _tint(v) -> list[float]:
+    if not (isinstance(v, list) and len(v) == 3 and all(isinstance(c, (int, float)) and 0 < c <= 2 for c in v)):
+        raise SceneError(f"field 'light_tint' must be three numbers in (0, 2], got {v!r}")
+    return [float(c) for c in v]
+
+
 def validate_scene_dict(d: Any) -> Scene:
     """Check a scene description field by field; raise :class:`SceneError` naming the first bad field."""
     if not isinstance(d, dict):
@@ -299,8 +342,10 @@ def validate_scene_dict(d: Any) -> Scene:
         tex = _need(r, "floor_texture", str, w)
         if tex not in ("checker", "gradient", "flat"):
             raise SceneError(f"field '{w}floor_texture' must be checker, gradient or flat, got {tex!r}")
+        imgs = [_image(r, k, w) for k in ("floor_image", "wall_image")]
         rooms.append(Room(rt, x0, y0, x1, y1, _rgb(r.get("floor_rgb1"), w + "floor_rgb1"),
-                          _rgb(r.get("floor_rgb2"), w + "floor_rgb2"), tex, _rgb(r.get("wall_rgb"), w + "wall_rgb")))
+                          _rgb(r.get("floor_rgb2"), w + "floor_rgb2"), tex, _rgb(r.get("wall_rgb"), w + "wall_rgb"),
+                          *imgs))
     if not rooms:
         raise SceneError("field 'rooms' must list at least one room")
     furn = []
@@ -324,7 +369,7 @@ def validate_scene_dict(d: Any) -> Scene:
         if (block != FURNITURE).any() or owned[y:y + fh, x:x + fw].any():
             raise SceneError(f"field '{w}x,y': the {kind}'s footprint cells must be '=' in 'grid' and not shared")
         owned[y:y + fh, x:x + fw] = True
-        furn.append(Furniture(kind, x, y, fw, fh, facing, _rgb(f.get("rgb"), w + "rgb"), room))
+        furn.append(Furniture(kind, x, y, fw, fh, facing, _rgb(f.get("rgb"), w + "rgb"), room, _image(f, "image", w)))
     stray = np.argwhere((cells == FURNITURE) & ~owned)
     if len(stray):
         yy, xx = stray[0]
@@ -336,10 +381,21 @@ def validate_scene_dict(d: Any) -> Scene:
         cat = _need(o, "category", str, w)
         colour = _need(o, "colour", str, w)
         size = _need(o, "size", str, w)
+        asset_id = o.get("asset", "") or ""
+        if not isinstance(asset_id, str):
+            raise SceneError(f"field '{w}asset' must be a catalogued asset id (a string), got {asset_id!r}")
+        if asset_id:
+            try:
+                entry = cat_lib.asset(asset_id)
+            except cat_lib.CatalogueError as e:
+                raise SceneError(f"field '{w}asset': {e}") from None
+            if cat != entry["category"]:
+                raise SceneError(f"field '{w}category' is {cat!r} but asset {asset_id!r} is a {entry['category']}")
         for fld, val, table in (("category", cat, lib.CATEGORIES), ("colour", colour, lib.COLOURS),
                                 ("size", size, lib.SIZES)):
-            if val not in table:
-                raise SceneError(f"field '{w}{fld}': unknown {fld} {val!r}; valid: {', '.join(table)}")
+            if val not in table and not (fld == "category" and asset_id):
+                hint = " (or name a catalogued mesh object with 'asset')" if fld == "category" else ""
+                raise SceneError(f"field '{w}{fld}': unknown {fld} {val!r}; valid: {', '.join(table)}{hint}")
         cell = _need(o, "cell", list, w)
         pos = _need(o, "pos", list, w)
         if len(cell) != 2 or not all(isinstance(c, int) for c in cell):
@@ -365,7 +421,8 @@ def validate_scene_dict(d: Any) -> Scene:
             raise SceneError(f"field '{w}support' must be 'floor' or a furniture index, got {support!r}")
         yaw = _need(o, "yaw", float, w)
         room = _need(o, "room", int, w)
-        objs.append(ObjectInstance(cat, colour, size, [cx, cy], [float(p) for p in pos], yaw, support, room))
+        objs.append(ObjectInstance(cat, colour, size, [cx, cy], [float(p) for p in pos], yaw, support, room,
+                                   asset_id))
     ld = d.get("light_dir")
     if not (isinstance(ld, list) and len(ld) == 3 and all(isinstance(c, (int, float)) for c in ld)):
         raise SceneError(f"field 'light_dir' must be three numbers, got {ld!r}")
@@ -373,5 +430,6 @@ def validate_scene_dict(d: Any) -> Scene:
         seed=_need(d, "seed", int, ""), width=width, height=height, grid=list(rows), rooms=rooms, furniture=furn,
         objects=objs, light_dir=[float(c) for c in ld], light_diffuse=_need(d, "light_diffuse", float, ""),
         ambient=_need(d, "ambient", float, ""), resolution=res,
+        light_tint=_tint(d.get("light_tint", [1.0, 1.0, 1.0])),
         wall_height=float(d.get("wall_height", WALL_HEIGHT)), name=str(d.get("name", "")),
     )

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ...checks import RUN_FAN, integer, number, number_list, optional_integer
+from .catalogue import SPLIT_CHOICES
+from .generate import OBJECT_KINDS
 from .suites import SUITES, UnknownSuiteError
 
 
@@ -33,6 +35,9 @@ class DepthCameraConfig:
         number("env.depth_camera.hfov_deg", self.hfov_deg, 1e-6, 179.9, "a field of view in (0, 180) degrees",
                optional=True)
         self.offset = number_list("env.depth_camera.offset", self.offset, 3, what="metres [right, down, forward]")
+
+
+WORLDS = ("procedural", "assets")
 
 
 @dataclass
@@ -55,8 +60,22 @@ class HouseholdConfig:
     # a separate depth camera: {width, height, hfov_deg, offset: [right, down, forward] m} (DepthCameraConfig's keys;
     # typed Any, as OmegaConf 2.3 cannot override a null Optional[Dict] node with a dict); null: the RGB camera's depth
     depth_camera: Any = None
+    objects: str = "primitives"  # primitives (the built-in library) | assets (catalogued mesh objects) | mixed
+    split: str = "all"  # with assets/mixed: the targets' split: train | heldout_asset | heldout_category | heldout | all
+    catalogue: Any = None  # your own catalogue file(s) (`... household.catalogue add`), beside the shipped one
+    world: str = "procedural"  # procedural (flat-coloured rooms) | assets (the packs' floor, wall, wood textures)
 
     def __post_init__(self) -> None:
+        if self.objects not in OBJECT_KINDS:
+            raise ValueError(f"unknown env.objects {self.objects!r}; choose one of {', '.join(OBJECT_KINDS)}")
+        if self.split not in SPLIT_CHOICES:
+            raise ValueError(f"unknown env.split {self.split!r}; choose one of {', '.join(SPLIT_CHOICES)}")
+        if self.world not in WORLDS:
+            raise ValueError(f"unknown env.world {self.world!r}; choose one of {', '.join(WORLDS)}")
+        cat = self.catalogue
+        if cat is not None and not isinstance(cat, str) and not (
+                isinstance(cat, (list, tuple)) and all(isinstance(f, str) for f in cat)):
+            raise ValueError(f"env.catalogue must be a catalogue file, a list of them, or null, got {cat!r}")
         if self.suite not in SUITES:
             raise UnknownSuiteError(f"unknown env.suite {self.suite!r}; choose one of {', '.join(SUITES)} "
                                     "(or give env.scene_files)")

@@ -21,8 +21,9 @@ import numpy as np
 from lcom.model.grid import FREE, Pose
 from lcom.run.interfaces import Task
 
+from . import catalogue as cat_lib
 from . import language
-from .generate import generate_scene
+from .generate import check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene
 
 
@@ -78,12 +79,23 @@ def pick_start(scene: Scene, target: int, rng: random.Random, min_dist: float = 
     return Pose(x, y, rng.randrange(4))
 
 
-def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None) -> list[Task]:
+def target_filter(split: str | None):
+    """Which objects may be targets for a split selector (None / ``all``: any; else the split's catalogued assets)."""
+    if split in (None, "all"):
+        return None
+    cat_lib.check_split(split)
+    return lambda o: bool(o.asset) and cat_lib.in_split(cat_lib.asset(o.asset), split)
+
+
+def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None, split: str | None = None
+                ) -> list[Task]:
     """``k`` tasks in ``scene``: targets with distractors first, each with a unique expression.
 
     With ``fan`` (a :class:`lcom.model.fan.FanParams`), targets must lie in the fan
-    region V of at least one pose reachable from the start.
+    region V of at least one pose reachable from the start. With ``split``, only
+    catalogued assets of that split are targets (:func:`target_filter`).
     """
+    allowed = target_filter(split)
     order = list(range(len(scene.objects)))
     rng.shuffle(order)
     order.sort(key=lambda i: -min(_distractor_score(scene, i), 2))
@@ -97,6 +109,8 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None)
     for i in order:
         if len(out) >= k:
             break
+        if allowed is not None and not allowed(scene.objects[i]):
+            continue
         start = pick_start(scene, i, rng)
         cell = tuple(scene.objects[i].cell)
         if table is not None:
@@ -114,14 +128,23 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None)
             task_id=f"{prefix}-t{len(out)}", grid=grid, start=start, target_cell=(int(cell[0]), int(cell[1])),
             language=expr, scene=scene,
             info={"target_index": i, "category": o.category, "colour": o.colour, "size": o.size,
-                  "support": scene.support_noun(o), "room_type": scene.rooms[o.room].type, "scene_seed": scene.seed},
+                  "support": scene.support_noun(o), "room_type": scene.rooms[o.room].type, "scene_seed": scene.seed,
+                  **({"asset": o.asset, "split": cat_lib.asset(o.asset)["split"]} if o.asset else {})},
         ))
     return out
 
 
-def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None) -> list[Task]:
-    """The first ``n`` tasks (None: all) of suite ``name`` fixed by ``seed``."""
+def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None, objects: str = "primitives",
+                split: str = "all", world: str = "procedural") -> list[Task]:
+    """The first ``n`` tasks (None: all) of suite ``name`` fixed by ``seed``.
+
+    ``objects`` / ``split``: the scenes' objects (:func:`.generate.generate_scene`) and, for
+    ``assets`` / ``mixed``, the split the targets come from; ``world``: the rooms' look. The
+    rooms are those of the primitive suite; only the objects and the looks change.
+    """
     spec = suite_spec(name)
+    check_objects(objects)
+    split_targets = split if objects != "primitives" else None
     types = list(ROOM_TYPES)
     out: list[Task] = []
     for s in range(spec.scenes):
@@ -130,7 +153,10 @@ def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None) -> lis
         sseed = derive_seed("suite", name, seed, s)
         # the paper's four room categories in turn (one type per house in `big`)
         room_type = types[s % 4] if spec.size <= 22 else None
-        scene = generate_scene(sseed, spec.size, spec.size, room_type=room_type, name=f"{name}-{seed}-{s:03d}")
+        tag = "" if objects == "primitives" else f"-{objects}-{split}"
+        scene = generate_scene(sseed, spec.size, spec.size, room_type=room_type, name=f"{name}-{seed}-{s:03d}{tag}",
+                               objects=objects, split=split, world=world)
         rng = random.Random(derive_seed("targets", name, seed, s))
-        out.extend(scene_tasks(scene, spec.targets, rng, f"household-{name}-{seed}-{s:03d}", fan=fan))
+        out.extend(scene_tasks(scene, spec.targets, rng, f"household-{name}{tag}-{seed}-{s:03d}", fan=fan,
+                               split=split_targets))
     return out if n is None else out[:n]
