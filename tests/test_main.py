@@ -65,3 +65,34 @@ def test_a_bad_override_prints_one_line_and_exits_2(argv, says, tmp_path, monkey
     assert len(err) == 1 and err[0].startswith("error: ") and says in err[0]
     if "detector/nope" in says:  # the installed detectors are listed (a test may have installed a third one)
         assert all(name in err[0] for name in ("hu", "perfect", "simulated", "vild"))
+
+
+def test_help_fits_a_screenful_and_leaves_the_fitted_arrays_out(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert len(lines) <= 150, len(lines)
+    assert lines[2].startswith("Usage: python -m lcom ")
+    assert "detector: hu, perfect, simulated, vild" in lines and "noise: auto, calibrated, dynamic_both" in out
+    # every option of the default config, each on its own line, the lists of numbers inline
+    for key in ("  num_sims: 2000", "  max_range: 4.0", "discount: 0.9", "delta: 0.001", "  crop_scales: [1.0, 1.5]"):
+        assert key in lines, key
+    cal = [x for x in lines if x.strip().startswith("calibration:")]
+    assert len(cal) == 1 and "--cfg job" in cal[0]  # the detector's fitted data: one line
+    assert not [x for x in lines if x.strip().startswith("- ")]  # no array printed one number a line
+
+
+def test_help_shows_the_config_the_overrides_compose(capsys):
+    assert main(["detector=hu", "planner=greedy", "--help"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "  name: hu" in lines and "  name: greedy" in lines and "  num_sims: 2000" not in lines
+
+
+def test_stats_and_train_help_name_their_own_command(capsys):
+    from lcom.tools import stats, train
+
+    assert stats.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("Usage: python -m lcom.stats ") and "split: test" in out
+    assert train.main(["-h"]) == 0
+    assert capsys.readouterr().out.startswith("Usage: python -m lcom.train ")

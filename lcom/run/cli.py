@@ -176,7 +176,7 @@ def hydra_main(task: Callable[[Any], Any], config_name: str, argv: list[str] | N
 
 
 #: what a help page shows of the detectors' fitted data (python -m lcom.stats writes it; --cfg job prints it)
-FITTED = "(fitted data: {keys}; --cfg job prints it)"
+FITTED = "fitted by python -m lcom.stats ({keys}); --cfg job prints it"
 
 
 def config_groups() -> dict[str, list[str]]:
@@ -206,6 +206,20 @@ def _brief(node):
     return node
 
 
+def _help_dumper():
+    import yaml
+
+    class HelpDumper(yaml.SafeDumper):
+        """Block mappings, as Hydra prints a config; a list of scalars on one line."""
+
+    def seq(dumper, data):
+        flat = all(not isinstance(v, (dict, list)) for v in data)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flat)
+
+    HelpDumper.add_representer(list, seq)
+    return HelpDumper
+
+
 def help_text(overrides: list[str], config_name: str = "config", prog: str = "python -m lcom") -> str:
     """The help page of ``conf/<config_name>.yaml``: its ``hydra.help.template`` with the groups and options.
 
@@ -229,7 +243,7 @@ def help_text(overrides: list[str], config_name: str = "config", prog: str = "py
     except (HydraException, OmegaConfBaseException) as e:
         raise ValueError(_composition_message(e)) from None
     groups = "\n".join(f"{g}: {', '.join(o)}" for g, o in config_groups().items())
-    body = yaml.safe_dump(_brief(OmegaConf.to_container(cfg, resolve=False)), sort_keys=False,
-                          default_flow_style=None, width=120, allow_unicode=True)
+    body = yaml.dump(_brief(OmegaConf.to_container(cfg, resolve=False)), Dumper=_help_dumper(), sort_keys=False,
+                     width=120, allow_unicode=True)
     return (str(template).replace("$APP_CONFIG_GROUPS", groups).replace("$CONFIG", body.rstrip())
             .replace("$FLAGS_HELP", "Hydra's own flags: --hydra-help"))

@@ -70,18 +70,13 @@ def run(cfg: DictConfig, out_dir: str | None = None) -> str:
     return path
 
 
-def main() -> None:
-    import sys
+def main(argv: list[str] | None = None) -> int:
+    from lcom.run.cli import hydra_main
 
-    import hydra
-
-    from lcom.run.cli import check_overrides, one_line_errors
-    from lcom.run.config import config_dir, register_schema
-
-    register_schema()
-    check_overrides(sys.argv[1:], config_name="train")  # a bad override: one line, exit 2  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
-    hydra.main(version_base="1.3", config_path=config_dir(), config_name="train")(one_line_errors(run))()
+    return hydra_main(run, "train", argv, prog="python -m lcom.train")
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    sys.exit(main())
