@@ -4,6 +4,7 @@ its key, calibrations are borrowed by name, and the command line reports composi
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -324,3 +325,121 @@ def test_a_calibration_from_a_structured_config_is_a_plain_dict(only, monkeypatc
     assert detector_calibration("cam4") == {"threshold": 0.1}
     with pytest.raises(ValueError, match="'cam3' has no calibration"):
         detector_calibration("cam3")
+
+
+# ---------------------------------------------------------------------------- the range table (RANGES)
+
+
+def test_the_range_table_covers_every_numeric_option_of_the_schema():
+    """One table: every int/float key outside the plugins' sections has a range, and every range a key."""
+    from omegaconf import OmegaConf
+
+    from lcom.run.config import RANGES
+
+    cfg = OmegaConf.to_container(compose(["env=grid"]))
+    numeric = set()
+
+    def walk(node, prefix=""):
+        for k, v in node.items():
+            key = prefix + k
+            if isinstance(v, dict):
+                walk(v, key + ".")
+            elif isinstance(v, (int, float)) and not isinstance(v, bool) or key in ("tasks", "limits.max_seconds"):
+                numeric.add(key)
+
+    walk({k: v for k, v in cfg.items() if k not in ("env", "detector", "planner")})  # plugins check their own
+    assert numeric == set(RANGES)
+
+
+def test_range_membership_by_hand():
+    from lcom.run.config import Range
+
+    r = Range(0, 1, low_open=True)
+    assert [v in r for v in (0, 1e-9, 0.5, 1, 1.0000001, float("nan"), None, True, "0.5")] == [
+        False, True, True, True, False, False, False, False, False]
+    assert [v in Range(1, null="all") for v in (0, 1, 10**9, None)] == [False, True, True, True]
+    assert [v in Range(high=0, high_open=True) for v in (-1e9, -0.1, 0, float("-inf"))] == [True, True, False, True]
+    assert Range(0, 1, high_open=True).text("delta") == "delta in [0, 1)"
+    assert Range(0, low_open=True, null="no limit").text("x") == "x > 0, or null for no limit"
+    assert Range(high=0).text("rewards.move") == "rewards.move <= 0"
+
+
+@pytest.mark.parametrize("override, line", [
+    ("limits.max_seconds=-1", "limits.max_seconds=-1.0 is out of range; give limits.max_seconds > 0, or null for no "
+                              "time limit"),
+    ("limits.max_seconds=0", "limits.max_seconds=0.0 is out of range"),
+    ("hint_confidence=2", "hint_confidence=2.0 is out of range; give hint_confidence in [0, 1]"),
+    ("hint_confidence=-1", "hint_confidence=-1.0 is out of range; give hint_confidence in [0, 1]"),
+    ("tasks=0", "tasks=0 is out of range; give tasks >= 1, or null for the whole suite"),
+    ("repeats=0", "give repeats >= 1"),
+    ("seed=-1", "seed=-1 is out of range; give seed >= 0"),
+    ("limits.max_steps=0", "give limits.max_steps >= 1"),
+    ("limits.max_finds=0", "give limits.max_finds >= 1"),
+    ("fan.fov_deg=0", "give fan.fov_deg in (0, 360]"),
+    ("fan.fov_deg=361", "fan.fov_deg=361.0 is out of range"),
+    ("fan.min_range=-0.5", "give fan.min_range >= 0"),
+    ("fan.max_range=0", "give fan.max_range > 0"),
+    ("discount=0", "give discount in (0, 1]"),
+    ("discount=1.5", "discount=1.5 is out of range"),
+    ("delta=1", "give delta in [0, 1)"),
+    ("delta=nan", "delta=nan is out of range"),
+    ("rewards.move=1", "give rewards.move <= 0"),
+    ("rewards.look=0.5", "give rewards.look <= 0"),
+    ("rewards.find_success=0", "give rewards.find_success > 0"),
+    ("rewards.find_failure=5", "give rewards.find_failure <= 0"),
+    ("resume=yes", "resume=yes is not one of true, false, wait"),
+    ("resume=1", "resume=1 is not one of true, false, wait"),
+])
+def test_check_values_refuses_each_out_of_range_value_naming_key_range_and_value(override, line):
+    from lcom.run.config import check_values
+
+    with pytest.raises(ValueError) as e:
+        check_values(compose(["env=grid", override]))
+    assert line in str(e.value)
+
+
+@pytest.mark.parametrize("override", ["limits.max_seconds=null", "limits.max_seconds=0.5", "hint_confidence=0",
+                                      "hint_confidence=1", "tasks=null", "tasks=1", "seed=0", "discount=1",
+                                      "delta=0", "fan.fov_deg=360", "fan.min_range=0", "rewards.look=0",
+                                      "resume=true", "resume=false", "resume=wait"])
+def test_check_values_accepts_the_ends_of_each_range(override):
+    from lcom.run.config import check_values
+
+    check_values(compose(["env=grid", override]))
+
+
+def test_every_shipped_experiment_is_within_the_ranges():
+    from lcom.run.config import check_values, config_dir
+
+    names = sorted(p.stem for p in (Path(config_dir()) / "experiment").glob("*.yaml"))
+    assert "paper" in names
+    for name in names:
+        check_values(compose([f"+experiment={name}"]))
+
+
+@pytest.mark.parametrize("override, says", [
+    ("limits.max_seconds=-1", "limits.max_seconds=-1.0 is out of range"),
+    ("hint_confidence=2", "hint_confidence=2.0 is out of range; give hint_confidence in [0, 1]"),  # on grid too
+    ("hint_confidence=-1", "hint_confidence=-1.0 is out of range"),
+])
+def test_the_command_refuses_an_out_of_range_value_before_any_work(tmp_path, override, says):
+    r = subprocess.run([sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy", "tasks=1",
+                        override, f"hydra.run.dir={tmp_path}/run"], capture_output=True, text=True, timeout=120,
+                       cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], r.stderr
+    assert r.stdout == "" and not (tmp_path / "run").exists()  # no progress bar, no run directory
+
+
+def test_a_run_directory_that_cannot_be_created_is_one_line_before_hydra_makes_it(tmp_path):
+    (tmp_path / "file").write_text("x")
+    for bad in ("/proc/forbidden/x", str(tmp_path / "file" / "run")):
+        r = subprocess.run([sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy",
+                            "tasks=1", f"hydra.run.dir={bad}"], capture_output=True, text=True, timeout=120,
+                           cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith(f"error: hydra.run.dir={bad} cannot be created"), r.stderr
+        assert "pick a writable hydra.run.dir" in lines[0] and "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # the check leaves nothing behind
