@@ -204,3 +204,60 @@ def test_help_describes_the_module(capsys):
         report.main(["--help"])
     first = report.__doc__.split("\n\n")[0]
     assert " ".join(first.split())[:40] in " ".join(capsys.readouterr().out.split())
+
+
+@pytest.mark.parametrize("option", ["--plot", "--csv", "--markdown"])
+@pytest.mark.parametrize("where", ["/proc/x.out", "/nonexistent/dir/x.out", "__DIR__"])
+def test_an_output_that_cannot_be_written_is_one_line_before_any_run_is_read(tmp_path, capsys, monkeypatch,
+                                                                                option, where):
+    run = write_run(tmp_path / "a", "static", [True], [10])
+    where = str(tmp_path) if where == "__DIR__" else where
+    read = []
+    monkeypatch.setattr(report, "find_runs", lambda dirs: read.append(dirs) or [])
+    assert report.main([str(run), option, where]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith(f"error: {option} {where}") and read == []
+
+
+def test_a_write_that_fails_after_the_check_is_still_one_line(tmp_path, capsys, monkeypatch):
+    run = write_run(tmp_path / "a", "static", [True], [10])
+
+    def full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(report, "plot", full)
+    assert report.main([str(run), "--plot", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: --plot {tmp_path / 'x.png'}: cannot write (No space left on device)\n"
+
+
+def test_the_command_with_an_unwritable_plot_exits_2_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    run = write_run(tmp_path / "a", "static", [True], [10])
+    for option in ("--plot", "--csv"):
+        r = subprocess.run([sys.executable, "-m", "lcom.report", str(run), option, "/proc/x.png"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "Traceback" not in r.stderr
+        assert r.stderr.strip().splitlines() == [f"error: {option} /proc/x.png: cannot write in /proc "
+                                                 "(No such file or directory); give another path"]
+
+
+def test_unreadable_lines_are_named_not_skipped_silently(tmp_path, capsys):
+    run = write_run(tmp_path / "a", "static", [True, False], [10, 20])  # its last line is torn
+    lines = (run / "episodes.jsonl").read_text().split("\n")
+    lines[1] = lines[1][:30]  # and a middle one cut
+    (run / "episodes.jsonl").write_text("\n".join(lines))
+    assert report.main([str(run)]) == 0
+    out, err = capsys.readouterr()
+    # the cut line is named; the unterminated last one is not (a run may still be writing it)
+    assert err == (f"warning: {run / 'episodes.jsonl'}: 1 unreadable line (line 2) left out; a rerun of "
+                   "`python -m lcom` in that directory moves it to episodes.corrupt.jsonl and reruns its episode\n")
+    assert "| 2 |" in out  # both main episodes are still there (the cut line was a reference's)
+
+
+def test_a_missing_folder_is_named(tmp_path, capsys):
+    assert report.main([str(tmp_path / "nope")]) == 2
+    assert capsys.readouterr().err == f"error: {tmp_path / 'nope'} does not exist; pass a run directory of " \
+                                      "`python -m lcom` (or a multirun folder)\n"

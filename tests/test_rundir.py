@@ -41,7 +41,9 @@ def test_read_episodes_keys_by_role_task_repeat_and_reports_unreadable_lines(tmp
     done = read_episodes(p, bad)
     assert set(done) == {("main", "a", 0), ("perfect", "a", 0), ("main", "a", 1)}
     assert done[("main", "a", 0)]["n"] == 2  # a later line of the same episode wins
-    assert bad == [7, 8, 9]  # no key, not an object, torn (line numbers from 1; blank lines are not bad)
+    # no key, not an object (line numbers from 1; blank lines are not bad, nor the unterminated last line:
+    # a run may be writing it)
+    assert bad == [7, 8]
 
 
 @pytest.mark.parametrize("before, after, moved", [

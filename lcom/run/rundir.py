@@ -75,8 +75,9 @@ def read_episodes(path: Path, bad: list[int] | None = None) -> dict[tuple, dict]
     """The finished episodes of an ``episodes.jsonl`` by (role, task_id, repeat).
 
     Blank lines are ignored; a line that is not an episode is skipped and, when
-    ``bad`` is given, its line number (from 1) is appended to it. A later line
-    of the same key wins.
+    ``bad`` is given, its line number (from 1) is appended to it, unless it is
+    an unterminated last line (a run still writing it, or killed while it did).
+    A later line of the same key wins.
     """
     done: dict[tuple, dict] = {}
     path = Path(path)
@@ -88,7 +89,7 @@ def read_episodes(path: Path, bad: list[int] | None = None) -> dict[tuple, dict]
                 continue
             r = parse_record(line)
             if r is None:
-                if bad is not None:
+                if bad is not None and line.endswith(b"\n"):
                     bad.append(n)
                 continue
             done[episode_key(r)] = r

@@ -45,9 +45,10 @@ def load_run(path: Path) -> dict:
         raise ReportError(f"cannot read {path} ({e.strerror or e})") from None
     if bad:  # said, not skipped silently: the table leaves those episodes out
         where = ", ".join(map(str, bad[:5])) + (" ..." if len(bad) > 5 else "")
-        print(f"warning: {path}: {len(bad)} unreadable line{'s' * (len(bad) > 1)} (line {where}) left out; "
-              f"a rerun of `python -m lcom` in that directory moves them to {CORRUPT} and reruns their episodes",
-              file=sys.stderr)
+        one = len(bad) == 1
+        print(f"warning: {path}: {len(bad)} unreadable line{'' if one else 's'} (line {where}) left out; a rerun of "
+              f"`python -m lcom` in that directory moves {'it' if one else 'them'} to {CORRUPT} and reruns "
+              f"{'its episode' if one else 'their episodes'}", file=sys.stderr)
     for (role, task_id, repeat), r in episodes.items():
         (main if role == "main" else ref)[(task_id, int(repeat))] = r
     if not main:
