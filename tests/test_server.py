@@ -1,5 +1,6 @@
 """lcom.tools.server: a mock robot drives a household search through the ZeroMQ server with the in-process trace;
-malformed requests are refused with a clear error while the server keeps serving; the token; remote binding."""
+malformed requests are refused with a clear error naming the field while the server keeps serving; the token;
+remote binding; a large start on a worker while other clients are answered; the limits; SIGTERM / SIGINT; --bind."""
 
 import json
 import socket
@@ -606,3 +607,247 @@ def test_main_passes_its_options_to_the_server_and_fails_in_one_line(monkeypatch
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: tcp://0.0.0.0:5999 is not a loopback address") and err.count("\n") == 1
+
+
+# ----------------------------------------------------------------------------- threads, limits, shutdown, --bind
+def _big_map_start(n):
+    return _header(op="start", language="the red mug", map={"rows": ["." * n] * n}, start=[0, 0, 0],
+                   overrides=["detector=simulated", "planner=greedy"], target_cell=[n - 1, n - 1])
+
+
+def test_a_large_start_does_not_hold_up_another_clients_pings_and_acts(served):
+    """Client A starts a 60x60 map (its fan table takes a second or more to build); client B, mid-search on a small map,
+    gets its ping / act / moved / declared answers meanwhile, each far faster than A's start."""
+    import time
+
+    from lcom.model.camera import Camera, Intrinsics
+
+    addr, server = served
+    cam = Camera(Intrinsics(2.0, 2.0, 2.0, 2.0, 4, 4), np.eye(4))
+    b = Client(addr, token="s3cret", timeout_ms=20000)
+    b.start(GRID, "the red mug", [0, 0, 0], overrides=["detector=simulated", "planner=greedy"], target_cell=[6, 4])
+    big = _raw(addr)
+    t0 = time.perf_counter()
+    big.send_multipart([_big_map_start(60)])
+    latencies, reply = [], None
+    for _ in range(2000):  # bounded: B's round trips until A's reply is in
+        if big.poll(0):
+            reply = json.loads(big.recv_multipart()[0])
+            break
+        t = time.perf_counter()
+        assert b.call("ping")["ok"]
+        a = b.act()
+        if a["kind"] == "move":
+            b.moved([0, 0, a["direction"]])  # the robot only turned
+        elif a["kind"] == "look":
+            b.observe(np.zeros((4, 4, 3), np.uint8), np.ones((4, 4), np.float32), cam)
+        else:
+            b.declared(False)
+        latencies.append(time.perf_counter() - t)
+        time.sleep(0.01)  # a robot's step takes time too
+    big_s = time.perf_counter() - t0
+    if reply is None:
+        reply = json.loads(big.recv_multipart()[0])
+    assert reply["ok"], reply
+    assert len(latencies) >= 3, (len(latencies), big_s)  # B was answered while A's start ran
+    assert max(latencies) < big_s / 3, (max(latencies), big_s)
+    big.close()
+    b.close()
+
+
+def test_a_session_takes_one_request_at_a_time(served, monkeypatch):
+    """A second request of a session whose first is still on a worker is refused at once; the first completes."""
+    import time
+
+    addr, server = served
+    c = Client(addr, token="s3cret")
+    c.start(GRID, "the red mug", [0, 0, 0], overrides=["detector=simulated", "planner=greedy"], target_cell=[6, 4])
+    agent = server.sessions[c.session].agent
+    real = agent.act
+    monkeypatch.setattr(agent, "act", lambda: time.sleep(0.5) or real())
+    raw = _raw(addr)
+    raw.send_multipart([_header(op="act", session=c.session)])
+    time.sleep(0.1)
+    raw.send_multipart([_header(op="belief", session=c.session)])
+    first, second = (json.loads(raw.recv_multipart()[0]) for _ in range(2))
+    assert first == {"ok": False, "error": f"session {c.session} is still working on its previous request; wait for "
+                                           "that reply before sending the next"}
+    assert second["ok"] and second["kind"] in ("move", "look", "find")
+    assert not server.sessions[c.session].busy
+    raw.close()
+    c.close()
+
+
+def test_maps_beyond_the_cell_and_memory_limits_are_refused_before_anything_is_built():
+    import time
+
+    s = SearchServer()  # the defaults: 1048576 cells, 2048 MB a session
+    n = 600
+    t0 = time.perf_counter()
+    err = _reply(s.handle([_big_map_start(n)]))["error"]
+    assert time.perf_counter() - t0 < 30  # refused from the estimate (building it takes minutes and ~16 GB)
+    # 4 sectors of a 90° fan to 4 m at 0.25 m: 193 cells each, 772 entries a free cell, 56 bytes an entry to build
+    from lcom.model.fan import FanParams, _offsets_and_rays, _sector_mask
+
+    _, angles, _ = _offsets_and_rays(FanParams(), 0.25)
+    per_cell = sum(int(_sector_mask(angles, t, 90.0).sum()) for t in range(4))
+    mb = n * n * per_cell * 56 / 2**20
+    assert err == (f"map: a 600x600 map at 0.25 m with a 4.0 m fan needs up to {mb:.0f} MB to start, over the "
+                   "server's 2048 MB a session (--max-session-mb); send a smaller map, a coarser resolution or a "
+                   "shorter fan.max_range")
+    assert mb > 2048 and s.sessions == {} and s.starting == 0
+    wide = json.dumps({"op": "start", "language": "mug", "map": {"rows": ["." * 1025] * 1024}, "start": [0, 0, 0]})
+    assert _reply(s.handle([wide.encode()]))["error"] == (
+        "map: 1025x1024 = 1049600 cells exceeds the server's 1048576-cell limit (--max-cells); send a smaller map "
+        "or a coarser resolution")
+
+
+def test_the_fan_bound_is_an_upper_bound_on_the_built_table():
+    from lcom.model.fan import FanParams, FanTable
+    from lcom.model.grid import GridMap
+    from lcom.tools.server import fan_entries_bound
+
+    grid = GridMap.from_text("\n".join(["." * 12] * 9), 0.25)
+    fan = FanParams(fov_deg=90.0, min_range=0.5, max_range=1.5)
+    built = FanTable(grid, fan).indices.size
+    bound = fan_entries_bound(108, fan, 0.25)
+    # brute force: the offsets 2-6 cells away within 45° of each heading (north is +y)
+    import math
+
+    sector = {h: sum(1 for dx in range(-6, 7) for dy in range(-6, 7)
+                     if 2 - 1e-9 <= math.hypot(dx, dy) <= 6 + 1e-9
+                     and abs((math.degrees(math.atan2(dy, dx)) - yaw + 180) % 360 - 180) <= 45 + 1e-9)
+              for h, yaw in enumerate((90, 0, -90, 180))}
+    assert bound == 108 * sum(sector.values()) and built <= bound
+    # a cell whose fan lies inside the map sees its whole sector: the bound is tight there
+    assert FanTable(GridMap.from_text("\n".join(["." * 13] * 13), 0.25), fan).cells((6, 6, 1)).size == sector[1]
+    walled = GridMap.from_text("\n".join(["#" * 12] + ["#" + "." * 10 + "#"] * 7 + ["#" * 12]), 0.25)
+    assert FanTable(walled, fan).indices.size <= fan_entries_bound(70, fan, 0.25)
+
+
+def test_client_mistakes_are_refused_without_an_error_log_line(caplog):
+    """The refusals of issue-style bad input: each names its field and value, and none is logged as a failure."""
+    import logging
+
+    s = SearchServer()
+    base = {"op": "start", "language": "mug", "map": {"rows": ["........"] * 8}, "start": [0, 0, 0],
+            "overrides": ["detector=simulated", "planner=greedy"]}
+    cases = [
+        ({**base, "target_cell": [50, 50]}, "target_cell = [50, 50]: outside the 8x8 map"),
+        ({**base, "map": {"rows": ["........"] * 8, "resolution": "0.25"}}, 'map.resolution = "0.25": expected float'),
+        ({**base, "seed": "abc"}, 'seed = "abc": expected int, got str'),
+        ({**base, "start": [True, 1, 0]}, "start[0] = true: expected int, got bool"),
+    ]
+    with caplog.at_level(logging.WARNING, logger="lcom.tools.server"):
+        for header, says in cases:
+            assert _reply(s.handle([json.dumps(header).encode()]))["error"].startswith(says), says
+        deep = b'{"op": "start", "language": ' + b"[" * 200_000 + b"]" * 200_000 + b"}"
+        assert _reply(s.handle([deep]))["error"].startswith("the header nests arrays/objects deeper than")
+    assert not caplog.records, [r.getMessage() for r in caplog.records]
+    assert s.sessions == {} and s.starting == 0
+
+
+def _server_process(*args):
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "lcom.server", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env={**__import__("os").environ, "PYTHONUNBUFFERED": "1"})
+
+
+def _wait_for(proc, needle, timeout=60.0):
+    """Lines the server printed until one holds ``needle`` (bounded by ``timeout``)."""
+    import selectors
+    import time
+
+    lines, end = [], time.monotonic() + timeout
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    while time.monotonic() < end:
+        if sel.select(timeout=0.2):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if needle in line:
+                return lines
+    raise AssertionError(f"no {needle!r} in {lines}")
+
+
+def test_a_bad_bind_address_and_a_port_in_use_are_one_line_and_exit_2():
+    import subprocess
+    import sys
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        for bind, says in [
+            ("tcp://127.0.0.1:notaport", "error: --bind 'tcp://127.0.0.1:notaport': the port 'notaport' is not a "
+                                         "number 1-65535 (or * for any); use tcp://HOST:PORT"),
+            ("tcp://127.0.0.1:70000", "error: --bind 'tcp://127.0.0.1:70000': the port '70000' is not a number"),
+            ("localhost:5555", "error: --bind 'localhost:5555' is not a ZeroMQ address; use tcp://HOST:PORT"),
+            (f"tcp://127.0.0.1:{port}", f"error: cannot listen on tcp://127.0.0.1:{port}: the address is already in "
+                                        "use (another server on that port?); stop that process or choose a free port"),
+            ("ipc:///proc/nonexistent/lcom.sock", "error: cannot listen on ipc:///proc/nonexistent/lcom.sock: No such "
+                                                  "file or directory"),
+        ]:
+            r = subprocess.run([sys.executable, "-m", "lcom.server", "--bind", bind], capture_output=True, text=True,
+                               timeout=60)
+            assert r.returncode == 2 and r.stderr.startswith(says) and r.stderr.count("\n") == 1, (bind, r.stderr)
+            assert "Traceback" not in r.stderr + r.stdout
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", pytest.param("SIGINT", marks=pytest.mark.slow)])
+def test_a_signal_finishes_the_request_in_flight_refuses_new_ones_logs_and_exits_0(sig):
+    import signal
+    import time
+
+    addr = f"tcp://127.0.0.1:{_port()}"
+    proc = _server_process("--bind", addr, "--token", "s3cret", "--grace-seconds", "60")
+    try:
+        _wait_for(proc, "lcom search server on")
+        c = Client(addr, token="s3cret", timeout_ms=60000)
+        assert c.call("ping")["sessions"] == 0
+        slow = _raw(addr)
+        slow.send_multipart([_big_map_start(40)])  # seconds: it imports the agent's modules and builds a fan table
+        time.sleep(0.3)
+        proc.send_signal(getattr(signal, sig))
+        _wait_for(proc, f"stopping ({sig}): 1 requests in flight")
+        with pytest.raises(RequestError, match=rf"^the server is shutting down \({sig}\) and takes no new requests$"):
+            c.call("ping")
+        reply = json.loads(slow.recv_multipart()[0])
+        assert reply["ok"] and len(reply["session"]) == 32  # finished, not dropped
+        rest = _wait_for(proc, f"stopped ({sig}): 0 unfinished requests refused, 1 sessions ended")
+        assert proc.wait(timeout=30) == 0
+        assert not any("Traceback" in ln or " ERROR " in ln for ln in rest)
+        slow.close()
+        c.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+def test_past_the_grace_period_requests_in_flight_are_refused_and_the_server_exits_0():
+    import signal
+    import time
+
+    addr = f"tcp://127.0.0.1:{_port()}"
+    proc = _server_process("--bind", addr, "--grace-seconds", "0")
+    try:
+        _wait_for(proc, "lcom search server on")
+        slow = _raw(addr)
+        slow.send_multipart([_big_map_start(60)])
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGTERM)
+        reply = json.loads(slow.recv_multipart()[0])
+        assert reply == {"ok": False, "error": "the server stopped (SIGTERM) before this request finished; send it "
+                                               "again to a running server"}
+        _wait_for(proc, "stopped (SIGTERM): 1 unfinished requests refused, 0 sessions ended")
+        assert proc.wait(timeout=30) == 0
+        slow.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
