@@ -932,3 +932,31 @@ def test_run_takes_curve_bins_and_no_progress_from_the_config(data, tmp_path, ca
     result = stats.run(_cfg(data, curve_bins=2), out_dir=str(tmp_path / "o"), detector=Witness())
     assert len(result["calibration"]["curve"]["confidence"]) == 2  # five distinct confidences in two bins
     assert "stats" not in capsys.readouterr().err  # progress=false: no bar
+
+
+def test_rates_per_split_and_category_by_hand(tmp_path):
+    """The six looks labelled by asset split and category: each group's TPR, TNR and exact-cell share of hits
+    are those of its own records; the labels come from the dataset's optional arrays, matched by sample index."""
+    recs = _six()
+    root = tmp_path / "labelled"
+    root.mkdir()
+    labels = {"asset_split": np.array(["train", "heldout_asset", "heldout_asset", "train", "heldout_asset", ""]),
+              "category": np.array(["mug", "mug", "can", "can", "can", "mug"])}
+    np.savez_compressed(root / "test-0000.npz", positive=np.zeros(6, bool), **labels)
+    got = stats.sample_labels(str(root), "test")
+    assert set(got) == {"asset_split", "category"} and list(got["category"]) == list(labels["category"])
+    by = stats.by_group(recs, got)
+    # train: records 0 (hit, Δ 0) and 3 (null on a positive)
+    t = by["asset_split"]["train"]
+    assert (t["n_pos"], t["n_neg"], t["tpr"], t["exact_cell_rate_of_hits"]) == (2, 0, 0.5, 1.0) and math.isnan(t["tnr"])
+    # heldout_asset: 1 (hit, Δx 1), 2 (wrong place), 4 (false positive)
+    h = by["asset_split"]["heldout_asset"]
+    assert (h["n_pos"], h["n_neg"], h["tpr"], h["tnr"], h["exact_cell_rate_of_hits"]) == (2, 1, 0.5, 0.0, 0.0)
+    assert by["asset_split"][""]["tnr"] == 1.0  # record 5, the true negative
+    assert by["category"]["mug"]["tpr"] == 1.0 and by["category"]["can"]["tpr"] == 0.0
+    assert "| heldout_asset | 2 | 1 | 0.500 | 0.000 | 0.000 |" in stats.table(
+        {**stats.summarize(recs), "by": by}, stats.suggest_calibration(recs))
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    np.savez_compressed(bare / "test-0000.npz", positive=np.zeros(6, bool))
+    assert stats.sample_labels(str(bare), "test") == {}

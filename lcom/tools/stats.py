@@ -143,6 +143,35 @@ def summarize(records: list[Record]) -> dict:
     return out
 
 
+#: per-sample labels a dataset may carry (household asset datasets): the rates are reported per value of each
+GROUP_KEYS = ("asset_split", "category")
+
+
+def sample_labels(data: str, split: str, limit: int | None = None) -> dict[str, np.ndarray]:
+    """The dataset's :data:`GROUP_KEYS` arrays in sample order (the keys its shards lack are left out)."""
+    from lcom.detect.detection_data import load_split, shard_paths
+
+    with np.load(shard_paths(data, split)[0]) as z:
+        present = [k for k in GROUP_KEYS if k in z.files]
+    return {k: load_split(data, split, keys=(k,), limit=limit)[k] for k in present}
+
+
+def by_group(records: list[Record], labels: dict[str, np.ndarray]) -> dict:
+    """TPR, TNR, σ and the exact-cell share of hits per value of each label ("" = unlabelled, e.g. an absent
+    object's negative), records matched to labels by their sample index."""
+    out = {}
+    for key, values in labels.items():
+        groups: dict[str, list[Record]] = {}
+        for r in records:
+            groups.setdefault(str(values[r.index]), []).append(r)
+        out[key] = {}
+        for v, rs in sorted(groups.items()):
+            hits = [r for r in rs if r.hit]
+            out[key][v] = {**_rates(rs), "exact_cell_rate_of_hits":
+                           sum(r.exact_cell for r in hits) / len(hits) if hits else math.nan}
+    return out
+
+
 def _entropy(p: float) -> float:
     return 0.0 if p <= 0 or p >= 1 else -(p * math.log2(p) + (1 - p) * math.log2(1 - p))
 
@@ -359,6 +388,10 @@ def table(summary: dict, calibration: dict, title: str = "") -> str:
     rows += ["", "| outcome | n | mean c | std | p10 | median | p90 |", "|---|---|---|---|---|---|---|"]
     for o, c in summary["confidence"].items():
         rows.append(f"| {o} | {c['n']} | " + " | ".join(f(c.get(k)) for k in ("mean", "std", "p10", "median", "p90")) + " |")
+    for key, groups in summary.get("by", {}).items():
+        rows += ["", f"| {key} | n_pos | n_neg | tpr | tnr | exact_cell_rate_of_hits |", "|---|---|---|---|---|---|"]
+        rows += [f"| {v or '(none)'} | {g['n_pos']} | {g['n_neg']} | {f(g['tpr'])} | {f(g['tnr'])} | "
+                 f"{f(g['exact_cell_rate_of_hits'])} |" for v, g in groups.items()]
     rows += ["", f"suggested calibration (null_policy={calibration['null_policy']}):", "", "```yaml",
              "calibration:",
              f"  static: {json.dumps(calibration['static'])}",
@@ -493,6 +526,9 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     records = evaluate(detector, iter_samples(data, cfg.split, cfg.get("limit")), float(res),
                        float(cfg.hit_radius), progress=bool(cfg.get("progress", True)))
     summary = summarize(records)
+    labels = sample_labels(data, cfg.split, cfg.get("limit"))
+    if labels:
+        summary["by"] = by_group(records, labels)
     cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
     cal["curve"] = fit_curve(records, int(cfg.get("curve_bins", 5)))
     cal["evidence"] = fit_evidence(records, int(cfg.get("evidence_knots", 96)))

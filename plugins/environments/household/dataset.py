@@ -47,6 +47,8 @@ target_pixels      int32 [N]           visible pixel count of the named object
 distance           float32 [N]         horizontal camera-to-object distance (m), NaN if absent
 pose               int16 [N,3]         robot pose (x, y, θ)
 scene_seed         int64 [N]           the scene (scenes/<seed>.json)
+asset, asset_split unicode [N]         only with --objects assets/mixed: the named object's
+                                       catalogued asset id and its split ("" if absent)
 =================  ==================  ===================================================
 
 ``--looks search`` builds a different kind of dataset: the looks a search
@@ -86,11 +88,12 @@ import numpy as np
 from lcom.model.camera import robot_camera_pose
 from lcom.model.grid import FREE, Direction, Pose
 
+from . import catalogue as cat_lib
 from . import language
 from . import objects as lib
-from .generate import generate_scene
+from .generate import OBJECT_KINDS, asset_pool, check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene
-from .suites import derive_seed
+from .suites import derive_seed, target_filter
 
 FORMAT = "lcom-household-dataset"
 VERSION = 1
@@ -119,8 +122,12 @@ class SceneSampler:
     """Draws positive and negative samples from one scene with a loaded renderer."""
 
     def __init__(self, scene: Scene, renderer, rng: random.Random, camera_height: float, pitch_deg: float,
-                 min_pixels: int):
+                 min_pixels: int, split: str | None = None):
         self.scene, self.r, self.rng = scene, renderer, rng
+        # the objects a sample may name: all, or (an asset split) the catalogued assets of that split
+        allowed = target_filter(split)
+        self.named = None if allowed is None else [i for i, o in enumerate(scene.objects) if allowed(o)]
+        self.labels = split is not None
         self.h, self.pitch, self.min_pixels = camera_height, pitch_deg, min_pixels
         grid = scene.gridmap
         occupied = {tuple(o.cell) for o in scene.objects}
@@ -155,7 +162,7 @@ class SceneSampler:
             xyz = np.full(3, np.nan, dtype=np.float32)
             dist = float("nan")
             mask = np.zeros(seg.shape, dtype=bool)
-        return {
+        rec = {
             "rgb": rgb, "depth": depth.astype(np.float16), "mask": mask, "positive": kind == "",
             "expression": expr, "category": cat, "colour": colour,
             "K": self.r.intrinsics.K.astype(np.float32), "T_world_cam": T.astype(np.float32),
@@ -163,13 +170,26 @@ class SceneSampler:
             "target_id": target_id, "target_pixels": pix.get(target_id, 0) if kind == "" else 0,
             "distance": dist, "pose": np.array(pose, dtype=np.int16), "scene_seed": self.scene.seed,
         }
+        if self.labels:  # asset datasets: which asset is named and its split ("" for an absent object)
+            a = self.scene.objects[target_id].asset if target_id >= 0 else ""
+            rec["asset"] = a
+            rec["asset_split"] = cat_lib.asset(a)["split"] if a else ""
+        return rec
+
+    def _pick(self) -> int | None:
+        """The index of an object to name (any object, or one of the split's assets)."""
+        if self.named is None:
+            return self.rng.randrange(len(self.scene.objects))
+        return self.rng.choice(self.named) if self.named else None
 
     def positive(self, tries: int = 30) -> dict | None:
         """The target visible with ≥ min_pixels pixels, from a pose in a random distance bin."""
         res = self.scene.resolution
         for _ in range(tries):
             lo, hi = self.rng.choice(DIST_BINS)
-            i = self.rng.randrange(len(self.scene.objects))
+            i = self._pick()
+            if i is None:
+                return None
             o = self.scene.objects[i]
             cand = []
             for p in self.poses:
@@ -202,7 +222,8 @@ class SceneSampler:
             if want_objects and not visible and k < tries - 5:
                 continue
             if self.rng.random() < 0.5:
-                hidden = [i for i in range(len(self.scene.objects)) if i not in visible]
+                hidden = [i for i in (range(len(self.scene.objects)) if self.named is None else self.named)
+                          if i not in visible]
                 if not hidden:
                     continue
                 i = self.rng.choice(hidden)
@@ -221,7 +242,9 @@ class SceneSampler:
     def search_look(self, fan, in_view: bool, tries: int = 30) -> dict | None:
         """A look as a search takes it: target named from a random start, pose with o ∈ V (or ∉ V)."""
         for _ in range(tries):
-            i = self.rng.randrange(len(self.scene.objects))
+            i = self._pick()
+            if i is None:
+                return None
             o = self.scene.objects[i]
             cell = tuple(o.cell)
             cand = [p for p in self.poses if fan.contains(p, cell) == in_view]
@@ -241,7 +264,7 @@ class SceneSampler:
         return None
 
 
-_STR_KEYS = ("expression", "category", "colour", "objects", "negative_kind")
+_STR_KEYS = ("expression", "category", "colour", "objects", "negative_kind", "asset", "asset_split")
 
 
 def _stack(samples: list[dict]) -> dict[str, np.ndarray]:
@@ -269,8 +292,14 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
           hfov_deg: float = 90.0, camera_height: float = 1.1, pitch_deg: float = 20.0, room_size: int = 16,
           val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
           min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None,
-          looks: str = "detector", splits: Sequence[str] = SPLITS, fan_params=None) -> dict:
-    """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``)."""
+          looks: str = "detector", splits: Sequence[str] = SPLITS, fan_params=None, objects: str = "primitives",
+          asset_split: str = "all", world: str = "procedural") -> dict:
+    """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``).
+
+    ``objects`` / ``asset_split`` / ``world``: as the suites' (:func:`.generate.generate_scene`);
+    with ``assets`` or ``mixed`` the named objects are the catalogued assets of ``asset_split``
+    and every sample carries ``asset`` and ``asset_split`` (for ``python -m lcom.stats``'s per-split rows).
+    """
     from tqdm import tqdm
 
     from .render import SceneRenderer
@@ -285,6 +314,9 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     from lcom.model.fan import FanParams, FanTable
 
     fan_params = fan_params or FanParams()
+    check_objects(objects)
+    cat_lib.check_split(asset_split)
+    labelled = objects != "primitives"
     os.makedirs(os.path.join(out, "scenes"), exist_ok=True)
     split_of = {}
     for split, idx in split_scenes(scenes, seed, val_frac, test_frac).items():
@@ -314,12 +346,13 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
             bar.update(samples_per_scene)
             continue
         scene = generate_scene(sseed, room_size, room_size, room_type=types[i % 4] if room_size <= 22 else None,
-                               name=f"dataset-{seed}-{i:04d}")
+                               name=f"dataset-{seed}-{i:04d}", objects=objects, split=asset_split, world=world)
         scene.save(os.path.join(out, "scenes", f"{sseed}.json"))
         info[split]["scenes"].append(sseed)
         renderer.load(scene)
         rng = random.Random(derive_seed("samples" if looks == "detector" else "search-looks", seed, i))
-        sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels)
+        sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels,
+                               split=asset_split if labelled else None)
         fan = FanTable(scene.gridmap, fan_params) if looks == "search" else None
         for _ in range(samples_per_scene):
             want_neg = rng.random() < negative_frac
@@ -348,6 +381,9 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
         "splits": info, "vocabulary": list(language.VOCABULARY), "categories": sorted(lib.CATEGORIES),
         "colours": list(lib.COLOURS), "command": list(command) if command else None,
     }
+    if labelled or world != "procedural":
+        manifest.update(objects=objects, asset_split=asset_split, world=world,
+                        assets=sorted({e["id"] for e in asset_pool(asset_split)}) if labelled else [])
     with open(os.path.join(out, "manifest.json"), "w", encoding="utf-8") as f:
         json.dump(manifest, f, indent=1)
     return manifest
@@ -413,15 +449,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "to calibrate g_L and the evidence densities")
     p.add_argument("--splits", default="train,val,test", help="comma-separated splits to build (others skipped)")
     p.add_argument("--fan-max-range", type=float, default=None, help="--looks search: the fan's max range (m)")
+    p.add_argument("--objects", choices=OBJECT_KINDS, default="primitives",
+                   help="primitives | assets (catalogued mesh objects, docs/household.md) | mixed")
+    p.add_argument("--asset-split", choices=cat_lib.SPLIT_CHOICES, default="all",
+                   help="with --objects assets/mixed: the split of the named objects")
+    p.add_argument("--world", choices=("procedural", "assets"), default="procedural",
+                   help="assets: rooms dressed with the asset packs' textures")
+    p.add_argument("--catalogue", action="append", help="your own catalogue file (repeatable)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
+    if a.catalogue:
+        cat_lib.use_catalogue(*a.catalogue)
     from lcom.model.fan import FanParams
 
     fan = FanParams(max_range=a.fan_max_range) if a.fan_max_range else FanParams()
     m = build(a.out, a.scenes, a.samples_per_scene, a.seed, a.width, a.height, a.hfov, a.camera_height, a.pitch,
               a.room_size, a.val_frac, a.test_frac, a.negative_frac, a.shard_size, a.min_pixels,
               progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv],
-              looks=a.looks, splits=[x for x in a.splits.split(",") if x], fan_params=fan)
+              looks=a.looks, splits=[x for x in a.splits.split(",") if x], fan_params=fan, objects=a.objects,
+              asset_split=a.asset_split, world=a.world)
     for s in SPLITS:
         d = m["splits"][s]
         print(f"{s}: {len(d['scenes'])} scenes, {d['samples']} samples ({d['positives']} positive), "
