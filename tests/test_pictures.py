@@ -265,3 +265,21 @@ def test_main_checks_the_replay_against_the_logged_entropy_and_writes_beside_the
     err = capsys.readouterr().err
     assert err.startswith("error: the replayed belief differs from the run's from step 2 (entropy ")
     assert "was the run made by another version of lcom?" in err and not (tmp_path / "q").exists()
+
+
+def test_a_folder_that_is_not_a_run_directory_is_described_as_the_users_folder(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert pictures.main([str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"error: {tmp_path / 'empty'} is not a run directory of `python -m lcom`: it has no run_config.json "
+                   "(a run writes run_config.json beside its episodes.jsonl): pass the folder a run wrote, its "
+                   "hydra.run.dir\n")
+    for job in ("0", "1"):  # a multirun folder: its jobs are named
+        (tmp_path / "sweep" / job).mkdir(parents=True)
+        (tmp_path / "sweep" / job / "run_config.json").write_text("{}")
+    assert pictures.main([str(tmp_path / "sweep")]) == 2
+    assert "it has no run_config.json; its subfolders 0, 1 are run directories: pass one of them" in \
+        capsys.readouterr().err
+    assert pictures.main([str(tmp_path / "nope")]) == 2
+    assert capsys.readouterr().err == (f"error: {tmp_path / 'nope'} is not a folder; pass the run directory of a "
+                                       "`python -m lcom` run\n")

@@ -40,7 +40,8 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
     cfg_path = run_dir / CONFIG
     if not cfg_path.exists():
         runs = sorted(str(p.parent.relative_to(run_dir)) for p in run_dir.glob(f"*/{CONFIG}"))
-        hint = (f"; its subfolders {', '.join(runs[:4])}{' ...' if len(runs) > 4 else ''} are" if runs else
+        hint = (f"; its subfolders {', '.join(runs[:4])}{' ...' if len(runs) > 4 else ''} are run directories: "
+                "pass one of them" if runs else
                 f" (a run writes {CONFIG} beside its {EPISODES}): pass the folder a run wrote, its hydra.run.dir")
         raise PictureError(f"{run_dir} is not a run directory of `python -m lcom`: it has no {CONFIG}{hint}")
     eps = {k: r for k, r in read_episodes(run_dir / EPISODES).items() if k[0] == "main"}
