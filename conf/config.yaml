@@ -29,7 +29,9 @@ hydra:
         python -m lcom plugins                            installed detectors, planners and environments
         python -m lcom.pictures runs/a                    an episode's belief step by step: PNG strip and GIF
         python -m lcom hydra.run.dir=runs/a               rerun in the same dir: finished episodes are skipped
-                                                          (a different config there is refused; resume=false starts afresh)
+                                                          (a different config there is refused; resume=false moves the
+                                                          old files aside and starts afresh; resume=wait waits for
+                                                          another run writing the same dir)
         python -m lcom.stats detector=vild split=val      detector statistics, g_L calibration and evidence densities
 
       == Configuration groups ==
