@@ -5,7 +5,11 @@
   actions the same planner took with a perfect sensor on the same task and
   seed (the paper's definition: ``spl``), or the geometric lower bound
   (fewest Moves to a pose that sees the target + Look + Find: ``spl_geo``);
-* mean actions and mean seconds per search.
+* mean actions and mean seconds per search;
+* with several targets per task (docs/design.md §9): completion is every
+  target found, ``targets_found`` the fraction of each task's targets found
+  (per-target completion), and SPL's l_i the perfect-sensor run of the same
+  multi-target task.
 
 Each is reported as mean ± standard error: across repeats when there are
 several (each repeat's mean is one sample), else across episodes.
@@ -34,6 +38,14 @@ def spl_terms(success: Sequence[bool], taken: Sequence[float], shortest: Sequenc
     return out
 
 
+def target_completion(record: Mapping) -> float:
+    """The fraction of an episode's targets found: its ``found`` list, or 1/0 from ``success`` (one target)."""
+    found = record.get("found")
+    if found:
+        return sum(bool(f) for f in found) / len(found)
+    return float(bool(record["success"]))
+
+
 def mean_se(values: Sequence[float]) -> tuple[float, float]:
     """Mean and standard error (sample std / √n; 0 for n = 1)."""
     n = len(values)
@@ -56,11 +68,15 @@ def summarise(records: Iterable[Mapping], reference: Mapping[tuple, Mapping] | N
     for r in records:
         by_repeat[int(r.get("repeat", 0))].append(r)
 
+    multi = any(int(r.get("targets", 1)) > 1 for r in records)
+
     def per_episode(rs: list[Mapping]) -> dict[str, list[float]]:
-        out: dict[str, list[float]] = {"completion": [], "actions": [], "seconds": [], "spl_geo": [], "spl": []}
+        out: dict[str, list[float]] = {"completion": [], "actions": [], "seconds": [], "spl_geo": [], "spl": [],
+                                       "targets_found": []}
         for r in rs:
             s = bool(r["success"])
             out["completion"].append(float(s))
+            out["targets_found"].append(target_completion(r))
             # an episode that crashed counts as a failure, but has no meaningful length
             out["actions"].append(math.nan if r.get("error") else float(r["actions"]))
             out["seconds"].append(math.nan if r.get("error") else float(r["seconds"]))
@@ -71,7 +87,7 @@ def summarise(records: Iterable[Mapping], reference: Mapping[tuple, Mapping] | N
                 out["spl"].append(spl_terms([s], [r["actions"]], [lb])[0] if lb else math.nan)
         return out
 
-    keys = ["completion", "spl", "spl_geo", "actions", "seconds"]
+    keys = ["completion", "spl", "spl_geo", "actions", "seconds"] + (["targets_found"] if multi else [])
     summary: dict = {"episodes": len(records), "repeats": len(by_repeat), "errors": sum(1 for r in records if r.get("error"))}
     if len(by_repeat) > 1:
         per_rep = {k: [] for k in keys}
@@ -93,12 +109,14 @@ def summarise(records: Iterable[Mapping], reference: Mapping[tuple, Mapping] | N
 def format_table(rows: Sequence[Mapping]) -> str:
     """A plain-text results table (one row per configuration), columns aligned to their widest cell."""
     cols = ["config", "episodes", "completion", "spl", "spl_geo", "actions", "seconds"]
+    if any("targets_found" in row for row in rows):  # several targets: per-target completion beside completion
+        cols.insert(3, "targets_found")
     table = [cols]
     for row in rows:
         cells = []
         for c in cols:
             v = row.get(c, "")
-            if c in ("completion", "spl", "spl_geo", "actions", "seconds") and isinstance(v, float):
+            if c in ("completion", "targets_found", "spl", "spl_geo", "actions", "seconds") and isinstance(v, float):
                 se = row.get(c + "_se", 0.0)
                 cells.append(f"{v:.3f}±{se:.3f}" if not math.isnan(v) else "n/a")
             else:

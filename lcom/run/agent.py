@@ -15,17 +15,29 @@ This is the one implementation of a step: :func:`lcom.run.episode.run_episode`
 (docs/robot.md). The agent holds the belief, the pose and the planner; the
 robot (or the simulator) drives, renders and judges a Find. Rewards, limits
 and traces are the episode loop's bookkeeping, not the agent's.
+
+A task with N ≥ 2 targets (``task.targets``, docs/design.md §9) keeps one
+belief per target (:class:`lcom.model.factored.FactoredBelief`); a Look calls
+the detector once per unfound target's expression on the same frame. A Find
+is declared for the target ``pending_target`` names (the unfound target most
+likely at its cell); the robot judges it for that target. ``multi``:
+``joint`` updates every unfound target at each Look and gives a planner of
+N targets the factored belief (a planner of one target is driven one target
+after another, every belief still updated); ``sequential`` searches one
+target after another, looking for that target only.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from lcom.model.actions import Action, Find, Look, Move
 from lcom.model.belief import Belief
+from lcom.model.factored import FactoredBelief
 from lcom.model.grid import GridMap, Pose
 from lcom.run.interfaces import Detection, Detector, Frame, Planner, Task
 from lcom.model.noise import NoiseModel
@@ -64,6 +76,9 @@ def snap_pose(grid: GridMap, x: float, y: float, yaw: float) -> Pose:
         raise AgentError(f"the robot reported ({x:.2f} m, {y:.2f} m) = cell {cx, cy}: {e}") from None
 
 
+MULTI_MODES = ("joint", "sequential")
+
+
 class SearchAgent:
     """The belief, the pose and the planner of one search (see the module docstring).
 
@@ -71,48 +86,84 @@ class SearchAgent:
         problem: the POMDP (map, fan, planning noise, rewards, γ).
         task: what to find and from where (``target_cell`` may be None on a robot).
         detector: h_L; ``reset(task, seed)`` is called here.
-        planner: ``reset(problem, seed)`` is called here.
+        planner: ``reset(problem, seed)`` is called here (and again when a search of one target hands over
+            to the next).
         noise: g_L (or the evidence model when its mode is ``evidence``).
         seed: the episode seed (the detector and the planner get independent seeds from it).
         lcom: the observation model (built from ``problem`` if None).
-        prior: the initial belief over cells (uniform if None).
+        prior: the initial belief over cells (uniform if None); with several targets, one array for all
+            or a list of one per target.
+        multi: ``joint`` or ``sequential``, for tasks with several targets (see the module docstring).
     """
 
     def __init__(self, problem: SearchProblem, task: Task, detector: Detector, planner: Planner, noise: NoiseModel,
-                 seed: int = 0, lcom: LCOM | None = None, prior: np.ndarray | None = None):
-        if not task.language or not task.language.strip():
-            raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
+                 seed: int = 0, lcom: LCOM | None = None, prior: np.ndarray | None = None, multi: str = "joint"):
+        pairs = task.pairs
+        for expr, _ in pairs:
+            if not expr or not str(expr).strip():
+                raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
+        if multi not in MULTI_MODES:
+            raise ValueError(f"multi must be one of {', '.join(MULTI_MODES)}, got {multi!r}")
         self.problem, self.task, self.detector, self.planner, self.noise = problem, task, detector, planner, noise
+        self.expressions = [str(e) for e, _ in pairs]
+        self.target_cells = [tuple(c) if c is not None else None for _, c in pairs]
+        self.n_targets, self.multi = len(pairs), multi
         self.pose = problem.grid.check_pose(task.start)
         self.lcom = lcom or LCOM(problem)
         # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
         self.evidence = EvidenceModel(problem, noise.evidence, self.lcom) if noise.evidence is not None else None
-        self.belief = Belief(problem.grid, prior)
-        if task.target_cell is not None and not self.belief.grid.candidate_mask[problem.grid.flat(*task.target_cell)]:
-            raise ValueError(f"task {task.task_id}: target cell {task.target_cell} cannot hold an object (wall)")
-        d_seed, p_seed = episode_seeds(seed)
+        if self.n_targets == 1:
+            self.belief: Belief | FactoredBelief = Belief(problem.grid, prior)
+            self.beliefs: FactoredBelief | None = None
+        else:
+            priors = list(prior) if isinstance(prior, (list, tuple)) else [prior] * self.n_targets
+            if len(priors) != self.n_targets:
+                raise ValueError(f"task {task.task_id} has {self.n_targets} targets but {len(priors)} priors")
+            self.beliefs = FactoredBelief([Belief(problem.grid, p) for p in priors])
+            self.belief = self.beliefs
+        for cell in self.target_cells:
+            if cell is not None and not problem.grid.candidate_mask[problem.grid.flat(*cell)]:
+                raise ValueError(f"task {task.task_id}: target cell {cell} cannot hold an object (wall)")
+        known = [c for c in self.target_cells if c is not None]
+        if len(set(known)) != len(known):
+            raise ValueError(f"task {task.task_id}: two targets share a cell ({known}); targets need distinct cells")
+        # a planner of N targets plans over the factored belief; any other searches one target at a time
+        self.joint_planner = (self.n_targets > 1 and multi == "joint"
+                              and int(getattr(planner, "max_targets", 1)) >= self.n_targets)
+        self.current = 0  # the target a one-target-at-a-time search is after
+        d_seed, self._planner_seed = episode_seeds(seed)
         detector.reset(task, d_seed)
-        planner.reset(problem, p_seed)
+        planner.reset(problem, self._planner_seed)
         self.pending: Action | None = None  # the action act() returned and the robot has not reported yet
-        self.found = False
+        self.pending_target = 0  # the target the pending Find is declared for
+        self.found = False  # every target found
         self.finds = 0
         self.last_detection: Detection | None = None
 
     @property
     def done(self) -> bool:
-        """True once a Find was confirmed."""
+        """True once a Find was confirmed for every target."""
         return self.found
+
+    def planner_belief(self) -> Belief | FactoredBelief:
+        """What the planner plans with: the factored belief, or the belief of the target searched for now."""
+        if self.beliefs is None or self.joint_planner:
+            return self.belief
+        return self.beliefs.beliefs[self.current]
 
     # ------------------------------------------------------------------ steps
     def act(self) -> Action:
         """The next action, from the planner; report its outcome before asking again."""
         if self.found:
-            raise AgentError("the search is over (the target was found); start a new SearchAgent")
+            raise AgentError("the search is over (every target was found); start a new SearchAgent")
         if self.pending is not None:
             raise AgentError(f"report the outcome of {self.pending} (moved / observe / declared) before act()")
-        action = self.planner.plan(self.belief, self.pose)
+        action = self.planner.plan(self.planner_belief(), self.pose)
         if not isinstance(action, (Move, Look, Find)):
             raise TypeError(f"planner returned {action!r}; expected lcom.model.actions Move, Look or Find")
+        if isinstance(action, Find) and self.beliefs is not None:
+            # Find(X, Y) declares the cell for the unfound target most likely there (docs/design.md §9)
+            self.pending_target = self.beliefs.owner(action.cell) if self.joint_planner else self.current
         self.pending = action
         return action
 
@@ -130,37 +181,80 @@ class SearchAgent:
         except ValueError as e:
             raise AgentError(f"the robot reported a pose the map cannot hold: {e}") from None
         self.last_detection = None
-        self.planner.update(action, None, self.belief, self.pose)
+        self.planner.update(action, None, self.planner_belief(), self.pose)
         return {}
 
     def observe(self, frame: Frame) -> dict[str, Any]:
-        """The robot looked (the pending Look): h_L → (z, c), g_L → noise, the belief update; returns the record."""
+        """The robot looked (the pending Look): h_L → (z, c), g_L → noise, the belief update; returns the record.
+
+        With several targets: one detection per target looked for, on the same frame; the record's
+        z, c, sigma, tpr, tnr and repeat are lists over ``targets`` (the indices looked for).
+        """
         action = self._expect(Look)
-        det = self.detector.detect(frame, self.task.language, self.problem)
+        if self.beliefs is None:
+            rec, det = self._look(frame, self.task.language, self.belief)
+            self.last_detection = det
+            self.planner.update(action, det, self.belief, self.pose)
+            return rec
+        wanted = self.beliefs.unfound() if self.multi == "joint" else [self.current]
+        recs, dets = [], {}
+        for i in wanted:
+            # a simulated sensor reads the truth from the frame: each target's own cell
+            fr = frame if frame.target_cell is None or self.target_cells[i] is None else \
+                replace(frame, target_cell=self.target_cells[i])
+            rec, dets[i] = self._look(fr, self.expressions[i], self.beliefs.beliefs[i])
+            recs.append(rec)
+        self.beliefs.looked[self.pose] = self.beliefs.looked.get(self.pose, 0) + 1
+        self.last_detection = dets[wanted[0]]
+        self.planner.update(action, None if self.joint_planner else dets.get(self.current), self.planner_belief(),
+                            self.pose)
+        out: dict[str, Any] = {k: [r[k] for r in recs] for k in ("z", "c", "sigma", "tpr", "tnr", "repeat")}
+        out["targets"] = list(wanted)
+        return out
+
+    def _look(self, frame: Frame, language: str, belief: Belief) -> tuple[dict[str, Any], Detection]:
+        """One detection of ``language`` and its update of ``belief`` (§4, §4b)."""
+        det = self.detector.detect(frame, language, self.problem)
         c = float(det.confidence)
         params = self.noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
-        repeat = self.pose in self.belief.looked
+        repeat = self.pose in belief.looked
         if not repeat or self.problem.repeat_looks_informative:
             if self.evidence is not None:
-                self.belief.update(self.evidence.likelihood(self.pose, det.cell, c))
+                belief.update(self.evidence.likelihood(self.pose, det.cell, c))
             else:
-                self.belief.update(self.lcom.likelihood(self.pose, det.cell, params))
-        self.belief.looked[self.pose] = self.belief.looked.get(self.pose, 0) + 1
-        self.last_detection = det
-        self.planner.update(action, det, self.belief, self.pose)
-        return {"z": list(det.cell) if det.cell is not None else None, "c": c, "sigma": params.sigma,
-                "tpr": params.tpr, "tnr": params.tnr, "repeat": repeat}
+                belief.update(self.lcom.likelihood(self.pose, det.cell, params))
+        belief.looked[self.pose] = belief.looked.get(self.pose, 0) + 1
+        return ({"z": list(det.cell) if det.cell is not None else None, "c": c, "sigma": params.sigma,
+                 "tpr": params.tpr, "tnr": params.tnr, "repeat": repeat}, det)
 
     def declared(self, success: bool) -> dict[str, Any]:
-        """The pending Find was judged: ``success`` ends the search, else its cell's belief is zeroed."""
+        """The pending Find was judged (for ``pending_target``): a right one ends that target's search (the
+        whole search once every target is found), a wrong one zeroes its cell in that target's belief."""
         action = self._expect(Find)
         self.finds += 1
         self.last_detection = None
-        if success:
-            self.found = True
-        else:
-            self.belief.zero(action.cell)
-            self.planner.update(action, None, self.belief, self.pose)
+        if self.beliefs is None:
+            if success:
+                self.found = True
+            else:
+                self.belief.zero(action.cell)
+                self.planner.update(action, None, self.belief, self.pose)
+            return {}
+        i = self.pending_target
+        if not success:
+            self.beliefs.zero(i, action.cell)
+            self.planner.update(action, None, self.planner_belief(), self.pose)
+            return {}
+        self.beliefs.mark_found(i, action.cell)
+        self.found = self.beliefs.done
+        if self.found:
+            return {}
+        if self.joint_planner:
+            self.planner.update(action, None, self.planner_belief(), self.pose)
+        else:  # the next target's search starts here, with a fresh planner (its own seed)
+            self.current = self.beliefs.unfound()[0]
+            seed = int(np.random.SeedSequence([self._planner_seed, self.current]).generate_state(1)[0])
+            self.planner.reset(self.problem, seed)
         return {}
 
 

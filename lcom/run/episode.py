@@ -50,13 +50,63 @@ class EpisodeResult:
     reward: float = 0.0
     discounted_return: float = 0.0
     seconds: float = 0.0
-    end: str = ""  # found | max_finds | max_steps | max_seconds | error
+    end: str = ""  # found | max_finds | wrong_finds | max_steps | max_seconds | error
     error: str | None = None
     trace: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+    targets: int = 1  # targets in the task; success means every one was found
+    found: list = field(default_factory=list)  # per target: found (tasks with several targets)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        if self.targets == 1:  # a one-target record keeps the one-target fields only
+            del d["targets"], d["found"]
+        return d
+
+
+def tasks_with_targets(env: Environment, n: int | None, seed: int, targets: int = 1) -> list[Task]:
+    """The first ``n`` tasks of ``env``'s suite with ``targets`` objects each (docs/design.md §9).
+
+    One target: ``env.tasks(n, seed)`` as it is. Several: an environment whose ``tasks`` takes
+    ``targets`` draws them; any other's one-target tasks are grouped, ``targets`` consecutive tasks
+    of one scene (the same map, distinct target cells) making one task that starts where the first
+    of them starts. ``n`` None: every group the whole suite makes.
+    """
+    import inspect
+
+    from lcom.model.expressions import join_expressions
+
+    if targets == 1:
+        return list(env.tasks(n, seed))
+    if "targets" in inspect.signature(env.tasks).parameters:
+        return list(env.tasks(n, seed, targets=targets))
+    want = None if n is None else n * targets
+    while True:
+        singles = list(env.tasks(want, seed))
+        groups: list[list[Task]] = []
+        for t in singles:
+            g = groups[-1] if groups else None
+            same = g is not None and len(g) < targets and (
+                (t.scene is not None and t.scene is g[0].scene) or
+                (t.scene is None and np.array_equal(t.grid.cells, g[0].grid.cells)))
+            if same and tuple(t.target_cell) not in {tuple(x.target_cell) for x in g}:
+                g.append(t)
+            elif same:
+                continue  # an object in a cell another target holds: not a task of distinct cells
+            else:
+                groups.append([t])
+        full = [g for g in groups if len(g) == targets]
+        if want is None or (n is not None and len(full) >= n) or len(singles) < want:
+            break
+        want *= 2  # scenes with fewer objects than targets were dropped: ask for more
+    out = []
+    for g in full[:n] if n is not None else full:
+        first = g[0]
+        pairs = tuple((t.language, tuple(t.target_cell)) for t in g)
+        out.append(Task(f"{first.task_id}-n{targets}", first.grid, first.start, tuple(first.target_cell),
+                        join_expressions([e for e, _ in pairs]), scene=first.scene,
+                        info={**first.info, "targets": [t.info for t in g]}, targets=pairs))
+    return out
 
 
 REPEAT_POLICIES = ("auto", "independent", "skip")
@@ -86,10 +136,14 @@ def run_episode(
     lcom: LCOM | None = None,
     prior: np.ndarray | None = None,
     observers: Sequence[Any] = (),
+    multi: str = "joint",
 ) -> EpisodeResult:
     """Run one search; exceptions from plugins propagate (the batch runner records them).
 
     ``prior`` is the initial belief (e.g. from :func:`lcom.model.hints.hint_prior`); uniform if None.
+    A task with N ≥ 2 targets (docs/design.md §9) ends when every target is found, after N wrong
+    Finds, after ``limits.max_finds`` Finds or at the step/time limit; each Find is judged for the
+    target it was declared for (``multi``: how the targets are searched, see :mod:`lcom.run.agent`).
     ``observers`` see the episode as it goes: ``episode(task, problem, seed,
     belief, prior)`` once, ``frame(t, frame)`` at each Look, ``step(record,
     belief, detection)`` after each action (:class:`lcom.run.recording.Recorder`
@@ -98,11 +152,13 @@ def run_episode(
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
     env.reset(task)
-    agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior)
+    agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior, multi=multi)
     for o in observers:
         o.episode(task, problem, seed, agent.belief.probs, prior)
     r = problem.rewards
-    res = EpisodeResult(task.task_id, seed, False, 0)
+    n = agent.n_targets
+    res = EpisodeResult(task.task_id, seed, False, 0, targets=n, found=[False] * n if n > 1 else [])
+    wrong = 0
     t0 = time.perf_counter()
     disc = 1.0
     for step in range(limits.max_steps):
@@ -124,10 +180,18 @@ def run_episode(
             reward = r.look
             res.looks += 1
         else:  # Find (the agent refuses anything else)
-            res.success = action.cell == tuple(task.target_cell)
-            agent.declared(res.success)
-            reward = r.find_success if res.success else r.find_failure
+            i = agent.pending_target
+            correct = action.cell == tuple(agent.target_cells[i])
+            agent.declared(correct)
+            reward = r.find_success if correct else r.find_failure
             res.finds += 1
+            if n == 1:
+                res.success = correct
+            else:
+                rec["target"] = i
+                res.found[i] = res.found[i] or correct
+                wrong += not correct
+                res.success = all(res.found)
         res.actions += 1
         res.reward += reward
         res.discounted_return += disc * reward
@@ -143,6 +207,9 @@ def run_episode(
             break
         if res.finds >= limits.max_finds:
             res.end = "max_finds"
+            break
+        if n > 1 and wrong >= n:
+            res.end = "wrong_finds"
             break
     else:
         res.end = "max_steps"

@@ -15,6 +15,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from lcom import hookimpl
+from lcom.model.expressions import join_expressions
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
 from lcom.run.interfaces import Environment, Frame, Task
@@ -87,9 +88,17 @@ class GridEnvironment(Environment):
             return GridMap.from_file(self.map_files[i % len(self.map_files)])
         return generate_room(self.width, self.height, rng, self.furniture)
 
-    def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
-        """The first ``n`` tasks of the suite fixed by ``seed`` (a prefix: task i depends only on seed and i)."""
+    def tasks(self, n: int | None, seed: int, targets: int = 1) -> Sequence[Task]:
+        """The first ``n`` tasks of the suite fixed by ``seed`` (a prefix: task i depends only on seed and i).
+
+        ``targets`` ≥ 2: each task also has that many distinct objects in distinct cells, each seen
+        from some reachable pose; the first target, the map and the start are those of ``targets=1``
+        (the others come from a stream of their own).
+        """
         n = self.n_tasks if n is None else int(n)
+        targets = int(targets)
+        if not 1 <= targets <= len(_OBJECTS):
+            raise ValueError(f"env=grid draws 1 to {len(_OBJECTS)} targets per task, got targets={targets}")
         out = []
         for i in range(n):
             rng = np.random.default_rng([seed, 7001, i])
@@ -111,7 +120,35 @@ class GridEnvironment(Environment):
                     break
             else:
                 raise MapError(f"map {i} has no target cell that a reachable pose can see")
-            out.append(Task(f"grid-{seed}-{i:03d}", grid, start, target, str(_OBJECTS[i % len(_OBJECTS)])))
+            name = str(_OBJECTS[i % len(_OBJECTS)])
+            if targets == 1:
+                out.append(Task(f"grid-{seed}-{i:03d}", grid, start, target, name))
+                continue
+            pairs = [(name, target)] + self._more_targets(grid, fan, start, target, targets - 1,
+                                                         np.random.default_rng([seed, 7002, i]), i)
+            out.append(Task(f"grid-{seed}-{i:03d}-n{targets}", grid, start, target,
+                            join_expressions([e for e, _ in pairs]), targets=tuple(pairs)))
+        return out
+
+    @staticmethod
+    def _more_targets(grid: GridMap, fan: FanTable, start: Pose, first, k: int, rng: np.random.Generator,
+                      i: int) -> list:
+        """``k`` more (object, cell) pairs: objects other than the first, cells distinct, each visible from a
+        pose reachable from ``start``."""
+        dist, _ = bfs(grid, start)
+        taken = {grid.flat(*first), grid.flat(start.x, start.y)}
+        cand = [int(c) for c in np.flatnonzero(grid.candidate_mask) if int(c) not in taken]
+        rng.shuffle(cand)
+        out = []
+        for c in cand:
+            if len(out) == k:
+                break
+            cell = grid.unflat(c)
+            seen = poses_seeing(fan, cell)
+            if seen.size and (dist[seen] >= 0).any():
+                out.append((str(_OBJECTS[(i + 1 + len(out)) % len(_OBJECTS)]), cell))
+        if len(out) < k:
+            raise MapError(f"map {i} has fewer than {k + 1} cells a reachable pose can see; use fewer targets")
         return out
 
     def reset(self, task: Task) -> None:

@@ -18,6 +18,12 @@ At each step:
    walks across the room for a few percent more mass; ``rate`` prefers to
    turn and look nearby (measured: benchmarks/bench_pouct.py, docs/results.md).
 
+With several targets (a :class:`lcom.model.factored.FactoredBelief`,
+docs/design.md §9) the same rule runs over every unfound target at once:
+Find the cell of the largest b_i(o) once it reaches ``find_threshold``, else
+score the poses by the expected number of unfound targets in view,
+b(V(p)) = Σ_{i unfound} b_i(V(p)), per path cost.
+
 Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 """
 
@@ -52,6 +58,8 @@ class GreedyConfig:
 
 
 class GreedyPlanner(Planner):
+    max_targets = 1 << 30  # any number: the utility sums the unfound targets' beliefs
+
     def __init__(self, **options):
         """Keyword options: the fields of :class:`GreedyConfig` (their defaults and checks live there)."""
         options.pop("name", None)
@@ -66,11 +74,17 @@ class GreedyPlanner(Planner):
         self._last_pose = None
 
     def plan(self, belief, pose):
-        p = belief.probs
-        best_cell = int(np.argmax(p))
-        if p[best_cell] >= self.find_threshold:
-            x, y = belief.grid.unflat(best_cell)
-            return Find(x, y)
+        if hasattr(belief, "beliefs"):  # several targets: the best Find over them, the summed mass
+            _, (x, y), p_best = belief.best()
+            if p_best >= self.find_threshold:
+                return Find(x, y)
+            p = belief.mass()
+        else:
+            p = belief.probs
+            best_cell = int(np.argmax(p))
+            if p[best_cell] >= self.find_threshold:
+                x, y = belief.grid.unflat(best_cell)
+                return Find(x, y)
         fan = self.problem.fan
         cs = np.concatenate([[0.0], np.cumsum(p[fan.indices])])
         mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
