@@ -26,7 +26,7 @@ from lcom.model.metrics import format_table, summarise
 from lcom.model.navigation import geometric_lower_bound
 from lcom.model.observation_model import LCOM
 from lcom.run.agent import SearchAgent
-from lcom.run.episode import repeats_informative, run_episode
+from lcom.run.episode import repeats_informative, run_episode, tasks_with_targets
 from lcom.run.factory import ConfigError, build_search, noise_model, perfect_reference  # noqa: F401 (re-exported)
 from lcom.run.factory import section as _section  # noqa: F401 (re-exported)
 from lcom.run.interfaces import Environment, Frame, Task
@@ -48,6 +48,9 @@ def run_fingerprint(cfg: DictConfig) -> dict:
     """The resolved config that decides what each episode of a run is (written to run_config.json)."""
     d = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(d, dict)
+    if d.get("targets", 1) == 1:  # one target: multi has no say, and the run's record is the one-target one
+        d.pop("targets", None)
+        d.pop("multi", None)
     return {k: v for k, v in d.items() if k not in _NOT_IN_FINGERPRINT and k != "hydra"}
 
 
@@ -95,7 +98,13 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
     perfect, perfect_noise = perfect_reference() if cfg.spl_reference else (None, None)
 
     jsonl = out / "episodes.jsonl"
-    tasks = env.tasks(cfg.tasks, cfg.seed)
+    n_targets = int(cfg.get("targets", 1))
+    if n_targets > 1 and cfg.hint_confidence > 0:
+        raise ConfigError(f"hint_confidence={cfg.hint_confidence} gives one target's hints; use targets=1 with hints, "
+                          f"or hint_confidence=0 with targets={n_targets}")
+    tasks = tasks_with_targets(env, cfg.tasks, cfg.seed, n_targets)
+    if not tasks:
+        raise ConfigError(f"env={search.env_name} has no task with {n_targets} targets; use fewer targets")
     roles_run = ("main", "perfect") if perfect is not None else ("main",)
     note = resume_note(done, [(r, t.task_id, rp) for rp in range(cfg.repeats) for t in tasks for r in roles_run])
     if note:  # "resuming: 4 of 4 episodes already done (same config)"
@@ -122,13 +131,12 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
                         observers = _observers(cfg, out, task, repeat) if role == "main" else []
                         try:
                             rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior,
-                                       observers)
+                                       observers, multi=str(cfg.get("multi", "joint")))
                         finally:
                             for o in observers:
                                 o.close()
                         rec["hints"] = [h.text for h in hints]
-                        rec.update(meta, role=role, repeat=repeat,
-                                   lower_bound=geometric_lower_bound(fan, task.start, task.target_cell))
+                        rec.update(meta, role=role, repeat=repeat, lower_bound=_lower_bound(fan, task))
                         f.write(json.dumps(rec) + "\n")
                         f.flush()
                         os.fsync(f.fileno())
@@ -200,13 +208,23 @@ def _observers(cfg: DictConfig, out: Path, task, repeat: int) -> list:
     return obs
 
 
-def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, observers=()) -> dict:
+def _lower_bound(fan, task) -> int:
+    """SPL_geo's l_i: one target's geometric bound; several: the largest one's, plus a Find for each other
+    target (every target needs its own Find; one Look may see them all)."""
+    bounds = [geometric_lower_bound(fan, task.start, cell) for _, cell in task.pairs]
+    if any(b <= 0 for b in bounds):
+        return min(bounds)
+    return max(bounds) + len(bounds) - 1
+
+
+def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, observers=(),
+         multi: str = "joint") -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
     if not getattr(detector, "needs_images", True):
         env = _GroundTruthView(env)
     try:
         res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior,
-                          observers)
+                          observers, multi=multi)
         return res.to_dict()
     except (PluginError, ConfigError):
         raise

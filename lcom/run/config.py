@@ -61,6 +61,9 @@ class LcomConfig:
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     seed: int = 0
     tasks: int | None = 4  # tasks taken from the environment's suite (null = all)
+    targets: int = 1  # objects to find in each task (docs/design.md §9)
+    # several targets: joint (every Look updates every unfound target) | sequential (one target after another)
+    multi: str = "joint"
     repeats: int = 1
     fan: FanConfig = field(default_factory=FanConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
@@ -73,6 +76,9 @@ class LcomConfig:
     # Spatial-language hints from the environment ("it is in the kitchen") as
     # the initial belief, trusted with this probability (0: ignore hints).
     hint_confidence: float = 0.0
+    # what the hints are: room (the environment's named regions) | correlation (where the target's category
+    # stands relative to the furniture, learned from training scenes: docs/design.md §10)
+    hint: str = "room"
     spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
     traces: bool = True  # keep per-step traces in episodes.jsonl
     # true: skip episodes already in episodes.jsonl | false: move the earlier run's files aside and start
@@ -131,6 +137,7 @@ RANGES: dict[str, Range] = {
     "seed": Range(0),  # numpy's SeedSequence takes non-negative integers
     "tasks": Range(1, null="the whole suite"),  # fewer than 1 runs nothing
     "repeats": Range(1),
+    "targets": Range(1, 4),  # objects per task (the factored belief is linear in them; 4 is the planners' cap)
     "fan.fov_deg": Range(0, 360, low_open=True),
     "fan.min_range": Range(0),
     "fan.max_range": Range(0, low_open=True),
@@ -150,6 +157,8 @@ RANGES: dict[str, Range] = {
 #: options that take one of a few values (beside the plugin groups, which Hydra checks)
 CHOICES: dict[str, tuple] = {
     "resume": (True, False, "wait"),
+    "multi": ("joint", "sequential"),
+    "hint": ("room", "correlation"),
 }
 
 
@@ -167,6 +176,9 @@ def check_values(cfg) -> None:
         if not any(v is a or (type(v) is type(a) and v == a) for a in allowed):
             names = ", ".join(str(a).lower() if isinstance(a, bool) else str(a) for a in allowed)
             raise ValueError(f"{key}={v} is not one of {names}")
+    if OmegaConf.select(cfg, "hint", default="room") == "correlation" and not OmegaConf.select(
+            cfg, "hint_confidence", default=0.0):
+        raise ValueError("hint=correlation needs a trust in the prior: give hint_confidence in (0, 1], e.g. 0.8")
 
 
 def config_dir() -> str:

@@ -34,6 +34,9 @@ class Task:
 
     ``target_cell`` is ground truth: the runner uses it to score Find and the
     simulated/perfect sensors may read it; image detectors never see it.
+    A task with several targets (docs/design.md §9) lists its (expression,
+    cell) pairs in ``targets``, in distinct cells; ``language`` is then the
+    sentence naming them all and ``target_cell`` the first target's cell.
     """
 
     task_id: str
@@ -43,6 +46,12 @@ class Task:
     language: str
     scene: Any = None  # environment-specific handle (scene description, file path, ...)
     info: dict = field(default_factory=dict)
+    targets: tuple = ()  # ((expression, cell), ...) for N ≥ 2 targets; empty: the one (language, target_cell)
+
+    @property
+    def pairs(self) -> tuple:
+        """The (expression, cell) of every target: ``targets``, or the one (language, target_cell)."""
+        return tuple(self.targets) if self.targets else ((self.language, self.target_cell),)
 
 
 @dataclass(frozen=True)
@@ -115,6 +124,11 @@ class Environment(abc.ABC):
         """Spatial-language hints for ``task`` (:class:`lcom.model.hints.Hint`), e.g. "it is in the kitchen"."""
         return []
 
+    def correlation_prior(self, task: Task, confidence: float):
+        """b₀ from what stands near the target (``hint=correlation``, :mod:`lcom.model.correlation`), a
+        probability per cell of ``task.grid``; None where the environment has no such statistics."""
+        return None
+
     def close(self) -> None:
         """Release renderer resources."""
 
@@ -160,6 +174,11 @@ class Planner(abc.ABC):
     Plans with the problem's fixed planning sensor model (static noise), as
     the paper does; the LCOM is only used by the core's belief update.
     """
+
+    #: The most targets it plans for at once: with more, ``plan`` gets a
+    #: :class:`lcom.model.factored.FactoredBelief`; a planner of one target is
+    #: driven one target after another (docs/design.md §9).
+    max_targets: ClassVar[int] = 1
 
     def reset(self, problem: SearchProblem, seed: int) -> None:
         """Called at the start of each episode with a fresh per-episode seed."""

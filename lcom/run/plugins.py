@@ -183,7 +183,9 @@ def load_config(path) -> dict:
 
     try:
         with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
+            # libyaml's parser where PyYAML has it (the same safe constructors): the fitted calibrations'
+            # arrays are read on every command, --help included
+            data = yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except (OSError, yaml.YAMLError) as e:
         raise PluginError(f"cannot read the plugin config {str(path)!r}: {e}") from None
     if not isinstance(data, dict):
