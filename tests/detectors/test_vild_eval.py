@@ -15,11 +15,10 @@ def test_rewrites_replace_exactly_the_named_word():
 
 
 def test_synonyms_are_outside_the_generators_vocabulary():
-    from lcom_plugins.environments.household import objects
-    from lcom_plugins.environments.household.language import VOCABULARY
+    from lcom_plugins.shared.vocabulary import CATEGORIES, COLOURS, VOCABULARY
 
-    assert set(COLOUR_SYNONYMS) == set(objects.COLOURS)
-    assert set(CATEGORY_SYNONYMS) == set(objects.CATEGORIES)
+    assert set(COLOUR_SYNONYMS) == set(COLOURS)
+    assert set(CATEGORY_SYNONYMS) == set(CATEGORIES)
     for table in (COLOUR_SYNONYMS, CATEGORY_SYNONYMS):
         for words in table.values():
             for w in words:
@@ -40,3 +39,32 @@ def test_threshold_sweep_turns_low_scores_into_nulls():
     m = at_threshold(recs, 0.35)
     assert (m["tpr"], m["tnr"], m["sigma"]) == (2 / 3, 1.0, 0.25)  # hits' (dx²+dy²)/2 = (0.5 + 0) / 2
     assert youden_threshold(recs) == 0.4
+
+
+def test_the_shared_vocabulary_is_the_household_generators_own():
+    from lcom_plugins.environments.household import language, objects
+    from lcom_plugins.shared import vocabulary
+
+    assert vocabulary.VOCABULARY is language.VOCABULARY and vocabulary.CATEGORIES is objects.CATEGORIES
+    assert vocabulary.VOCABULARY == tuple(language.all_words())  # what the templates and the library can say
+
+
+def test_vild_reads_another_plugin_only_through_the_shared_modules():
+    """The vocabulary is a declared dependency (plugins/shared/vocabulary.py), not an import into household."""
+    import ast
+    from pathlib import Path
+
+    import lcom_plugins.detectors.vild as vild
+
+    found = {}
+    for path in Path(vild.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("lcom_plugins."):
+                found.setdefault(path.name, set()).add(node.module)
+            elif isinstance(node, ast.Import):
+                found.setdefault(path.name, set()).update(a.name for a in node.names
+                                                          if a.name.startswith("lcom_plugins."))
+    others = {f: sorted(m for m in mods if not m.startswith(("lcom_plugins.detectors.vild", "lcom_plugins.shared.")))
+              for f, mods in found.items()}
+    assert not {f: m for f, m in others.items() if m}
+    assert "lcom_plugins.shared.vocabulary" in found["train.py"] | found["evaluate.py"]

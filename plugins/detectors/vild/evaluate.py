@@ -25,6 +25,8 @@ import time
 
 import numpy as np
 
+from lcom_plugins.shared.vocabulary import VOCABULARY  # the household generator's words (see that module)
+
 #: out-of-template words → the generator's word (checked against the generator's vocabulary at run time)
 COLOUR_SYNONYMS = {
     "red": ["crimson", "scarlet"], "blue": ["navy", "azure"], "green": ["emerald"], "yellow": ["golden", "lemon"],
@@ -65,10 +67,6 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
 
     from .proposals import propose
 
-    try:
-        from lcom_plugins.environments.household.language import VOCABULARY
-    except ImportError:  # pragma: no cover - evaluation without the simulator's vocabulary
-        VOCABULARY = ()
     vocab = set(VOCABULARY)
     for table in (COLOUR_SYNONYMS, CATEGORY_SYNONYMS):
         for words in table.values():

@@ -33,6 +33,9 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+# the household scenes' object library: a declared dependency (see that module)
+from lcom_plugins.shared.vocabulary import CATEGORIES
+
 from .proposals import ProposalConfig, Region, propose
 from .region_encoder import region_inputs
 
@@ -344,10 +347,7 @@ def run(options: dict, out: str | None = None) -> str:
     categories = None
     if o["data"]:
         samples = dataset_samples(o["data"], "train", o["limit"])
-        try:
-            from lcom_plugins.environments.household.objects import CATEGORIES as categories
-        except ImportError:
-            categories = None
+        categories = CATEGORIES
         cache = Path(o["data"]) / "minilm_text_cache.npz"
     else:
         samples = synthetic_samples(int(o["synthetic"]), int(o["seed"]))
