@@ -11,6 +11,11 @@ from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import NoiseParams
 
+#: γ of the paper's PO-UCT (docs/design.md §8); the run's ``discount`` default (lcom.run.config)
+DISCOUNT = 0.9
+#: δ, the null event's additive smoothing (docs/design.md §4); the run's ``delta`` default
+DELTA = 1e-3
+
 
 @dataclass(frozen=True)
 class Rewards:
@@ -39,8 +44,8 @@ class SearchProblem:
     fan: FanTable
     planning_noise: NoiseParams
     rewards: Rewards = field(default_factory=Rewards)
-    discount: float = 0.9
-    delta: float = 1e-3
+    discount: float = DISCOUNT
+    delta: float = DELTA
     repeat_looks_informative: bool = True
     evidence: EvidenceParams | None = None
 

@@ -17,7 +17,7 @@ from omegaconf import MISSING
 
 from lcom.model.fan import FanParams
 from lcom.model.noise import DEFAULT_NULL_POLICY
-from lcom.model.problem import Rewards
+from lcom.model.problem import DELTA, DISCOUNT, Rewards
 from lcom.run.episode import Limits
 
 
@@ -68,8 +68,8 @@ class LcomConfig:
     fan: FanConfig = field(default_factory=FanConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     rewards: RewardsConfig = field(default_factory=RewardsConfig)
-    discount: float = 0.9
-    delta: float = 1e-3  # additive smoothing of the null event
+    discount: float = DISCOUNT  # γ
+    delta: float = DELTA  # additive smoothing of the null event
     # A second look from the same pose: auto (independent only for simulated
     # sensors), independent (the paper: update again), skip (no update).
     repeat_looks: str = "auto"
