@@ -191,7 +191,7 @@ class Session:
     agent: Any
     task: Any
     last: float
-    busy: bool = False  # a request of this session is on a worker
+    busy: bool = False  # one of the session's requests is on a worker
     held_mb: float = 0.0  # the estimate of what it holds (docs/robot.md)
 
 
