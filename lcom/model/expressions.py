@@ -67,6 +67,8 @@ def split_expressions(sentence: str, n: int | None = None) -> list[str]:
     pieces.append(s[pos:])
     if n == 1:
         return [s]  # one target: the sentence is its expression, "and" and commas included
+    if any(not p.strip() for p in pieces):
+        raise ExpressionError(f"{sentence!r} has an empty expression between separators")
     if any(_starts_phrase(p) for p in pieces[1:]):
         out = [pieces[0]]
         for sep, p in zip(seps, pieces[1:]):
@@ -77,8 +79,6 @@ def split_expressions(sentence: str, n: int | None = None) -> list[str]:
     else:
         out = pieces
     out = [p.strip() for p in out]
-    if any(not p for p in out):
-        raise ExpressionError(f"{sentence!r} has an empty expression between separators")
     if n is not None and len(out) != n:
         raise ExpressionError(f"{sentence!r} names {len(out)} target(s) ({'; '.join(out)}), expected {n}; "
                               "begin each expression with 'the' or 'a' and separate them with ',' or 'and'")
