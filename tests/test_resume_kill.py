@@ -11,6 +11,8 @@ import time
 
 import pytest
 
+from lcom.run.rundir import parse_record
+
 pytestmark = pytest.mark.slow
 
 ARGS = ["env=grid", "detector=simulated", "planner=greedy", "tasks=30", "repeats=2", "seed=5", "quiet=true",
@@ -63,7 +65,12 @@ def test_five_random_kills_lose_and_duplicate_nothing(tmp_path):
             kills += 1
         p.wait(timeout=60)
     assert kills == 5  # the run really was cut five times mid-run
-    subprocess.run(_cmd(out), check=True, capture_output=True, timeout=600)  # the same command, to the end
+    last = subprocess.run(_cmd(out), check=True, capture_output=True, text=True, timeout=600)  # the same, to the end
+    # the killed run's lock is taken over, with a note naming it, and the rerun says what it resumes
+    assert "taking over the lock of" in last.stderr and "which is no longer running" in last.stderr, last.stderr
+    assert "resuming: " in last.stderr and not (out / "run.lock").exists()
+    corrupt = out / "episodes.corrupt.jsonl"  # only what a kill cut mid-line was moved there, never an episode
+    assert all(parse_record(x) is None for x in (corrupt.read_text().splitlines() if corrupt.exists() else []))
     got = _records(out)
     keys = [_key(r) for r in got]
     assert len(keys) == len(set(keys)), "an episode was written twice"
