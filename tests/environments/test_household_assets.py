@@ -12,8 +12,9 @@ import zlib
 import numpy as np
 import pytest
 
-from lcom_plugins.environments.household import catalogue as C
+from lcom_plugins.environments.household import assets as C
 from lcom_plugins.environments.household import objects as lib
+from lcom_plugins.environments.household.catalogue import main as catalogue_main
 from lcom_plugins.environments.household.scene import Scene, SceneError
 
 packs = pytest.mark.skipif(not C.packs_installed(),
@@ -64,7 +65,7 @@ def user_catalogue(tmp_path, monkeypatch):
     pytest.importorskip("mujoco")
     obj, png = make_object(str(tmp_path))
     out = str(tmp_path / "mine.json")
-    rc = C.main(["add", obj, "--texture", png, "--category", "bottle", "--name", "test bottle", "--out", out])
+    rc = catalogue_main(["add", obj, "--texture", png, "--category", "bottle", "--name", "test bottle", "--out", out])
     assert rc == 0
     monkeypatch.setenv(C.ENV_VAR, out)
     return out
@@ -118,7 +119,6 @@ def test_the_compiled_object_stands_on_its_surface_and_fits_its_footprint(user_c
 def test_a_users_object_in_a_room_is_rendered_segmented_and_lands_in_its_cell(user_catalogue, tmp_path):
     from lcom.model.camera import Camera, robot_camera_pose
     from lcom.model.grid import Pose
-
     from lcom_plugins.environments.household.generate import generate_scene, place_object
     from lcom_plugins.environments.household.render import SceneRenderer
 
@@ -177,12 +177,12 @@ def test_scene_validation_names_the_asset_field(user_catalogue):
 
 def test_the_command_fails_on_one_line_with_exit_2(tmp_path, capsys):
     pytest.importorskip("mujoco")
-    assert C.main(["add", str(tmp_path / "none.obj"), "--category", "mug", "--out", str(tmp_path / "c.json")]) == 2
+    assert catalogue_main(["add", str(tmp_path / "none.obj"), "--category", "mug", "--out", str(tmp_path / "c.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "no such file" in err and "\n" not in err
     bad = tmp_path / "x.stl"
     bad.write_text("solid")
-    assert C.main(["add", str(bad), "--category", "mug", "--out", str(tmp_path / "c.json")]) == 2
+    assert catalogue_main(["add", str(bad), "--category", "mug", "--out", str(tmp_path / "c.json")]) == 2
     assert "a MuJoCo .xml or an .obj" in capsys.readouterr().err
 
 
@@ -300,3 +300,20 @@ def test_asset_suites_take_the_split_and_render_their_targets():
         assert all(C.asset(t.scene.objects[t.info["target_index"]].asset)["split"] == "train" for t in train)
     finally:
         env.close()
+
+
+def test_expressions_may_name_an_asset_by_its_own_name(user_catalogue):
+    from lcom_plugins.environments.household import language
+    from lcom_plugins.environments.household.generate import generate_scene, place_object
+
+    scene = generate_scene(5, 16, 16, room_type="kitchen")
+    place_object(scene, "bottle", "red", seed=2)  # a primitive red bottle: colour alone cannot tell them apart
+    place_object(scene, "", "", asset="user/tbottle", seed=1)
+    i = len(scene.objects) - 1
+    assert language.asset_name(scene.objects[i]) == "test bottle"
+    spec = {"category": "bottle", "name": "test bottle"}
+    assert spec in language.unique_specs(scene, i)
+    assert [j for j, o in enumerate(scene.objects) if language.matches(scene, o, spec)] == [i]
+    e = language.phrase(spec, "find the {np}{rel}")
+    assert e == "find the test bottle" and language.parse(e) == spec
+    assert language.parse("the red bottle") == {"category": "bottle", "colour": "red"}

@@ -88,7 +88,7 @@ import numpy as np
 from lcom.model.camera import robot_camera_pose
 from lcom.model.grid import FREE, Direction, Pose
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 from . import language
 from . import objects as lib
 from .generate import OBJECT_KINDS, asset_pool, check_objects, generate_scene

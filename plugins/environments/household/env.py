@@ -72,7 +72,7 @@ class HouseholdEnv(Environment):
         self._rng = np.random.default_rng(0)
         self.objects, self.split, self.world = cfg.objects, cfg.split, cfg.world
         if cfg.catalogue is not None:  # the user's own objects (docs/household.md, "Your own objects")
-            from .catalogue import use_catalogue
+            from .assets import use_catalogue
 
             use_catalogue(*([cfg.catalogue] if isinstance(cfg.catalogue, str) else cfg.catalogue))
         for path in self.scene_files:  # fail at construction, naming the file and field
@@ -176,6 +176,15 @@ class HouseholdEnv(Environment):
         cells = [y * w + x for r in scene.rooms if r.type == room_type
                  for y in range(r.y0, r.y1 + 1) for x in range(r.x0, r.x1 + 1)]
         return [Hint(f"it is in the {room_type}", tuple(cells))]
+
+    def correlation_prior(self, task, confidence: float):
+        """b₀ from the learned co-occurrence of the target's category with the furniture (:mod:`.cooccurrence`)."""
+        from .cooccurrence import correlation_prior
+
+        category = (task.info or {}).get("category")
+        if category is None:
+            return None
+        return correlation_prior(self._as_scene(task.scene), category, confidence)
 
     def close(self) -> None:
         for r in (self._renderer, self._depth_renderer):

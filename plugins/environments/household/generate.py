@@ -15,7 +15,7 @@ import numpy as np
 
 from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 from . import objects as lib
 from .scene import (
     _FLOORS,

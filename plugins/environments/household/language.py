@@ -3,6 +3,8 @@
 An expression names one object by a set of *attributes*:
 
 * ``category`` (always): "mug", "teddy bear", …
+* ``name``: a catalogued mesh object's own name, said instead of the category's
+  noun ("the ketchup bottle", "the moka pot"; :func:`asset_name`)
 * ``colour``: "red mug"
 * ``size``: "small mug" / "large mug" (medium objects have no size word)
 * ``support`` (furniture relation): "on the table", "on the floor"
@@ -32,7 +34,7 @@ from lcom.model.grid import Direction, Pose
 from . import objects as lib
 from .scene import FURNITURE_KINDS, ObjectInstance, Scene
 
-ATTRIBUTES = ("colour", "size", "support", "side")
+ATTRIBUTES = ("name", "colour", "size", "support", "side")
 SIDES = ("left", "right", "ahead", "behind")
 SIDE_PHRASES = {"left": "on your left", "right": "on your right", "ahead": "in front of you",
                 "behind": "behind you"}
@@ -73,11 +75,33 @@ def side_of(pose: Pose, obj_xy: Sequence[float], resolution: float = 0.25) -> st
 
 def attributes_of(scene: Scene, obj: ObjectInstance, pose: Pose | None = None) -> dict[str, Any]:
     """All attribute values of an object (``side`` only when a pose is given)."""
-    a = {"category": obj.category, "colour": obj.colour,
+    a = {"category": obj.category, "name": asset_name(obj), "colour": obj.colour,
          "size": obj.size if obj.size in SIZE_WORDS else None, "support": scene.support_noun(obj)}
     if pose is not None:
         a["side"] = side_of(pose, obj.pos, scene.resolution)
     return a
+
+
+def asset_name(obj: ObjectInstance) -> str | None:
+    """A catalogued object's own name ("ketchup bottle", "moka pot"): its first name that is not just its
+    category's noun; None for primitives and for assets named only by their category."""
+    if not obj.asset:
+        return None
+    from . import assets as catalogue
+
+    noun = lib.category(obj.category).noun
+    return next((n for n in catalogue.asset(obj.asset).get("names", []) if n != noun), None)
+
+
+def _names() -> dict[str, str]:
+    """Every catalogued asset name → its category (for :func:`parse`)."""
+    from . import assets as catalogue
+
+    out: dict[str, str] = {}
+    for e in catalogue.assets().values():
+        for n in e.get("names", []):
+            out.setdefault(n, e["category"])
+    return out
 
 
 def matches(scene: Scene, obj: ObjectInstance, spec: dict[str, Any], pose: Pose | None = None) -> bool:
@@ -93,7 +117,7 @@ def matches(scene: Scene, obj: ObjectInstance, spec: dict[str, Any], pose: Pose 
 def phrase(spec: dict[str, Any], template: str = "the {np}{rel}") -> str:
     """Word an attribute set with a template."""
     words = [spec[k] for k in ("size", "colour") if spec.get(k)]
-    words.append(lib.category(spec["category"]).noun)
+    words.append(spec.get("name") or lib.category(spec["category"]).noun)
     rel = ""
     if spec.get("support"):
         rel += f" on the {spec['support'].replace('_', ' ')}"
@@ -178,11 +202,19 @@ def parse(expression: str) -> dict[str, Any]:
         spec["support"] = m.group(1)
         e = e[: m.start()]
     nouns = {c.noun: c.name for c in lib.CATEGORIES.values()}
-    for n in sorted(nouns, key=len, reverse=True):
+    names = {n: c for n, c in _names().items() if n not in nouns and n != c.replace("_", " ")}
+    for n in sorted(names, key=len, reverse=True):  # a catalogued object's own name ("ketchup bottle")
         if e == n or e.endswith(" " + n):
-            spec["category"] = nouns[n]
+            spec["category"], spec["name"] = names[n], n
             e = e[: -len(n)]
             break
+    else:
+        nouns.update({c.replace("_", " "): c for c in set(_names().values())})
+        for n in sorted(nouns, key=len, reverse=True):
+            if e == n or e.endswith(" " + n):
+                spec["category"] = nouns[n]
+                e = e[: -len(n)]
+                break
     for w in e.split():
         if w in lib.COLOURS:
             spec["colour"] = w

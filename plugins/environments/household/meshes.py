@@ -5,7 +5,7 @@ its *visual* geoms (mesh or primitive) as :class:`RawPart` frames in the
 asset's root frame, every visual vertex in that frame, and colour samples
 drawn uniformly over the visible surface (area-weighted) from the texture
 through the mesh's texture coordinates, times the material colour. The
-catalogue (:mod:`.catalogue`) turns that into an upright, real-sized entry.
+catalogue (:mod:`.assets`) turns that into an upright, real-sized entry.
 
 Frames. MuJoCo re-centres a mesh at its inertial frame when it compiles it
 and moves the geom's frame to match (compiled ``geom_pos = pos + R·mesh_pos``,

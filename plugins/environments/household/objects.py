@@ -220,8 +220,8 @@ def category(name: str) -> Category:
 
 
 def _catalogued_category(name: str) -> Category | None:
-    """A category only mesh objects have (:mod:`.catalogue`): no parts; colours, sizes from its assets."""
-    from . import catalogue
+    """A category only mesh objects have (:mod:`.assets`): no parts; colours, sizes from its assets."""
+    from . import assets as catalogue
 
     entries = [e for e in catalogue.assets().values() if e["category"] == name]
     if not entries and name not in catalogue.NEW_CATEGORIES:

@@ -33,7 +33,7 @@ import numpy as np
 
 from lcom.model.camera import Intrinsics
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 from . import objects as lib
 from .scene import FURNITURE_KINDS, Furniture, Scene
 from .world import TEXTURE_METRES, image_path

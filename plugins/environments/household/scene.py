@@ -29,7 +29,7 @@ import numpy as np
 
 from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 from . import objects as lib
 
 FORMAT = "lcom-household-scene"
@@ -164,7 +164,7 @@ class Furniture:
 class ObjectInstance:
     """An object: its attributes, the cell it is in, its world position (base centre) and yaw (degrees).
 
-    ``asset``: the id of a catalogued mesh object (:mod:`.catalogue`), or "" for the
+    ``asset``: the id of a catalogued mesh object (:mod:`.assets`), or "" for the
     category's primitive model.
     """
 

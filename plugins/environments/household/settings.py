@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ...checks import RUN_FAN, integer, number, number_list, optional_integer
-from .catalogue import SPLIT_CHOICES
+from .assets import SPLIT_CHOICES
 from .generate import OBJECT_KINDS
 from .suites import SUITES, UnknownSuiteError
 

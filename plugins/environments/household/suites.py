@@ -21,7 +21,7 @@ import numpy as np
 from lcom.model.grid import FREE, Pose
 from lcom.run.interfaces import Task
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 from . import language
 from .generate import check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene

@@ -18,7 +18,7 @@ import hashlib
 import os
 import random
 
-from . import catalogue as cat_lib
+from . import assets as cat_lib
 
 TEX = "textures/"
 FLOORS_WOOD = tuple(TEX + f for f in ("dapper_gray_floor.png", "dark_floor_texture.png", "light_floor.png",
