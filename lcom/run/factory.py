@@ -32,6 +32,7 @@ from lcom.model.hints import hint_prior
 from lcom.model.noise import Calibration, NoiseModel
 from lcom.model.problem import Rewards, SearchProblem
 from lcom.run.episode import Limits, repeats_informative
+from lcom.run.interfaces import Environment
 from lcom.run.plugins import build, get_plugin_host
 from lcom.run.reference import PERFECT_NOISE, PerfectDetector
 
@@ -137,6 +138,12 @@ class Search:
     def hints(self, task) -> tuple[list, Any]:
         """The environment's hints for ``task`` and the initial belief b₀ they give (None: uniform)."""
         confidence = float(self.cfg.hint_confidence)
+        if confidence > 0 and self.cfg.get("hint", "room") == "correlation":
+            prior = self.env.correlation_prior(task, confidence)
+            if prior is None:
+                raise ValueError(f"env={self.env_name} has no correlation statistics: hint=correlation needs an "
+                                 "environment that implements correlation_prior (env=household), or use hint=room")
+            return [], prior
         hints = self.env.hints(task) if confidence > 0 else []
         return hints, (hint_prior(task.grid, hints, confidence) if hints else None)
 
@@ -163,6 +170,10 @@ def build_search(cfg: DictConfig, *, env: bool = False, detector: bool = True, p
             f"detector {det_name!r} needs RGB-D images but env {env_name!r} renders none; "
             "use env=household, or detector=simulated / detector=perfect"
         )
+    if env_reg is not None and cfg.get("hint", "room") == "correlation" \
+            and getattr(env_reg.factory, "correlation_prior", None) is Environment.correlation_prior:
+        raise ConfigError(f"env={env_name} has no correlation statistics: hint=correlation needs an environment "
+                          "that implements correlation_prior (env=household), or use hint=room")
     search = Search(cfg, noise, det_name, det_kw, det_reg.factory, planner_name=plan_name, env_name=env_name,
                     limits=limits)
     if env_reg is not None:
