@@ -60,8 +60,7 @@ from pomdp_py.algorithms.po_uct import QNode, RootVNode, VNode
 
 from .actions import LOOK, MOVE
 from .observation import NONE, NOT_FOUND
-
-SEARCHES = ("compiled", "fast", "pomdp_py")  # PouctPlanner resolves its "auto" to one of these
+from .settings import LOOPS as SEARCHES  # PouctPlanner resolves its "auto" to one of these
 
 
 class LeanPOUCT(pomdp_py.POUCT):

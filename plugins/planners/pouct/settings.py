@@ -17,8 +17,11 @@ from dataclasses import dataclass
 
 from .tables import ROLLOUTS
 
-#: search loops; auto: compiled where it applies (leaf=value, no tree reuse), else fast
-SEARCHES = ("auto", "compiled", "fast", "pomdp_py")
+#: the search loops (.search.LeanPOUCT): compiled (numba, arrays), fast (Python over pomdp_py's tree),
+#: pomdp_py's own
+LOOPS = ("compiled", "fast", "pomdp_py")
+#: planner.search's values; auto: compiled where it applies (leaf=value, no tree reuse), else fast
+SEARCHES = ("auto", *LOOPS)
 LEAVES = ("value", "rollout")
 #: the model the simulated looks follow: static (the paper's fixed σ, ε_TPR, ε_TNR), evidence (the fitted
 #: (z, c) model of noise=evidence, the confidence in bins; docs/pouct.md), auto: evidence when the problem has it
