@@ -91,7 +91,7 @@ def search_problem(cfg: DictConfig, grid, noise: NoiseModel, detector, fan: FanT
 
 
 def perfect_reference() -> tuple[PerfectDetector, NoiseModel]:
-    """SPL's reference searcher (docs/design.md §9): the perfect sensor and its static g_L."""
+    """SPL's reference searcher (docs/design.md §7): the perfect sensor and its static g_L."""
     return PerfectDetector(), NoiseModel(Calibration(PERFECT_NOISE, 0.0), "static")
 
 

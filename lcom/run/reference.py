@@ -1,4 +1,4 @@
-"""The perfect sensor: SPL's reference searcher (docs/design.md §9).
+"""The perfect sensor: SPL's reference searcher (docs/design.md §6, §7).
 
 SPL needs l_i, the length of a good search for task i; lcom takes it from a
 search with a noise-free detector that reports the target's cell whenever it
