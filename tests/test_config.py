@@ -443,3 +443,11 @@ def test_a_run_directory_that_cannot_be_created_is_one_line_before_hydra_makes_i
         assert len(lines) == 1 and lines[0].startswith(f"error: hydra.run.dir={bad} cannot be created"), r.stderr
         assert "pick a writable hydra.run.dir" in lines[0] and "Traceback" not in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # the check leaves nothing behind
+
+
+def test_a_multiruns_sweep_dir_that_cannot_be_created_is_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "lcom", "-m", "env=grid", "seed=0,1", "hydra.sweep.dir=/proc/x/y"],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.splitlines() == ["error: hydra.sweep.dir=/proc/x/y cannot be created or written (No such file or "
+                                     "directory in /proc); pick a writable hydra.sweep.dir"]

@@ -69,6 +69,10 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
 
     try:
         check_launcher(argv)  # multiruns too: a launcher is what -m runs with
+        for a in argv:  # a multirun's folder, when given as a plain path (Hydra creates it before any job)
+            key, _, value = a.partition("=")
+            if key == "hydra.sweep.dir" and value and "${" not in value:
+                check_creatable(value, key)
     except user_errors() as e:
         fail(e)
     if any(a.startswith("-") for a in argv):
