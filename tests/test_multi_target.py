@@ -287,3 +287,21 @@ def test_targets_and_multi_are_checked_at_compose_time():
     for bad, key in (("targets=5", "targets"), ("targets=0", "targets"), ("multi=parallel", "multi")):
         with pytest.raises(ValueError, match=key):
             check_values(compose(["env=grid", "detector=simulated", "planner=greedy", bad]))
+
+
+def test_a_run_of_two_targets_reports_them_and_refuses_one_target_viewers(tmp_path):
+    import json
+
+    from lcom.run.app import ConfigError, run
+    from lcom.run.config import compose
+
+    base = ["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "quiet=true", "targets=2"]
+    s = run(compose(base), output_dir=str(tmp_path / "joint"))
+    recs = [json.loads(line) for line in (tmp_path / "joint" / "episodes.jsonl").open()]
+    assert {r["role"] for r in recs} == {"main", "perfect"} and all(len(r["found"]) == 2 for r in recs)
+    assert all(r["success"] == all(r["found"]) for r in recs)
+    main = [r for r in recs if r["role"] == "main"]
+    assert s["targets_found"] == pytest.approx(sum(sum(r["found"]) / 2 for r in main) / len(main))
+    assert json.loads((tmp_path / "joint" / "run_config.json").read_text())["targets"] == 2
+    with pytest.raises(ConfigError, match="record and viz"):
+        run(compose([*base, "record=true"]), output_dir=str(tmp_path / "rec"))

@@ -102,6 +102,9 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
     if n_targets > 1 and cfg.hint_confidence > 0:
         raise ConfigError(f"hint_confidence={cfg.hint_confidence} gives one target's hints; use targets=1 with hints, "
                           f"or hint_confidence=0 with targets={n_targets}")
+    if n_targets > 1 and (cfg.record or cfg.viz is not None):
+        raise ConfigError(f"record and viz show one target's search; use targets=1 with them, or record=false "
+                          f"viz=null with targets={n_targets}")
     tasks = tasks_with_targets(env, cfg.tasks, cfg.seed, n_targets)
     if not tasks:
         raise ConfigError(f"env={search.env_name} has no task with {n_targets} targets; use fewer targets")

@@ -64,17 +64,47 @@ class EpisodeResult:
         return d
 
 
+def group_tasks(tasks: Sequence[Task], targets: int) -> list[Task]:
+    """One-target tasks grouped into tasks of ``targets`` objects (docs/design.md §9).
+
+    ``targets`` consecutive tasks of one scene (the same ``scene`` object, or the same map when there
+    is none), with distinct target cells, make one task that starts where the first of them starts;
+    a scene's leftover tasks (fewer than ``targets``) are dropped.
+    """
+    from lcom.model.expressions import join_expressions
+
+    groups: list[list[Task]] = []
+    for t in tasks:
+        g = groups[-1] if groups else None
+        same = g is not None and len(g) < targets and (
+            (t.scene is not None and t.scene is g[0].scene) or
+            (t.scene is None and np.array_equal(t.grid.cells, g[0].grid.cells)))
+        if same and tuple(t.target_cell) in {tuple(x.target_cell) for x in g}:
+            continue  # an object in a cell another target holds: not a task of distinct cells
+        if same:
+            g.append(t)
+        else:
+            groups.append([t])
+    out = []
+    for g in groups:
+        if len(g) < targets:
+            continue
+        first = g[0]
+        pairs = tuple((t.language, tuple(t.target_cell)) for t in g)
+        out.append(Task(f"{first.task_id}-n{targets}", first.grid, first.start, tuple(first.target_cell),
+                        join_expressions([e for e, _ in pairs]), scene=first.scene,
+                        info={**first.info, "targets": [t.info for t in g]}, targets=pairs))
+    return out
+
+
 def tasks_with_targets(env: Environment, n: int | None, seed: int, targets: int = 1) -> list[Task]:
     """The first ``n`` tasks of ``env``'s suite with ``targets`` objects each (docs/design.md §9).
 
     One target: ``env.tasks(n, seed)`` as it is. Several: an environment whose ``tasks`` takes
-    ``targets`` draws them; any other's one-target tasks are grouped, ``targets`` consecutive tasks
-    of one scene (the same map, distinct target cells) making one task that starts where the first
-    of them starts. ``n`` None: every group the whole suite makes.
+    ``targets`` draws them; any other's one-target tasks are grouped by :func:`group_tasks`
+    (``n`` None: every group the whole suite makes).
     """
     import inspect
-
-    from lcom.model.expressions import join_expressions
 
     if targets == 1:
         return list(env.tasks(n, seed))
@@ -83,30 +113,10 @@ def tasks_with_targets(env: Environment, n: int | None, seed: int, targets: int 
     want = None if n is None else n * targets
     while True:
         singles = list(env.tasks(want, seed))
-        groups: list[list[Task]] = []
-        for t in singles:
-            g = groups[-1] if groups else None
-            same = g is not None and len(g) < targets and (
-                (t.scene is not None and t.scene is g[0].scene) or
-                (t.scene is None and np.array_equal(t.grid.cells, g[0].grid.cells)))
-            if same and tuple(t.target_cell) not in {tuple(x.target_cell) for x in g}:
-                g.append(t)
-            elif same:
-                continue  # an object in a cell another target holds: not a task of distinct cells
-            else:
-                groups.append([t])
-        full = [g for g in groups if len(g) == targets]
-        if want is None or (n is not None and len(full) >= n) or len(singles) < want:
-            break
+        out = group_tasks(singles, targets)
+        if want is None or len(out) >= n or len(singles) < want:
+            return out if n is None else out[:n]
         want *= 2  # scenes with fewer objects than targets were dropped: ask for more
-    out = []
-    for g in full[:n] if n is not None else full:
-        first = g[0]
-        pairs = tuple((t.language, tuple(t.target_cell)) for t in g)
-        out.append(Task(f"{first.task_id}-n{targets}", first.grid, first.start, tuple(first.target_cell),
-                        join_expressions([e for e, _ in pairs]), scene=first.scene,
-                        info={**first.info, "targets": [t.info for t in g]}, targets=pairs))
-    return out
 
 
 REPEAT_POLICIES = ("auto", "independent", "skip")

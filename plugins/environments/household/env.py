@@ -10,6 +10,7 @@ import numpy as np
 
 from lcom.model.camera import Camera, robot_camera_pose
 from lcom.model.grid import Pose
+from lcom.run.episode import group_tasks
 from lcom.run.interfaces import Environment, Frame, Task
 
 from ...checks import fan_option
@@ -79,10 +80,10 @@ class HouseholdEnv(Environment):
             Scene.load(path)
 
     # ---------------------------------------------------------------- tasks
-    def tasks(self, n: int | None, seed: int) -> Sequence[Task]:
+    def tasks(self, n: int | None, seed: int, targets: int = 1) -> Sequence[Task]:
         if not self.scene_files:
             return build_suite(self.suite, seed, n, fan=self.fan_params, objects=self.objects, split=self.split,
-                               world=self.world)
+                               world=self.world, targets=targets)
         out: list[Task] = []
         for i, path in enumerate(self.scene_files):
             if n is not None and len(out) >= n:
@@ -90,8 +91,9 @@ class HouseholdEnv(Environment):
             scene = Scene.load(path)
             rng = random.Random(derive_seed("files", seed, i))
             name = os.path.splitext(os.path.basename(path))[0]
-            out.extend(scene_tasks(scene, self.targets_per_scene, rng, f"household-file-{name}", fan=self.fan_params,
-                                   split=None if self.split == "all" else self.split))
+            room = scene_tasks(scene, max(self.targets_per_scene, targets), rng, f"household-file-{name}",
+                               fan=self.fan_params, split=None if self.split == "all" else self.split)
+            out.extend(room if targets == 1 else group_tasks(room, targets))
         return out if n is None else out[:n]
 
     # ---------------------------------------------------------------- rendering

@@ -22,6 +22,8 @@ from lcom.model.grid import FREE, Pose
 from lcom.run.interfaces import Task
 
 from . import assets as cat_lib
+from lcom.run.episode import group_tasks
+
 from . import language
 from .generate import check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene
@@ -135,8 +137,11 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None,
 
 
 def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None, objects: str = "primitives",
-                split: str = "all", world: str = "procedural") -> list[Task]:
+                split: str = "all", world: str = "procedural", targets: int = 1) -> list[Task]:
     """The first ``n`` tasks (None: all) of suite ``name`` fixed by ``seed``.
+
+    ``targets`` ≥ 2: each room draws max(its targets, ``targets``) distinct objects and groups
+    them into tasks of ``targets`` objects each (:func:`lcom.run.episode.group_tasks`).
 
     ``objects`` / ``split``: the scenes' objects (:func:`.generate.generate_scene`) and, for
     ``assets`` / ``mixed``, the split the targets come from; ``world``: the rooms' look. The
@@ -157,6 +162,7 @@ def build_suite(name: str, seed: int = 0, n: int | None = None, fan=None, object
         scene = generate_scene(sseed, spec.size, spec.size, room_type=room_type, name=f"{name}-{seed}-{s:03d}{tag}",
                                objects=objects, split=split, world=world)
         rng = random.Random(derive_seed("targets", name, seed, s))
-        out.extend(scene_tasks(scene, spec.targets, rng, f"household-{name}{tag}-{seed}-{s:03d}", fan=fan,
-                               split=split_targets))
+        room = scene_tasks(scene, max(spec.targets, targets), rng, f"household-{name}{tag}-{seed}-{s:03d}", fan=fan,
+                           split=split_targets)
+        out.extend(room if targets == 1 else group_tasks(room, targets))
     return out if n is None else out[:n]
