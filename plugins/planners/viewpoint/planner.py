@@ -1,0 +1,141 @@
+"""``planner=viewpoint``: PO-UCT over "go there and look" macro-actions (docs/pouct.md, "planner=viewpoint").
+
+Each call:
+
+1. samples viewpoints from the current belief (:func:`.viewpoints.sample_viewpoints`; plus the current pose
+   and the viewpoint of the macro being executed, so a plan can keep its course);
+2. searches a tree of ``LookFrom(v)`` and ``Find(X, Y)`` macro-actions over exact beliefs (:mod:`.search`);
+3. returns the first primitive step of the best macro: a Move of its shortest path, the Look if the robot is at
+   v, or the Find.
+
+It replans after every primitive step. Tree reuse (``tree_reuse``): a Move
+changes the pose but not the belief, so when the executed Move is the first
+step of the chosen ``LookFrom(v)`` and the robot reached the pose T predicts,
+the next plan keeps that macro's subtree (its post-look belief nodes are still
+exact) and moves its value to the shorter path: with X the mean return after
+the macro, Q = R(p, v) + γ^{d+1} X before and R(p', v) + γ^d X after.
+
+Seeding: ``reset(problem, seed)`` gives the search its own ``numpy`` generator from ``seed``; the planner does
+not touch Python's global ``random``. Same seed, same belief and pose: same actions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from lcom.model.actions import LOOK, Find, Move
+from lcom.run.interfaces import Planner
+
+from .search import MacroSearch, Node, find_cell
+from .sensor import PlanningSensor
+from .settings import ViewpointConfig
+from .viewpoints import PoseGraph, sample_viewpoints
+
+_GRAPHS: dict = {}  # one PoseGraph per map in a process: its distance rows are reused across episodes
+
+
+def pose_graph(grid) -> PoseGraph:
+    g = _GRAPHS.get(grid)
+    if g is None:
+        if len(_GRAPHS) > 64:
+            _GRAPHS.clear()
+        g = _GRAPHS[grid] = PoseGraph(grid)
+    return g
+
+
+class ViewpointPlanner(Planner):
+    """PO-UCT over LookFrom(viewpoint) and Find macro-actions (see the module docstring)."""
+
+    def __init__(self, **options):
+        """Keyword options: the fields of :class:`.settings.ViewpointConfig` (their defaults and checks live there)."""
+        options.pop("name", None)
+        try:
+            cfg = ViewpointConfig(**options)
+        except TypeError:
+            unknown = sorted(set(options) - {f.name for f in fields(ViewpointConfig)})
+            raise TypeError(f"planner=viewpoint has no option(s) {unknown}; "
+                            "see plugins/planners/viewpoint/settings.py") from None
+        self.config = cfg
+        self.problem = None
+        self.last_num_sims = 0
+        self.tree_reused = False
+        self.last_search: MacroSearch | None = None
+
+    def reset(self, problem, seed: int) -> None:
+        self.problem = problem
+        self.rng = np.random.default_rng(seed)
+        self.graph = pose_graph(problem.grid)
+        self.sensor = PlanningSensor(problem, self.config.confidence_bins)
+        self.gamma = float(problem.discount if self.config.discount is None else self.config.discount)
+        self.repeat_informative = bool(getattr(problem, "repeat_looks_informative", True))
+        self._carry = None  # (viewpoint, children, visits, mean return after the macro, expected pose)
+        self._chosen = None  # (viewpoint or None, pose index the plan was made at)
+        self.last_num_sims = 0
+        self.tree_reused = False
+
+    def plan(self, belief, pose):
+        if self.problem is None:
+            raise RuntimeError("ViewpointPlanner.plan() called before reset(problem, seed)")
+        grid, fan, cfg = self.problem.grid, self.problem.fan, self.config
+        p = fan.pose_index(grid.check_pose(pose))
+        probs = np.asarray(belief.probs, dtype=np.float64)
+        dist = self.graph.dist(p)
+        spent = frozenset(fan.pose_index(q) for q in getattr(belief, "looked", ())) \
+            if not self.repeat_informative else frozenset()
+        vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
+        extra = []
+        if p not in spent and fan.indptr[p + 1] > fan.indptr[p]:
+            extra.append(p)  # LookFrom(here) = Look
+        carry = self._carry if self._carry is not None and self._carry[4] == p else None
+        if carry is not None:
+            extra.append(carry[0])
+        for v in extra:
+            if v not in vps:
+                vps.append(v)
+        search = MacroSearch(self.problem, self.graph, self.sensor, self.rng, cfg, self.gamma, vps,
+                             self.repeat_informative)
+        root = Node(probs.copy(), p, spent)
+        search.expand(root, root.belief, exact=True)
+        self.tree_reused = False
+        if cfg.tree_reuse and carry is not None and carry[0] in root.actions:
+            i = root.actions.index(carry[0])
+            v, kids, visits, after = carry[:4]
+            root.children[i] = kids
+            root.N += visits - root.n[i]
+            root.n[i] = visits
+            root.q[i] = root.reward[i] + root.disc[i] * after
+            self.tree_reused = True
+        search.run(root, cfg.num_sims, cfg.planning_time)
+        self.last_num_sims = search.num_sims
+        self.last_search = search
+        i = search.best(root)
+        a = root.actions[i]
+        self._carry = None
+        if a < 0:
+            self._chosen = (None, p)
+            return Find(*grid.unflat(find_cell(a)))
+        if a == p:
+            self._chosen = (None, p)
+            return LOOK
+        first = int(self.graph.first_moves(p, np.asarray([a]))[0])
+        if first < 0:  # unreachable cannot be offered; defensive: look instead of a Move that cannot get there
+            self._chosen = (None, p)
+            return LOOK
+        after = (root.q[i] - root.reward[i]) / root.disc[i]
+        nxt = int(self.graph.next_pose[p, first])
+        self._chosen = (a, p, root.children[i], float(root.n[i]), float(after), nxt, first)
+        return Move(first)
+
+    def update(self, action: Any, detection, belief, pose) -> None:
+        if self.problem is None:
+            raise RuntimeError("ViewpointPlanner.update() called before reset(problem, seed)")
+        chosen, self._chosen = self._chosen, None
+        self._carry = None
+        if chosen is None or chosen[0] is None or not isinstance(action, Move):
+            return
+        v, _, kids, visits, after, nxt, first = chosen
+        if action.direction == first:
+            self._carry = (v, kids, visits, after, nxt)
