@@ -317,3 +317,40 @@ def test_expressions_may_name_an_asset_by_its_own_name(user_catalogue):
     e = language.phrase(spec, "find the {np}{rel}")
     assert e == "find the test bottle" and language.parse(e) == spec
     assert language.parse("the red bottle") == {"category": "bottle", "colour": "red"}
+
+
+@packs
+def test_furniture_meshes_fill_their_footprint_up_to_the_surface_height():
+    """Brute force on the compiled model: a meshed piece's vertices stay inside its cells and reach its top."""
+    import mujoco
+
+    from lcom_plugins.environments.household.generate import generate_scene
+    from lcom_plugins.environments.household.render import build_mjcf
+    from lcom_plugins.environments.household.scene import FURNITURE_KINDS
+
+    checked = set()
+    for seed in range(12):
+        scene = generate_scene(seed, 16, 16, world="assets")
+        if not any(f.mesh for f in scene.furniture):
+            continue
+        m = mujoco.MjModel.from_xml_string(build_mjcf(scene))
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        for j, f in enumerate(scene.furniture):
+            if not f.mesh:
+                continue
+            body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"f{j}")
+            pts = []
+            for g in np.nonzero(m.geom_bodyid == body)[0]:
+                assert m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
+                mid = m.geom_dataid[g]
+                v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+                pts.append(v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])
+            p = np.concatenate(pts)
+            res = scene.resolution
+            assert p[:, 0].min() >= f.x * res - 1e-4 and p[:, 0].max() <= (f.x + f.w) * res + 1e-4
+            assert p[:, 1].min() >= f.y * res - 1e-4 and p[:, 1].max() <= (f.y + f.h) * res + 1e-4
+            assert p[:, 2].min() == pytest.approx(0.0, abs=1e-4)
+            assert p[:, 2].max() == pytest.approx(FURNITURE_KINDS[f.kind].height, abs=1e-4)
+            checked.add(f.mesh)
+    assert len(checked) >= 3

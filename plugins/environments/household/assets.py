@@ -450,13 +450,82 @@ def build_from_packs(dirs: Sequence[str] | None = None, progress: bool = True) -
     return out
 
 
+# ---------------------------------------------------------------- furniture meshes (world=assets)
+#: pack furniture that stands in for a furniture kind's primitives in ``world=assets``:
+#: id → (file under the pack root, the kinds it may be, yaw in degrees that turns its front to +y)
+LIBERO_FURNITURE: dict[str, tuple[str, tuple[str, ...], float]] = {
+    "libero/wooden_cabinet": ("articulated_objects/wooden_cabinet.xml", ("counter", "nightstand"), 0.0),
+    "libero/white_cabinet": ("articulated_objects/white_cabinet.xml", ("counter", "nightstand"), 0.0),
+    "libero/short_cabinet": ("articulated_objects/short_cabinet.xml", ("nightstand",), 0.0),
+    "libero/desk": ("scenes/desk/desk.xml", ("desk",), 90.0),
+    "libero/short_coffee_table": ("scenes/short_coffee_table/short_coffee_table.xml", ("coffee_table",), 90.0),
+    "libero/living_room_table": ("scenes/living_room_table/living_room_table.xml", ("table",), 0.0),
+}
+
+
+def make_furniture_entry(raw, fid: str, kinds: Sequence[str], yaw_deg: float, source: str) -> dict[str, Any]:
+    """A furniture mesh in a unit frame: front to +y, footprint centred on the origin, base at z = 0.
+
+    The renderer stretches it per axis to the piece's footprint and top height, which keeps a part a
+    mesh with a per-axis scale only when every part's rotation maps axes onto axes (checked here).
+    """
+    from .meshes import quat_mul, quat_to_mat
+
+    yaw = np.radians(yaw_deg)
+    q = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    R = quat_to_mat(q)
+    v = raw.vertices @ R.T
+    lo, hi = v.min(0), v.max(0)
+    t = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    base = pack_root()
+    parts = []
+    for p in raw.parts:
+        Rp = R @ quat_to_mat(p.quat)
+        if not np.allclose(np.abs(Rp).round(6) % 1.0, 0.0, atol=1e-4):
+            raise CatalogueError(f"{fid}: a part is not axis-aligned; it cannot be stretched to a footprint")
+        d: dict[str, Any] = {"type": p.type, "pos": [round(float(c), 6) for c in R @ p.pos + t],
+                             "quat": [round(float(c), 6) for c in quat_mul(q, p.quat)],
+                             "rgba": [round(float(c), 4) for c in p.rgba]}
+        if p.type == "mesh":
+            d["mesh"], d["mesh_scale"] = os.path.relpath(p.mesh_file, base), [float(c) for c in p.mesh_scale]
+        else:
+            d["size"] = [float(c) for c in p.size]
+        if p.texture_file:
+            d["texture"], d["texrepeat"] = os.path.relpath(p.texture_file, base), [float(c) for c in p.texrepeat]
+        parts.append(d)
+    return {"id": fid, "kinds": list(kinds), "root": "libero", "source": source,
+            "extent": [round(float(c), 6) for c in hi - lo], "parts": parts}
+
+
+def build_furniture(progress: bool = True) -> list[dict]:
+    from .meshes import read_asset
+
+    out = []
+    for fid, (rel, kinds, yaw) in LIBERO_FURNITURE.items():
+        e = make_furniture_entry(read_asset(os.path.join(pack_root(), rel)), fid, kinds, yaw, rel)
+        out.append(e)
+        if progress:
+            print(f"  {fid:36s} {'/'.join(kinds):20s} extent {e['extent']}", file=sys.stderr)
+    return out
+
+
+def furniture_meshes() -> dict[str, dict]:
+    """The shipped catalogue's furniture meshes by id."""
+    if "furniture" not in _cache:
+        with open(CATALOGUE_FILE, encoding="utf-8") as f:
+            _cache["furniture"] = {e["id"]: e for e in json.load(f).get("furniture", [])}
+    return _cache["furniture"]
+
+
 # ---------------------------------------------------------------- files and the registry
-def write_catalogue(path: str, entries: list[dict], note: str = "") -> None:
+def write_catalogue(path: str, entries: list[dict], note: str = "", furniture: list[dict] | None = None) -> None:
     d = {"format": FORMAT, "version": VERSION, "note": note,
          "split_rule": {"seed": SPLIT_SEED, "heldout_category_frac": HELDOUT_CATEGORY_FRAC,
                         "heldout_family_frac": HELDOUT_FAMILY_FRAC},
          "new_categories": {k: {"supports": list(v.supports), "rooms": list(v.rooms)} for k, v in NEW_CATEGORIES.items()},
          "assets": sorted(entries, key=lambda e: e["id"])}
+    if furniture:
+        d["furniture"] = sorted(furniture, key=lambda e: e["id"])
     with open(path, "w", encoding="utf-8") as f:
         json.dump(d, f, indent=1)
         f.write("\n")
@@ -487,7 +556,7 @@ def read_catalogue(path: str) -> list[dict]:
 
 
 _extra: list[str] = []
-_cache: dict[tuple[str, ...], dict[str, dict]] = {}
+_cache: dict = {}
 
 
 def use_catalogue(*paths: str) -> None:
@@ -514,7 +583,8 @@ def assets() -> dict[str, dict]:
                 continue
             for e in read_catalogue(p):
                 out[e["id"]] = e
-        _cache.clear()
+        for k in [k for k in _cache if isinstance(k, tuple)]:
+            del _cache[k]
         _cache[files] = out
     return _cache[files]
 

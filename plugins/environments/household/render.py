@@ -36,6 +36,7 @@ from lcom.model.camera import Intrinsics
 from . import assets as cat_lib
 from . import objects as lib
 from .scene import FURNITURE_KINDS, Furniture, Scene
+from .meshes import quat_to_mat
 from .world import TEXTURE_METRES, image_path
 
 FURNITURE_ID_BASE = 1000
@@ -219,27 +220,39 @@ def _furniture_geoms(f: Furniture, res: float) -> list[tuple[str, tuple, tuple, 
     return g
 
 
-def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]]]:
-    """MJCF assets (meshes, textures, materials) of the scene's catalogued objects, and each one's geoms.
+def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]], dict[int, list[str]]]:
+    """MJCF assets (meshes, textures, materials) of the scene's catalogued objects and furniture meshes,
+    and the geoms of each object and each meshed furniture piece.
 
     Every part becomes a geom directly in the object's body ``o<i>`` (segmentation
     labels the geoms of that body only), in the part's frame scaled by the
     instance's size word; a mesh shared by several instances of one size is loaded once.
+    A furniture mesh is stretched per axis to the piece's footprint and top height
+    (its parts are axis-aligned: :func:`.assets.make_furniture_entry`).
     """
     assets: list[str] = []
     geoms: dict[int, list[str]] = {}
+    fgeoms: dict[int, list[str]] = {}
     meshes: dict[tuple, str] = {}
     textures: dict[str, str] = {}
     materials: dict[tuple, str] = {}
-    for i, o in enumerate(scene.objects):
-        if not o.asset:
-            continue
-        entry = cat_lib.asset(o.asset)
+    items = [(i, cat_lib.asset(o.asset), np.full(3, lib.check_size(o.size)), geoms)
+             for i, o in enumerate(scene.objects) if o.asset]
+    for j, f in enumerate(scene.furniture):
+        if f.mesh:
+            e = cat_lib.furniture_meshes()[f.mesh]
+            k = FURNITURE_KINDS[f.kind]
+            a, b = k.size
+            target = np.array([a * scene.resolution - 0.02, b * scene.resolution - 0.02, k.height])
+            items.append((j, e, target / np.asarray(e["extent"]), fgeoms))
+    for i, entry, scale, table in items:
         cat_lib.check_available(entry)
-        s = lib.check_size(o.size)
         out = []
         for j, p in enumerate(entry["parts"]):
-            mat_key = (o.asset, j)
+            # the part's own axes take the scale of the object axes they lie along (axis-aligned parts)
+            Rp = np.abs(quat_to_mat(p["quat"])).round()
+            s_part = Rp.T @ scale if not np.allclose(scale, scale[0]) else scale
+            mat_key = (entry["id"], j)
             if mat_key not in materials:
                 name = f"am{len(materials)}"
                 tex = ""
@@ -252,19 +265,20 @@ def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]]]:
                     tex = f' texture="{textures[f]}" texrepeat="{_v(rep)}"'
                 assets.append(f'    <material name="{name}"{tex} rgba="{_v(p["rgba"])}" specular="0.2"/>')
                 materials[mat_key] = name
-            pos = _v(v * s for v in p["pos"])
+            pos = _v(np.asarray(p["pos"]) * scale)
             common = f'pos="{pos}" quat="{_v(p["quat"])}" material="{materials[mat_key]}" contype="0" conaffinity="0"'
             if p["type"] == "mesh":
-                key = (o.asset, j, s)
+                key = (entry["id"], j, tuple(np.round(s_part, 9)))
                 if key not in meshes:
                     meshes[key] = f"amesh{len(meshes)}"
                     f = cat_lib.resolve_path(entry, p["mesh"])
-                    assets.append(f'    <mesh name="{meshes[key]}" file="{f}" scale="{_v(v * s for v in p["mesh_scale"])}"/>')
+                    assets.append(f'    <mesh name="{meshes[key]}" file="{f}" '
+                                  f'scale="{_v(np.asarray(p["mesh_scale"]) * s_part)}"/>')
                 out.append(f'      <geom type="mesh" mesh="{meshes[key]}" {common}/>')
             else:
-                out.append(f'      <geom type="{p["type"]}" size="{_v(v * s for v in p["size"])}" {common}/>')
-        geoms[i] = out
-    return assets, geoms
+                out.append(f'      <geom type="{p["type"]}" size="{_v(np.asarray(p["size"]) * s_part[0])}" {common}/>')
+        table[i] = out
+    return assets, geoms, fgeoms
 
 
 def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: float = 90.0) -> str:
@@ -298,9 +312,9 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
         a(f'    <material name="floor{i}" texture="floor{i}" texrepeat="2 2" texuniform="true" specular="0.1"/>')
     wall_image = scene.rooms[0].wall_image
     if wall_image:
-        rep = 1.0 / TEXTURE_METRES["wall"]
-        a(f'    <texture name="wall" type="2d" file="{image_path(wall_image)}"/>')
-        a(f'    <material name="wall" texture="wall" texrepeat="{_f(rep)} {_f(rep)}" texuniform="true" specular="0"/>')
+        # a cube texture: a 2D one projects along z and smears down a wall's vertical faces
+        a(f'    <texture name="wall" type="cube" file="{image_path(wall_image)}"/>')
+        a('    <material name="wall" texture="wall" specular="0"/>')
     furniture_images: dict[str, str] = {}
     for f in scene.furniture:
         if f.image and f.image not in furniture_images:
@@ -311,7 +325,7 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
             for shade, b in _SHADES.items():
                 a(f'    <material name="{name}{shade}" texture="{name}" texrepeat="{_f(rep)} {_f(rep)}" '
                   f'texuniform="true" rgba="{_v((b, b, b))} 1" specular="0.15"/>')
-    asset_lines, asset_geoms = _asset_xml(scene)
+    asset_lines, asset_geoms, furniture_geoms = _asset_xml(scene)
     out.extend(asset_lines)
     a('  </asset>')
     a('  <worldbody>')
@@ -342,6 +356,10 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     for j, f in enumerate(scene.furniture):
         cx, cy = (f.x + f.w / 2) * res, (f.y + f.h / 2) * res
         a(f'    <body name="f{j}" pos="{_f(cx)} {_f(cy)} 0" euler="0 0 {_f(_YAW_OF_FACING[f.facing])}">')
+        if f.mesh:
+            out.extend(furniture_geoms[j])
+            a('    </body>')
+            continue
         shades = _shades_of(f) if f.image else {}
         for t, size, pos, rgb, euler in _furniture_geoms(f, res):
             shade = shades.get(tuple(rgb))

@@ -151,6 +151,7 @@ class Furniture:
     rgb: list[float]
     room: int
     image: str = ""  # a pack texture on its surfaces (world=assets), "" for flat colour
+    mesh: str = ""  # a catalogued furniture mesh drawn instead of the primitives (world=assets), or ""
 
     def cells(self) -> list[tuple[int, int]]:
         return [(cx, cy) for cy in range(self.y, self.y + self.h) for cx in range(self.x, self.x + self.w)]
@@ -237,8 +238,9 @@ class Scene:
                 if not r.get(k):
                     r.pop(k, None)
         for f in d["furniture"]:
-            if not f.get("image"):
-                f.pop("image", None)
+            for k in ("image", "mesh"):
+                if not f.get(k):
+                    f.pop(k, None)
         if d.get("light_tint") == [1.0, 1.0, 1.0]:
             d.pop("light_tint")
         return d
@@ -369,7 +371,15 @@ def validate_scene_dict(d: Any) -> Scene:
         if (block != FURNITURE).any() or owned[y:y + fh, x:x + fw].any():
             raise SceneError(f"field '{w}x,y': the {kind}'s footprint cells must be '=' in 'grid' and not shared")
         owned[y:y + fh, x:x + fw] = True
-        furn.append(Furniture(kind, x, y, fw, fh, facing, _rgb(f.get("rgb"), w + "rgb"), room, _image(f, "image", w)))
+        mesh = f.get("mesh", "") or ""
+        if mesh:
+            known = cat_lib.furniture_meshes()
+            if mesh not in known or kind not in known[mesh]["kinds"]:
+                fit = [k for k, e in known.items() if kind in e["kinds"]]
+                raise SceneError(f"field '{w}mesh': {mesh!r} is not a furniture mesh for a {kind}; "
+                                 f"valid: {', '.join(fit) or 'none'}")
+        furn.append(Furniture(kind, x, y, fw, fh, facing, _rgb(f.get("rgb"), w + "rgb"), room, _image(f, "image", w),
+                              mesh))
     stray = np.argwhere((cells == FURNITURE) & ~owned)
     if len(stray):
         yy, xx = stray[0]

@@ -5,7 +5,9 @@ each room a floor texture (kitchens and bathrooms tiles or stone, the other
 rooms wood or stone), the walls one plaster or paint texture, every wooden
 piece of furniture (tables, desk, shelf, nightstand, TV stand, wardrobe) one
 wood texture, ceramic furniture (sink, bathtub, toilet) the ceramic texture;
-the light's colour temperature varies. The choices come from their own RNG
+about two in three counters, nightstands, desks and tables become one of the
+packs' furniture meshes (:data:`.assets.LIBERO_FURNITURE`), stretched to the
+piece's footprint and top height; the light's colour temperature varies. The choices come from their own RNG
 (``seed`` of the scene, namespace ``world``), so the layout, the objects and the
 light direction are those of the procedural scene with the same seed. Paths
 are relative to the pack root (:func:`.catalogue.pack_root`), kept in the scene
@@ -53,8 +55,12 @@ def dress(scene) -> None:
         r.floor_image = rng.choice(FLOORS_TILE if r.type in ("kitchen", "bathroom") else FLOORS_WOOD + FLOORS_TILE[4:])
         r.wall_image = wall
     wood = rng.choice(WOODS)
+    meshes = cat_lib.furniture_meshes()
     for f in scene.furniture:
         f.image = wood if f.kind in WOODEN else CERAMIC if f.kind in CERAMIC_KINDS else ""
+        fit = sorted(k for k, e in meshes.items() if f.kind in e["kinds"])
+        # a pack mesh where one fits, for about two pieces in three (the rest keep their textured primitives)
+        f.mesh = rng.choice(fit) if fit and rng.random() < 0.67 else ""
     # colour temperature from warm (incandescent) to cool (daylight), mean white
     t = rng.uniform(-1.0, 1.0)
     scene.light_tint = [round(1.0 + 0.08 * t, 3), 1.0, round(1.0 - 0.1 * t, 3)]
