@@ -35,8 +35,8 @@ from lcom.model.camera import Intrinsics
 
 from . import assets as cat_lib
 from . import objects as lib
-from .scene import FURNITURE_KINDS, Furniture, Scene
 from .meshes import quat_to_mat
+from .scene import FURNITURE_KINDS, Furniture, Scene
 from .world import TEXTURE_METRES, image_path
 
 FURNITURE_ID_BASE = 1000

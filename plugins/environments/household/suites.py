@@ -19,11 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from lcom.model.grid import FREE, Pose
+from lcom.run.episode import group_tasks
 from lcom.run.interfaces import Task
 
 from . import assets as cat_lib
-from lcom.run.episode import group_tasks
-
 from . import language
 from .generate import check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene
