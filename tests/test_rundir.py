@@ -220,3 +220,16 @@ def test_a_killed_runs_lock_is_taken_over_and_the_rerun_finishes_each_episode_on
     assert "resuming: " in again.stderr
     keys = _keys(jsonl)
     assert len(keys) == len(set(keys)) == 12
+
+
+def test_check_resume_refuses_another_config_only_where_there_are_episodes(tmp_path):
+    from lcom.run.rundir import check_resume
+
+    check_resume(tmp_path, {"seed": 1}, has_episodes=False)
+    check_resume(tmp_path, {"seed": 2}, has_episodes=False)  # nothing ran under seed 1: nothing to mix
+    assert json.loads((tmp_path / "run_config.json").read_text()) == {"seed": 2}
+    with pytest.raises(RunDirError, match=r"another config \(differs in seed\)"):
+        check_resume(tmp_path, {"seed": 3}, has_episodes=True)
+    (tmp_path / "run_config.json").write_text("{not json")
+    with pytest.raises(RunDirError, match="differs in everything: its run_config.json does not parse"):
+        check_resume(tmp_path, {"seed": 3}, has_episodes=True)

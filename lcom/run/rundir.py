@@ -161,9 +161,13 @@ def repair_episodes(path: Path, note: Callable[[str], None] = say) -> int:
 
 
 def check_resume(out: Path, fingerprint: dict, has_episodes: bool) -> None:
-    """Refuse to resume a run directory whose episodes came from another config; remember this one."""
+    """Refuse to resume a run directory whose episodes came from another config; remember this one.
+
+    A directory without episodes takes any config (a run that failed before its first episode leaves
+    only its run_config.json: nothing to mix).
+    """
     path = Path(out) / CONFIG
-    if path.exists():
+    if path.exists() and has_episodes:
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
         except ValueError:
