@@ -1,4 +1,4 @@
-"""Plan time of planner=pouct for each planning model (static, evidence) in each search loop (fast, compiled).
+"""Plan time of planner=pouct for each planning model (static, evidence) in each search loop (pomdp_py, compiled).
 
     python benchmarks/bench_planning_models.py [--sims 2000] [--reps 3] [--size 16]
 
@@ -6,7 +6,7 @@ One plan of ``--sims`` simulations from a uniform belief on a generated room
 (the evidence model: tests/planners/test_pouct_evidence.py's hand-made
 densities, three bins), best of ``--reps`` CPU times after a warm-up plan
 (numba's compile or cache load is not timed). Prints ms per plan,
-simulations per CPU-second, and the compiled loop's speed-up over the fast
+simulations per CPU-second, and the compiled loop's speed-up over pomdp_py's
 loop measured in the same run. Both loops grow the same tree
 (tests/planners/test_pouct_evidence.py).
 """
@@ -45,7 +45,7 @@ def main() -> None:
     print(f"{args.size}x{args.size} room, {args.sims} simulations per plan, best of {args.reps} (CPU time)")
     for model in ("static", "evidence"):
         best = {}
-        for search in ("fast", "compiled"):
+        for search in ("pomdp_py", "compiled"):
             times = []
             for r in range(args.reps):
                 planner = PouctPlanner(num_sims=args.sims, search=search, planning_model=model)
@@ -58,7 +58,7 @@ def main() -> None:
             best[search] = min(times)
             print(f"  {model:>8} {search:>8}: {best[search] * 1e3:7.1f} ms per plan, "
                   f"{args.sims / best[search]:9.0f} sims/cpu-s")
-        print(f"  {model:>8} compiled / fast: {best['fast'] / best['compiled']:.1f}x")
+        print(f"  {model:>8} compiled / pomdp_py: {best['pomdp_py'] / best['compiled']:.1f}x")
 
 
 if __name__ == "__main__":

@@ -43,14 +43,14 @@ import pomdp_py_references  # noqa: E402
 from mos_style_baseline import build_baseline  # noqa: E402
 
 from lcom.model.actions import LOOK, MOVES  # noqa: E402
-from lcom.run.app import episode_seed  # noqa: E402
 from lcom.model.belief import Belief  # noqa: E402
-from lcom.run.episode import Limits, run_episode  # noqa: E402
 from lcom.model.fan import FanParams, FanTable  # noqa: E402
 from lcom.model.metrics import summarise  # noqa: E402
 from lcom.model.navigation import geometric_lower_bound  # noqa: E402
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams  # noqa: E402
 from lcom.model.problem import SearchProblem  # noqa: E402
+from lcom.run.app import episode_seed  # noqa: E402
+from lcom.run.episode import Limits, run_episode  # noqa: E402
 from lcom.run.reference import PERFECT_NOISE  # noqa: E402
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector  # noqa: E402
 from lcom_plugins.environments.grid import GridEnvironment, generate_room  # noqa: E402
@@ -105,7 +105,7 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     prior[view[::5]] += 0.8 / view[::5].size
     prior[view[3]] += 0.5
     peaked = Belief(grid, prior / prior.sum())
-    for k, kw in (("pouct_peaked", {}), ("pouct_fast_loop_peaked", dict(search="fast"))):
+    for k, kw in (("pouct_peaked", {}), ("pouct_pomdp_py_loop_peaked", dict(search="pomdp_py"))):
         c, w = ours(peaked, **kw)
         out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw,
                   "belief": f"peaked, max b(c) = {peaked.probs.max():.3f}"}
@@ -122,14 +122,13 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
 
 
 #: Speed variants: the defaults (belief-based leaf value + ActionPrior; the compiled search loop), the same
-#: through our Python loop and through pomdp_py's own POUCT loop (all three grow identical trees,
-#: tests/planners/test_pouct_search.py), the paper preset
+#: through pomdp_py's own POUCT loop (both grow identical trees, tests/planners/test_pouct_search.py), the
+#: paper preset
 #: (conf/experiment/paper_pouct.yaml: heuristic rollouts 10 steps past the tree, c = 10000),
 #: and rollouts cut at the tree bound (pomdp_py's horizon, as the baseline).
 PAPER = dict(exploration_const=10000.0, leaf="rollout", prior_visits=0, tree_reuse=True)
 SPEED_VARIANTS = {
     "pouct": {},  # search=auto: the compiled loop
-    "pouct_fast_loop": dict(search="fast"),  # the same search, our Python loop over pomdp_py's tree nodes
     "pouct_pomdp_py_loop": dict(search="pomdp_py"),  # the same search through pomdp_py's own loop
     "pouct_paper": PAPER,
     "pouct_paper_rollout_depth_0": dict(PAPER, rollout_depth=0),
@@ -224,7 +223,8 @@ def main() -> None:
                   + "; ".join(f"{k} {row[k]['cpu']:.0f} ({row[k]['wall']:.0f} wall) = {row[k]['ratio_cpu']:.1f}x"
                               for k in SPEED_VARIANTS), flush=True)
             print(f"  peaked belief: pouct {row['pouct_peaked']['cpu']:.0f} = {row['pouct_peaked']['ratio_cpu']:.1f}x; "
-                  f"fast loop {row['pouct_fast_loop_peaked']['cpu']:.0f} = {row['pouct_fast_loop_peaked']['ratio_cpu']:.1f}x",
+                  f"pomdp_py's loop {row['pouct_pomdp_py_loop_peaked']['cpu']:.0f} = "
+                  f"{row['pouct_pomdp_py_loop_peaked']['ratio_cpu']:.1f}x",
                   flush=True)
             print(f"  pouct plan = {row['pouct']['setup_ms']:.2f} ms set-up + {row['pouct']['per_sim_us']:.2f} us per "
                   "further simulation", flush=True)

@@ -13,9 +13,9 @@ from lcom.model.actions import LOOK, Find, Look, Move
 from lcom.model.belief import Belief
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.run.interfaces import Detection
 from lcom.run.testing import check_planner
 from lcom_plugins.planners.pouct import PouctPlanner
 
@@ -242,8 +242,8 @@ def test_config_file_builds_the_planner():
     cfg = OmegaConf.to_container(OmegaConf.structured(PouctConfig))  # the registered structured config
     assert cfg.pop("name") == "pouct"
     planner = PouctPlanner(**cfg)
-    assert (planner.max_depth, planner.exploration_const, planner.num_sims) == (3, 100.0, 2000)
-    assert (planner.leaf, planner.prior_visits, planner.tree_reuse) == ("value", 10, False)
+    assert (planner.config.max_depth, planner.config.exploration_const, planner.config.num_sims) == (3, 100.0, 2000)
+    assert (planner.config.leaf, planner.config.prior_visits, planner.config.tree_reuse) == ("value", 10, False)
 
 
 def test_paper_preset_builds_the_papers_planner():
@@ -256,7 +256,8 @@ def test_paper_preset_builds_the_papers_planner():
     cfg = OmegaConf.to_container(cfg)
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
-    assert (planner.max_depth, planner.exploration_const, planner.leaf, planner.prior_visits) == (3, 10000.0, "rollout", 0)
+    assert (planner.config.max_depth, planner.config.exploration_const, planner.config.leaf,
+            planner.config.prior_visits) == (3, 10000.0, "rollout", 0)
 
 
 def test_episodes_with_simulated_sensor_match_greedy():
@@ -266,8 +267,8 @@ def test_episodes_with_simulated_sensor_match_greedy():
     planner=greedy on the same tasks and seeds, in at most 1.5× its actions
     (measured: greedy 5/5 in 127 actions, pouct 5/5 in 140). Seeded, so deterministic.
     """
-    from lcom.run.episode import run_episode
     from lcom.model.noise import Calibration, NoiseModel
+    from lcom.run.episode import run_episode
     from lcom_plugins.detectors.simulated import SimulatedDetector
     from lcom_plugins.environments.grid import GridEnvironment
     from lcom_plugins.planners.greedy import GreedyPlanner
@@ -324,7 +325,7 @@ def test_find_prior_is_the_exact_posterior_of_the_simulated_looks(problem):
 
     prefs = {a: (n, v) for a, n, v in planner._prior.get_preferred_actions(SearchState(planner._tables.pose_index(pose), z1), history)}
     n, v = prefs[acts.find(z2)]
-    assert n == planner.prior_visits and np.isclose(v, 1000 * (2 * policy.find_prob(z2, history) - 1), rtol=1e-5)
+    assert n == planner.config.prior_visits and np.isclose(v, 1000 * (2 * policy.find_prob(z2, history) - 1), rtol=1e-5)
 
 
 def test_options_have_one_source_the_structured_config():
@@ -335,9 +336,10 @@ def test_options_have_one_source_the_structured_config():
     from lcom_plugins.planners.pouct.settings import PouctConfig
 
     p = PouctPlanner()
-    for f in dataclasses.fields(PouctConfig):
-        if f.name not in ("name", "search"):  # search "auto" is resolved to a loop by the planner
-            assert getattr(p, f.name) == f.default, f.name
+    assert p.config == PouctConfig()  # the planner reads its options from the config, copies none
+    copied = ({f.name for f in dataclasses.fields(PouctConfig)} - {"search"}) & set(vars(p))
+    assert not copied, copied
+    assert p.search == "compiled"  # "auto" resolved to a loop
     assert dict(compose(["planner=pouct"]).planner) == dataclasses.asdict(PouctConfig())
     with pytest.raises(TypeError, match=r"no option\(s\) \['num_simz'\]"):
         PouctPlanner(num_simz=5)

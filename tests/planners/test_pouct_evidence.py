@@ -20,10 +20,10 @@ from lcom.model.belief import Belief
 from lcom.model.evidence import ConfidenceDensities, EvidenceParams
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection
 from lcom.model.noise import NoiseParams
 from lcom.model.observation_model import EvidenceModel
 from lcom.model.problem import SearchProblem
+from lcom.run.interfaces import Detection
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """
@@ -251,10 +251,10 @@ def grown_trees(problem, searches, kw, deterministic, num_sims=400) -> dict:
 
 @pytest.mark.parametrize("name", sorted(CONFIGS))
 @pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
-def test_fast_loop_grows_pomdp_pys_tree_with_the_evidence_model(problem, name, deterministic):
-    out = grown_trees(problem, ("pomdp_py", "fast"), CONFIGS[name], deterministic)
-    assert out["fast"] == out["pomdp_py"]
-    text = str(out["fast"][1])
+def test_pomdp_py_loop_grows_the_same_evidence_tree_from_the_same_seed(problem, name, deterministic):
+    first, again = (grown_trees(problem, ("pomdp_py",), CONFIGS[name], deterministic)["pomdp_py"] for _ in range(2))
+    assert first == again
+    text = str(first[1])
     assert "|b" in text and "NULL|b" in text  # the tree holds binned observations
     if name == "default" and not deterministic:
         assert "NOT_FOUND" in text
@@ -285,23 +285,23 @@ def test_compiled_loop_prunes_futile_looks_as_the_python_policy(problem):
     prior[grid.flat(1, 1)] = 1.0  # far behind the robot: its views hold ~1e-5
     prior += 1e-6 * grid.candidate_mask
     out = {}
-    for search in ("fast", "compiled"):
+    for search in ("pomdp_py", "compiled"):
         planner = PouctPlanner(num_sims=300, search=search, planning_model="evidence")
         planner.reset(problem, 1)
         action = planner.plan(Belief(grid, prior / prior.sum()), Pose(5, 5, 0))
         out[search] = (action, tree_signature(searched_tree(planner)))
         assert planner._policy.futile_mass > 0
-    assert out["compiled"] == out["fast"]
+    assert out["compiled"] == out["pomdp_py"]
     root_actions = [a for a, *_ in out["compiled"][1][1]]
     assert "Look" not in root_actions and any(a.startswith("Move") for a in root_actions)
 
 
 def test_same_trees_over_an_episode_with_tree_reuse_and_real_confidences(problem):
-    """Real looks map to (cell, bin of the real confidence); the reused trees stay identical."""
+    """Real looks map to (cell, bin of the real confidence); the reused trees are the same from the same seed."""
     grid = problem.grid
     runs = {}
-    for search in ("pomdp_py", "fast"):
-        planner = PouctPlanner(num_sims=300, search=search, tree_reuse=True, confidence_bins=3)
+    for run in ("first", "again"):
+        planner = PouctPlanner(num_sims=300, tree_reuse=True, confidence_bins=3)
         planner.reset(problem, 5)
         belief = peaked_belief(grid)
         pose, log = Pose(5, 5, 1), []
@@ -312,8 +312,9 @@ def test_same_trees_over_an_episode_with_tree_reuse_and_real_confidences(problem
                 pose = grid.move(pose, a.direction)
             seen = Detection(None, 0.1) if step % 2 else Detection((5, 2), 0.9)
             planner.update(a, seen if isinstance(a, Look) else None, belief, pose)
-        runs[search] = log
-    assert runs["fast"] == runs["pomdp_py"]
+        runs[run] = log
+    assert runs["first"] == runs["again"]
+    assert any(reused for _, reused, _ in runs["first"]), "the episode never reused a tree"
     assert planner.evidence_look.bin_of(0.05) == 0 and planner.evidence_look.bin_of(0.95) == 2
 
 
@@ -323,7 +324,7 @@ def test_static_model_is_unchanged_by_the_option(problem):
     out = {}
     for name, prob, kw in (("before", static_problem, {}), ("static", problem, dict(planning_model="static")),
                            ("auto", static_problem, dict(planning_model="auto"))):
-        planner = PouctPlanner(num_sims=300, search="fast", **kw)
+        planner = PouctPlanner(num_sims=300, search="pomdp_py", **kw)
         planner.reset(prob, 4)
         assert planner.model == "static"
         out[name] = (planner.plan(peaked_belief(prob.grid), Pose(5, 5, 0)), tree_signature(planner._agent.tree))
@@ -339,7 +340,7 @@ def test_auto_resolves_the_model_and_the_search(problem):
     planner.reset(static_problem, 0)
     assert (planner.model, planner.search) == ("static", "compiled")
     assert PouctPlanner(planning_model="evidence").search == "compiled"
-    assert PouctPlanner(planning_model="evidence", leaf="rollout").search == "fast"
+    assert PouctPlanner(planning_model="evidence", leaf="rollout").search == "pomdp_py"
 
 
 def test_planning_model_errors(problem):
@@ -362,13 +363,13 @@ def test_config_file_has_the_option():
     cfg = dict(compose(["planner=pouct"]).planner)  # what `python -m lcom planner=pouct` passes
     cfg.pop("name")
     planner = PouctPlanner(**cfg)
-    assert (planner.planning_model, planner.confidence_bins, planner.confidence_binning) == ("auto", 3, "info")
+    assert (planner.config.planning_model, planner.config.confidence_bins, planner.config.confidence_binning) == ("auto", 3, "info")
 
 
 def test_episodes_with_noise_evidence_run_and_are_reproducible():
     """End to end: the simulated sensor imitating the hand-made evidence model, noise=evidence, 3 grid tasks."""
-    from lcom.run.episode import run_episode
     from lcom.model.noise import Calibration, NoiseModel
+    from lcom.run.episode import run_episode
     from lcom_plugins.detectors.simulated import SimulatedDetector
     from lcom_plugins.environments.grid import GridEnvironment
 
@@ -402,13 +403,13 @@ def test_futile_looks_are_pruned_where_the_view_holds_no_mass(problem):
     prior = np.array([0.0 if c in view else 1.0 for c in range(grid.n_cells)]) * grid.candidate_mask
     far = Belief(grid, prior)  # nothing in the current view
     for prune in (True, False):
-        planner = evidence_planner(problem, num_sims=200, prune_futile_looks=prune, search="fast")
+        planner = evidence_planner(problem, num_sims=200, prune_futile_looks=prune, search="pomdp_py")
         planner.plan(far, pose)
         policy = planner._policy
         assert np.isclose(policy.futile_mass, 1.0 / (problem.evidence.tpr * 0.9 * (0.9 * -1 + 0.81 * 1000))) or not prune
         root_actions = [str(a) for a in planner._agent.tree.children]
         assert ("Look" in root_actions) != prune
     # a view with mass keeps its Look
-    planner = evidence_planner(problem, num_sims=200, search="fast")
+    planner = evidence_planner(problem, num_sims=200, search="pomdp_py")
     planner.plan(peaked_belief(grid), Pose(5, 5, 0))
     assert "Look" in [str(a) for a in planner._agent.tree.children]

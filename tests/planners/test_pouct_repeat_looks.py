@@ -15,12 +15,12 @@ import pytest
 
 from lcom.model.actions import LOOK, Find, Move
 from lcom.model.belief import Belief
-from lcom.run.episode import Limits, run_episode
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection, Detector
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.run.episode import Limits, run_episode
+from lcom.run.interfaces import Detection, Detector
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

@@ -1,14 +1,15 @@
-"""planner=pouct's search loops against pomdp_py's own (``search="pomdp_py"``).
+"""planner=pouct's search loops: the compiled one against pomdp_py's own (``search="pomdp_py"``).
 
-The fast loop (``search="fast"``) and the compiled one (``search="compiled"``,
-numba, the tree in arrays) claim to be pomdp_py 1.3.5's PO-UCT step for step.
-The reference is pomdp_py itself: with the same seed the loops must grow the
-same tree — every node, every action and observation edge, every visit
-count and value — in every configuration they support (leaf value + prior,
-the paper's rollouts, random rollouts, a deterministic detector, detections
-and failed Finds in the simulated history, fan views above numpy's
-pairwise-sum block, a reused tree over several real steps), and leave the
-models' random streams in the same place.
+The compiled loop (``search="compiled"``, numba, the tree in arrays) claims
+to be pomdp_py 1.3.5's PO-UCT step for step. The reference is pomdp_py
+itself: with the same seed the two loops must grow the same tree — every
+node, every action and observation edge, every visit count and value — in
+every configuration the compiled loop supports (leaf value with and without
+the prior, a root bonus, a deterministic detector, detections and failed
+Finds in the simulated history, fan views above numpy's pairwise-sum block,
+several real steps), and leave the models' random streams in the same
+place. What only pomdp_py's loop runs (rollouts, tree reuse) is checked to
+be reproducible from its seed.
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ from lcom.model.actions import Look, Move
 from lcom.model.belief import Belief
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.run.interfaces import Detection
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """
@@ -65,31 +66,32 @@ CONFIGS = {
 
 @pytest.mark.parametrize("name", sorted(CONFIGS))
 @pytest.mark.parametrize("deterministic", [False, True], ids=["simulated", "deterministic"])
-def test_fast_loop_grows_pomdp_pys_tree(problem, name, deterministic):
+def test_pomdp_py_loop_grows_the_same_tree_from_the_same_seed(problem, name, deterministic):
     if deterministic:
         problem = dataclasses.replace(problem, repeat_looks_informative=False)
     grid = problem.grid
-    trees, actions = {}, {}
-    for search in ("pomdp_py", "fast"):
-        planner = PouctPlanner(num_sims=400, search=search, **CONFIGS[name])
-        planner.reset(problem, 3)
+    runs = []
+    for seed in (3, 3, 4):
+        planner = PouctPlanner(num_sims=400, search="pomdp_py", **CONFIGS[name])
+        planner.reset(problem, seed)
         belief = peaked_belief(grid)
         if deterministic:
             belief.looked[Pose(5, 5, 0)] = 1
-        actions[search] = planner.plan(belief, Pose(5, 5, 0))
-        trees[search] = tree_signature(planner._agent.tree)
-    assert actions["fast"] == actions["pomdp_py"]
-    assert trees["fast"] == trees["pomdp_py"]
-    assert trees["fast"][0] == 400 - 1  # the first simulation only creates the root
+        action = planner.plan(belief, Pose(5, 5, 0))
+        runs.append((action, tree_signature(planner._agent.tree), streams(planner)))
+    assert runs[0] == runs[1]
+    assert runs[0][1][0] == 400 - 1  # the first simulation only creates the root
+    assert runs[2][1:] != runs[0][1:]  # another seed samples other root states and observations
 
 
 @pytest.mark.parametrize("kw", [dict(tree_reuse=True), dict(tree_reuse=True, exploration_const=10000.0, leaf="rollout", prior_visits=0)])
-def test_same_trees_over_an_episode_with_tree_reuse(problem, kw):
-    """Several real steps, the tree pruned and reused between them: the two loops stay identical."""
+def test_an_episode_with_tree_reuse_is_reproducible_and_reuses_its_tree(problem, kw):
+    """Several real steps, the tree pruned and reused between them: the same seed, the same run."""
     grid = problem.grid
-    runs = {}
-    for search in ("pomdp_py", "fast"):
-        planner = PouctPlanner(num_sims=300, search=search, **kw)
+    runs = []
+    for _ in range(2):
+        planner = PouctPlanner(num_sims=300, **kw)
+        assert planner.search == "pomdp_py"  # auto: the compiled loop reuses no tree
         planner.reset(problem, 5)
         belief = Belief(grid)
         pose, log = Pose(5, 5, 1), []
@@ -99,13 +101,12 @@ def test_same_trees_over_an_episode_with_tree_reuse(problem, kw):
             if isinstance(a, Move):
                 pose = grid.move(pose, a.direction)
             planner.update(a, Detection(None, 0.0) if isinstance(a, Look) else None, belief, pose)
-        runs[search] = log
-    assert [x[:2] for x in runs["fast"]] == [x[:2] for x in runs["pomdp_py"]]
-    assert runs["fast"] == runs["pomdp_py"]
-    assert any(reused for _, reused, _ in runs["fast"]), "the episode never reused a tree"
+        runs.append(log)
+    assert runs[0] == runs[1]
+    assert any(reused for _, reused, _ in runs[0]), "the episode never reused a tree"
 
 
-@pytest.mark.parametrize("search", ["fast", "compiled"])
+@pytest.mark.parametrize("search", ["pomdp_py", "compiled"])
 def test_planning_time_budget_runs_the_loop(problem, search):
     planner = PouctPlanner(num_sims=None, planning_time=0.05, search=search)
     planner.reset(problem, 0)
@@ -140,7 +141,7 @@ def test_compiled_loop_grows_pomdp_pys_tree(problem, name, deterministic):
     if deterministic:
         problem = dataclasses.replace(problem, repeat_looks_informative=False)
     out = {}
-    for search in ("pomdp_py", "fast", "compiled"):
+    for search in ("pomdp_py", "compiled"):
         planner = PouctPlanner(num_sims=400, search=search, **COMPILED_CONFIGS[name])
         assert planner.search == search
         planner.reset(problem, 3)
@@ -149,7 +150,7 @@ def test_compiled_loop_grows_pomdp_pys_tree(problem, name, deterministic):
             belief.looked[Pose(5, 5, 0)] = 1
         action = planner.plan(belief, Pose(5, 5, 0))
         out[search] = (action, tree_signature(searched_tree(planner)), streams(planner), planner.last_num_sims)
-    assert out["compiled"] == out["pomdp_py"] == out["fast"]
+    assert out["compiled"] == out["pomdp_py"]
     text = str(out["compiled"][1])
     # the tree holds what the compiled posteriors and spent views must get right
     assert "NOT_FOUND" in text and "z=" in text and "FOUND" in text.replace("NOT_FOUND", "")
@@ -170,12 +171,12 @@ def test_compiled_loop_on_large_views(problem):
     prior = np.full(grid.n_cells, 0.3 / grid.candidate_mask.sum())
     prior[view[::10]] += 0.7 / view[::10].size
     out = {}
-    for search in ("fast", "compiled"):
+    for search in ("pomdp_py", "compiled"):
         planner = PouctPlanner(num_sims=500, search=search)
         planner.reset(big, 11)
         action = planner.plan(Belief(grid, prior * grid.candidate_mask), pose)
         out[search] = (action, tree_signature(searched_tree(planner)), streams(planner))
-    assert out["compiled"] == out["fast"]
+    assert out["compiled"] == out["pomdp_py"]
     assert str(out["compiled"][1]).count("z=") > 5
 
 
@@ -186,7 +187,7 @@ def test_compiled_loop_over_an_episode(problem, deterministic):
         problem = dataclasses.replace(problem, repeat_looks_informative=False)
     grid = problem.grid
     runs = {}
-    for search in ("fast", "compiled"):
+    for search in ("pomdp_py", "compiled"):
         planner = PouctPlanner(num_sims=300, search=search)
         planner.reset(problem, 8)
         belief = peaked_belief(grid)
@@ -201,7 +202,7 @@ def test_compiled_loop_over_an_episode(problem, deterministic):
                 belief.looked[pose] = belief.looked.get(pose, 0) + 1
             planner.update(a, seen if isinstance(a, Look) else None, belief, pose)
         runs[search] = log
-    assert runs["compiled"] == runs["fast"]
+    assert runs["compiled"] == runs["pomdp_py"]
 
 
 def test_compiled_time_budget_grows_its_arrays_and_matches_a_sims_budget(problem):
@@ -220,13 +221,13 @@ def test_compiled_time_budget_grows_its_arrays_and_matches_a_sims_budget(problem
 
 def test_search_auto_picks_the_compiled_loop_where_it_applies():
     assert PouctPlanner().search == "compiled"
-    assert PouctPlanner(leaf="rollout").search == "fast"
-    assert PouctPlanner(tree_reuse=True).search == "fast"
+    assert PouctPlanner(leaf="rollout").search == "pomdp_py"
+    assert PouctPlanner(tree_reuse=True).search == "pomdp_py"
 
 
 @pytest.mark.parametrize("kw", [dict(leaf="rollout"), dict(tree_reuse=True)])
 def test_compiled_refuses_what_it_does_not_support(kw):
-    with pytest.raises(ValueError, match="search='fast'"):
+    with pytest.raises(ValueError, match="search='pomdp_py'"):
         PouctPlanner(search="compiled", **kw)
 
 

@@ -1,8 +1,8 @@
 """``search: compiled``: the PO-UCT simulations of :mod:`.search` compiled with numba.
 
-The same algorithm as the ``fast`` loop of :class:`.search.LeanPOUCT`, which
-is pomdp_py 1.3.5's POUCT step for step (tests/planners/test_pouct_search.py
-checks that all three grow the same tree, bit for bit): UCB1
+pomdp_py 1.3.5's POUCT step for step, as :class:`.search.LeanPOUCT` runs it
+through pomdp_py's own loop (tests/planners/test_pouct_search.py checks that
+the two grow the same tree, bit for bit): UCB1
 ``Q + c·√(ln(N + 1) / n)`` with pomdp_py's float32 running best, unvisited
 actions first, ties to the first child; the generative step of the search
 POMDP (docs/design.md §2) with the planning sensor model of :mod:`.sensor`
@@ -44,7 +44,7 @@ detectors (``track_looks``), the static and the evidence planning model
 (futile Looks pruned as :class:`.evidence.EvidencePolicyModel` prunes them),
 budget by simulations or time. Not supported:
 rollouts (``leaf="rollout"``) and tree reuse; the planner refuses them with
-``search=compiled`` and names ``search=fast``.
+``search=compiled`` and names ``search=pomdp_py``.
 
 numba is imported here, and this module only when a compiled plan runs, so
 listing plugins stays fast. The first plan of a process compiles the kernel

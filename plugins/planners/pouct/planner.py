@@ -52,9 +52,13 @@ from .settings import PouctConfig
 from .tables import tables_for
 
 
-# the search loop (see .search): compiled (numba, arrays), fast (Python over pomdp_py's tree), pomdp_py's own;
 class PouctPlanner(Planner):
-    """PO-UCT over Moves, Look and a pruned set of Find(X, Y) (see :mod:`.policy`)."""
+    """PO-UCT over Moves, Look and a pruned set of Find(X, Y) (see :mod:`.policy`).
+
+    Its options are :attr:`config` (a :class:`.settings.PouctConfig`), read where they are used;
+    :attr:`search` is the loop ``search=auto`` resolves to, :attr:`model` the planning model of the
+    last :meth:`reset`.
+    """
 
     def __init__(self, **options):
         """Keyword options: the fields of :class:`.settings.PouctConfig` (their defaults and checks live there)."""
@@ -65,12 +69,9 @@ class PouctPlanner(Planner):
             unknown = sorted(set(options) - {f.name for f in fields(PouctConfig)})
             raise TypeError(f"planner=pouct has no option(s) {unknown}; see plugins/planners/pouct/settings.py") from None
         self.config = cfg
-        for f in fields(cfg):
-            if f.name != "name":
-                setattr(self, f.name, getattr(cfg, f.name))
-        search, leaf, tree_reuse = cfg.search, cfg.leaf, cfg.tree_reuse
-        if search == "auto":  # the compiled loop runs both planning models; rollouts and tree reuse need the fast one
-            search = "compiled" if leaf == "value" and not tree_reuse else "fast"
+        search = cfg.search
+        if search == "auto":  # the compiled loop runs both planning models; rollouts and tree reuse run pomdp_py's
+            search = "compiled" if cfg.leaf == "value" and not cfg.tree_reuse else "pomdp_py"
         self.search = search
         self.model = None  # the planning model in use, resolved by reset(): static | evidence
         self.evidence_look = None  # the evidence model's bins and per-bin numbers (planning model evidence)
@@ -79,64 +80,42 @@ class PouctPlanner(Planner):
         self.tree_reused = False  # whether the last plan() started from a reused tree
 
     # ------------------------------------------------------------ lifecycle
-    def reset(self, problem, seed: int) -> None:
-        import pomdp_py
-
-        from .actions import ActionSpace
-        from .belief import RootBelief
-        from .observation import FanObservationModel, ObservationSpace
-        from .policy import HeuristicPrior, SearchPolicyModel
-        from .reward import SearchRewardModel
-        from .search import LeanPOUCT
-        from .transition import SearchTransitionModel
-
+    def planning_model_for(self, problem) -> str:
+        """``planner.planning_model`` for ``problem``: auto is evidence where the problem has the fitted model."""
         evidence = getattr(problem, "evidence", None)
-        model = self.planning_model
+        model = self.config.planning_model
         if model == "auto":
-            model = "static" if evidence is None else "evidence"
+            return "static" if evidence is None else "evidence"
         if model == "evidence" and evidence is None:
             raise ValueError(
                 "planner.planning_model=evidence needs the fitted evidence model of noise=evidence "
                 "(problem.evidence is None); run with noise=evidence, or set planning_model: static (or auto, which "
                 "also lets the SPL reference episodes, a perfect sensor without evidence model, plan statically)"
             )
-        self.model = model
-        self.problem = problem
+        return model
+
+    def reset(self, problem, seed: int) -> None:
+        import pomdp_py
+
+        from .belief import RootBelief
+        from .policy import HeuristicPrior
+        from .reward import SearchRewardModel
+        from .search import LeanPOUCT
+        from .transition import SearchTransitionModel
+
+        cfg = self.config
+        model = self.planning_model_for(problem)
+        self.model, self.problem = model, problem
         random.seed(seed)  # pomdp_py draws from the global stream
         master = random.Random(seed)
-        rngs = [random.Random(master.getrandbits(64)) for _ in range(3)]
-        gamma = problem.discount if self.discount is None else self.discount
-        kw = dict(rewards=problem.rewards, gamma=float(gamma), leaf_scale=self.leaf_scale,
-                  prune_spent_looks=self.prune_spent_looks, rollouts=self.leaf == "rollout")
+        rngs = [random.Random(master.getrandbits(64)) for _ in range(3)]  # observation model, policy, root sampler
+        gamma = float(problem.discount if cfg.discount is None else cfg.discount)
         self._track = not getattr(problem, "repeat_looks_informative", True)
-        if model == "evidence":
-            from .evidence import (
-                EvidenceLook,
-                EvidenceObservationModel,
-                EvidenceObservationSpace,
-                EvidencePolicyModel,
-                evidence_tables,
-            )
-
-            ev = self.evidence_look = EvidenceLook(evidence, problem.delta, self.confidence_bins, self.confidence_binning)
-            t = self._tables = evidence_tables(problem, evidence)
-            self._actions = ActionSpace(t.width)
-            self._obs = EvidenceObservationSpace(t.n_cells, ev.n_bins)
-            Om = EvidenceObservationModel(t, self._obs, rngs[0], ev)
-            self._policy = EvidencePolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon,
-                                               self.view_fraction, track_looks=self._track, ev=ev,
-                                               prune_futile_looks=self.prune_futile_looks, **kw)
-        else:
-            self.evidence_look = None
-            t = self._tables = tables_for(problem)
-            self._actions = ActionSpace(t.width)
-            self._obs = ObservationSpace(t.n_cells)
-            Om = FanObservationModel(t, self._obs, rngs[0])
-            self._policy = SearchPolicyModel(t, self._actions, rngs[1], self.rollout, self.rollout_epsilon,
-                                             self.view_fraction, track_looks=self._track, **kw)
-        T = self._T = SearchTransitionModel(t, track_looks=self._track)
+        models = self._evidence_models if model == "evidence" else self._static_models
+        self._tables, self._actions, self._obs, Om, self._policy = models(problem, rngs, gamma)
+        T = self._T = SearchTransitionModel(self._tables, track_looks=self._track)
         R = SearchRewardModel(problem.rewards)
-        self._prior = HeuristicPrior(self._policy, self.prior_visits, self.prior_bonus) if self.prior_visits > 0 else None
+        self._prior = HeuristicPrior(self._policy, cfg.prior_visits, cfg.prior_bonus) if cfg.prior_visits > 0 else None
         self._root = RootBelief(rngs[2])
         self._agent = pomdp_py.Agent(self._root, self._policy, T, Om, R)
         self._agent.add_attr("tree", None)
@@ -145,22 +124,65 @@ class PouctPlanner(Planner):
             observation=Om,
             reward=R,
             policy=self._policy,
-            max_depth=self.max_depth,
-            discount_factor=float(gamma),
-            rollout_depth=self.rollout_depth,
-            leaf=self.leaf,
+            max_depth=cfg.max_depth,
+            discount_factor=gamma,
+            rollout_depth=cfg.rollout_depth,
+            leaf=cfg.leaf,
             search=self.search,
             action_prior=self._prior,
-            planning_time=-1.0 if self.planning_time is None else self.planning_time,
-            num_sims=-1 if self.num_sims is None else self.num_sims,
-            exploration_const=self.exploration_const,
-            num_visits_init=self.num_visits_init,
-            value_init=self.value_init,
+            planning_time=-1.0 if cfg.planning_time is None else cfg.planning_time,
+            num_sims=-1 if cfg.num_sims is None else cfg.num_sims,
+            exploration_const=cfg.exploration_const,
+            num_visits_init=cfg.num_visits_init,
+            value_init=cfg.value_init,
         )
         self._expected_pose: int | None = None
         self._looks_here, self._last_pose = 0, None
         self.last_num_sims = 0
         self.tree_reused = False
+
+    def _policy_options(self, problem, gamma: float) -> dict:
+        """The policy options both planning models take: R, γ, the leaf value's scale, the Look pruning."""
+        cfg = self.config
+        return dict(rewards=problem.rewards, gamma=gamma, leaf_scale=cfg.leaf_scale,
+                    prune_spent_looks=cfg.prune_spent_looks, rollouts=cfg.leaf == "rollout", track_looks=self._track)
+
+    def _static_models(self, problem, rngs, gamma: float):
+        """Planning model ``static``: a look simulated with the fixed fan sensor (σ, ε_TPR, ε_TNR) of
+        ``problem.planning_noise`` (docs/design.md §4). Returns the tables, action space, observation space,
+        observation model and policy."""
+        from .actions import ActionSpace
+        from .observation import FanObservationModel, ObservationSpace
+        from .policy import SearchPolicyModel
+
+        cfg = self.config
+        self.evidence_look = None
+        t = tables_for(problem)
+        actions, space = ActionSpace(t.width), ObservationSpace(t.n_cells)
+        policy = SearchPolicyModel(t, actions, rngs[1], cfg.rollout, cfg.rollout_epsilon, cfg.view_fraction,
+                                   **self._policy_options(problem, gamma))
+        return t, actions, space, FanObservationModel(t, space, rngs[0]), policy
+
+    def _evidence_models(self, problem, rngs, gamma: float):
+        """Planning model ``evidence``: a look simulated as (z, confidence bin) from the fitted evidence model
+        of ``noise=evidence`` (docs/design.md §4b, docs/pouct.md). Returns what :meth:`_static_models` does."""
+        from .actions import ActionSpace
+        from .evidence import (
+            EvidenceLook,
+            EvidenceObservationModel,
+            EvidenceObservationSpace,
+            EvidencePolicyModel,
+            evidence_tables,
+        )
+
+        cfg = self.config
+        ev = self.evidence_look = EvidenceLook(problem.evidence, problem.delta, cfg.confidence_bins,
+                                               cfg.confidence_binning)
+        t = evidence_tables(problem, problem.evidence)
+        actions, space = ActionSpace(t.width), EvidenceObservationSpace(t.n_cells, ev.n_bins)
+        policy = EvidencePolicyModel(t, actions, rngs[1], cfg.rollout, cfg.rollout_epsilon, cfg.view_fraction, ev=ev,
+                                     prune_futile_looks=cfg.prune_futile_looks, **self._policy_options(problem, gamma))
+        return t, actions, space, EvidenceObservationModel(t, space, rngs[0], ev), policy
 
     def plan(self, belief, pose):
         if self.problem is None:
@@ -174,12 +196,13 @@ class PouctPlanner(Planner):
         probs = belief.probs
         self._root.set(probs, p)
         width = t.width
-        finds = [y * width + x for x, y in belief.top_k(self.find_top_k) if probs[y * width + x] >= self.find_min_prob]
+        cfg = self.config
+        finds = [y * width + x for x, y in belief.top_k(cfg.find_top_k) if probs[y * width + x] >= cfg.find_min_prob]
         spent = frozenset(t.pose_index(q) for q in getattr(belief, "looked", ())) if self._track else frozenset()
         self._T.root_spent = spent
         self._policy.set_root(probs, finds, len(agent.history), p, spent)
-        if self._prior is not None and self.prior_bonus > 0:
-            skip = self._last_pose == p and self._looks_here >= self.max_look_repeats
+        if self._prior is not None and cfg.prior_bonus > 0:
+            skip = self._last_pose == p and self._looks_here >= cfg.max_look_repeats
             self._policy.root_preferred = self._policy.rate_action(probs, pose, skip)
         tree = agent.tree
         self.tree_reused = tree is not None
@@ -188,7 +211,7 @@ class PouctPlanner(Planner):
             for a in self._policy.get_all_actions(None, agent.history):
                 if a not in tree:
                     q = prior.get(a)
-                    tree[a] = QNode(self.num_visits_init, self.value_init) if q is None else QNode(self.prior_visits, q)
+                    tree[a] = QNode(cfg.num_visits_init, cfg.value_init) if q is None else QNode(cfg.prior_visits, q)
         # The search allocates thousands of tree nodes and no reference cycles
         # that need collecting mid-plan; the cyclic GC's passes over the growing
         # heap cost about a quarter of the plan time. Pause it for the search.
@@ -232,7 +255,7 @@ class PouctPlanner(Planner):
             self._expected_pose = t.next_pose[prev * 4 + a.arg]
         agent.update_history(a, obs)
         reached = t.pose_index(pose) == self._expected_pose
-        if self.tree_reuse and agent.tree is not None and reached:
+        if self.config.tree_reuse and agent.tree is not None and reached:
             self._pouct.update(agent, a, obs)  # prune to the observed child, or None if never simulated
         else:
             agent.tree = None

@@ -26,20 +26,15 @@ search, UCB1 and backups untouched and overrides only ``_rollout``:
 
 ``rollout_depth=0`` restores pomdp_py's horizon and its leaf values.
 
-**The search loop** (``search="fast"``, the default): :meth:`LeanPOUCT._search`
-replaces pomdp_py's recursive ``_simulate`` with one iterative loop per
-simulation — UCB1 descent, the generative step, node expansion with the
-ActionPrior, the leaf value or rollout, then the backups — over pomdp_py's
-own ``VNode``/``QNode``/``RootVNode`` tree, so ``agent.tree``, pomdp_py's
-``update`` (tree reuse) and ``argmax`` work unchanged. It is pomdp_py
-1.3.5's algorithm step for step (same UCB1 ``Q + c·√(ln(N+1)/n)``, unvisited
-actions first, ties to the first child, ``_expand_vnode`` order, the same
-calls to the models in the same order, so the same random draws), without
-the per-level costs of the compiled recursion calling back into Python
-(cpdef dispatch to our overrides, ``sample_generative_model``'s tuples, a
-history tuple rebuilt at every level: here the history is built only when
-a policy method needs it). ``search="pomdp_py"`` runs pomdp_py's own loop;
-tests/planners/test_pouct_search.py checks the two grow the same tree.
+**The search loops.** ``search="compiled"`` (what ``search="auto"`` picks
+with ``leaf="value"`` and no tree reuse) runs the simulations as one numba
+kernel over array copies of the tables (:mod:`.compiled`);
+``search="pomdp_py"`` (``auto``'s choice for rollouts and tree reuse) runs
+pomdp_py 1.3.5's own loop, whose ``agent.tree``, ``update`` (tree reuse) and
+``argmax`` this class uses unchanged. tests/planners/test_pouct_search.py
+checks that the two grow the same tree. A third loop, the same algorithm as
+Python over pomdp_py's nodes, ran 0.9–1.8× pomdp_py's loop and 1/8–1/18 of
+the compiled one, so it is not kept (docs/pouct.md "Search loops").
 
 With a deterministic detector (the policy's ``track_looks``) the heuristic
 rollout keeps the set of poses looked from (the real belief's spent views,
@@ -52,32 +47,29 @@ from __future__ import annotations
 
 import math
 import time
-from array import array
 
 import numpy as np
 import pomdp_py
 from pomdp_py.algorithms.po_uct import QNode, RootVNode, VNode
 
 from .actions import LOOK, MOVE
-from .observation import NONE, NOT_FOUND
 from .settings import LOOPS as SEARCHES  # PouctPlanner resolves its "auto" to one of these
 
 
 class LeanPOUCT(pomdp_py.POUCT):
     def __init__(
         self, *, transition, observation, reward, policy, max_depth: int, discount_factor: float,
-        rollout_depth: int = 0, leaf: str = "rollout", search: str = "fast", **kw,
+        rollout_depth: int = 0, leaf: str, search: str, **kw,
     ):
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
         super().__init__(max_depth=max_depth, discount_factor=discount_factor, rollout_policy=policy, **kw)
         if search == "compiled" and leaf != "value":
-            raise ValueError("search='compiled' supports leaf='value' only; use search='fast' for rollouts")
+            raise ValueError("search='compiled' supports leaf='value' only; use search='pomdp_py' for rollouts")
         self.search = search
-        self._fast = search == "fast"
         self._compiled = search == "compiled"
         self._ctree = None  # the last compiled plan's tree (arrays), see compiled_tree()
-        # The fast loop computes with exactly the values pomdp_py's own loop uses:
+        # The compiled loop computes with exactly the values pomdp_py's own loop uses:
         # read back from pomdp_py where it exposes them (value_init, γ are C floats),
         # rounded as it stores them where it does not (the exploration constant).
         self._c = float(self._exploration_f32(kw.get("exploration_const", math.sqrt(2))))
@@ -86,10 +78,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         if self._num_sims_ < 0 and self._time_ < 0:
             self._time_ = 1.0
         self._nvi, self._vi, self._prior = int(self.num_visits_init), float(self.value_init), self.action_prior
-        self._f32 = array("f", [0.0])
         self._leaf_value = policy.leaf_value if leaf == "value" else None
-        self._leaf_from = policy.leaf_value_from if leaf == "value" else None
-        self._track = bool(policy.track_looks)
         self._T, self._O, self._R, self._policy = transition, observation, reward, policy
         self._max_depth_ = int(max_depth)
         self._horizon = int(max_depth) + int(rollout_depth)
@@ -101,7 +90,7 @@ class LeanPOUCT(pomdp_py.POUCT):
 
         return struct.unpack("f", struct.pack("f", float(c)))[0]
 
-    # ------------------------------------------------------------ the fast loop
+    # ------------------------------------------------------------ the loop
     def plan(self, agent):
         self._agent_ = agent  # pomdp_py's own _agent is a C attribute, not visible from Python
         return pomdp_py.POUCT.plan(self, agent)
@@ -109,30 +98,12 @@ class LeanPOUCT(pomdp_py.POUCT):
     def _search(self):
         if self._compiled:
             return self._compiled_search()
-        if not self._fast:
-            return pomdp_py.POUCT._search(self)
-        agent = self._agent_
-        sample_belief = agent.belief.random
-        n_sims, budget = self._num_sims_, self._time_
-        by_sims = n_sims > 0
-        simulate = self._simulate_once
-        clock = time.perf_counter
-        start = clock()
-        count = 0
-        while True:
-            simulate(sample_belief())
-            count += 1
-            elapsed = clock() - start
-            if by_sims:
-                if count >= n_sims:
-                    break
-            elif elapsed > budget:
-                break
-        return agent.tree.argmax(), elapsed, count
+        return pomdp_py.POUCT._search(self)
 
     # ------------------------------------------------------------ the compiled loop
     def _compiled_search(self):
-        """The simulations of :meth:`_simulate_once` run by the numba kernel of :mod:`.compiled`.
+        """pomdp_py's simulations (UCB1 descent, expansion with the ActionPrior, leaf value, backups) run by
+        the numba kernel of :mod:`.compiled`.
 
         The first simulation, which only makes and expands the root, runs
         here (it asks the history-based policy, root bonus included); the
@@ -143,7 +114,7 @@ class LeanPOUCT(pomdp_py.POUCT):
 
         agent = self._agent_
         if agent.tree is not None:
-            raise RuntimeError("search='compiled' does not reuse trees; use search='fast' with tree_reuse")
+            raise RuntimeError("search='compiled' does not reuse trees; use search='pomdp_py' with tree_reuse")
         policy, belief, obs_model, t = self._policy, agent.belief, self._O, self._O.t
         clock = time.perf_counter
         start = clock()
@@ -259,129 +230,14 @@ class LeanPOUCT(pomdp_py.POUCT):
         fill(root, 0)
         return root
 
-    def _expand(self, vnode, history, state):
-        """pomdp_py's ``_expand_vnode`` at the root (a fresh node), from the history-based policy."""
-        prior = self._prior
-        preferred = () if prior is None else prior.get_preferred_actions(state, history)
-        children = vnode.children
-        for a, n, q in self._template(self._policy.get_all_actions(state=state, history=history), preferred):
-            children[a] = QNode(n, q)
-
-    def _simulate_once(self, state) -> None:
-        """One PO-UCT simulation from root state ``state``: descend by UCB1, expand, evaluate, back up.
-
-        Below the root the policy is asked about a node through the looks
-        ((pose, z, b) triples) and failed Finds since the root, kept as the path
-        grows — what its history-based methods replay from the history
-        (:mod:`.policy`) — so no history tuple is built on the way down.
-        """
-        agent = self._agent_
-        root_history = agent.history
-        node = agent.tree
-        if node is None:  # the first simulation of a fresh plan makes the root and evaluates it
-            node = agent.tree = RootVNode(self._nvi, root_history)
-            self._expand(node, root_history, state)
-            self._rollout(state, root_history, node, 0)
-            return
-        T, Om, Rm = self._T.sample, self._O.sample, self._R
-        r_move, r_look, r_win, r_lose = Rm.move, Rm.look, Rm.success, Rm.failure
-        c, gamma, max_depth = self._c, self._gamma, self._max_depth_
-        log, sqrt, inf = math.log, math.sqrt, math.inf
-        f32, track = self._f32, self._track
-        obs_none = self._O.space.none
-        path = []  # (vnode, qnode, reward, action, observation) per tree level
-        looks, failed = [], []  # what the policy's _replay_looks would find: (pose, z, b) triples
-        depth = 0
-        while True:
-            # UCB1 over the node's children, exactly as pomdp_py's _ucb.
-            # pomdp_py keeps the running best in a C float: round it the same way (f32),
-            # or near-ties (common with c = 10000) would break differently.
-            best_a = best_q = None
-            best = -inf
-            ln = log(node.num_visits + 1)
-            for a, q in node.children.items():
-                nv = q.num_visits
-                if nv == 0:  # +inf: the first unvisited child wins (nothing after it is > inf)
-                    best_a, best_q = a, q
-                    break
-                val = q.value + c * sqrt(ln / nv)
-                if val > best:
-                    best_a, best_q = a, q
-                    f32[0] = val
-                    best = f32[0]
-            kind = best_a.kind
-            # T and O, with their two commonest cases inlined: a Move's memoised successor
-            # (transition.py) observes NONE; a Look is the identity with a simulated sensor.
-            if kind == MOVE and not state.found:
-                succ = state.succ
-                nxt = succ[best_a.arg] if succ is not None else None
-                if nxt is None:
-                    nxt = T(state, best_a)
-                obs = obs_none
-            else:
-                nxt = state if (kind == LOOK and not track) else T(state, best_a)
-                obs = Om(nxt, best_a)
-            # R(s, a) of .reward, inlined; and the looks / failed Finds the policy reads
-            if kind == MOVE:
-                r = r_move
-            elif kind == LOOK:
-                r = r_look
-                if not (track and obs.z == NONE):
-                    looks.append((nxt.pose, obs.z, obs.b))
-            else:
-                r = r_win if best_a.arg == state.target else r_lose
-                if obs.z == NOT_FOUND:
-                    failed.append(best_a.arg)
-            if state.found:
-                r = 0.0
-            path.append((node, best_q, r, best_a, obs))
-            depth += 1
-            state = nxt
-            if depth > max_depth:
-                if self._leaf_from is not None:
-                    value = self._leaf_from(state, looks)
-                elif self._horizon > depth:
-                    value = self._evaluate(state, root_history, path, obs, depth)
-                else:
-                    value = 0.0
-                break
-            child = best_q.children.get(obs)
-            if child is None:
-                child = VNode(self._nvi)
-                best_q.children[obs] = child
-                prior = self._prior
-                template = self._template(self._policy.actions_from(state, looks),
-                                          () if prior is None else prior.preferred_from(state, looks, failed))
-                children = child.children
-                for a, n, q in template:
-                    children[a] = QNode(n, q)
-                if self._leaf_from is not None:
-                    value = self._leaf_from(state, looks)
-                else:
-                    value = self._evaluate(state, root_history, path, obs, depth)
-                break
-            node = child
-        for vnode, q, r, _, _ in reversed(path):
-            value = r + gamma * value
-            vnode.num_visits += 1
-            n = q.num_visits + 1
-            q.num_visits = n
-            q.value = q.value + (value - q.value) / n
-
     def _template(self, actions, preferred) -> list:
-        """The (action, visits, value) children _expand_vnode gives a node, in its insertion order:
+        """The (action, visits, value) children pomdp_py's _expand_vnode gives a node, in its insertion order:
         every valid action at (num_visits_init, value_init), then the prior's triples over them."""
         nvi, vi = self._nvi, self._vi
         out = {a: (nvi, vi) for a in actions}
         for a, n, q in preferred:
             out[a] = (n, q)
         return [(a, n, q) for a, (n, q) in out.items()]
-
-    def _evaluate(self, state, root_history, path, obs, depth) -> float:
-        """The rollout value of a node the fast loop reached (``leaf="rollout"``)."""
-        if self._policy.rollout_kind != "heuristic":
-            return self._random_rollout(state, root_history + tuple((a, o) for *_, a, o in path), depth)
-        return self._heuristic_rollout(state, obs.z, depth)
 
     def _simulate(self, state, history, root, parent, observation, depth):
         if depth > self._max_depth_:

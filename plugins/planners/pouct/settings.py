@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 from .tables import ROLLOUTS
 
-#: the search loops (.search.LeanPOUCT): compiled (numba, arrays), fast (Python over pomdp_py's tree),
-#: pomdp_py's own
-LOOPS = ("compiled", "fast", "pomdp_py")
-#: planner.search's values; auto: compiled where it applies (leaf=value, no tree reuse), else fast
+#: the search loops (.search.LeanPOUCT): compiled (numba, arrays), pomdp_py's own (the same tree)
+LOOPS = ("compiled", "pomdp_py")
+#: planner.search's values; auto: compiled where it applies (leaf=value, no tree reuse), else pomdp_py
 SEARCHES = ("auto", *LOOPS)
 LEAVES = ("value", "rollout")
 #: the model the simulated looks follow: static (the paper's fixed σ, ε_TPR, ε_TNR), evidence (the fitted
@@ -83,8 +82,8 @@ class PouctConfig:
     # planning_model evidence: no Look where m'(q)·tpr·γ(γR_look + γ²R_find) < |R_look| (docs/pouct.md)
     prune_futile_looks: bool = True
     confidence_binning: str = "info"  # info: cuts maximising I(event; bin | detected) | quantile: equal-mass cuts
-    # auto: compiled where it applies (leaf=value, no tree reuse; either planning model), else fast |
-    # compiled: numba, ~8x fast | fast: our Python loop over pomdp_py's tree | pomdp_py: its own loop (same tree)
+    # auto: compiled where it applies (leaf=value, no tree reuse; either planning model), else pomdp_py |
+    # compiled: numba, 8-18x pomdp_py's loop (docs/pouct.md) | pomdp_py: its own loop (the same tree)
     search: str = "auto"
     tree_reuse: bool = False  # the real belief is updated with the dynamic-noise LCOM: a fresh tree per step
 
@@ -122,5 +121,5 @@ class PouctConfig:
         if self.search == "compiled" and (self.leaf != "value" or self.tree_reuse):
             raise ValueError(
                 "search='compiled' supports leaf='value' without tree_reuse; "
-                f"got leaf={self.leaf!r}, tree_reuse={self.tree_reuse!r}: set search='fast' (or 'auto')"
+                f"got leaf={self.leaf!r}, tree_reuse={self.tree_reuse!r}: set search='pomdp_py' (or 'auto')"
             )
