@@ -305,3 +305,22 @@ def test_a_run_of_two_targets_reports_them_and_refuses_one_target_viewers(tmp_pa
     assert json.loads((tmp_path / "joint" / "run_config.json").read_text())["targets"] == 2
     with pytest.raises(ConfigError, match="record and viz"):
         run(compose([*base, "record=true"]), output_dir=str(tmp_path / "rec"))
+
+
+def test_zero_keeps_a_tiny_rest_and_a_contradicted_belief_starts_afresh():
+    problem = small_problem()
+    grid = problem.grid
+    cells = [grid.unflat(int(i)) for i in np.flatnonzero(grid.candidate_mask)[:2]]
+    p = np.zeros(grid.n_cells)
+    p[grid.flat(*cells[0])], p[grid.flat(*cells[1])] = 1.0, 1e-20  # b(X) rounds to 1.0; the rest is not zero
+    b = Belief(grid, p)
+    assert b.prob(cells[0]) == 1.0
+    b.zero(cells[0])
+    assert b.prob(cells[1]) == pytest.approx(1.0) and b.prob(cells[0]) == 0.0
+    only = np.zeros(grid.n_cells)
+    only[grid.flat(*cells[0])] = 1.0
+    fb = FactoredBelief([Belief(grid), Belief(grid, only)])
+    fb.mark_found(0, cells[0])  # target 1's belief held all its mass where target 0 is
+    expect = grid.candidate_mask.astype(float)
+    expect[grid.flat(*cells[0])] = 0
+    np.testing.assert_allclose(fb.beliefs[1].probs, expect / expect.sum())

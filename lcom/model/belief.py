@@ -66,11 +66,14 @@ class Belief:
     def zero(self, cell: Cell) -> None:
         """A failed Find at ``cell``: remove its mass and renormalise."""
         i = self.grid.flat(*cell)
-        rest = 1.0 - self._p[i]
-        if rest <= 1e-300:
-            raise BeliefError(f"Find at {cell} failed but the belief held all its mass there")
+        held = self._p[i]
         self._p[i] = 0.0
-        self._p /= self._p.sum()
+        # the mass left is summed, not taken as 1 − b(X, Y): a cell holding 1 − 1e-17 rounds to 1.0
+        rest = float(self._p.sum())
+        if not rest > 0:
+            self._p[i] = held
+            raise BeliefError(f"Find at {cell} failed but the belief held all its mass there")
+        self._p /= rest
         self._cdf = None
 
     # ------------------------------------------------------------- queries

@@ -38,6 +38,7 @@ class FactoredBelief:
         self.beliefs = list(beliefs)
         self.grid = self.beliefs[0].grid
         self.found = [False] * len(self.beliefs)
+        self._found_cells: list = []
         self.looked: dict = {}  # Pose → looks taken from it (one Look serves every target)
 
     def __len__(self) -> int:
@@ -55,10 +56,18 @@ class FactoredBelief:
     def mark_found(self, i: int, cell: Cell) -> None:
         """Target i was found at ``cell``: no other target is there (distinct cells)."""
         self.found[i] = True
-        flat = self.grid.flat(*cell)
+        self._found_cells.append(cell)
         for j in self.unfound():
-            if self.beliefs[j].probs[flat] < 1.0:  # a belief certain of this cell keeps it (it cannot be right)
+            try:
                 self.beliefs[j].zero(cell)
+            except BeliefError:
+                # b_j held all its mass where target i is: its evidence is contradicted, start it afresh
+                # (uniform over the cells no found target holds)
+                prior = self.grid.candidate_mask.astype(np.float64)
+                prior[[self.grid.flat(*c) for c in self._found_cells]] = 0.0
+                looked = self.beliefs[j].looked
+                self.beliefs[j] = Belief(self.grid, prior)
+                self.beliefs[j].looked = looked
 
     # ------------------------------------------------------------- queries
     def unfound(self) -> list[int]:
@@ -110,5 +119,5 @@ class FactoredBelief:
 
     def copy(self) -> FactoredBelief:
         f = FactoredBelief([b.copy() for b in self.beliefs])
-        f.found, f.looked = list(self.found), dict(self.looked)
+        f.found, f.looked, f._found_cells = list(self.found), dict(self.looked), list(self._found_cells)
         return f
