@@ -88,6 +88,12 @@ def test_help_shows_the_config_the_overrides_compose(capsys):
     assert "  name: hu" in lines and "  name: greedy" in lines and "  num_sims: 2000" not in lines
 
 
+def test_help_of_a_multirun_shows_the_config_without_its_sweeps(capsys):
+    assert main(["-m", "noise=static,evidence", "planner=greedy", "--help"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "  name: greedy" in lines and "  mode: auto" in lines  # the swept key keeps its default
+
+
 def test_stats_and_train_help_name_their_own_command(capsys):
     from lcom.tools import stats, train
 

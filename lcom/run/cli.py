@@ -159,7 +159,11 @@ def hydra_main(task: Callable[[Any], Any], config_name: str, argv: list[str] | N
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         if any(a in HELP_FLAGS for a in argv):
-            print(help_text([a for a in argv if a not in HELP_FLAGS], config_name, prog))
+            # the config the overrides compose; Hydra's flags (-m, --multirun ...) choose no value, and a
+            # multirun's sweeps (noise=static,evidence) are many configs: the help shows the one without them
+            multirun = any(a in ("-m", "--multirun") for a in argv)
+            overrides = [a for a in argv if not a.startswith("-") and not (multirun and "," in a)]
+            print(help_text(overrides, config_name, prog))
             return 0
         import hydra
 
