@@ -324,3 +324,17 @@ def test_zero_keeps_a_tiny_rest_and_a_contradicted_belief_starts_afresh():
     expect = grid.candidate_mask.astype(float)
     expect[grid.flat(*cells[0])] = 0
     np.testing.assert_allclose(fb.beliefs[1].probs, expect / expect.sum())
+
+
+def test_a_robots_agent_takes_one_sentence_naming_every_target():
+    from lcom.model.actions import Move
+    from lcom.run.app import agent_from_config
+
+    grid = small_problem().grid
+    agent = agent_from_config(grid, "the red mug and the black and white vase", (1, 1, 0),
+                              ["detector=simulated", "planner=greedy", "targets=2"], target_cell=[(8, 8), (3, 3)])
+    assert agent.expressions == ["the red mug", "the black and white vase"] and agent.n_targets == 2
+    action = agent.act()
+    assert isinstance(action, (Move, Look))
+    with pytest.raises(ExpressionError, match="names 1 target"):
+        agent_from_config(grid, "the red mug", (1, 1, 0), ["detector=simulated", "planner=greedy", "targets=2"])

@@ -60,13 +60,27 @@ def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list
     ``planner=pouct``, ``noise=evidence``, ``fan.max_range=3`` ...), composed as ``python -m lcom`` composes them.
 
     The grid's resolution (e.g. 0.6 m for Spot's steps) is the map's; the fan comes from the config.
+    With ``targets=N`` among the overrides, ``language`` names N objects ("the red mug and the blue
+    book", split by :func:`lcom.model.expressions.split_expressions`) and ``target_cell``, if given,
+    is a list of their N cells.
     """
+    from lcom.model.expressions import split_expressions
     from lcom.run.config import compose
 
     cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
     s = build_search(cfg)
-    task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None, language)
-    agent = SearchAgent(s.problem(grid), task, s.detector, s.planner, s.noise, seed=seed)
+    n = int(cfg.get("targets", 1))
+    if n == 1:
+        task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None,
+                    language)
+    else:
+        exprs = split_expressions(language, n)
+        cells = [tuple(c) for c in target_cell] if target_cell is not None else [None] * n
+        if len(cells) != n:
+            raise ValueError(f"targets={n} needs {n} target cells, got {len(cells)}")
+        task = Task(str(task_id), grid, Pose(*start), cells[0], language, targets=tuple(zip(exprs, cells)))
+    agent = SearchAgent(s.problem(grid), task, s.detector, s.planner, s.noise, seed=seed,
+                        multi=str(cfg.get("multi", "joint")))
     agent.names = {"detector": s.detector_name, "planner": s.planner_name, "noise": s.noise.mode}
     return agent
 
