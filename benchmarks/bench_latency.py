@@ -1,8 +1,9 @@
 """Per-action latency of a household search, end to end and by stage, for each detector.
 
-    python benchmarks/bench_latency.py [--detectors hu,vild] [--tasks 4] [--threads 2] [--warmup 10]
+    python benchmarks/bench_latency.py [--detectors hu,vild] [--planners pouct,viewpoint] [--tasks 4] [--threads 2]
+                                       [--warmup 10]
 
-Runs ``python -m lcom``'s own batch (env=household, planner=pouct, the
+Runs ``python -m lcom``'s own batch (env=household, each planner of ``--planners``, the
 default noise) with timers wrapped around each stage of a step:
 
   * ``render``:  the environment's observe (MuJoCo RGB-D)
@@ -41,17 +42,17 @@ def _timed(fn, bucket, times):
     return timed
 
 
-def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
+def measure(detector: str, tasks: int, seed: int, extra: list[str], planner: str = "pouct") -> dict:
     from lcom.run import app
     from lcom.run.config import compose
 
-    cfg = compose(["env=household", f"detector={detector}", "planner=pouct", f"tasks={tasks}", f"seed={seed}",
+    cfg = compose(["env=household", f"detector={detector}", f"planner={planner}", f"tasks={tasks}", f"seed={seed}",
                    "spl_reference=false", "quiet=true", "resume=false", *extra])
     times: dict[str, list[float]] = defaultdict(list)
     marks: list[list] = []  # [start of a plan() call, the action it returned]
     run_episode = app.run_episode
 
-    def instrumented(task, env, det, planner, noise, problem, seed, limits, trace, lcom, prior, *rest):
+    def instrumented(task, env, det, planner, noise, problem, seed, limits, trace, lcom, prior, *rest, **kw):
         # the objects of this episode, wrapped per instance (the built classes stay untouched)
         plan = planner.plan
 
@@ -71,7 +72,7 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
         noise_call = _timed(noise.__call__, "g_L", times)
         try:
             return run_episode(task, env, det, planner, _NoiseProxy(noise, noise_call), problem, seed, limits,
-                               trace, lcom, prior, *rest)
+                               trace, lcom, prior, *rest, **kw)
         finally:
             marks.append([time.perf_counter(), "end"])
             for obj, name in ((planner, "plan"), (planner, "update"), (env, "observe"), (det, "detect"),
@@ -88,7 +89,7 @@ def measure(detector: str, tasks: int, seed: int, extra: list[str]) -> dict:
         setattr(cls, name, _timed(fn, bucket, times))
     app.run_episode = instrumented
     try:
-        out_dir = os.path.join("/tmp", f"lcom_bench_latency_{detector}_{os.getpid()}")
+        out_dir = os.path.join("/tmp", f"lcom_bench_latency_{detector}_{planner}_{os.getpid()}")
         app.run(cfg, output_dir=out_dir)
     finally:
         app.run_episode = run_episode
@@ -122,6 +123,7 @@ def pct(x, q):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--detectors", default="hu,vild")
+    p.add_argument("--planners", default="pouct", help="comma-separated planners, each measured in turn")
     p.add_argument("--tasks", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--warmup", type=int, default=10, help="actions dropped from the front of each stage")
@@ -132,15 +134,15 @@ def main() -> None:
 
     torch.set_num_threads(a.threads)
     targets = {"hu": 50.0, "vild": 100.0}
-    for det in a.detectors.split(","):
+    for det, planner in [(d, pl) for d in a.detectors.split(",") for pl in a.planners.split(",")]:
         r = measure(det, a.tasks, a.seed, [*a.overrides, f"detector.num_threads={a.threads}"]
-                    if det in ("hu", "vild") else a.overrides)
+                    if det in ("hu", "vild") else a.overrides, planner=planner)
         t, w = r["times"], a.warmup
         belief = [x + y for x, y in zip(t["belief"], t["belief_update"])]
         looks = [x for x, k in zip(r["actions"], r["kinds"]) if k == "Look"]
         stages = {"render": t["render"][w:], "detect": t["detect"][w:], "g_L": t["g_L"][w:], "belief": belief[w:],
                   "plan": [x for x in t["plan"][w:]], "action": r["actions"][w:], "look": looks[w // 2:]}
-        print(f"detector={det} (noise {r['noise']}), household, pouct, {a.tasks} tasks, {a.threads} threads: "
+        print(f"detector={det} (noise {r['noise']}), household, {planner}, {a.tasks} tasks, {a.threads} threads: "
               f"{len(r['actions'])} actions ({len(looks)} looks)")
         print(f"  {'stage':<8} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'share of a Look (p50)':>22}")
         look50 = pct(stages["look"], 50)

@@ -232,3 +232,20 @@ def test_bad_options_name_the_key():
         ViewpointConfig(num_sims=None)
     with pytest.raises(TypeError, match="no option"):
         ViewpointPlanner(depth=3)
+
+
+def test_a_deterministic_detector_does_not_look_twice_from_a_pose():
+    problem = corridor_problem()
+    problem = SearchProblem(problem.grid, problem.fan, problem.planning_noise, repeat_looks_informative=False)
+    grid = problem.grid
+    prior = np.zeros(grid.n_cells)
+    prior[[grid.flat(2, 1), grid.flat(3, 1)]] = 0.3
+    prior[[grid.flat(5, 1), grid.flat(6, 1)]] = 0.2
+    here = Pose(1, 1, 1)
+    planner = ViewpointPlanner()
+    planner.reset(problem, 0)
+    assert planner.plan(Belief(grid, prior), here) == LOOK  # the most mass per cost is in view
+    belief = Belief(grid, prior)
+    belief.looked[here] = 1
+    planner.reset(problem, 0)
+    assert planner.plan(belief, here) != LOOK

@@ -32,7 +32,7 @@ from lcom.run.interfaces import Planner
 from .search import MacroSearch, Node, find_cell
 from .sensor import PlanningSensor
 from .settings import ViewpointConfig
-from .viewpoints import PoseGraph, sample_viewpoints
+from .viewpoints import PoseGraph, sample_viewpoints, view_mass
 
 _GRAPHS: dict = {}  # one PoseGraph per map in a process: its distance rows are reused across episodes
 
@@ -71,6 +71,7 @@ class ViewpointPlanner(Planner):
         self.sensor = PlanningSensor(problem, self.config.confidence_bins)
         self.gamma = float(problem.discount if self.config.discount is None else self.config.discount)
         self.repeat_informative = bool(getattr(problem, "repeat_looks_informative", True))
+        self._entry_pose = np.repeat(np.arange(problem.fan.indptr.size - 1), np.diff(problem.fan.indptr))
         self._carry = None  # (viewpoint, children, visits, mean return after the macro, expected pose)
         self._chosen = None  # (viewpoint or None, pose index the plan was made at)
         self.last_num_sims = 0
@@ -85,7 +86,27 @@ class ViewpointPlanner(Planner):
         dist = self.graph.dist(p)
         spent = frozenset(fan.pose_index(q) for q in getattr(belief, "looked", ())) \
             if not self.repeat_informative else frozenset()
-        vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
+        if spent:
+            # a deterministic detector answers near-identical views alike: a pose whose fan lies mostly inside the
+            # fans already looked through is spent too (the model would count its look as fresh evidence)
+            seen = np.zeros(grid.n_cells)
+            for q in spent:
+                seen[fan.indices[fan.indptr[q]:fan.indptr[q + 1]]] = 1.0
+            sizes = np.diff(fan.indptr)
+            overlap = view_mass(fan, seen) / np.maximum(sizes, 1)
+            similar = spent | frozenset(np.flatnonzero((overlap >= cfg.spent_overlap) & (sizes > 0)).tolist())
+            # while the fresh views still hold most of the belief, offer only them; once the mass sits in views
+            # already looked through, every pose not looked from itself (a rule that does not depend on the pose,
+            # so the offered set does not flip between two neighbouring poses)
+            fresh = (dist >= 0) & (sizes > 0)
+            fresh[np.fromiter(similar, dtype=np.int64)] = False
+            covered = np.zeros(grid.n_cells, dtype=bool)
+            covered[fan.indices[fresh[self._entry_pose]]] = True
+            if probs[covered].sum() >= 0.5:
+                spent = similar
+            vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
+        else:
+            vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far)
         extra = []
         if p not in spent and fan.indptr[p + 1] > fan.indptr[p]:
             extra.append(p)  # LookFrom(here) = Look

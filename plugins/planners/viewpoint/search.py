@@ -17,7 +17,8 @@ A new node is valued without a rollout, from its belief (the leaf value)::
     tour(b, p) = w_p · b,    w_p(o) = κ · ε_TPR · γ^{t_i(p)} · R_find   for the cells o first seen at stop i of the tour
     V_leaf(b, p) = max( tour(b, p),  b(c*) R_find + (1 − b(c*)) R_fail + γ (tour(b, p) − w_p(c*) b(c*)) )
 
-where the tour from p visits the plan's viewpoints (but p's own) greedily by the root belief's uncovered mass per
+where the tour from p visits the plan's viewpoints greedily (p's own view again at the cost of one Look, or of a
+Move and a Look with a deterministic detector, whose repeated view from p says nothing) by the root belief's uncovered mass per
 path cost, t_i its cumulative primitive steps (Moves + Looks) up to the Find after stop i, and c* the node's most
 probable cell, and κ = ``tour_scale`` < 1 makes a look deferred to the tour worth less than the same look
 taken in the tree, whose outcomes are evaluated exactly: with κ = 1 the tour's "seen ⇒ found" is optimistic, and
@@ -93,13 +94,18 @@ class MacroSearch:
         w = np.zeros(self.n_cells)
         left = root_belief.copy()
         unseen = np.ones(self.n_cells)
-        todo = np.asarray([v != pose for v in self.viewpoints])
+        todo = np.ones(k, dtype=bool)
         at, t = pose, 0
         scale = self.cfg.tour_scale * self.sensor.tpr * self.r_find
+        # a second look at the cells of the view just taken: from the same pose (an informative sensor) or, for
+        # a deterministic one, from a neighbouring pose (one Move; the sampled set holds no near-duplicate view)
+        relook = 0 if self.repeat_informative else 1
         for _ in range(k):
             if not todo.any():
                 break
-            d = self.graph.dist(at)[self._vp_arr]
+            d = self.graph.dist(at)[self._vp_arr].copy()
+            if at == pose:
+                d[self._vp_arr == pose] = relook
             m = self._cover @ left
             ok = todo & (d >= 0)
             if not ok.any():

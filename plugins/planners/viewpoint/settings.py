@@ -29,7 +29,7 @@ class ViewpointConfig:
     """Every option of ``planner=viewpoint`` (``planner.<key>=value``)."""
 
     name: str = "viewpoint"
-    num_sims: int | None = 300  # simulations per step: reproducible (null: planning_time only)
+    num_sims: int | None = 1  # simulations per step: reproducible (null: planning_time only)
     planning_time: float | None = None  # seconds per step (whichever budget ends first; not reproducible)
     max_depth: int = 3  # macro-actions per simulation in the tree (each LookFrom is several primitive steps)
     exploration_const: float = 100.0  # UCB1 constant, against returns of ±1000 (R_find)
@@ -39,6 +39,7 @@ class ViewpointConfig:
     find_top_k: int = 2  # Find candidates at a node: its k most probable cells ...
     find_min_prob: float = 0.2  # ... that hold at least this much of the node's belief
     prior_visits: int = 50  # root actions start at their exact one-look expectation with this many pseudo-visits
+    spent_overlap: float = 1.0  # deterministic detector: a pose with this share of its fan already looked through is spent
     tour_scale: float = 0.3  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
     confidence_bins: int = 3  # observation branches per detected cell: bins of the log likelihood ratio of c
     tree_reuse: bool = True  # keep the committed macro's subtree while its Moves are executed
@@ -64,5 +65,7 @@ class ViewpointConfig:
         _prob("find_min_prob", self.find_min_prob)
         _int("confidence_bins", self.confidence_bins, 1)
         _int("prior_visits", self.prior_visits, 1)
+        if not 0.0 < float(self.spent_overlap) <= 1.0:
+            raise ValueError(f"planner.spent_overlap must be in (0, 1], got {self.spent_overlap!r}")
         if not 0.0 < float(self.tour_scale) <= 1.0:
             raise ValueError(f"planner.tour_scale must be in (0, 1], got {self.tour_scale!r}")
