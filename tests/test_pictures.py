@@ -283,3 +283,12 @@ def test_a_folder_that_is_not_a_run_directory_is_described_as_the_users_folder(t
     assert pictures.main([str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err == (f"error: {tmp_path / 'nope'} is not a folder; pass the run directory of a "
                                        "`python -m lcom` run\n")
+
+
+def test_an_unreadable_line_is_named_not_skipped_silently(one_run, tmp_path, capsys):
+    d = _copy(one_run, tmp_path)
+    lines = (d / "episodes.jsonl").read_text().splitlines()
+    (d / "episodes.jsonl").write_text("\n".join([lines[0][:50]] + lines) + "\n")
+    capsys.readouterr()
+    assert pictures.replay(d)["record"]["task_id"] == "grid-0-000"  # the readable episode still replays
+    assert capsys.readouterr().err == f"warning: {d / 'episodes.jsonl'}: 1 unreadable line (line 1) left out\n"

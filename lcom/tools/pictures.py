@@ -44,7 +44,11 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
                 "pass one of them" if runs else
                 f" (a run writes {CONFIG} beside its {EPISODES}): pass the folder a run wrote, its hydra.run.dir")
         raise PictureError(f"{run_dir} is not a run directory of `python -m lcom`: it has no {CONFIG}{hint}")
-    eps = {k: r for k, r in read_episodes(run_dir / EPISODES).items() if k[0] == "main"}
+    bad: list[int] = []
+    eps = {k: r for k, r in read_episodes(run_dir / EPISODES, bad).items() if k[0] == "main"}
+    if bad:  # said, not skipped silently
+        print(f"warning: {run_dir / EPISODES}: {len(bad)} unreadable line{'s' * (len(bad) > 1)} (line "
+              f"{', '.join(map(str, bad[:5]))}{' ...' if len(bad) > 5 else ''}) left out", file=sys.stderr)
     if not eps:
         raise PictureError(f"{run_dir} holds no finished episode")
     if task_id is None:
