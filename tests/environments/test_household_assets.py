@@ -354,3 +354,23 @@ def test_furniture_meshes_fill_their_footprint_up_to_the_surface_height():
             assert p[:, 2].max() == pytest.approx(FURNITURE_KINDS[f.kind].height, abs=1e-4)
             checked.add(f.mesh)
     assert len(checked) >= 3
+
+
+def test_large_textures_are_read_from_a_downscaled_cached_copy(tmp_path, monkeypatch):
+    from PIL import Image
+
+    from lcom_plugins.environments.household import texcache
+
+    monkeypatch.setenv("LCOM_CACHE", str(tmp_path / "cache"))
+    big, small = str(tmp_path / "big.png"), str(tmp_path / "small.png")
+    img = np.zeros((600, 1024, 3), np.uint8)
+    img[:, :512] = RED
+    Image.fromarray(img).save(big)
+    Image.fromarray(img[:100, :200]).save(small)
+    out = texcache.texture_file(big)
+    assert out.startswith(str(tmp_path / "cache" / "textures")) and texcache.texture_file(big) == out
+    with Image.open(out) as im:
+        assert im.size == (512, 300)
+        a = np.asarray(im.convert("RGB"))
+    assert tuple(a[150, 100]) == RED and tuple(a[150, 400]) == (0, 0, 0)  # the content scaled, not cropped
+    assert texcache.texture_file(small) == small  # small enough: used as it is

@@ -37,6 +37,7 @@ from . import assets as cat_lib
 from . import objects as lib
 from .meshes import quat_to_mat
 from .scene import FURNITURE_KINDS, Furniture, Scene
+from .texcache import texture_file
 from .world import TEXTURE_METRES, image_path
 
 FURNITURE_ID_BASE = 1000
@@ -257,7 +258,7 @@ def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]], dict[int,
                 name = f"am{len(materials)}"
                 tex = ""
                 if p.get("texture"):
-                    f = cat_lib.resolve_path(entry, p["texture"])
+                    f = texture_file(cat_lib.resolve_path(entry, p["texture"]))
                     if f not in textures:
                         textures[f] = f"at{len(textures)}"
                         assets.append(f'    <texture name="{textures[f]}" type="2d" file="{f}"/>')
@@ -272,7 +273,8 @@ def _asset_xml(scene: Scene) -> tuple[list[str], dict[int, list[str]], dict[int,
                 if key not in meshes:
                     meshes[key] = f"amesh{len(meshes)}"
                     f = cat_lib.resolve_path(entry, p["mesh"])
-                    assets.append(f'    <mesh name="{meshes[key]}" file="{f}" '
+                    # maxhullvert: a convex hull is for collisions, which nothing here has (saves ~40 % of a compile)
+                    assets.append(f'    <mesh name="{meshes[key]}" file="{f}" maxhullvert="4" '
                                   f'scale="{_v(np.asarray(p["mesh_scale"]) * s_part)}"/>')
                 out.append(f'      <geom type="mesh" mesh="{meshes[key]}" {common}/>')
             else:
@@ -291,7 +293,9 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     a = out.append
     amb = scene.ambient
     a('<mujoco model="lcom-household">')
-    a('  <compiler angle="degree"/>')
+    meshed = any(o.asset for o in scene.objects) or any(f.mesh for f in scene.furniture)
+    # nothing moves: body inertia (from mesh volumes, seconds for scanned meshes) is never used
+    a('  <compiler angle="degree" inertiafromgeom="false"/>' if meshed else '  <compiler angle="degree"/>')
     a('  <statistic extent="1" center="0 0 0"/>')
     a(f'  <visual><global offwidth="{width}" offheight="{height}"/>'
       f'<quality shadowsize="0" offsamples="0"/><map znear="{ZNEAR}" zfar="{ZFAR}"/>'
@@ -302,7 +306,7 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     for i, r in enumerate(scene.rooms):
         if r.floor_image:  # world=assets: a pack texture, one image per TEXTURE_METRES["floor"]
             rep = 1.0 / TEXTURE_METRES["floor"]
-            a(f'    <texture name="floor{i}" type="2d" file="{image_path(r.floor_image)}"/>')
+            a(f'    <texture name="floor{i}" type="2d" file="{texture_file(image_path(r.floor_image))}"/>')
             a(f'    <material name="floor{i}" texture="floor{i}" texrepeat="{_f(rep)} {_f(rep)}" texuniform="true" '
               'specular="0.1"/>')
             continue
@@ -313,7 +317,7 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
     wall_image = scene.rooms[0].wall_image
     if wall_image:
         # a cube texture: a 2D one projects along z and smears down a wall's vertical faces
-        a(f'    <texture name="wall" type="cube" file="{image_path(wall_image)}"/>')
+        a(f'    <texture name="wall" type="cube" file="{texture_file(image_path(wall_image))}"/>')
         a('    <material name="wall" texture="wall" specular="0"/>')
     furniture_images: dict[str, str] = {}
     for f in scene.furniture:
@@ -321,7 +325,7 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
             name = f"fimg{len(furniture_images)}"
             furniture_images[f.image] = name
             rep = 1.0 / TEXTURE_METRES["furniture"]
-            a(f'    <texture name="{name}" type="2d" file="{image_path(f.image)}"/>')
+            a(f'    <texture name="{name}" type="2d" file="{texture_file(image_path(f.image))}"/>')
             for shade, b in _SHADES.items():
                 a(f'    <material name="{name}{shade}" texture="{name}" texrepeat="{_f(rep)} {_f(rep)}" '
                   f'texuniform="true" rgba="{_v((b, b, b))} 1" specular="0.15"/>')
