@@ -11,8 +11,17 @@ import time
 
 import pytest
 
-from lcom.run.rundir import (CORRUPT, LOCK, RunDirError, RunLock, move_aside, read_episodes, repair_episodes,
-                             resume_note, write_atomic)
+from lcom.run.rundir import (
+    CORRUPT,
+    LOCK,
+    RunDirError,
+    RunLock,
+    move_aside,
+    read_episodes,
+    repair_episodes,
+    resume_note,
+    write_atomic,
+)
 
 ARGS = ["env=grid", "detector=simulated", "planner=greedy", "quiet=true"]
 
@@ -233,3 +242,14 @@ def test_check_resume_refuses_another_config_only_where_there_are_episodes(tmp_p
     (tmp_path / "run_config.json").write_text("{not json")
     with pytest.raises(RunDirError, match="differs in everything: its run_config.json does not parse"):
         check_resume(tmp_path, {"seed": 3}, has_episodes=True)
+
+
+def test_prepare_returns_what_read_episodes_reads_after_the_repair(tmp_path):
+    from lcom.run.rundir import prepare
+
+    p = tmp_path / "episodes.jsonl"
+    p.write_text("\n".join([_rec("a", n=1), "garbage", _rec("b"), _rec("a", n=2), ""]) + '{"role": "main", "ta')
+    (tmp_path / "run_config.json").write_text('{"seed": 1}')
+    done = prepare(tmp_path, {"seed": 1}, True, note=lambda m: None)
+    assert done == read_episodes(p) and done[("main", "a", 0)]["n"] == 2 and len(done) == 2
+    assert (tmp_path / CORRUPT).read_text() == 'garbage\n{"role": "main", "ta\n'

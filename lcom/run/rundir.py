@@ -128,33 +128,43 @@ def repair_episodes(path: Path, note: Callable[[str], None] = say) -> int:
     A last line without its newline (a killed job's) that parses is kept. One
     line to ``note`` says what moved. Returns the number of lines moved.
     """
-    path = Path(path)
+    return _repair(Path(path), note)[0]
+
+
+def _repair(path: Path, note: Callable[[str], None]) -> tuple[int, dict[tuple, dict]]:
+    """:func:`repair_episodes`, also returning the episodes by key (the file is parsed once)."""
+    done: dict[tuple, dict] = {}
     if not path.exists():
-        return 0
+        return 0, done
     data = path.read_bytes()
     if not data:
-        return 0
+        return 0, done
     lines = data.split(b"\n")
     torn_tail = lines[-1] != b""  # the file does not end with a newline
     good, bad = [], []
     for n, line in enumerate(lines, 1):
         if not line.strip():
             continue
-        (good if parse_record(line) is not None else bad).append((n, line))
+        r = parse_record(line)
+        if r is None:
+            bad.append((n, line))
+        else:
+            good.append(line)
+            done[episode_key(r)] = r  # a later line of the same key wins, as in read_episodes
     if not bad and not torn_tail:
-        return 0
+        return 0, done
     if bad:
         corrupt = path.with_name(CORRUPT)
         with corrupt.open("ab") as f:
             f.write(b"".join(line + b"\n" for _, line in bad))
             f.flush()
             os.fsync(f.fileno())
-    write_atomic(path, b"".join(line + b"\n" for _, line in good))
+    write_atomic(path, b"".join(line + b"\n" for line in good))
     if bad:
         where = ", ".join(str(n) for n, _ in bad[:5]) + (" ..." if len(bad) > 5 else "")
         note(f"warning: {path}: {len(bad)} unreadable line{'s' * (len(bad) > 1)} (line {where}) moved to "
              f"{CORRUPT}; {'their episodes run' if len(bad) > 1 else 'its episode runs'} again")
-    return len(bad)
+    return len(bad), done
 
 
 # ------------------------------------------------------------------------------------------------ config
@@ -221,8 +231,7 @@ def prepare(out: Path, fingerprint: dict, resume, note: Callable[[str], None] = 
     out = Path(out)
     if resume is False:
         move_aside(out, note)
-    repair_episodes(out / EPISODES, note)
-    done = read_episodes(out / EPISODES)
+    _, done = _repair(out / EPISODES, note)
     check_resume(out, fingerprint, bool(done))
     return done
 
