@@ -227,7 +227,11 @@ class SearchServer:
                 finally:
                     with self._lock:
                         self.starting -= 1
-            return self.execute(req, arrays)
+                    release_memory()
+            reply = self.execute(req, arrays)
+            if req.op == "end":
+                release_memory()
+            return reply
         except Exception as e:  # every failure is a reply; the server keeps serving
             return self.refusal(e)
 
@@ -335,6 +339,8 @@ class SearchServer:
         held = (entries * FAN_HELD_BYTES + grid.n_cells * CELL_HELD_BYTES) / 2**20
         with self._lock:
             self.sessions[sid] = Session(agent, agent.task, time.monotonic(), held_mb=held)
+        log.info("session %s started: %dx%d map, %s / %s, about %.0f MB", sid, grid.width, grid.height,
+                 agent.names["detector"], agent.names["planner"], held)
         return {"session": sid, **agent.names}, []
 
     def op_act(self, req, arrays):
@@ -403,10 +409,7 @@ class SearchServer:
         s = self._session(req)
         with self._lock:
             self.sessions.pop(req.session, None)
-        done = s.agent.done
-        del s
-        release_memory()
-        return {"done": done}, []
+        return {"done": s.agent.done}, []
 
     # -- the socket loop
     def serve(self, bind: str = DEFAULT_BIND, allow_remote: bool = False, stop: Callable[[], bool] | None = None) -> None:
@@ -447,6 +450,7 @@ class _Loop:
         self.done: queue.SimpleQueue = queue.SimpleQueue()  # (job id, reply frames) from the workers
         self.wake_r, self.wake_w = os.pipe()  # a worker writes a byte after each reply: wakes the poll
         os.set_blocking(self.wake_r, False)
+        self.wake_lock, self.closed = threading.Lock(), False  # no write to a closed (or reused) descriptor
         self.inflight: dict[int, list[bytes]] = {}  # job id → the client's routing frames
         self.next_id = 0
         # starts on their own worker: a large map's fan table never holds up other sessions' act/observe,
@@ -464,21 +468,24 @@ class _Loop:
             item = jobs.get()
             if item is None:
                 return
-            jid, fn = item
+            jid, fn, release = item
             try:
                 frames = fn()
             except Exception as e:
                 frames = self.server.refusal(e)
+            item = fn = None  # the job's closure holds its session: an ended one is freed only without it
+            if release:  # after a start (its build's temporaries) and an end (the session)
+                release_memory()
             self.done.put((jid, frames))
-            try:
+            with self.wake_lock:
+                if self.closed:  # the loop has shut down: the reply has no one to go to
+                    return
                 os.write(self.wake_w, b"\0")
-            except OSError:  # the loop has closed its pipe (shut down): the reply has no one to go to
-                return
 
-    def _submit(self, kind: str, prefix: list[bytes], fn: Callable[[], list[bytes]]) -> None:
+    def _submit(self, kind: str, prefix: list[bytes], fn: Callable[[], list[bytes]], release: bool) -> None:
         self.next_id += 1
         self.inflight[self.next_id] = prefix
-        self.queues[kind].put((self.next_id, fn))
+        self.queues[kind].put((self.next_id, fn, release))
 
     def _dispatch(self, prefix: list[bytes], frames: list[bytes]) -> None:
         s = self.server
@@ -493,7 +500,7 @@ class _Loop:
                 reply = s.execute(req, arrays)
             elif req.op == "start":
                 s._admit(req)
-                self._submit("start", prefix, lambda: self._start(req, arrays))
+                self._submit("start", prefix, lambda: self._start(req, arrays), release=True)
                 return
             else:
                 session = s._session(req)
@@ -502,7 +509,7 @@ class _Loop:
                         raise RequestError(f"session {req.session} is still working on its previous request; "
                                            "wait for that reply before sending the next")
                     session.busy = True
-                self._submit("op", prefix, lambda: self._op(session, req, arrays))
+                self._submit("op", prefix, lambda: self._op(session, req, arrays), release=req.op == "end")
                 return
         except Exception as e:
             reply = s.refusal(e)
@@ -511,9 +518,6 @@ class _Loop:
     def _start(self, req, arrays) -> list[bytes]:
         try:
             return self.server.execute(req, arrays)
-        except Exception:
-            release_memory()  # what a failed build allocated
-            raise
         finally:
             with self.server._lock:
                 self.server.starting -= 1
@@ -584,8 +588,10 @@ class _Loop:
             for t in self.threads:
                 if t.name.startswith(f"lcom-{kind}-"):
                     q.put(None)
-        os.close(self.wake_r)
-        os.close(self.wake_w)
+        with self.wake_lock:
+            self.closed = True
+            os.close(self.wake_r)
+            os.close(self.wake_w)
         self.sock.setsockopt(zmq.LINGER, 1000)  # the last replies and refusals still go out
         self.sock.close()
         release_memory()
