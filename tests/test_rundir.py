@@ -253,3 +253,27 @@ def test_prepare_returns_what_read_episodes_reads_after_the_repair(tmp_path):
     done = prepare(tmp_path, {"seed": 1}, True, note=lambda m: None)
     assert done == read_episodes(p) and done[("main", "a", 0)]["n"] == 2 and len(done) == 2
     assert (tmp_path / CORRUPT).read_text() == 'garbage\n{"role": "main", "ta\n'
+
+
+def test_the_command_with_resume_wait_waits_for_the_owner_then_runs(tmp_path):
+    lock = RunLock(tmp_path / "run")
+    lock.acquire()
+    p = subprocess.Popen(_cmd(tmp_path / "run", "tasks=1", "resume=wait"), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    err: list[str] = []
+    reader = threading.Thread(target=lambda: err.extend(p.stderr), daemon=True)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 120
+        while p.poll() is None and time.monotonic() < deadline and not any("waiting for" in x for x in err):
+            time.sleep(0.05)
+        assert p.poll() is None, "".join(err)
+        time.sleep(0.5)
+        assert not (tmp_path / "run" / "episodes.jsonl").exists()  # still waiting: nothing written
+    finally:
+        lock.release()
+    p.wait(timeout=300)
+    reader.join(timeout=10)
+    assert p.returncode == 0, "".join(err)
+    assert f"waiting for pid {os.getpid()} on host {socket.gethostname()}" in "".join(err)
+    assert len(_keys(tmp_path / "run" / "episodes.jsonl")) == 2
