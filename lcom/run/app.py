@@ -4,8 +4,9 @@ Each finished episode is appended to ``episodes.jsonl`` at once (a crash
 loses nothing); a rerun in the same output directory skips the episodes
 already there (``resume``). The directory remembers the resolved config of
 its episodes (``run_config.json``, all but the keys that only choose which
-episodes run): a rerun with another config is refused, never mixed, and a
-last line a killed job left half-written is cut and its episode run again.
+episodes run): a rerun with another config is refused, never mixed. One run
+at a time writes a directory, and a line a killed job left unreadable is moved
+to ``episodes.corrupt.jsonl`` and its episode run again (lcom.run.rundir).
 The summary (this invocation's tasks and repeats only) goes to
 ``summary.csv`` and stdout.
 """
