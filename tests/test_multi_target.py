@@ -4,7 +4,7 @@ joint belief, Find's target, the episode's ends and rewards, grid's tasks, the s
 import numpy as np
 import pytest
 
-from lcom.model.actions import Find, Look
+from lcom.model.actions import Find, Look, Move
 from lcom.model.belief import Belief
 from lcom.model.expressions import ExpressionError, join_expressions, split_expressions
 from lcom.model.factored import FactoredBelief
@@ -14,7 +14,7 @@ from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
 from lcom.run.episode import Limits, run_episode, tasks_with_targets
-from lcom.run.interfaces import Detection, Environment, Frame, Planner, Task
+from lcom.run.interfaces import Environment, Frame, Planner, Task
 from lcom.run.testing import small_problem
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
@@ -71,7 +71,7 @@ def test_factored_belief_equals_the_marginals_of_the_brute_force_joint():
     joint = np.outer(priors[0] / priors[0].sum(), priors[1] / priors[1].sum())
     free = [Pose(int(x), int(y), d) for y, x in np.argwhere(grid.cells == 0) for d in range(4)]
     noise = NoiseParams(0.9, 0.7, 0.8)
-    for k in range(6):
+    for _ in range(6):
         pose = free[int(rng.integers(len(free)))]
         view = problem.view(pose)
         zs = [None if rng.random() < 0.4 or not view.size else grid.unflat(int(view[int(rng.integers(view.size))]))
@@ -338,3 +338,37 @@ def test_a_robots_agent_takes_one_sentence_naming_every_target():
     assert isinstance(action, (Move, Look))
     with pytest.raises(ExpressionError, match="names 1 target"):
         agent_from_config(grid, "the red mug", (1, 1, 0), ["detector=simulated", "planner=greedy", "targets=2"])
+
+
+def test_greedy_finds_the_largest_single_belief_and_walks_by_the_summed_mass():
+    problem = small_problem()
+    grid = problem.grid
+    cand = np.flatnonzero(grid.candidate_mask)
+    x, y = (grid.unflat(int(cand[k])) for k in (5, 30))
+    planner = GreedyPlanner()
+    planner.reset(problem, 0)
+    pose = Pose(1, 1, 1)
+
+    def belief(masses):  # b(cell) = m for the cells given, the rest spread evenly
+        p = grid.candidate_mask.astype(float)
+        for cell in masses:
+            p[grid.flat(*cell)] = 0
+        p *= (1 - sum(masses.values())) / p.sum()
+        for cell, m in masses.items():
+            p[grid.flat(*cell)] = m
+        return Belief(grid, p)
+
+    # 0.45 + 0.45 at x: no single target reaches the threshold, so no Find (the summed mass would)
+    fb = FactoredBelief([belief({x: 0.45}), belief({x: 0.45})])
+    assert fb.mass()[grid.flat(*x)] == pytest.approx(0.9) and not isinstance(planner.plan(fb, pose), Find)
+    # target 1 at y reaches it: Find(y), whatever target 0 says
+    fb = FactoredBelief([belief({x: 0.3}), belief({y: 0.55})])
+    assert planner.plan(fb, pose) == Find(*y)
+    # below the threshold the moves are those of one belief proportional to Σ b_i: from (1, 1) facing
+    # north, b_0 alone (0.4 at (5, 1)) says Move(E), b_1 alone (0.4 at (5, 6)) Move(N), their sum Look
+    here, a, c = Pose(1, 1, 0), (5, 1), (5, 6)
+    fb = FactoredBelief([belief({a: 0.4}), belief({c: 0.4})])
+    assert planner.plan(fb, here) == planner.plan(Belief(grid, fb.mass()), here) == Look()
+    assert planner.plan(fb.beliefs[0], here) == Move(1) and planner.plan(fb.beliefs[1], here) == Move(0)
+    fb.mark_found(1, c)  # found: only target 0's belief counts
+    assert planner.plan(fb, here) == Move(1)
