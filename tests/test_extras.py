@@ -65,6 +65,12 @@ def test_a_launcher_without_the_launchers_extra_is_refused(monkeypatch, argv, mo
     extras.check_launcher(["-m", "hydra/launcher=basic"])  # Hydra's own
 
 
+def test_the_refusal_names_the_argument_that_chose_the_launcher(monkeypatch):
+    _hide(monkeypatch, "hydra_plugins.hydra_joblib_launcher")
+    with pytest.raises(MissingExtra, match=r"^\+experiment=paper \(its hydra/launcher=joblib\) needs the 'launchers'"):
+        extras.check_launcher(["-m", "+experiment=paper"])
+
+
 def _run_without(module, code, timeout=180, cwd=None):
     """Run ``code`` in a fresh interpreter where ``import module`` fails as if it were not installed."""
     prog = f"import sys; sys.modules[{module!r}] = None\n" + code

@@ -48,17 +48,22 @@ def check_run(cfg) -> None:
 
 def launcher_of(argv: list[str]) -> str | None:
     """The Hydra launcher the command line chooses: ``hydra/launcher=<name>``, or an experiment's default."""
+    return _launcher(argv)[0]
+
+
+def _launcher(argv: list[str]) -> tuple[str | None, str]:
+    """The launcher's name and the argument that chose it."""
     for a in reversed(argv):  # the last override wins
         key, sep, value = a.lstrip("+~").partition("=")
         if sep and key.strip("/") == "hydra/launcher":
-            return value
+            return value, f"hydra/launcher={value}"
     for a in argv:
         key, sep, value = a.lstrip("+").partition("=")
         if sep and key == "experiment":
             name = _experiment_launcher(value)
             if name is not None:
-                return name
-    return None
+                return name, f"{a} (its hydra/launcher={name})"
+    return None, ""
 
 
 def _experiment_launcher(experiment: str) -> str | None:
@@ -82,9 +87,9 @@ def _experiment_launcher(experiment: str) -> str | None:
 def check_launcher(argv: list[str]) -> None:
     """Refuse ``hydra/launcher=joblib|ray|submitit_*`` (or ``+experiment=paper``, which picks joblib) without
     the ``launchers`` extra."""
-    name = launcher_of(argv)
+    name, chosen_by = _launcher(argv)
     if name is None:
         return
     for prefix, module in LAUNCHERS.items():
         if name.startswith(prefix):
-            require(module, "launchers", f"hydra/launcher={name}")
+            require(module, "launchers", chosen_by)
