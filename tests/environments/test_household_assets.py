@@ -374,3 +374,40 @@ def test_large_textures_are_read_from_a_downscaled_cached_copy(tmp_path, monkeyp
         a = np.asarray(im.convert("RGB"))
     assert tuple(a[150, 100]) == RED and tuple(a[150, 400]) == (0, 0, 0)  # the content scaled, not cropped
     assert texcache.texture_file(small) == small  # small enough: used as it is
+
+
+def test_a_procedural_scene_file_has_none_of_the_asset_fields():
+    from lcom_plugins.environments.household.generate import generate_scene
+
+    d = generate_scene(3, 16, 16).to_dict()
+    assert "light_tint" not in d
+    assert not any(k in o for o in d["objects"] for k in ("asset",))
+    assert not any(k in r for r in d["rooms"] for k in ("floor_image", "wall_image"))
+    assert not any(k in f for f in d["furniture"] for k in ("image", "mesh"))
+
+
+@packs
+@pytest.mark.render
+def test_a_dressed_scene_file_renders_the_same_pixels(tmp_path):
+    from lcom.model.camera import robot_camera_pose
+    from lcom.model.grid import Pose
+
+    from lcom_plugins.environments.household.generate import generate_scene
+    from lcom_plugins.environments.household.render import SceneRenderer
+
+    s = generate_scene(11, 16, 16, room_type="kitchen", objects="mixed", world="assets")
+    assert any(o.asset for o in s.objects) and any(not o.asset for o in s.objects)
+    plain = generate_scene(11, 16, 16, room_type="kitchen")
+    assert s.grid == plain.grid and [f.kind for f in s.furniture] == [f.kind for f in plain.furniture]
+    path = str(tmp_path / "dressed.json")
+    s.save(path)
+    r = SceneRenderer(160, 120, 90.0)
+    try:
+        T = robot_camera_pose(Pose(4, 4, 1), s.gridmap, 1.1, 20.0)
+        r.load(s)
+        a = r.render(T)
+        r.load(Scene.load(path))
+        b = r.render(T)
+    finally:
+        r.close()
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
