@@ -391,7 +391,6 @@ def test_a_procedural_scene_file_has_none_of_the_asset_fields():
 def test_a_dressed_scene_file_renders_the_same_pixels(tmp_path):
     from lcom.model.camera import robot_camera_pose
     from lcom.model.grid import Pose
-
     from lcom_plugins.environments.household.generate import generate_scene
     from lcom_plugins.environments.household.render import SceneRenderer
 
