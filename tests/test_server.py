@@ -476,6 +476,8 @@ def test_start_refuses_malformed_fields_too_many_sessions_and_too_large_maps():
         ({"map": {"rows": ["...", 4]}}, "map.rows[1] = 4: expected str, got int"),
         ({"map": {"rows": ["..."], "resolution": "0.5"}}, 'map.resolution = "0.5": expected float, got str; metres'),
         ({"map": {"rows": ["..."], "resolution": 0}}, "map.resolution = 0: expected float > 0.0"),
+        ({"map": {"rows": ["..."], "resolution": 1e-6}}, "map.resolution = 1e-06: a 4.0 m fan would reach 4000000 "
+                                                         "cells, more than the server's 200; use a coarser resolution"),
         ({"map": {"rows": ["...", "...", "...."]}},
          "map: 4x3 = 12 cells exceeds the server's 9-cell limit (--max-cells); send a smaller map"),
         ({"overrides": ["x", 1]}, "overrides[1] = 1: expected str, got int; a list of key=value strings"),

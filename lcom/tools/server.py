@@ -74,6 +74,8 @@ FAN_BUILD_BYTES = 56
 #: bytes a session holds per entry once built (int32 cell ids) and per cell (CSR offsets, belief, masks)
 FAN_HELD_BYTES, CELL_HELD_BYTES = 4, 96
 SCHEMES = ("tcp://", "ipc://", "inproc://")
+#: the farthest a fan may reach, in cells: its offsets and rays are listed one by one (lcom/model/fan.py)
+MAX_FAN_REACH = 200
 
 __all__ = ["Client", "RequestError", "SearchServer", "decode", "main"]
 
@@ -181,6 +183,11 @@ def fan_entries_bound(n_free: int, fan: Any, resolution: float) -> int:
     from lcom.model.fan import FanParams, _offsets_and_rays, _sector_mask
 
     params = FanParams(float(fan.fov_deg), float(fan.min_range), float(fan.max_range))
+    reach = math.ceil(params.max_range / float(resolution))
+    if reach > MAX_FAN_REACH:
+        raise RequestError(f"map.resolution = {resolution}: a {params.max_range} m fan would reach {reach} cells, "
+                           f"more than the server's {MAX_FAN_REACH}; use a coarser resolution or a shorter "
+                           "fan.max_range")
     _, angles, _ = _offsets_and_rays(params, float(resolution))
     return int(n_free) * sum(int(_sector_mask(angles, t, params.fov_deg).sum()) for t in range(4))
 
