@@ -100,10 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--resolution", type=float, default=0.25, help="metres per map cell")
     b.add_argument("--language", help="the expression the search was for")
     b.add_argument("--target", help="the true object's cell x,y (optional: then the mass on it is reported)")
-    for k, v in (("rgb", "/camera/color/image_raw"), ("rgb-info", "/camera/color/camera_info"),
-                 ("depth", "/camera/depth/image_raw"), ("depth-info", None), ("pose", "/camera/pose"),
-                 ("depth-pose", None)):
-        b.add_argument(f"--{k}-topic", default=v)
+    from dataclasses import fields
+
+    from lcom.tools.rosbag import BagTopics  # the topics' defaults live there
+
+    for f in fields(BagTopics):
+        b.add_argument(f"--{f.name.replace('_', '-')}-topic", default=f.default)
     a = p.parse_args(argv)
     logs = [x for x in a.logs if "=" not in x]
     overrides = [x for x in a.logs if "=" in x]
