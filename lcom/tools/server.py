@@ -199,7 +199,6 @@ class Session:
     task: Any
     last: float
     busy: bool = False  # one of the session's requests is on a worker
-    held_mb: float = 0.0  # the estimate of what it holds (docs/robot.md)
 
 
 class _Stopped(Exception):
@@ -345,7 +344,7 @@ class SearchServer:
         sid = uuid.uuid4().hex
         held = (entries * FAN_HELD_BYTES + grid.n_cells * CELL_HELD_BYTES) / 2**20
         with self._lock:
-            self.sessions[sid] = Session(agent, agent.task, time.monotonic(), held_mb=held)
+            self.sessions[sid] = Session(agent, agent.task, time.monotonic())
         log.info("session %s started: %dx%d map, %s / %s, about %.0f MB", sid, grid.width, grid.height,
                  agent.names["detector"], agent.names["planner"], held)
         return {"session": sid, **agent.names}, []
