@@ -853,3 +853,15 @@ def test_past_the_grace_period_requests_in_flight_are_refused_and_the_server_exi
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=10)
+
+
+def test_without_msgspec_the_command_names_the_extra_to_install():
+    import subprocess
+    import sys
+
+    code = ("import sys, runpy; sys.modules['msgspec'] = None; sys.argv = ['lcom.server']; "
+            "runpy.run_module('lcom.server', run_name='__main__')")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr == ("error: python -m lcom.server needs the 'robot' extra (msgspec is not installed); install it "
+                        'with: pip install -e ".[robot]"\n')

@@ -62,7 +62,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from lcom.tools.server_schema import RequestError
+try:  # the robot extra: without msgspec only main() runs, and it stops with the install command
+    from lcom.tools.server_schema import RequestError
+except ImportError:
+    RequestError = ValueError
 
 log = logging.getLogger(__name__)
 
