@@ -204,10 +204,6 @@ class Session:
     busy: bool = False  # one of the session's requests is on a worker
 
 
-class _Stopped(Exception):
-    """The server stopped before a request finished."""
-
-
 class SearchServer:
     """The request handler (transport-free, so it is testable without sockets) and its ZeroMQ loop."""
 
@@ -228,7 +224,8 @@ class SearchServer:
     def handle(self, frames: list[bytes]) -> list[bytes]:
         try:
             req, arrays = self.check(frames)
-            self._expire()
+            if self._expire():
+                release_memory()
             if req.op == "start":
                 self._admit(req)
                 try:
@@ -274,15 +271,15 @@ class SearchServer:
         msg = " ".join(str(e).split()) or type(e).__name__
         return [json.dumps({"ok": False, "error": msg}).encode()]
 
-    def _expire(self) -> None:
+    def _expire(self) -> bool:
+        """Drop the sessions idle for more than ``idle_seconds`` (none with a request in flight); any dropped?"""
         now = time.monotonic()
         with self._lock:
             gone = [s for s, v in self.sessions.items() if not v.busy and now - v.last > self.idle_seconds]
             for sid in gone:
                 log.warning("session %s idle for more than %.0f s (client gone?): dropped", sid, self.idle_seconds)
                 del self.sessions[sid]
-        if gone:
-            release_memory()
+        return bool(gone)
 
     def _session(self, req) -> Session:
         with self._lock:
@@ -504,7 +501,8 @@ class _Loop:
             return
         try:
             req, arrays = s.check(frames)
-            s._expire()
+            if s._expire():  # their memory is handed back on a worker (gc takes the GIL for a while)
+                self.queues["op"].put((0, release_memory, False))  # job 0: no client waits for it
             if req.op == "ping":
                 reply = s.execute(req, arrays)
             elif req.op == "start":
@@ -565,7 +563,7 @@ class _Loop:
                 except queue.Empty:
                     break
                 prefix = self.inflight.pop(jid, None)
-                if prefix is not None:
+                if prefix is not None and frames is not None:
                     self.sock.send_multipart([*prefix, *frames])
             if events.get(self.sock):
                 for _ in range(64):  # then look at the workers' replies again
