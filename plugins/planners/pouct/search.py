@@ -59,7 +59,7 @@ from .settings import LOOPS as SEARCHES  # PouctPlanner resolves its "auto" to o
 class LeanPOUCT(pomdp_py.POUCT):
     def __init__(
         self, *, transition, observation, reward, policy, max_depth: int, discount_factor: float,
-        rollout_depth: int = 0, leaf: str, search: str, **kw,
+        rollout_depth: int, leaf: str, search: str, **kw,
     ):
         if search not in SEARCHES:
             raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
