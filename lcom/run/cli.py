@@ -163,7 +163,12 @@ def hydra_main(task: Callable[[Any], Any], config_name: str, argv: list[str] | N
             # multirun's sweeps (noise=static,evidence) are many configs: the help shows the one without them
             multirun = any(a in ("-m", "--multirun") for a in argv)
             overrides = [a for a in argv if not a.startswith("-") and not (multirun and "," in a)]
-            print(help_text(overrides, config_name, prog))
+            text = help_text(overrides, config_name, prog)
+            try:
+                print(text)
+                sys.stdout.flush()
+            except BrokenPipeError:  # `--help | head`: the reader has what it wanted
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         import hydra
 
