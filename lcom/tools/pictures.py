@@ -60,6 +60,9 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
                            + (" ..." if len(ids) > 8 else ""))
     if not rec.get("trace"):
         raise PictureError(f"episode {task_id!r} has no trace (run with traces=true)")
+    if int(rec.get("targets", 1)) > 1:
+        raise PictureError(f"episode {task_id!r} searched for {rec['targets']} targets; pictures draw one target's "
+                           "search (a run with targets=1)")
     return OmegaConf.create(json.loads(cfg_path.read_text(encoding="utf-8"))), rec
 
 
