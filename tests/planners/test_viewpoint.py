@@ -176,7 +176,7 @@ def test_sampled_looks_follow_the_model():
 def test_point_mass_in_view_is_found_and_far_mass_is_walked_to():
     problem = corridor_problem()
     grid = problem.grid
-    planner = ViewpointPlanner(num_sims=50)
+    planner = ViewpointPlanner(num_sims=50, find_failure=None)  # the problem's R_fail = −1000
     planner.reset(problem, 0)
     prior = np.zeros(grid.n_cells)
     prior[grid.flat(2, 1)] = 1.0
@@ -242,10 +242,26 @@ def test_a_deterministic_detector_does_not_look_twice_from_a_pose():
     prior[[grid.flat(2, 1), grid.flat(3, 1)]] = 0.3
     prior[[grid.flat(5, 1), grid.flat(6, 1)]] = 0.2
     here = Pose(1, 1, 1)
-    planner = ViewpointPlanner()
+    planner = ViewpointPlanner(find_failure=None)
     planner.reset(problem, 0)
     assert planner.plan(Belief(grid, prior), here) == LOOK  # the most mass per cost is in view
     belief = Belief(grid, prior)
     belief.looked[here] = 1
     planner.reset(problem, 0)
     assert planner.plan(belief, here) != LOOK
+
+
+def test_a_cheaper_failed_find_finds_earlier():
+    # b = 0.3 on a cell: Find is worth 0.3 R_find + 0.7 (R_fail + γ V) — below a Look at R_fail = −1000
+    # (300 − 700 + ...), above it at R_fail = −200 (300 − 140 + ...)
+    problem = corridor_problem()
+    grid = problem.grid
+    prior = np.zeros(grid.n_cells)
+    prior[[grid.flat(2, 1), grid.flat(3, 1)]] = 0.3
+    prior[[grid.flat(5, 1), grid.flat(6, 1)]] = 0.2
+    for fail, expected in ((None, LOOK), (-200.0, Find(2, 1))):
+        planner = ViewpointPlanner(find_failure=fail)
+        planner.reset(problem, 0)
+        assert planner.plan(Belief(grid, prior), Pose(1, 1, 1)) == expected
+    with pytest.raises(ValueError, match="planner.find_failure"):
+        ViewpointConfig(find_failure=5.0)

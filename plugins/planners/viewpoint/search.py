@@ -67,7 +67,9 @@ class MacroSearch:
         self.problem, self.graph, self.sensor, self.rng, self.cfg = problem, graph, sensor, rng, cfg
         self.gamma = float(gamma)
         r = problem.rewards
-        self.r_move, self.r_look, self.r_find, self.r_fail = r.move, r.look, r.find_success, r.find_failure
+        self.r_move, self.r_look, self.r_find = r.move, r.look, r.find_success
+        # a failed Find is priced at the problem's R_fail unless the planner is told otherwise (find_failure)
+        self.r_fail = r.find_failure if cfg.find_failure is None else float(cfg.find_failure)
         self.viewpoints = list(viewpoints)
         self.repeat_informative = repeat_informative
         self.n_cells = problem.grid.n_cells

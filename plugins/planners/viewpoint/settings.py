@@ -41,6 +41,9 @@ class ViewpointConfig:
     prior_visits: int = 50  # root actions start at their exact one-look expectation with this many pseudo-visits
     spent_overlap: float = 1.0  # deterministic detector: a pose with this share of its fan already looked through is spent
     tour_scale: float = 0.3  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
+    # the planning reward of a failed Find (null: the problem's R_fail, −1000). The episode ends only at a Find on
+    # the target, and a failed one costs one action and zeroes its cell: a smaller penalty Finds earlier
+    find_failure: float | None = -200.0
     confidence_bins: int = 3  # observation branches per detected cell: bins of the log likelihood ratio of c
     tree_reuse: bool = True  # keep the committed macro's subtree while its Moves are executed
 
@@ -64,6 +67,9 @@ class ViewpointConfig:
         _int("find_top_k", self.find_top_k, 1)
         _prob("find_min_prob", self.find_min_prob)
         _int("confidence_bins", self.confidence_bins, 1)
+        if self.find_failure is not None and not (math.isfinite(float(self.find_failure))
+                                                  and float(self.find_failure) <= 0):
+            raise ValueError(f"planner.find_failure must be a finite number <= 0 or null, got {self.find_failure!r}")
         _int("prior_visits", self.prior_visits, 1)
         if not 0.0 < float(self.spent_overlap) <= 1.0:
             raise ValueError(f"planner.spent_overlap must be in (0, 1], got {self.spent_overlap!r}")
