@@ -7,8 +7,10 @@ same seed) are driven in lockstep: one through the socket, one on the
 server's own in-process agent (the baseline, measured in the same run).
 Printed, p50 / p95 in ms: an empty ``ping``; ``act``; ``observe`` with a
 320x240 RGB + float32 depth frame (537 kB, the simulated detector ignores the
-pixels); and a step's round trip minus its in-process work. Target: the round
-trip for one step <= 5 ms on loopback.
+pixels); a step's round trip minus its in-process work; and the hand-off to a
+worker thread and back (``belief`` of a 16x16 map against ``ping``, which the
+socket thread answers itself, interleaved). Target: the round trip for one step
+<= 5 ms on loopback.
 
 memory: ``python -m lcom.server`` in a subprocess; its resident memory
 (/proc/PID/status VmRSS) after a warm-up session, then after each of
@@ -97,10 +99,24 @@ def latency(steps: int) -> None:
                     break
         c.end()
         server.sessions.pop(local["session"], None)
+    # the hand-off to a worker and back: belief of a 16x16 map (microseconds of work) against ping (answered on
+    # the socket thread), interleaved
+    c.start(GRID, "the red mug", [0, 0, 0], overrides=start["overrides"], target_cell=[12, 12])
+    ping2, belief = [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        c.call("ping")
+        ping2.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        c.call("belief")
+        belief.append(time.perf_counter() - t0)
+    c.end()
     stop.set()
     th.join(timeout=5)
     print(f"loopback ZeroMQ: {len(ping)} pings, {len(t['act_srv'])} acts, {len(t['obs_srv'])} observes")
     print(f"  ping                 p50 {pct(ping, 50):6.2f}  p95 {pct(ping, 95):6.2f} ms")
+    print(f"  belief 16x16 (a worker's round trip) p50 {pct(belief, 50):6.2f}  p95 {pct(belief, 95):6.2f} ms; "
+          f"ping beside it p50 {pct(ping2, 50):6.2f}  p95 {pct(ping2, 95):6.2f} ms")
     for k, name in (("act", "act"), ("obs", "observe 320x240")):
         srv, loc = t[k + "_srv"], t[k + "_loc"]
         print(f"  {name:<16} server p50 {pct(srv, 50):6.2f}  p95 {pct(srv, 95):6.2f} ms;  in process "
