@@ -728,7 +728,7 @@ def test_the_fan_bound_is_an_upper_bound_on_the_built_table():
 
 
 def test_client_mistakes_are_refused_without_an_error_log_line(caplog):
-    """The refusals of issue-style bad input: each names its field and value, and none is logged as a failure."""
+    """A client's bad fields and a 200k-deep header: each refusal names the field and value, none is logged."""
     import logging
 
     s = SearchServer()
