@@ -410,3 +410,18 @@ def test_a_dressed_scene_file_renders_the_same_pixels(tmp_path):
     finally:
         r.close()
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def test_absent_negatives_in_a_room_of_catalogued_objects_name_catalogued_categories(user_catalogue):
+    from lcom_plugins.environments.household import language
+    from lcom_plugins.environments.household.generate import generate_scene, place_object
+
+    scene = generate_scene(5, 16, 16, room_type="kitchen")
+    scene.objects[:] = []
+    o = place_object(scene, "", "", asset="user/tbottle", seed=1)
+    cats = C.asset_categories()
+    rng = random.Random(0)
+    for _ in range(30):
+        spec = language.absent_spec(scene, rng, near=o)
+        assert spec["category"] in cats
+        assert not language.matches(scene, o, spec)

@@ -164,8 +164,16 @@ def absent_spec(scene: Scene, rng: random.Random, near: ObjectInstance | None = 
     """An attribute set that matches NO object in the scene (for negative examples).
 
     With ``near``, it is a near miss of that object (same category, another
-    colour; or same colour, another category) so that negatives are hard.
+    colour; or same colour, another category) so that negatives are hard. In a
+    room of catalogued objects the categories are those of its objects' kind
+    (catalogued ones when it holds any), so a negative is not trivially a
+    category the room cannot contain.
     """
+    categories = lib.CATEGORIES
+    if any(o.asset for o in scene.objects):
+        from . import assets
+
+        categories = {c: lib.category(c) for c in sorted({e["category"] for e in assets.assets().values()})}
     for _ in range(200):
         if near is not None and rng.random() < 0.7:
             if rng.random() < 0.5:
@@ -173,9 +181,9 @@ def absent_spec(scene: Scene, rng: random.Random, near: ObjectInstance | None = 
                 colour = rng.choice(lib.category(cat).colours)
             else:
                 colour = near.colour
-                cat = rng.choice([c for c, v in lib.CATEGORIES.items() if colour in v.colours])
+                cat = rng.choice([c for c, v in categories.items() if colour in v.colours] or list(categories))
         else:
-            cat = rng.choice(list(lib.CATEGORIES))
+            cat = rng.choice(list(categories))
             colour = rng.choice(lib.category(cat).colours)
         spec = {"category": cat, "colour": colour}
         if rng.random() < 0.2:
