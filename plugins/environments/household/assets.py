@@ -197,6 +197,20 @@ def all_categories() -> list[str]:
     return list(lib.CATEGORIES) + list(NEW_CATEGORIES)
 
 
+def catalogued_category(name: str) -> lib.Category | None:
+    """A category only mesh objects have: no parts; its colours, footprint and height from its assets."""
+    entries = [e for e in assets().values() if e["category"] == name]
+    if not entries and name not in NEW_CATEGORIES:
+        return None
+    supports, rooms = category_supports(name)
+    colours = tuple(dict.fromkeys(e["colour"] for e in entries))
+    return lib.Category(name, (), colours, supports, max((e["radius"] for e in entries), default=0.1),
+                        max((e["height"] for e in entries), default=0.1), rooms)
+
+
+lib.CATEGORY_LOOKUPS.append(catalogued_category)  # lib.category() finds the catalogued categories too
+
+
 def category_supports(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(supports, rooms) of a category: the built-in's, a new category's, or table tops in any room."""
     if name in lib.CATEGORIES:

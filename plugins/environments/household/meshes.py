@@ -110,7 +110,7 @@ def read_asset(path: str, texture: str | None = None, rgba=(1.0, 1.0, 1.0, 1.0),
 
     ``seed`` fixes the colour samples (the catalogue's measured colours are reproducible).
     """
-    from .render import import_mujoco
+    from .mujoco_gl import import_mujoco
 
     mj = import_mujoco()
     if not os.path.isfile(path):

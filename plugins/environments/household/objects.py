@@ -219,17 +219,16 @@ def category(name: str) -> Category:
         ) from None
 
 
-def _catalogued_category(name: str) -> Category | None:
-    """A category only mesh objects have (:mod:`.assets`): no parts; colours, sizes from its assets."""
-    from . import assets as catalogue
+#: lookups of categories only mesh objects have (:mod:`.assets` registers one when it is imported)
+CATEGORY_LOOKUPS: list = []
 
-    entries = [e for e in catalogue.assets().values() if e["category"] == name]
-    if not entries and name not in catalogue.NEW_CATEGORIES:
-        return None
-    supports, rooms = catalogue.category_supports(name)
-    colours = tuple(dict.fromkeys(e["colour"] for e in entries))
-    return Category(name, (), colours, supports, max((e["radius"] for e in entries), default=0.1),
-                    max((e["height"] for e in entries), default=0.1), rooms)
+
+def _catalogued_category(name: str) -> Category | None:
+    for lookup in CATEGORY_LOOKUPS:
+        c = lookup(name)
+        if c is not None:
+            return c
+    return None
 
 
 def check_colour(name: str) -> tuple[float, float, float]:
