@@ -43,7 +43,7 @@ class ViewpointConfig:
     tour_scale: float = 0.3  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
     # the planning reward of a failed Find (null: the problem's R_fail, −1000). The episode ends only at a Find on
     # the target, and a failed one costs one action and zeroes its cell: a smaller penalty Finds earlier
-    find_failure: float | None = -100.0
+    find_failure: float | None = -50.0
     confidence_bins: int = 3  # observation branches per detected cell: bins of the log likelihood ratio of c
     tree_reuse: bool = True  # keep the committed macro's subtree while its Moves are executed
 
