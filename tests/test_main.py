@@ -73,7 +73,10 @@ def test_help_fits_a_screenful_and_leaves_the_fitted_arrays_out(capsys):
     lines = out.splitlines()
     assert len(lines) <= 150, len(lines)
     assert lines[2].startswith("Usage: python -m lcom ")
-    assert "detector: hu, perfect, simulated, vild" in lines and "noise: auto, calibrated, dynamic_both" in out
+    # the installed detectors (a test may have installed a third-party one beside the built-in four)
+    det = [x for x in lines if x.startswith("detector: ")]
+    assert len(det) == 1 and all(n in det[0].split(": ")[1].split(", ") for n in ("hu", "perfect", "simulated", "vild"))
+    assert "noise: auto, calibrated, dynamic_both" in out
     # every option of the default config, each on its own line, the lists of numbers inline
     for key in ("  num_sims: 2000", "  max_range: 4.0", "discount: 0.9", "delta: 0.001", "  crop_scales: [1.0, 1.5]"):
         assert key in lines, key
