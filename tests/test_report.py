@@ -261,3 +261,18 @@ def test_a_missing_folder_is_named(tmp_path, capsys):
     assert report.main([str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err == f"error: {tmp_path / 'nope'} does not exist; pass a run directory of " \
                                       "`python -m lcom` (or a multirun folder)\n"
+
+
+def test_runs_of_several_targets_are_labelled_with_their_count_and_mode(tmp_path):
+    def several(path, multi):
+        write_episodes(path, "evidence", [("t0", True, 10), ("t1", False, 30)])
+        lines = [json.loads(x) for x in (path / "episodes.jsonl").read_text().splitlines()]
+        (path / "episodes.jsonl").write_text("".join(json.dumps({**r, "targets": 2}) + "\n" for r in lines))
+        (path / "run_config.json").write_text(json.dumps({"multi": multi, "targets": 2}))
+        return report.load_run(path / "episodes.jsonl")
+
+    joint, seq = several(tmp_path / "j", "joint"), several(tmp_path / "s", "sequential")
+    one = report.load_run(write_episodes(tmp_path / "one", "evidence", [("t0", True, 10)]) / "episodes.jsonl")
+    assert report.label(joint) == "simulated/greedy/evidence/2 targets joint"
+    assert report.label(seq) == "simulated/greedy/evidence/2 targets sequential"
+    assert report.label(one) == "simulated/greedy/evidence"

@@ -19,6 +19,7 @@ with the same detector and planner whose noise is ``static``.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -55,6 +56,12 @@ def load_run(path: Path) -> dict:
         raise ReportError(f"{path} holds no finished episode")
     first = next(iter(main.values()))
     meta = {k: first.get(k, "?") for k in ("env", "detector", "planner", "noise")}
+    meta["targets"] = int(first.get("targets", 1))
+    if meta["targets"] > 1:  # several targets: joint or sequential (the run's config says which)
+        try:
+            meta["multi"] = json.loads((path.parent / "run_config.json").read_text()).get("multi", "joint")
+        except (OSError, ValueError):
+            meta["multi"] = "?"
     return {"path": path, "main": main, "ref": ref, "meta": meta, "detector_stats": detector_stats(path)}
 
 
@@ -127,7 +134,8 @@ def paired(run: dict, base: dict) -> dict:
 
 def label(run: dict) -> str:
     m = run["meta"]
-    return f"{m['detector']}/{m['planner']}/{m['noise']}"
+    several = f"/{m['targets']} targets {m['multi']}" if m.get("targets", 1) > 1 else ""
+    return f"{m['detector']}/{m['planner']}/{m['noise']}{several}"
 
 
 HEADER = ["run", "episodes", "completion", "SPL", "SPL_geo", "actions", "seconds", "detector TPR/TNR/σ", "vs",
