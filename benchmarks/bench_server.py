@@ -1,6 +1,6 @@
 """The search server on loopback (ZeroMQ, lcom.tools.server): round-trip time, and memory after sessions end.
 
-    python benchmarks/bench_server.py [--part latency|memory|all] [--steps 300] [--sessions 3]
+    python benchmarks/bench_server.py [--part latency|memory|all] [--steps 300] [--per-kind N]
 
 latency: two identical sessions (grid map, simulated detector, greedy planner,
 same seed) are driven in lockstep: one through the socket, one on the
@@ -14,7 +14,7 @@ socket thread answers itself, interleaved). Target: the round trip for one step
 
 memory: ``python -m lcom.server`` in a subprocess; its resident memory
 (/proc/PID/status VmRSS) after a warm-up session, then after each of
-``--sessions`` client sessions of each kind has ended: a small grid search
+``--per-kind`` client sessions of each kind has ended: a small grid search
 with 320x240 frames, a search sent 1280x960 frames, a 150x150 map, and
 sessions abandoned mid-search (dropped after --idle-seconds). The baseline,
 in the same run: the same server with its release of ended sessions' memory
@@ -247,12 +247,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--part", choices=("latency", "memory", "all"), default="all")
     p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--sessions", type=int, default=3)
+    p.add_argument("--per-kind", type=int, default=3, help="client sessions of each kind (default 3)")
     a = p.parse_args()
     if a.part in ("latency", "all"):
         latency(a.steps)
     if a.part in ("memory", "all"):
-        memory(a.sessions)
+        memory(a.per_kind)
 
 
 if __name__ == "__main__":
