@@ -1,5 +1,6 @@
 # python -m lcom: a small default batch of searches on the embedded default:
-# MuJoCo household rooms, the shipped ViLD-style detector with its confidence as evidence, PO-UCT.
+# MuJoCo household rooms, the shipped ViLD-style detector with its confidence as evidence, PO-UCT over viewpoints
+# (planner=viewpoint: docs/pouct.md; planner=pouct, the paper's planner, stays selectable and is the paper presets').
 # The default detector is the one that searches best by measurement (docs/results.md: vild finds
 # 0.92 of the large suite's targets with noise=evidence, the shipped Hu-style segmenter 0.61).
 # seed, tasks, repeats and every other top-level default live in lcom/run/config.py's LcomConfig.
@@ -7,7 +8,7 @@ defaults:
   - lcom_schema
   - env: household
   - detector: vild
-  - planner: pouct
+  - planner: viewpoint
   - noise: auto
   - _self_
 
@@ -20,7 +21,7 @@ hydra:
       Usage: python -m lcom [-m] [group=option ...] [key=value ...]
 
       Examples:
-        python -m lcom                                    the embedded default: household rooms, vild, noise=auto (evidence), PO-UCT
+        python -m lcom                                    the embedded default: household rooms, vild, noise=auto (evidence), planner=viewpoint
         python -m lcom detector=hu noise=static           any combination of the groups below
         python -m lcom env=grid detector=simulated planner=greedy seed=3    no renderer: seconds
         python -m lcom env=grid detector=simulated detector.profile=vild noise=evidence

@@ -118,10 +118,10 @@ def test_experiment_configs_compose():
     assert cfg.tasks == 3
 
 
-def test_default_is_the_embedded_household_vild_pouct_evidence():
+def test_default_is_the_embedded_household_vild_viewpoint_evidence():
     cfg = compose([])
     assert (cfg.env.name, cfg.detector.name, cfg.planner.name, cfg.noise.mode) == (
-        "household", "vild", "pouct", "auto")
+        "household", "vild", "viewpoint", "auto")
 
 
 def test_noise_auto_is_evidence_where_densities_are_fitted(tmp_path):

@@ -40,7 +40,7 @@ class ViewpointConfig:
     find_min_prob: float = 0.2  # ... that hold at least this much of the node's belief
     prior_visits: int = 50  # root actions start at their exact one-look expectation with this many pseudo-visits
     spent_overlap: float = 1.0  # deterministic detector: a pose with this share of its fan already looked through is spent
-    tour_scale: float = 0.3  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
+    tour_scale: float = 0.6  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
     # the planning reward of a failed Find (null: the problem's R_fail, −1000). The episode ends only at a Find on
     # the target, and a failed one costs one action and zeroes its cell: a smaller penalty Finds earlier
     find_failure: float | None = -50.0
