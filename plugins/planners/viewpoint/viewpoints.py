@@ -20,8 +20,6 @@ uncovered mass alone among the poses farther than the median distance
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
 
 class PoseGraph:
@@ -42,6 +40,8 @@ class PoseGraph:
         src = np.repeat(np.arange(n), 4)
         dst = nxt.ravel()
         keep = free[src] & (src != dst)
+        from scipy.sparse import csr_matrix  # here, not at import: listing plugins and --help stay fast
+
         self._graph = csr_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))
         self._rows: dict[int, np.ndarray] = {}
 
@@ -49,6 +49,8 @@ class PoseGraph:
         """Compute and cache the distance rows of ``sources`` (one C call for all missing ones)."""
         missing = sorted({int(s) for s in sources} - self._rows.keys())
         if missing:
+            from scipy.sparse.csgraph import shortest_path
+
             d = shortest_path(self._graph, directed=True, unweighted=True, indices=missing)
             d = np.where(np.isfinite(d), d, -1).astype(np.int32)
             for s, row in zip(missing, d):
