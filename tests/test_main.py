@@ -78,7 +78,9 @@ def test_help_fits_a_screenful_and_leaves_the_fitted_arrays_out(capsys):
     assert len(det) == 1 and all(n in det[0].split(": ")[1].split(", ") for n in ("hu", "perfect", "simulated", "vild"))
     assert "noise: auto, calibrated, dynamic_both" in out
     # every option of the default config, each on its own line, the lists of numbers inline
-    for key in ("  num_sims: 2000", "  max_range: 4.0", "discount: 0.9", "delta: 0.001", "  crop_scales: [1.0, 1.5]"):
+    from lcom_plugins.planners.viewpoint import ViewpointConfig
+
+    for key in (f"  tour_scale: {ViewpointConfig().tour_scale}", "  max_range: 4.0", "discount: 0.9", "delta: 0.001", "  crop_scales: [1.0, 1.5]"):
         assert key in lines, key
     cal = [x for x in lines if x.strip().startswith("calibration:")]
     assert len(cal) == 1 and "--cfg job" in cal[0]  # the detector's fitted data: one line
@@ -88,7 +90,7 @@ def test_help_fits_a_screenful_and_leaves_the_fitted_arrays_out(capsys):
 def test_help_shows_the_config_the_overrides_compose(capsys):
     assert main(["detector=hu", "planner=greedy", "--help"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert "  name: hu" in lines and "  name: greedy" in lines and "  num_sims: 2000" not in lines
+    assert "  name: hu" in lines and "  name: greedy" in lines and not [x for x in lines if "tour_scale" in x]
 
 
 def test_help_of_a_multirun_shows_the_config_without_its_sweeps(capsys):
