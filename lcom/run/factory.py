@@ -141,8 +141,8 @@ class Search:
         if confidence > 0 and self.cfg.get("hint", "room") == "correlation":
             prior = self.env.correlation_prior(task, confidence)
             if prior is None:
-                raise ValueError(f"env={self.env_name} has no correlation statistics: hint=correlation needs an "
-                                 "environment that implements correlation_prior (env=household), or use hint=room")
+                raise ValueError(f"env={self.env_name} gives no correlation prior for task {task.task_id!r} "
+                                 "(its target's category is not known); use hint=room for it")
             return [], prior
         hints = self.env.hints(task) if confidence > 0 else []
         return hints, (hint_prior(task.grid, hints, confidence) if hints else None)
