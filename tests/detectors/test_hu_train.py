@@ -123,6 +123,48 @@ def test_init_fine_tunes_a_trained_model_with_a_new_schedule(data, tmp_path):
     assert ck.load_raw(tmp_path / "ft" / "model.pt")["meta"]["init"]["sha256"] == meta["init"]["sha256"]
 
 
+def test_fine_tuning_on_data_with_a_new_category_grows_the_aux_heads_and_keeps_the_old_rows(data, tmp_path):
+    first = train(_cfg(data, seed=1), str(tmp_path / "first"))
+    start = ck.load_raw(first)
+    dropped = start["meta"]["classes"]["category"][-1]
+    # a start that never saw the data's last category (as the shipped weights never saw "basket")
+    start["meta"]["classes"]["category"] = start["meta"]["classes"]["category"][:-1]
+    w = start["state_dict"]["aux.category.weight"]
+    start["state_dict"]["aux.category.weight"] = w[:-1].clone()
+    start["state_dict"]["aux.category.bias"] = start["state_dict"]["aux.category.bias"][:-1].clone()
+    start["config"]["aux_classes"]["category"] -= 1
+    torch.save(start, tmp_path / "older.pt")
+    tuned = ck.load_raw(train(_cfg(data, init=str(tmp_path / "older.pt"), lr=1e-12), str(tmp_path / "ft")))
+    cats = tuned["meta"]["classes"]["category"]
+    assert cats[-1] == dropped and cats[:-1] == start["meta"]["classes"]["category"]
+    tw = tuned["state_dict"]["aux.category.weight"]
+    assert tw.shape[0] == w.shape[0] and tuned["config"]["aux_classes"]["category"] == w.shape[0]
+    assert torch.allclose(tw[:-1], w[:-1], atol=1e-6)  # lr 1e-12: the old rows are where they were
+
+
+def test_grown_aux_heads_predict_the_old_classes_as_before():
+    from lcom_plugins.detectors.hu.model import HuConfig, HuSegmenter
+    from lcom_plugins.detectors.hu.train import grow_aux_heads, grow_classes
+
+    classes = {"category": ["bowl", "mug"], "colour": ["red"], "size": ["small"]}
+    objs = [json.dumps([{"category": "mug", "colour": "red", "size": "small"},
+                        {"category": "basket", "colour": "brown", "size": "small"}])]
+    grown, added = grow_classes(classes, objs)
+    assert grown == {"category": ["bowl", "mug", "basket"], "colour": ["red", "brown"], "size": ["small"]}
+    assert added == {"category": 1, "colour": 1, "size": 0}
+    torch.manual_seed(0)
+    m = HuSegmenter(HuConfig(aux_classes={"category": 4, "colour": 1, "size": 1}, **TINY)).eval()
+    x = torch.randn(1, TINY["dim"], 6, 8)
+    before = {k: h(x) for k, h in m.aux.items()}
+    grow_aux_heads(m, {"category": 1, "colour": 1, "size": 0})
+    after = {k: h(x) for k, h in m.aux.items()}
+    assert after["category"].shape[1] == 5 and after["colour"].shape[1] == 2 and after["size"].shape[1] == 1
+    for k in before:
+        assert torch.allclose(after[k][:, :before[k].shape[1]], before[k], atol=1e-6), k
+    # a new class starts at the old classes' mean bias, with no weight on the features
+    assert torch.allclose(after["category"][:, 4], m.aux["category"].bias[:4].mean().expand(1, 6, 8).detach())
+
+
 def test_init_from_a_missing_checkpoint_or_other_image_size_is_refused(data, tmp_path):
     with pytest.raises(ck.CheckpointError, match="not found"):
         train(_cfg(data, init=str(tmp_path / "nope.pt")), str(tmp_path / "a"))

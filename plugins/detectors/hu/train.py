@@ -378,6 +378,49 @@ def training_device(name: str = "auto"):
     return torch.device("cpu")
 
 
+def grow_classes(classes: dict, objects_json) -> tuple[dict, dict]:
+    """``classes`` with the words of ``objects_json`` (the dataset's per-sample visible objects) it lacks appended.
+
+    Returns the grown classes and, per head, how many classes were added. The old
+    classes keep their indices, so a fine-tuned checkpoint reads its start's labels.
+    """
+    seen: dict[str, set] = {"category": set(), "colour": set(), "size": set()}
+    for ob in objects_json:
+        for o in json.loads(str(ob)):
+            for k in seen:
+                seen[k].add(o[k])
+    out, added = {}, {}
+    for k, old in classes.items():
+        new = sorted(seen.get(k, set()) - set(old))
+        out[k], added[k] = list(old) + new, len(new)
+    return out, added
+
+
+def grow_aux_heads(model, added: dict):
+    """Widen ``model``'s 1×1 aux heads by ``added[k]`` output classes each; the old rows are kept.
+
+    The new rows start at zero weight and at the mean bias of the old ones, so a
+    new class starts as likely as an average old one and the old predictions
+    do not move.
+    """
+    import torch
+    from torch import nn
+
+    for k, n in added.items():
+        if not n or k not in model.aux:
+            continue
+        old = model.aux[k]
+        new = nn.Conv2d(old.in_channels, old.out_channels + n, 1)
+        with torch.no_grad():
+            new.weight.zero_()
+            new.weight[:old.out_channels] = old.weight
+            new.bias[:old.out_channels] = old.bias
+            new.bias[old.out_channels:] = old.bias.mean()
+        model.aux[k] = new
+        model.cfg.aux_classes[k] = old.out_channels + n
+    return model
+
+
 def train(cfg, out_dir: str) -> str:
     """Train on ``cfg.data`` (a dataset folder), writing checkpoints to ``out_dir``; return the model path."""
     import torch
@@ -427,19 +470,28 @@ def train(cfg, out_dir: str) -> str:
         init_record = {"path": str(init_path), "sha256": _sha256(init_path),
                        "meta": {k: v for k, v in init.get("meta", {}).items() if k in ("command", "data", "steps", "seed")}}
     start = state or init
+    classes = start["meta"].get("classes") if start else None
+    grown = {}
+    if init is not None and classes:
+        # fine-tuning on data with words the starting weights never saw (new categories of mesh
+        # objects, a new colour): the classes grow, and the aux heads with them (grow_aux_heads)
+        classes, grown = grow_classes(classes, train_data["objects"])
     batches = Batches(train_data, int(_get(cfg, "batch_size", 12)), seed, bool(_get(cfg, "flip", True)),
                       negatives=negatives, other_objects=int(_get(cfg, "other_objects", 3)),
                       cross_negatives=int(_get(cfg, "cross_negatives", 2)),
                       min_object_pixels=int(_get(cfg, "min_object_pixels", 4)),
                       swap_captions=int(_get(cfg, "swap_captions", 0)),
                       swap_from_step=int(_get(cfg, "swap_from_step", 0)),
-                      classes=start["meta"].get("classes") if start else None, cache=out / "text_cache.npz")
+                      classes=classes, cache=out / "text_cache.npz")
     val_emb = text_embeddings(list(val_data["expression"]), out / "val_text_cache.npz")
     log.info("loaded %d train / %d val samples %s, %d captions, in %.1fs", n, len(val_data["rgb"]), image_size,
              len(batches.texts), time.perf_counter() - t_load)
     if start:
         model = HuSegmenter(HuConfig.from_dict(start["config"]))
         model.load_state_dict(start["state_dict"])
+        if grown:
+            model = grow_aux_heads(model, grown)
+            log.info("classes grown for the new data: %s", {k: v for k, v in grown.items() if v})
     else:
         mcfg = dict(_get(cfg, "model", {}))
         if "widths" in mcfg:

@@ -122,10 +122,14 @@ class SceneSampler:
     """Draws positive and negative samples from one scene with a loaded renderer."""
 
     def __init__(self, scene: Scene, renderer, rng: random.Random, camera_height: float, pitch_deg: float,
-                 min_pixels: int, split: str | None = None):
+                 min_pixels: int, split: str | None = None, primitives_named: bool = False):
         self.scene, self.r, self.rng = scene, renderer, rng
         # the objects a sample may name: all, or (an asset split) the catalogued assets of that split
+        # (with ``primitives_named``, objects=mixed, the primitive objects too)
         allowed = target_filter(split)
+        if allowed is not None and primitives_named:
+            in_split = allowed
+            allowed = lambda o: not o.asset or in_split(o)  # noqa: E731
         self.named = None if allowed is None else [i for i, o in enumerate(scene.objects) if allowed(o)]
         self.labels = split is not None
         self.h, self.pitch, self.min_pixels = camera_height, pitch_deg, min_pixels
@@ -293,11 +297,13 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
           val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
           min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None,
           looks: str = "detector", splits: Sequence[str] = SPLITS, fan_params=None, objects: str = "primitives",
-          asset_split: str = "all", world: str = "procedural") -> dict:
+          asset_split: str = "all", world: str = "procedural", textures: float = 0.0) -> dict:
     """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``).
 
-    ``objects`` / ``asset_split`` / ``world``: as the suites' (:func:`.generate.generate_scene`);
-    with ``assets`` or ``mixed`` the named objects are the catalogued assets of ``asset_split``
+    ``objects`` / ``asset_split`` / ``world`` / ``textures``: as the suites' (:func:`.generate.generate_scene`),
+    plus ``world="mixed"``: each scene dressed (``assets``) or not by a draw from its seed, half and half;
+    with ``assets`` the named objects are the catalogued assets of ``asset_split``, with ``mixed``
+    those and the primitive objects
     and every sample carries ``asset`` and ``asset_split`` (for ``python -m lcom.stats``'s per-split rows).
     """
     from tqdm import tqdm
@@ -317,6 +323,8 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     check_objects(objects)
     cat_lib.check_split(asset_split)
     labelled = objects != "primitives"
+    if world not in WORLDS:
+        raise ValueError(f"unknown world {world!r}; choose one of {', '.join(WORLDS)}")
     os.makedirs(os.path.join(out, "scenes"), exist_ok=True)
     split_of = {}
     for split, idx in split_scenes(scenes, seed, val_frac, test_frac).items():
@@ -346,13 +354,14 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
             bar.update(samples_per_scene)
             continue
         scene = generate_scene(sseed, room_size, room_size, room_type=types[i % 4] if room_size <= 22 else None,
-                               name=f"dataset-{seed}-{i:04d}", objects=objects, split=asset_split, world=world)
+                               name=f"dataset-{seed}-{i:04d}", objects=objects, split=asset_split,
+                               world=scene_world(world, sseed), textures=textures)
         scene.save(os.path.join(out, "scenes", f"{sseed}.json"))
         info[split]["scenes"].append(sseed)
         renderer.load(scene)
         rng = random.Random(derive_seed("samples" if looks == "detector" else "search-looks", seed, i))
         sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels,
-                               split=asset_split if labelled else None)
+                               split=asset_split if labelled else None, primitives_named=objects == "mixed")
         fan = FanTable(scene.gridmap, fan_params) if looks == "search" else None
         for _ in range(samples_per_scene):
             want_neg = rng.random() < negative_frac
@@ -381,12 +390,25 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
         "splits": info, "vocabulary": list(language.VOCABULARY), "categories": sorted(lib.CATEGORIES),
         "colours": list(lib.COLOURS), "command": list(command) if command else None,
     }
+    if textures:
+        manifest.update(textures=textures)
     if labelled or world != "procedural":
         manifest.update(objects=objects, asset_split=asset_split, world=world,
                         assets=sorted({e["id"] for e in asset_pool(asset_split)}) if labelled else [])
     with open(os.path.join(out, "manifest.json"), "w", encoding="utf-8") as f:
         json.dump(manifest, f, indent=1)
     return manifest
+
+
+#: ``--world``: every scene procedural, every scene dressed, or each by a draw from its seed
+WORLDS = ("procedural", "assets", "mixed")
+
+
+def scene_world(world: str, scene_seed: int) -> str:
+    """The look of one scene of a ``world`` dataset (``mixed``: dressed for half the scene seeds)."""
+    if world != "mixed":
+        return world
+    return "assets" if random.Random(derive_seed("world", scene_seed)).random() < 0.5 else "procedural"
 
 
 # ---------------------------------------------------------------- loading
@@ -453,11 +475,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="primitives | assets (catalogued mesh objects, docs/household.md) | mixed")
     p.add_argument("--asset-split", choices=cat_lib.SPLIT_CHOICES, default="all",
                    help="with --objects assets/mixed: the split of the named objects")
-    p.add_argument("--world", choices=("procedural", "assets"), default="procedural",
-                   help="assets: rooms dressed with the asset packs' textures")
+    p.add_argument("--world", choices=WORLDS, default="procedural",
+                   help="assets: rooms dressed with the asset packs' textures; mixed: half the scenes")
+    p.add_argument("--textures", type=float, default=0.0,
+                   help="share of primitive objects wearing a pack image tinted by their colour "
+                        "(domain randomisation, docs/household.md)")
     p.add_argument("--catalogue", action="append", help="your own catalogue file (repeatable)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
+    if not 0.0 <= a.textures <= 1.0:
+        p.error(f"--textures must be a share in [0, 1], got {a.textures}")
     if a.catalogue:
         cat_lib.use_catalogue(*a.catalogue)
     from lcom.model.fan import FanParams
@@ -467,7 +494,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               a.room_size, a.val_frac, a.test_frac, a.negative_frac, a.shard_size, a.min_pixels,
               progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv],
               looks=a.looks, splits=[x for x in a.splits.split(",") if x], fan_params=fan, objects=a.objects,
-              asset_split=a.asset_split, world=a.world)
+              asset_split=a.asset_split, world=a.world, textures=a.textures)
     for s in SPLITS:
         d = m["splits"][s]
         print(f"{s}: {len(d['scenes'])} scenes, {d['samples']} samples ({d['positives']} positive), "

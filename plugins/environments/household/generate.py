@@ -286,7 +286,7 @@ def _pick_asset(rng: random.Random, pool: list[dict], room_type: str, prev: list
 
 def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str | None = None,
                    objects_per_room: int | None = None, name: str = "", objects: str = "primitives",
-                   split: str = "all", world: str = "procedural") -> Scene:
+                   split: str = "all", world: str = "procedural", textures: float = 0.0) -> Scene:
     """Generate a scene from ``seed``.
 
     ``room_type``: one of :data:`ROOM_TYPES` for every room (None: drawn by seed).
@@ -297,6 +297,8 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
     mesh objects of :func:`asset_pool` ``(split)``) or ``mixed`` (each object
     either, with probability ½). Rooms and furniture depend on the seed only.
     ``world``: ``procedural`` looks, or ``assets`` (the packs' textures: :func:`.world.dress`).
+    ``textures``: the share of primitive objects that wear a pack image tinted by
+    their colour (domain randomisation for training: :func:`.world.randomise_textures`).
     """
     if room_type is not None:
         check_room_type(room_type)
@@ -386,6 +388,13 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
         dress(scene)
     elif world != "procedural":
         raise SceneError(f"unknown world {world!r}; choose procedural or assets")
+    if textures:
+        from .world import randomise_textures
+
+        try:
+            randomise_textures(scene, textures)
+        except ValueError as e:
+            raise SceneError(str(e)) from None
     return scene
 
 

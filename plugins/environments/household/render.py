@@ -285,6 +285,19 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
             for shade, b in _SHADES.items():
                 a(f'    <material name="{name}{shade}" texture="{name}" texrepeat="{_f(rep)} {_f(rep)}" '
                   f'texuniform="true" rgba="{_v((b, b, b))} 1" specular="0.15"/>')
+    object_images: dict[str, str] = {}  # a primitive's image (domain randomisation): grey, tinted per geom
+    for o in scene.objects:
+        if o.texture and not o.asset and o.texture not in object_images:
+            name = f"oimg{len(object_images)}"
+            object_images[o.texture] = name
+            # a cube texture, as on the walls: a 2D one projects along z and smears down vertical faces
+            a(f'    <texture name="{name}" type="cube" file="{texture_file(image_path(o.texture), 256, gray=True)}"/>')
+    tints: dict[tuple, str] = {}  # (image, colour word) → material: the grey image times the colour
+    for o in scene.objects:
+        if o.texture and not o.asset and (o.texture, o.colour) not in tints:
+            tints[(o.texture, o.colour)] = name = f"otint{len(tints)}"
+            a(f'    <material name="{name}" texture="{object_images[o.texture]}" '
+              f'rgba="{_v(lib.check_colour(o.colour))} 1" specular="0.2"/>')
     asset_lines, asset_geoms, furniture_geoms = _asset_xml(scene)
     out.extend(asset_lines)
     a('  </asset>')
@@ -334,8 +347,11 @@ def build_mjcf(scene: Scene, width: int = 320, height: int = 240, hfov_deg: floa
             a('    </body>')
             continue
         for p, rgb in lib.object_parts(o.category, o.colour, o.size):
+            look = f'rgba="{_v(rgb)} 1"'
+            if o.texture and p.colour is None:  # the parts in the object's own colour wear its image
+                look = f'material="{tints[(o.texture, o.colour)]}"'
             a(f'      <geom type="{p.type}" size="{_v(p.size)}" pos="{_v(p.pos)}" euler="{_v(p.euler)}" '
-              f'rgba="{_v(rgb)} 1" contype="0" conaffinity="0"/>')
+              f'{look} contype="0" conaffinity="0"/>')
         a('    </body>')
     a('  </worldbody>')
     a('</mujoco>')

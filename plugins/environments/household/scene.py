@@ -166,7 +166,8 @@ class ObjectInstance:
     """An object: its attributes, the cell it is in, its world position (base centre) and yaw (degrees).
 
     ``asset``: the id of a catalogued mesh object (:mod:`.assets`), or "" for the
-    category's primitive model.
+    category's primitive model. ``texture``: a primitive's pack image, tinted by
+    its colour (:func:`.world.randomise_textures`), or "" for flat colour.
     """
 
     category: str
@@ -178,6 +179,7 @@ class ObjectInstance:
     support: Any  # "floor" or a furniture index
     room: int
     asset: str = ""
+    texture: str = ""
 
     @property
     def radius(self) -> float:
@@ -231,8 +233,9 @@ class Scene:
         d.pop("_grid_cache", None)
         # fields at their defaults are left out: a procedural scene's file is what it always was
         for o in d["objects"]:
-            if not o.get("asset"):
-                o.pop("asset", None)
+            for k in ("asset", "texture"):
+                if not o.get(k):
+                    o.pop(k, None)
         for r in d["rooms"]:
             for k in ("floor_image", "wall_image"):
                 if not r.get(k):
@@ -431,8 +434,21 @@ def validate_scene_dict(d: Any) -> Scene:
             raise SceneError(f"field '{w}support' must be 'floor' or a furniture index, got {support!r}")
         yaw = _need(o, "yaw", float, w)
         room = _need(o, "room", int, w)
+        texture = o.get("texture", "") or ""
+        if texture:
+            if not isinstance(texture, str):
+                raise SceneError(f"field '{w}texture' must be a pack image path (a string), got {texture!r}")
+            if asset_id:
+                raise SceneError(f"field '{w}texture': a catalogued asset wears its own textures; "
+                                 "texture is for primitive objects")
+            from .world import check_object_texture
+
+            try:
+                check_object_texture(texture, w + "texture")
+            except (ValueError, cat_lib.CatalogueError) as e:
+                raise SceneError(str(e)) from None
         objs.append(ObjectInstance(cat, colour, size, [cx, cy], [float(p) for p in pos], yaw, support, room,
-                                   asset_id))
+                                   asset_id, texture))
     ld = d.get("light_dir")
     if not (isinstance(ld, list) and len(ld) == 3 and all(isinstance(c, (int, float)) for c in ld)):
         raise SceneError(f"field 'light_dir' must be three numbers, got {ld!r}")

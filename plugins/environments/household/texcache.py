@@ -24,28 +24,43 @@ def cache_dir() -> str:
                         "textures")
 
 
-def texture_file(path: str, max_side: int = MAX_SIDE) -> str:
-    """``path``, or a cached copy downscaled to ``max_side`` pixels on its longer side."""
+def texture_file(path: str, max_side: int = MAX_SIDE, gray: bool = False) -> str:
+    """``path``, or a cached copy downscaled to ``max_side`` pixels on its longer side.
+
+    ``gray``: a square grey copy whose mean brightness is 0.8 (contrast kept where it fits in [0, 1]), for a
+    material that tints it with an object's colour (:func:`.world.randomise_textures`).
+    """
     try:
         st = os.stat(path)
     except OSError:
         return path  # MuJoCo names the missing file when it compiles
-    key = (path, st.st_size, st.st_mtime_ns, max_side)
+    key = (path, st.st_size, st.st_mtime_ns, max_side) + (("gray",) if gray else ())
     if key in _memo:
         return _memo[key]
     from PIL import Image
 
     with Image.open(path) as im:
-        if max(im.size) <= max_side:
+        if max(im.size) <= max_side and not gray:
             _memo[key] = path
             return path
         name = hashlib.sha256(repr(key).encode()).hexdigest()[:24] + ".png"
         out = os.path.join(cache_dir(), name)
         if not os.path.exists(out):
             os.makedirs(cache_dir(), exist_ok=True)
-            s = max_side / max(im.size)
-            small = im.convert("RGBA" if im.mode in ("RGBA", "LA", "P") else "RGB").resize(
-                (max(1, round(im.size[0] * s)), max(1, round(im.size[1] * s))), Image.LANCZOS)
+            s = min(1.0, max_side / max(im.size))
+            size = (max(1, round(im.size[0] * s)), max(1, round(im.size[1] * s)))
+            if gray:  # square: a cube texture from one file repeats it on six square faces
+                size = (max(size),) * 2
+            small = im.convert("RGBA" if im.mode in ("RGBA", "LA", "P") else "RGB").resize(size, Image.LANCZOS)
+            if gray:
+                import numpy as np
+
+                lum = np.asarray(small.convert("L"), dtype=np.float32) / 255.0
+                # shifted to mean 0.8, its contrast kept unless that would clip (then shrunk to fit)
+                mu, lo, hi = float(lum.mean()), float(lum.min()), float(lum.max())
+                k = min(1.0, 0.2 / (hi - mu) if hi > mu else 1.0, 0.8 / (mu - lo) if mu > lo else 1.0)
+                lum = np.clip(0.8 + k * (lum - mu), 0.0, 1.0)
+                small = Image.fromarray((lum * 255.0 + 0.5).astype(np.uint8), "L").convert("RGB")
             fd, tmp = tempfile.mkstemp(suffix=".png", dir=cache_dir())
             os.close(fd)
             small.save(tmp, compress_level=1)

@@ -66,6 +66,59 @@ def dress(scene) -> None:
     scene.light_tint = [round(1.0 + 0.08 * t, 3), 1.0, round(1.0 - 0.1 * t, 3)]
 
 
+def object_textures() -> tuple[str, ...]:
+    """The images a primitive object may wear (domain randomisation, ``generate_scene(textures=p)``).
+
+    The room textures above and the textures of the *train* split's catalogued
+    assets (labels, prints, wood grain), as paths relative to the pack root;
+    held-out assets' images never appear, so no held-out pattern is seen in
+    training. Sorted, so a seed picks the same image on every machine.
+    """
+    if "textures" not in _pool:
+        out = set(IMAGES)
+        root = cat_lib.pack_root()
+        for e in cat_lib.assets().values():
+            if e["split"] != "train" or e.get("root") != "libero":
+                continue
+            for p in e["parts"]:
+                if p.get("texture"):
+                    out.add(os.path.relpath(cat_lib.resolve_path(e, p["texture"]), root))
+        _pool["textures"] = tuple(sorted(out))
+    return _pool["textures"]
+
+
+_pool: dict[str, tuple[str, ...]] = {}
+
+
+def randomise_textures(scene, fraction: float) -> None:
+    """Give about ``fraction`` of ``scene``'s primitive objects a pack image, tinted by their colour (in place).
+
+    Domain randomisation for detector training: the object keeps its colour
+    word, since the renderer multiplies a grey copy of the image
+    (:func:`.texcache.texture_file` ``gray=True``) by the colour, but its
+    surface carries a real pattern instead of a flat colour. The choices come
+    from their own RNG (namespace ``textures``), so the layout and objects are
+    those of the untextured scene with the same seed.
+    """
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"textures must be a fraction in [0, 1], got {fraction!r}")
+    if fraction == 0.0:
+        return
+    pool = object_textures()
+    rng = random.Random(int.from_bytes(hashlib.sha256(f"textures:{scene.seed}".encode()).digest()[:4], "little"))
+    for o in scene.objects:
+        pick, image = rng.random() < fraction, rng.choice(pool)
+        if pick and not o.asset:
+            o.texture = image
+
+
+def check_object_texture(rel: str, where: str) -> str:
+    if rel and rel not in object_textures():
+        raise ValueError(f"field '{where}' names {rel!r}, not one of the images a primitive object may wear "
+                         f"(lcom_plugins.environments.household.world.object_textures())")
+    return rel
+
+
 def image_path(rel: str) -> str:
     """Absolute path of a pack image (raises the install hint when the packs are absent)."""
     return os.path.join(cat_lib.pack_root(), rel)
