@@ -172,6 +172,54 @@ def by_group(records: list[Record], labels: dict[str, np.ndarray]) -> dict:
     return out
 
 
+def paraphrase_summary(detector, data: str, cfg, records: list[Record], resolution: float) -> dict:
+    """The looks a paraphrase can name (:func:`lcom.detect.paraphrase.eligible`), scored with both phrasings.
+
+    ``canonical``: those looks' records with the dataset's own expressions (a subset
+    of ``records``); ``paraphrased``: the same looks, the same detector, each
+    expression replaced by its paraphrase (:meth:`~lcom.detect.paraphrase.Paraphrases.phrase`).
+    """
+    import dataclasses
+
+    from lcom.detect import paraphrase as para
+    from lcom.detect.detection_data import iter_samples, load_split, shard_paths
+
+    try:
+        from hydra.utils import to_absolute_path
+
+        path = to_absolute_path(str(cfg.paraphrases))
+    except Exception:
+        path = os.path.abspath(str(cfg.paraphrases))
+    table_ = para.load(path)
+    keys = ("category", "colour", "objects", "target_id")
+    with np.load(shard_paths(data, cfg.split)[0]) as z:
+        missing = [k for k in keys if k not in z.files]
+    if missing:
+        raise para.ParaphraseError(f"the dataset {data!r} lacks {missing}: paraphrases need a household "
+                                   "dataset (python -m lcom_plugins.environments.household.dataset)")
+    lab = load_split(data, cfg.split, keys=keys, limit=cfg.get("limit"))
+    new = {}
+    for i in range(len(lab["category"])):
+        cat, col = str(lab["category"][i]), str(lab["colour"][i])
+        text = table_.phrase(cat, col, i)
+        if text and para.eligible(cat, col, int(lab["target_id"][i]), str(lab["objects"][i])):
+            new[i] = text
+    looks = (dataclasses.replace(s, expression=new[s.index]) for s in iter_samples(data, cfg.split, cfg.get("limit"))
+             if s.index in new)
+    rewritten = evaluate(detector, looks, resolution, float(cfg.hit_radius), progress=bool(cfg.get("progress", True)))
+    canonical = summarize([r for r in records if r.index in new])
+    paraphrased = summarize(rewritten)
+    ratio = paraphrased["tpr"] / canonical["tpr"] if canonical["tpr"] > 0 else float("nan")
+    return {"file": path, "looks": len(new), "canonical": canonical, "paraphrased": paraphrased,
+            "tpr_ratio": ratio, "examples": [new[i] for i in sorted(new)[:5]]}
+
+
+def paraphrase_line(p: dict) -> str:
+    c, q = p["canonical"], p["paraphrased"]
+    return (f"paraphrases ({p['looks']} looks): TPR {q['tpr']:.3f} vs canonical {c['tpr']:.3f} "
+            f"(ratio {p['tpr_ratio']:.2f}), TNR {q['tnr']:.3f} vs {c['tnr']:.3f}")
+
+
 def _entropy(p: float) -> float:
     return 0.0 if p <= 0 or p >= 1 else -(p * math.log2(p) + (1 - p) * math.log2(1 - p))
 
@@ -529,6 +577,8 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     labels = sample_labels(data, cfg.split, cfg.get("limit"))
     if labels:
         summary["by"] = by_group(records, labels)
+    if cfg.get("paraphrases"):
+        summary["paraphrase"] = paraphrase_summary(detector, data, cfg, records, float(res))
     cal = suggest_calibration(records, cfg.get("null_policy", "reported"))
     cal["curve"] = fit_curve(records, int(cfg.get("curve_bins", 5)))
     cal["evidence"] = fit_evidence(records, int(cfg.get("evidence_knots", 96)))
@@ -544,6 +594,8 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     plot(records, str(out / "confidence.png"), title, cal["threshold"])
     plot_evidence(cal["evidence"], str(out / "evidence.png"), title)
     print(table(summary, cal, title))
+    if "paraphrase" in summary:
+        print(paraphrase_line(summary["paraphrase"]))
     print(f"wrote {out}/stats.json, stats.md, calibration.yaml, confidence.png")
     return result
 

@@ -68,3 +68,39 @@ def test_vild_reads_another_plugin_only_through_the_shared_modules():
               for f, mods in found.items()}
     assert not {f: m for f, m in others.items() if m}
     assert "lcom_plugins.shared.vocabulary" in found["train.py"] | found["evaluate.py"]
+
+
+def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
+    """``--paraphrases``: the canonical and paraphrased conditions hold the same looks, those that
+    lcom.detect.paraphrase.eligible admits; a paraphrase that spells the canonical expression ranks as it."""
+    import json
+
+    import numpy as np
+    import pytest
+
+    pytest.importorskip("torch")
+    from lcom.detect import paraphrase as para
+    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.evaluate import evaluate
+    from lcom_plugins.environments.household.dataset import build
+
+    build(str(tmp_path / "d"), 2, 12, seed=4, val_frac=0, test_frac=1, splits=["test"], progress=False,
+          negative_frac=0.0)
+    z = np.load(tmp_path / "d" / "test-0000.npz")
+    expect = sum(bool(z["positive"][i]) and para.eligible(str(z["category"][i]), str(z["colour"][i]),
+                                                          int(z["target_id"][i]), str(z["objects"][i]))
+                 for i in range(len(z["positive"])))
+    cats = sorted(set(map(str, z["category"])))
+    f = tmp_path / "p.yaml"
+    # one template, the nouns the generator itself uses: every paraphrase is "the <colour> <noun>"
+    f.write_text("templates: ['the {colour} {noun}']\ncolours: {" + ", ".join(f"{c}: [{c}]" for c in
+                 sorted(set(map(str, z["colour"])))) + "}\nnouns: {" +
+                 ", ".join(f"{c}: ['{c.replace('_', ' ')}']" for c in cats) + "}\n")
+    out = evaluate(VildDetector(), str(tmp_path / "d"), "test", progress=False, paraphrases=str(f))
+    assert out["canonical"]["n"] == out["paraphrase"]["n"] == expect > 0
+    assert out["canonical"]["n"] <= out["original"]["n"]
+    same = [i for i in range(len(z["positive"])) if z["positive"][i]
+            and str(z["expression"][i]) == f"the {z['colour'][i]} {str(z['category'][i]).replace('_', ' ')}"]
+    if len(same) == out["canonical"]["n"]:  # every paraphrase spells its canonical expression
+        assert out["canonical"]["object_rank"] == out["paraphrase"]["object_rank"]
+    json.dumps(out)  # the report is plain JSON

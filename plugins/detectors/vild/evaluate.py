@@ -61,9 +61,14 @@ def _on(mask: np.ndarray, target: np.ndarray) -> bool:
     return a > 0 and int((mask & target).sum()) >= 0.5 * a
 
 
-def evaluate(detector, data: str, split: str = "test", limit: int | None = None, progress: bool = True) -> dict:
+def evaluate(detector, data: str, split: str = "test", limit: int | None = None, progress: bool = True,
+             paraphrases: str | None = None) -> dict:
+    """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file (lcom.detect.paraphrase),
+    adding the condition ``paraphrase`` and the canonical expressions of the same looks (``canonical``)."""
     import glob
     import os
+
+    from lcom.detect import paraphrase as para
 
     from .proposals import propose
 
@@ -73,16 +78,18 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
             for w in words:
                 if set(w.split()) <= vocab:
                     raise AssertionError(f"synonym {w!r} is inside the generator's vocabulary")
-    conds = ("original", "colour", "category", "both")
+    phrasings = para.load(paraphrases) if paraphrases else None
+    conds = ("original", "colour", "category", "both") + (("canonical", "paraphrase") if phrasings else ())
     res = {c: {"n": 0, "top1": 0, "rank": 0, "chance": 0.0} for c in conds}
     files = sorted(glob.glob(os.path.join(data, f"{split}-*.npz")))
     if not files:
         raise FileNotFoundError(f"no {split}-*.npz shards under {data}")
-    n_seen, t0, ms = 0, time.time(), []
+    n_seen, t0, ms, offset = 0, time.time(), [], 0
     for f in files:
         with np.load(f, allow_pickle=False) as zf:
             z = {k: zf[k] for k in ("rgb", "depth", "mask", "positive", "expression", "category", "colour",
-                                    "segmentation", "target_id")}
+                                    "segmentation", "target_id") + (("objects",) if phrasings else ())}
+        base, offset = offset, offset + len(z["positive"])
         for i in np.nonzero(z["positive"])[0]:
             if limit is not None and n_seen >= limit:
                 break
@@ -103,6 +110,10 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
                         "category": rewrite(expr, cat, col, "category", n_seen)}
             both = variants["colour"] and rewrite(variants["colour"], cat, col, "category", n_seen)
             variants["both"] = both or None
+            if phrasings is not None:  # the look's own index in the split: the phrasing lcom.stats gives it
+                text = phrasings.phrase(cat, col, base + int(i))
+                ok = text and para.eligible(cat, col, tid, str(z["objects"][i]))
+                variants["canonical"], variants["paraphrase"] = (expr, text) if ok else (None, None)
             for c, e in variants.items():
                 if not e:
                     continue
@@ -169,6 +180,8 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--weights", default=None)
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument("--paraphrases", default=None,
+                    help="a paraphrase file (tests/data/paraphrases.yaml): also rank with its phrasings")
     ap.add_argument("--thresholds", action="store_true",
                     help="instead: fit a NULL threshold on val (Youden) and report TPR/TNR/σ on --split with and "
                          "without it")
@@ -181,7 +194,7 @@ def main(argv: list | None = None) -> int:
         test = records(det, a.data, a.split, a.limit)
         out = {"always": at_threshold(test, None), "fitted_on_val": at_threshold(test, t)}
     else:
-        out = evaluate(det, a.data, a.split, a.limit)
+        out = evaluate(det, a.data, a.split, a.limit, paraphrases=a.paraphrases)
     print(json.dumps(out, indent=1))
     if a.json:
         with open(a.json, "w") as fh:
