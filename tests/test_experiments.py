@@ -32,6 +32,11 @@ def test_the_paper_sweep_names_every_variant_once(experiment, suite, repeats):
 def test_each_variant_sets_the_detector_and_noise_its_name_says(variant):
     cfg = compose(["+experiment=paper", f"+paper_variant={variant}"])
     head, _, mode = variant.partition("_")
+    if mode.endswith("_assets"):  # the same row with held-out mesh objects in dressed rooms
+        mode = mode[: -len("_assets")]
+        assert (cfg.env.objects, cfg.env.split, cfg.env.world) == ("assets", "heldout_asset", "assets")
+    else:
+        assert cfg.env.objects == "primitives" and cfg.env.world == "procedural"
     if head == "simulated":  # the upper bound: the sensor that behaves as the named detector's evidence model
         assert (cfg.detector.name, cfg.detector.profile, cfg.noise.mode) == ("simulated", mode, "evidence")
     else:

@@ -2,7 +2,8 @@
 # The paper's evaluation (its Table 1 and Figs. 4-5) on the household `paper` suite: 30 targets,
 # 3 repeats with different planner seeds, for each detector every g_L variant — static, dynamic σ,
 # dynamic ε (ε_TPR for hu, ε_TNR for vild, as the paper), dynamic both — plus our calibrated curve
-# and confidence as evidence, and the simulated sensor of each detector as its upper bound. SPL's
+# and confidence as evidence, the simulated sensor of each detector as its upper bound, and each detector
+# with evidence on held-out mesh objects in dressed rooms (*_evidence_assets: needs ".[assets]"). SPL's
 # shortest path l_i comes from the perfect sensor, run beside every job (spl_reference).
 #   python -m lcom -m +experiment=paper hydra.sweep.dir=runs/paper
 #   python -m lcom.report runs/paper --markdown runs/paper/table.md --plot runs/paper/bars.png
@@ -24,4 +25,4 @@ hydra:  # joblib runs a job per core (its n_jobs -1); hydra/launcher=ray (or sub
       +paper_variant: >-
         hu_static,hu_dynamic_sigma,hu_dynamic_tpr,hu_dynamic_both,hu_calibrated,hu_evidence,
         vild_static,vild_dynamic_sigma,vild_dynamic_tnr,vild_dynamic_both,vild_calibrated,vild_evidence,
-        simulated_hu,simulated_vild
+        simulated_hu,simulated_vild,hu_evidence_assets,vild_evidence_assets

@@ -1,0 +1,11 @@
+# @package _global_
+# conf/experiment/paper.yaml: detector=vild noise=evidence, the targets catalogued mesh objects nobody here
+# trained on (held-out assets of seen categories), in rooms dressed with the asset packs' textures
+# (docs/household.md); needs the packs: pip install -e ".[assets]"
+defaults:
+  - override /detector: vild
+  - override /noise: evidence
+env:
+  objects: assets
+  split: heldout_asset
+  world: assets
