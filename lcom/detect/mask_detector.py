@@ -73,12 +73,29 @@ class MaskDetector(Detector):
         raw score over the image).
         """
 
+    def segment_many(self, rgb: np.ndarray, depth: np.ndarray, expressions: list[str]) -> list[tuple[np.ndarray, float]]:
+        """:meth:`segment` of each expression in one image; a subclass that encodes the image once overrides it."""
+        return [self.segment(rgb, depth, e) for e in expressions]
+
     def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
         check_frame(frame)
         if not language or not language.strip():
             raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
         depth = aligned_depth(frame)
         mask, confidence = self.segment(frame.rgb, depth, language)
+        return self._detection(frame, depth, mask, confidence, problem)
+
+    def detect_many(self, frame: Frame, expressions, problem: SearchProblem) -> list[Detection]:
+        """One frame's check, depth and :meth:`segment_many`, then each mask projected (docs/design.md §9)."""
+        check_frame(frame)
+        expressions = list(expressions)
+        if any(not isinstance(e, str) or not e.strip() for e in expressions):
+            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
+        depth = aligned_depth(frame)
+        return [self._detection(frame, depth, m, c, problem)
+                for m, c in self.segment_many(frame.rgb, depth, expressions)]
+
+    def _detection(self, frame: Frame, depth: np.ndarray, mask, confidence, problem: SearchProblem) -> Detection:
         mask = np.asarray(mask, dtype=bool)
         cell = None
         if mask.any():

@@ -17,8 +17,10 @@ robot (or the simulator) drives, renders and judges a Find. Rewards, limits
 and traces are the episode loop's bookkeeping, not the agent's.
 
 A task with N ≥ 2 targets (``task.targets``, docs/design.md §9) keeps one
-belief per target (:class:`lcom.model.factored.FactoredBelief`); a Look calls
-the detector once per unfound target's expression on the same frame. A Find
+belief per target (:class:`lcom.model.factored.FactoredBelief`); a Look asks
+an image detector once for every unfound target's expression on the same frame
+(``Detector.detect_many``), a simulated sensor once per target (its frame
+carries that target's true cell). A Find
 is declared for the target ``pending_target`` names (the unfound target most
 likely at its cell); the robot judges it for that target. ``multi``:
 ``joint`` updates every unfound target at each Look and gives a planner of
@@ -197,13 +199,20 @@ class SearchAgent:
             self.planner.update(action, det, self.belief, self.pose)
             return rec
         wanted = self.beliefs.unfound() if self.multi == "joint" else [self.current]
-        recs, dets = [], {}
-        for i in wanted:
+        many = getattr(self.detector, "detect_many", None)  # Detector's; a duck-typed detector may lack it
+        if len(wanted) > 1 and getattr(self.detector, "needs_images", True) and callable(many):
+            # an image detector reads no truth from the frame: one call for every expression (detect_many)
+            found = many(frame, [self.expressions[i] for i in wanted], self.problem)
+            if len(found) != len(wanted):
+                raise TypeError(f"{type(self.detector).__name__}.detect_many returned {len(found)} detections for "
+                                f"{len(wanted)} expressions; it must return one per expression, in order")
+            dets = dict(zip(wanted, found))
+        else:
             # a simulated sensor reads the truth from the frame: each target's own cell
-            fr = frame if frame.target_cell is None or self.target_cells[i] is None else \
-                replace(frame, target_cell=self.target_cells[i])
-            rec, dets[i] = self._look(fr, self.expressions[i], self.beliefs.beliefs[i])
-            recs.append(rec)
+            dets = {i: self.detector.detect(frame if frame.target_cell is None or self.target_cells[i] is None else
+                                            replace(frame, target_cell=self.target_cells[i]),
+                                            self.expressions[i], self.problem) for i in wanted}
+        recs = [self._apply(dets[i], self.beliefs.beliefs[i]) for i in wanted]
         self.beliefs.looked[self.pose] = self.beliefs.looked.get(self.pose, 0) + 1
         self.last_detection = dets[wanted[0]]
         self.planner.update(action, None if self.joint_planner else dets.get(self.current), self.planner_belief(),
@@ -215,6 +224,10 @@ class SearchAgent:
     def _look(self, frame: Frame, language: str, belief: Belief) -> tuple[dict[str, Any], Detection]:
         """One detection of ``language`` and its update of ``belief`` (§4, §4b)."""
         det = self.detector.detect(frame, language, self.problem)
+        return self._apply(det, belief), det
+
+    def _apply(self, det: Detection, belief: Belief) -> dict[str, Any]:
+        """The update of ``belief`` by one detection (§4, §4b); its record."""
         c = float(det.confidence)
         params = self.noise(c, is_null=det.cell is None)  # raises ConfidenceError on NaN/inf
         repeat = self.pose in belief.looked
@@ -224,8 +237,8 @@ class SearchAgent:
             else:
                 belief.update(self.lcom.likelihood(self.pose, det.cell, params))
         belief.looked[self.pose] = belief.looked.get(self.pose, 0) + 1
-        return ({"z": list(det.cell) if det.cell is not None else None, "c": c, "sigma": params.sigma,
-                 "tpr": params.tpr, "tnr": params.tnr, "repeat": repeat}, det)
+        return {"z": list(det.cell) if det.cell is not None else None, "c": c, "sigma": params.sigma,
+                "tpr": params.tpr, "tnr": params.tnr, "repeat": repeat}
 
     def declared(self, success: bool) -> dict[str, Any]:
         """The pending Find was judged (for ``pending_target``): a right one ends that target's search (the

@@ -167,6 +167,15 @@ class Detector(abc.ABC):
     def detect(self, frame: Frame, language: str, problem: SearchProblem) -> Detection:
         """Return the detection for ``language`` in ``frame``."""
 
+    def detect_many(self, frame: Frame, expressions: Sequence[str], problem: SearchProblem) -> list[Detection]:
+        """One detection per expression in one frame, in order: a Look of several targets (docs/design.md §9).
+
+        Equal to ``[self.detect(frame, e, problem) for e in expressions]``, which this default is; a
+        detector that shares the image's work across expressions (one encoding, one matrix product)
+        overrides it. Image detectors get the one frame; its ``target_cell`` is no one target's.
+        """
+        return [self.detect(frame, e, problem) for e in expressions]
+
 
 class Planner(abc.ABC):
     """Chooses Move(dir) | Look | Find(x, y) from the belief.

@@ -130,26 +130,43 @@ class HuDetector(MaskDetector):
 
     def _forward(self, rgb: np.ndarray, language: str):
         """(raw scores H×W as numpy, the pixel features e as a tensor): one pass of the network."""
-        import torch
-        import torch.nn.functional as F
-
-        from .model import images_to_tensor, upsample
-
         rgb = self._check_rgb(rgb)
-        text = torch.from_numpy(self.text_embedding(language)).to(self.device)
-        h, w = rgb.shape[:2]
+        self.text_embedding(language)  # an empty expression is refused before the image is encoded
+        e, a = self._encode(rgb)
+        return self._head_scores(a, rgb.shape[:2], language), e
+
+    def _encode(self, rgb: np.ndarray):
+        """(pixel features e, the head's text-independent first layer W₁ê) of a checked image: the
+        encoder's pass, which every expression scored in this image shares."""
+        import torch
+
+        from .model import images_to_tensor
+
         th, tw = self.image_size
         img = rgb
-        if (h, w) != (th, tw):  # same aspect ratio: run at the training scale
+        if rgb.shape[:2] != (th, tw):  # same aspect ratio: run at the training scale
             import cv2
 
             img = cv2.resize(rgb, (tw, th), interpolation=cv2.INTER_AREA)
         with torch.inference_mode():
             e = self.model.features(images_to_tensor(img[None]).to(self.device))
-            s = upsample(self.model.head(self.model.pre_head(e), text), (th, tw))  # = self.model(image, text)
+            return e, self.model.pre_head(e)
+
+    def _head_scores(self, a, size, language: str) -> np.ndarray:
+        """Raw scores H×W (``size``) of ``language`` from W₁ê: the FiLM head, upsampled to the image."""
+        import torch
+        import torch.nn.functional as F
+
+        from .model import upsample
+
+        text = torch.from_numpy(self.text_embedding(language)).to(self.device)
+        h, w = size
+        th, tw = self.image_size
+        with torch.inference_mode():
+            s = upsample(self.model.head(a, text), (th, tw))  # = self.model(image, text)
             if (h, w) != (th, tw):
                 s = F.interpolate(s[:, None], size=(h, w), mode="bilinear", align_corners=False)[:, 0]
-        return s[0].float().cpu().numpy(), e
+        return s[0].float().cpu().numpy()
 
     def aux_maps(self, e) -> dict:
         """The auxiliary heads' per-cell class probabilities {attribute: [C, h, w]} from pixel features ``e``."""
@@ -196,14 +213,33 @@ class HuDetector(MaskDetector):
 
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
         """Mask of ``language``'s object in ``rgb`` and the confidence (module docstring)."""
-        head = self.confidence_head
         s, e = self._forward(rgb, language)
+        return self._segment_scores(s, e, depth, language, {})
+
+    def segment_many(self, rgb: np.ndarray, depth: np.ndarray, expressions: list[str]) -> list[tuple[np.ndarray, float]]:
+        """:meth:`segment` of every expression: the image encoded once (e and W₁ê), the FiLM head run
+        once per expression on it (docs/design.md §9); each result equals :meth:`segment`'s."""
+        rgb = self._check_rgb(rgb)
+        for language in expressions:
+            self.text_embedding(language)
+        e, a = self._encode(rgb)
+        shared: dict = {}  # the auxiliary maps of e, computed once if a mask needs them
+        return [self._segment_scores(self._head_scores(a, rgb.shape[:2], x), e, depth, x, shared)
+                for x in expressions]
+
+    def _segment_scores(self, s: np.ndarray, e, depth, language: str, shared: dict) -> tuple[np.ndarray, float]:
+        """(mask, confidence) of ``language`` from its raw scores ``s`` and the image's features ``e``."""
+        head = self.confidence_head
         if depth is not None and np.asarray(depth).shape != s.shape:
             raise FrameError(f"depth shape {np.asarray(depth).shape} does not match rgb {s.shape}")
         mask, raw = self.mask_from_scores(s)
         if head is None:
             return mask, raw
-        aux = self.aux_maps(e) if head.verify and mask.any() else None  # only a mask is verified
+        aux = None
+        if head.verify and mask.any():  # only a mask is verified
+            if "aux" not in shared:
+                shared["aux"] = self.aux_maps(e)
+            aux = shared["aux"]
         c = self.confidence(s, mask, depth, aux, language)
         if mask.any() and c < self.min_hit_probability:  # an unlikely hit: NULL, with a NULL's confidence
             mask = np.zeros_like(mask)

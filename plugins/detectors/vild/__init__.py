@@ -73,6 +73,17 @@ class VildDetector(MaskDetector):
 
     def segment(self, rgb: np.ndarray, depth: np.ndarray, language: str) -> tuple[np.ndarray, float]:
         regions, scores = self.score_regions(rgb, depth, language)
+        return self._pick(rgb, regions, scores)
+
+    def segment_many(self, rgb: np.ndarray, depth: np.ndarray, expressions: list[str]) -> list[tuple[np.ndarray, float]]:
+        """:meth:`segment` of every expression: one set of proposals, each region scored against all N
+        expression embeddings in one matrix product (``backend.score_many``, docs/design.md §9)."""
+        regions = propose(rgb, depth, self.proposal_config)
+        scores = self.backend.score_many(rgb, depth, regions, expressions)
+        return [self._pick(rgb, regions, scores[:, j]) for j in range(len(expressions))]
+
+    def _pick(self, rgb: np.ndarray, regions: list[Region], scores: np.ndarray) -> tuple[np.ndarray, float]:
+        """r* = argmax_r s(r, L) and its mask, or NULL (module docstring)."""
         empty = np.zeros(rgb.shape[:2], bool)
         if not regions:
             return empty, NO_REGION_CONFIDENCE

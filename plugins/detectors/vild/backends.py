@@ -87,9 +87,18 @@ class EmbeddingBackend(abc.ABC):
 
     def score(self, rgb: np.ndarray, depth: np.ndarray, regions: Sequence[Region], language: str) -> np.ndarray:
         """s(r, L) = e_img(r) · e_txt(L) for every region, ``[R]`` in [−1, 1]."""
+        return self.score_many(rgb, depth, regions, [language])[:, 0]
+
+    def score_many(self, rgb: np.ndarray, depth: np.ndarray, regions: Sequence[Region],
+                   expressions: Sequence[str]) -> np.ndarray:
+        """s(r, L_j) for every region and expression, ``[R, N]``: the regions encoded once, then one matrix
+        product E · Tᵀ. It is summed in float64 and rounded to float32, so that an expression's scores do
+        not depend on how many are scored with it (BLAS sums a float32 matrix-vector product and a
+        matrix-matrix product in different orders; the rounded float64 sums agree)."""
         if not regions:
-            return np.zeros(0, np.float32)
-        return self.encode_regions(rgb, depth, regions) @ self.encode_text([language])[0]
+            return np.zeros((0, len(expressions)), np.float32)
+        e = self.encode_regions(rgb, depth, regions).astype(np.float64)
+        return (e @ self.encode_text(list(expressions)).astype(np.float64).T).astype(np.float32)
 
 
 class MiniLMBackend(EmbeddingBackend):
