@@ -468,7 +468,7 @@ def test_start_refuses_malformed_fields_too_many_sessions_and_too_large_maps():
     pose = "; the robot's grid pose [x, y, heading 0-3], heading 0 N, 1 E, 2 S, 3 W"
     for change, says in [
         ({"language": "   "}, 'language = " ": expected the expression to find, e.g. "the red mug"'),
-        ({"language": 3}, 'language = 3: expected str, got int; the expression to find, e.g. "the red mug"'),
+        ({"language": 3}, 'language = 3: expected str or array of str, got int; the expression to find, e.g. "the red mug"'),
         ({"language": ""}, "language = \"\": expected str of length >= 1; the expression to find, e.g. \"the red mug\""),
         ({"map": ["..."]}, 'map = ["..."]: expected object, got array; {"rows": ["..#=", ...], "resolution": metres}, '
                          'north at the top, "." free, "=" furniture, "#" wall'),
@@ -867,3 +867,130 @@ def test_without_msgspec_the_command_names_the_extra_to_install():
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr == ("error: python -m lcom.server needs the 'robot' extra (msgspec is not installed); install it "
                         'with: pip install -e ".[robot]"\n')
+
+
+# ----------------------------------------------------------------------------- several targets
+TWO = {"language": ["the red mug", "the blue book"], "map": {"rows": ROOM, "resolution": 0.5}, "start": [1, 1, 0],
+       "overrides": ["detector=simulated", "planner=greedy"], "seed": 3, "target_cells": [[6, 2], [2, 3]]}
+
+
+def test_start_takes_a_list_of_expressions_and_each_reply_carries_the_agents_per_target_results(monkeypatch):
+    """start with two expressions → a Look's per-target z and c → a Find declared for its target → beliefs → end."""
+    from lcom.model.actions import Find, Look
+    from lcom.run.agent import ScriptedPlanner
+    from lcom.run.interfaces import Detection
+
+    s = SearchServer()
+    r = _reply(s.handle(_req("start", token=None, **TWO)))
+    assert r["ok"] and r["targets"] == ["the red mug", "the blue book"]
+    sid = r["session"]
+    agent = s.sessions[sid].agent
+    assert agent.n_targets == 2 and agent.expressions == ["the red mug", "the blue book"]
+    assert agent.target_cells == [(6, 2), (2, 3)] and agent.task.language == "the red mug and the blue book"
+    agent.planner = ScriptedPlanner([Look(), Find(2, 3), Find(6, 2)])
+    asked = []
+    assert agent.problem.fan.contains(agent.pose, (2, 3)) and not agent.problem.fan.contains(agent.pose, (6, 2))
+
+    def detect(frame, language, problem):  # the simulated sensor gets each target's own truth
+        asked.append((language, frame.target_cell))
+        return Detection(None, 0.3) if language == "the red mug" else Detection((2, 3), 1.6)
+
+    monkeypatch.setattr(agent.detector, "detect", detect)
+    ask = lambda op, *b, **kw: _reply(s.handle(_req(op, *b, token=None, session=sid, **kw)))  # noqa: E731
+    assert ask("act") == {"ok": True, "action": "Look", "kind": "look"}
+    cam = {"K": [[1, 0, 1], [0, 1, 1], [0, 0, 1]], "T_world_cam": np.eye(4).tolist()}
+    rec = ask("observe", ("rgb", np.zeros((2, 2, 3), np.uint8)), ("depth", np.ones((2, 2), np.float32)), **cam)
+    assert asked == [("the red mug", (6, 2)), ("the blue book", (2, 3))]
+    assert rec["targets"] == [0, 1] and rec["z"] == [None, [2, 3]] and rec["c"] == [0.3, 1.6]
+    assert rec["repeat"] == [False, False] and len(rec["sigma"]) == len(rec["tpr"]) == len(rec["tnr"]) == 2
+    assert ask("act") == {"ok": True, "action": "Find(2,3)", "kind": "find", "cell": [2, 3], "target": 1,
+                          "expression": "the blue book"}  # the book was seen at (2, 3): the Find is the book's
+    assert ask("declared", success=True) == {"ok": True, "done": False, "target": 1, "found": [False, True]}
+    full = s.handle(_req("belief", token=None, session=sid))
+    head = _reply(full)
+    assert head["buffers"] == [{"name": "belief", "dtype": "float64", "shape": [4, 8]},
+                               {"name": "beliefs", "dtype": "float64", "shape": [2, 4, 8]}]
+    assert head["found"] == [False, True] and len(full) == 3
+    each = np.frombuffer(full[2], np.float64).reshape(2, 4, 8)
+    for i in range(2):
+        assert np.array_equal(each[i].ravel(), agent.beliefs.beliefs[i].probs)
+    assert each[0][3, 2] == 0.0 and each[1][3, 2] == each[1].max()  # the found book's cell (2, 3) holds no mug
+    assert np.array_equal(np.frombuffer(full[1], np.float64), agent.belief.probs)  # the unfound targets' mean
+    assert np.array_equal(agent.belief.probs, agent.beliefs.beliefs[0].probs)  # only the mug is left
+    assert ask("act")["target"] == 0
+    assert ask("declared", success=True) == {"ok": True, "done": True, "target": 0, "found": [True, True]}
+    assert ask("end") == {"ok": True, "done": True, "found": [True, True]} and s.sessions == {}
+
+
+def test_a_one_expression_list_is_the_one_target_search_a_string_starts():
+    s = SearchServer()
+    base = {**TWO, "language": "the red mug", "target_cells": None, "target_cell": [6, 2]}
+    one = _reply(s.handle(_req("start", token=None, **base)))
+    listed = _reply(s.handle(_req("start", token=None, **{**base, "language": ["the red mug"]})))
+    cells = _reply(s.handle(_req("start", token=None, **{**base, "language": ["the red mug"], "target_cell": None,
+                                                          "target_cells": [[6, 2]]})))
+    assert set(one) == set(listed) == set(cells) == {"ok", "session", "detector", "planner", "noise"}
+    for r in (one, listed, cells):
+        a = s.sessions[r["session"]].agent
+        assert a.n_targets == 1 and a.beliefs is None and a.task.language == "the red mug"
+        assert a.task.target_cell == (6, 2) and a.task.targets == ()
+
+
+def test_bad_lists_of_expressions_are_refused_in_one_line():
+    s = SearchServer()
+    lang = '; the expression to find, e.g. "the red mug", or a list of 1-4 distinct expressions, one per target'
+    for change, says in [
+        ({"language": []}, "language = []: expected array of length >= 1" + lang),
+        ({"language": ["a mug", "a book", "a cup", "a bowl", "a vase"]},
+         'language = ["a mug", "a book", "a cup", "a bowl", "a vase"]: expected array of length <= 4' + lang),
+        ({"language": ["the mug", 3]}, "language[1] = 3: expected str, got int" + lang),
+        ({"language": ["the mug", None]}, "language[1] = null: expected str, got null" + lang),
+        ({"language": ["the mug", ""]}, 'language[1] = "": expected str of length >= 1' + lang),
+        ({"language": {"a": "mug"}}, 'language = {"a": "mug"}: expected str or array of str, got object' + lang),
+        # (a refusal's whitespace is collapsed to one line: the two spaces sent read as one)
+        ({"language": ["the mug", "  "]}, 'language[1] = " ": expected the expression to find, e.g. "the red mug"'),
+        ({"language": ["the mug", "the book", "The  Mug."]},
+         'language[2] = "The Mug." repeats language[0]: each target needs its own expression; send each object once'),
+        ({"target_cells": [[6, 2]]}, "target_cells = [[6, 2]]: 1 cell for 2 expressions; send one [x, y] per "
+                                     "expression, in their order"),
+        ({"target_cells": [[6, 2], [9, 1]]}, "target_cells[1] = [9, 1]: outside the 8x4 map"),
+        ({"target_cells": [[6, 2], [6, 2]]}, "task robot: two targets share a cell"),
+        ({"target_cells": [[6, 2], [1]]}, "target_cells[1] = [1]: expected array of length 2, got 1; one cell [x, y] "
+                                          "per target, in the order of language's expressions"),
+        ({"target_cells": []}, "target_cells = []: expected array of length >= 1"),
+        ({"target_cells": None, "target_cell": [6, 2]},
+         "target_cell = [6, 2] is one target's cell, but language lists 2; send target_cells, one [x, y] per "
+         "expression"),
+        ({"target_cell": [6, 2]}, "start has target_cell and target_cells; send one of the two"),
+        ({"language": "the red mug"}, "target_cells goes with a list of expressions in language; for one expression "
+                                      "send target_cell"),
+        ({"overrides": ["detector=simulated", "planner=greedy", "targets=3"]},
+         "2 expressions but targets=3; send 3 expressions or drop targets="),
+    ]:
+        r = _reply(s.handle(_req("start", token=None, **{**TWO, **change})))
+        assert not r["ok"] and "\n" not in r["error"] and r["error"].startswith(says), (change, r["error"])
+    assert s.sessions == {} and s.starting == 0
+    four = _reply(s.handle(_req("start", token=None, **{**TWO, "language": ["a mug", "a book", "a cup", "a bowl"],
+                                                         "target_cells": None})))
+    assert four["ok"] and four["targets"] == ["a mug", "a book", "a cup", "a bowl"]
+
+
+def test_reply_values_that_json_cannot_hold_become_null_in_lists_too():
+    from lcom.tools.server import _finite
+
+    assert _finite(float("nan")) is None and _finite(float("-inf")) is None and _finite(0.5) == 0.5
+    assert _finite([0.25, float("nan"), None, [1, 2]]) == [0.25, None, None, [1, 2]]
+    assert _finite("x") == "x" and _finite(True) is True
+
+
+def test_a_two_target_search_through_the_socket(served):
+    addr, server = served
+    c = Client(addr, token="s3cret")
+    r = c.start(GRID, ["the red mug", "the blue book"], [0, 0, 0], overrides=["detector=simulated", "planner=greedy"],
+                seed=1, target_cells=[[6, 4], [1, 5]])
+    assert r["targets"] == ["the red mug", "the blue book"]
+    b = c.call("belief")
+    assert b["beliefs"].shape == (2, 6, 8) and np.allclose(b["beliefs"].sum(axis=(1, 2)), 1.0)
+    assert np.allclose(b["belief"], b["beliefs"].mean(axis=0)) and b["found"] == [False, False]
+    c.end()
+    c.close()

@@ -55,27 +55,35 @@ def run_fingerprint(cfg: DictConfig) -> dict:
     return {k: v for k, v in d.items() if k not in _NOT_IN_FINGERPRINT and k != "hydra"}
 
 
-def agent_from_config(grid: GridMap, language: str, start: Pose, overrides: list[str] | tuple = (), seed: int = 0,
-                      target_cell=None, task_id: str = "robot") -> SearchAgent:
+def agent_from_config(grid: GridMap, language: str | list[str], start: Pose, overrides: list[str] | tuple = (),
+                      seed: int = 0, target_cell=None, task_id: str = "robot") -> SearchAgent:
     """A SearchAgent from a map, an expression, a start pose and the usual overrides (``detector=hu``,
     ``planner=pouct``, ``noise=evidence``, ``fan.max_range=3`` ...), composed as ``python -m lcom`` composes them.
 
     The grid's resolution (e.g. 0.6 m for Spot's steps) is the map's; the fan comes from the config.
     With ``targets=N`` among the overrides, ``language`` names N objects ("the red mug and the blue
     book", split by :func:`lcom.model.expressions.split_expressions`) and ``target_cell``, if given,
-    is a list of their N cells.
+    is a list of their N cells. ``language`` may also be a list of expressions, one per target
+    (``targets`` is then their number).
     """
-    from lcom.model.expressions import split_expressions
+    from lcom.model.expressions import join_expressions, split_expressions
     from lcom.run.config import compose
 
+    exprs = None if isinstance(language, str) else [str(e) for e in language]
+    if exprs is not None and not any(str(o).lstrip("+").split("=", 1)[0] == "targets" for o in overrides):
+        overrides = [*overrides, f"targets={len(exprs)}"]
     cfg = compose(["env=grid", *overrides])  # env is unused here: the robot is the environment
-    s = build_search(cfg)
     n = int(cfg.get("targets", 1))
+    if exprs is not None:
+        if len(exprs) != n:
+            raise ValueError(f"{len(exprs)} expressions but targets={n}; send {n} expressions or drop targets=")
+        language = exprs[0] if n == 1 else join_expressions(exprs)
+    s = build_search(cfg)
     if n == 1:
         task = Task(str(task_id), grid, Pose(*start), tuple(target_cell) if target_cell is not None else None,
                     language)
     else:
-        exprs = split_expressions(language, n)
+        exprs = exprs or split_expressions(language, n)
         cells = [tuple(c) for c in target_cell] if target_cell is not None else [None] * n
         if len(cells) != n:
             raise ValueError(f"targets={n} needs {n} target cells, got {len(cells)}")

@@ -1,7 +1,8 @@
 """``python -m lcom.server``: the search agent served over ZeroMQ, for a robot's own stack in another process.
 
-A ROS 2 node or a Spot SDK script starts a search (map, expression, start
-pose, the usual detector / planner / noise overrides), then asks for an
+A ROS 2 node or a Spot SDK script starts a search (map, expression, or a
+list of up to 4 expressions for a search of several targets, start pose,
+the usual detector / planner / noise overrides), then asks for an
 action, executes it, and reports back — the :class:`lcom.run.agent.SearchAgent`
 protocol, one request per call (docs/robot.md has the message definitions):
 
@@ -195,6 +196,61 @@ def fan_entries_bound(n_free: int, fan: Any, resolution: float) -> int:
     return int(n_free) * sum(int(_sector_mask(angles, t, params.fov_deg).sum()) for t in range(4))
 
 
+def targets_of(req) -> tuple[str | list[str], Any]:
+    """A start's expressions (one string, or a list of one per target) and its true cells, checked; RequestError
+    naming the field. Two expressions that differ only in case, spacing or a full stop are one target twice."""
+    from lcom.tools.server_schema import show
+
+    several = not isinstance(req.language, str)
+    exprs = list(req.language) if several else [req.language]
+    seen: dict[str, int] = {}
+    for k, e in enumerate(exprs):
+        name = f"language[{k}]" if several else "language"
+        if not e.strip():
+            raise RequestError(f"{name} = {show(e)}: expected the expression to find, e.g. \"the red mug\"")
+        key = " ".join(e.lower().split()).rstrip(".")
+        if key in seen:
+            raise RequestError(f"{name} = {show(e)} repeats language[{seen[key]}]: each target needs its own "
+                               "expression; send each object once")
+        seen[key] = k
+    if req.target_cells is not None:
+        if not several:
+            raise RequestError("target_cells goes with a list of expressions in language; for one expression "
+                               "send target_cell")
+        if req.target_cell is not None:
+            raise RequestError("start has target_cell and target_cells; send one of the two (target_cells: one "
+                               "[x, y] per expression)")
+        n = len(req.target_cells)
+        if n != len(exprs):
+            raise RequestError(f"target_cells = {show([list(c) for c in req.target_cells])}: {n} cell{'s' * (n > 1)} "
+                               f"for {len(exprs)} expressions; send one [x, y] per expression, in their order")
+        cells = [tuple(c) for c in req.target_cells]
+        return exprs, (cells if len(cells) > 1 else cells[0])
+    if several and len(exprs) > 1 and req.target_cell is not None:
+        raise RequestError(f"target_cell = {show(list(req.target_cell))} is one target's cell, but language "
+                           f"lists {len(exprs)}; send target_cells, one [x, y] per expression")
+    return (exprs if several else req.language), req.target_cell
+
+
+def _finite(v):
+    """A reply value with NaN and ±inf as null (JSON has neither), in lists too (a Look of several targets)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    return v
+
+
+def _several(agent) -> bool:
+    """Whether a session searches for several targets (its replies then carry per-target fields)."""
+    return int(getattr(agent, "n_targets", 1)) > 1
+
+
+def _found(agent) -> dict:
+    """A session of several targets: which are found, in the order of its expressions."""
+    return {"found": list(agent.beliefs.found)}
+
+
 # ----------------------------------------------------------------------------- sessions
 @dataclass
 class Session:
@@ -317,11 +373,10 @@ class SearchServer:
         from lcom.run.config import compose
         from lcom.tools.server_schema import show
 
-        if not req.language.strip():
-            raise RequestError(f"language = {show(req.language)}: expected the expression to find, "
-                               "e.g. \"the red mug\"")
+        language, target_cell = targets_of(req)
         grid = GridMap.from_text("\n".join(req.map.rows), req.map.resolution)
-        for name, value in (("start", req.start), ("target_cell", req.target_cell)):
+        cells = [(f"target_cells[{k}]", c) for k, c in enumerate(req.target_cells or [])]
+        for name, value in (("start", req.start), ("target_cell", req.target_cell), *cells):
             if value is not None and not (value[0] < grid.width and value[1] < grid.height):
                 raise RequestError(f"{name} = {show(list(value))}: outside the {grid.width}x{grid.height} map "
                                    f"(x 0-{grid.width - 1}, y 0-{grid.height - 1}, y = 0 at the bottom row)")
@@ -337,8 +392,8 @@ class SearchServer:
                 f"needs up to {peak_mb:.0f} MB to start, over the server's {self.max_session_mb:.0f} MB a session "
                 "(--max-session-mb); send a smaller map, a coarser resolution or a shorter fan.max_range")
         try:
-            agent = agent_from_config(grid, req.language, Pose(*req.start), req.overrides, req.seed,
-                                      req.target_cell, req.task_id)
+            agent = agent_from_config(grid, language, Pose(*req.start), req.overrides, req.seed,
+                                      target_cell, req.task_id)
         except (HydraException, OmegaConfBaseException) as e:
             raise RequestError(_composition_message(e)) from None
         sid = uuid.uuid4().hex
@@ -347,17 +402,21 @@ class SearchServer:
             self.sessions[sid] = Session(agent, agent.task, time.monotonic())
         log.info("session %s started: %dx%d map, %s / %s, about %.0f MB", sid, grid.width, grid.height,
                  agent.names["detector"], agent.names["planner"], held)
-        return {"session": sid, **agent.names}, []
+        several = {"targets": list(agent.expressions)} if _several(agent) else {}
+        return {"session": sid, **agent.names, **several}, []
 
     def op_act(self, req, arrays):
         from lcom.model.actions import Find, Move
 
-        a = self._session(req).agent.act()
+        agent = self._session(req).agent
+        a = agent.act()
         out: dict[str, Any] = {"action": str(a)}
         if isinstance(a, Move):
             out.update(kind="move", direction=int(a.direction))
         elif isinstance(a, Find):
             out.update(kind="find", cell=[a.x, a.y])
+            if _several(agent):  # the target the Find is declared for (docs/design.md §9)
+                out.update(target=agent.pending_target, expression=agent.expressions[agent.pending_target])
         else:
             out.update(kind="look")
         return out, []
@@ -398,24 +457,32 @@ class SearchServer:
                       target_cell=s.task.target_cell)
         rec = s.agent.observe(frame)
         s.agent.last_detection = None  # its mask is frame-sized: a session keeps no frame between requests
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in rec.items()}, []
+        return {k: _finite(v) for k, v in rec.items()}, []
 
     def op_declared(self, req, arrays):
         s = self._session(req)
+        target = s.agent.pending_target
         s.agent.declared(req.success)
-        return {"done": s.agent.done}, []
+        several = {"target": target, **_found(s.agent)} if _several(s.agent) else {}
+        return {"done": s.agent.done, **several}, []
 
     def op_belief(self, req, arrays):
         s = self._session(req)
         b = np.ascontiguousarray(s.agent.belief.probs, dtype=np.float64)
         g = s.agent.problem.grid
-        return {"buffers": [{"name": "belief", "dtype": "float64", "shape": [g.height, g.width]}]}, [b.tobytes()]
+        specs = [{"name": "belief", "dtype": "float64", "shape": [g.height, g.width]}]
+        if not _several(s.agent):
+            return {"buffers": specs}, [b.tobytes()]
+        # several targets: ``belief`` is the unfound targets' mean, ``beliefs`` each target's own
+        each = np.ascontiguousarray([x.probs for x in s.agent.beliefs.beliefs], dtype=np.float64)
+        specs.append({"name": "beliefs", "dtype": "float64", "shape": [len(each), g.height, g.width]})
+        return {"buffers": specs, **_found(s.agent)}, [b.tobytes(), each.tobytes()]
 
     def op_end(self, req, arrays):
         s = self._session(req)
         with self._lock:
             self.sessions.pop(req.session, None)
-        return {"done": s.agent.done}, []
+        return {"done": s.agent.done, **(_found(s.agent) if _several(s.agent) else {})}, []
 
     # -- the socket loop
     def serve(self, bind: str = DEFAULT_BIND, allow_remote: bool = False, stop: Callable[[], bool] | None = None) -> None:

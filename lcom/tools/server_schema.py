@@ -23,6 +23,8 @@ from typing import Annotated, Any, Literal
 import msgspec
 from msgspec import Meta, Struct
 
+from lcom.run.config import RANGES
+
 #: the dtypes a buffer may have (its bytes are read with numpy in that dtype)
 DTYPE_NAMES = ("uint8", "float32", "float16", "uint16", "float64")
 
@@ -68,14 +70,21 @@ class MapSpec(Struct, forbid_unknown_fields=True, kw_only=True):
     resolution: Annotated[float, Meta(gt=0, le=1000)] = 0.25
 
 
+Expression = Annotated[str, Meta(min_length=1, max_length=1000)]
+Cell = tuple[NonNegative, NonNegative]
+#: the most targets one search takes: the ``targets`` option's range (lcom.run.config.RANGES)
+MAX_TARGETS = int(RANGES["targets"].high)
+
+
 class Start(Request, kw_only=True):
-    language: Annotated[str, Meta(min_length=1, max_length=1000)]
+    language: Expression | Annotated[list[Expression], Meta(min_length=1, max_length=MAX_TARGETS)]
     map: MapSpec
     start: tuple[NonNegative, NonNegative, Heading]
     overrides: list[str] = []
     seed: NonNegative = 0
-    target_cell: tuple[NonNegative, NonNegative] | None = None
+    target_cell: Cell | None = None
     task_id: Annotated[str, Meta(min_length=1, max_length=200)] = "robot"
+    target_cells: Annotated[list[Cell], Meta(min_length=1, max_length=MAX_TARGETS)] | None = None
 
 
 class Act(SessionRequest, kw_only=True):
@@ -114,13 +123,15 @@ OPS: dict[str, type[Request]] = {"ping": Ping, "start": Start, "act": Act, "move
 HELP = {
     "session": "the id op=start returned",
     "map": '{"rows": ["..#=", ...], "resolution": metres}, north at the top, "." free, "=" furniture, "#" wall',
-    "language": 'the expression to find, e.g. "the red mug"',
+    "language": f'the expression to find, e.g. "the red mug", or a list of 1-{MAX_TARGETS} distinct expressions, '
+                'one per target',
     "start": "the robot's grid pose [x, y, heading 0-3], heading 0 N, 1 E, 2 S, 3 W",
     "pose": "the robot's grid pose [x, y, heading 0-3], heading 0 N, 1 E, 2 S, 3 W",
     "metric": "odometry [x metres, y metres, yaw radians] in the map frame",
     "overrides": "a list of key=value strings: detector=..., planner=..., noise=...",
     "seed": "the episode seed, an integer >= 0",
     "target_cell": "the object's cell [x, y], for simulated robots only",
+    "target_cells": "one cell [x, y] per target, in the order of language's expressions, for simulated robots only",
     "task_id": "a name for the search in logs",
     "K": "the RGB camera's 3x3 intrinsics, a list of rows",
     "T_world_cam": "the RGB camera's 4x4 pose, camera -> map, OpenCV axes",
@@ -181,7 +192,7 @@ def explain(message: str, header: dict, schema: type[Request] | None, prefix: st
     what, path = _AT.fullmatch(message).groups()
     path = prefix + (path or "")
     path = path.lstrip(".")
-    what = what.replace("`", "")
+    what = what.replace("`", "").replace("str | array", "str or array of str")  # language: one or a list
     op = header.get("op")
     op = op if isinstance(op, str) else "request"
     m = re.fullmatch(r"Object contains unknown field (.*)", what)
