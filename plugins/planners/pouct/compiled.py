@@ -275,13 +275,35 @@ def _sample_look(M, p, target, mt):
     b = 0) or EvidenceObservationModel.sample_look (binned), drawing the same numbers in the same order."""
     lo = M.indptr[p]
     nv = M.indptr[p + 1] - lo
-    if nv == 0 and not M.binned:
-        return NULL, 0
     j = -1
     for i in range(nv):
         if M.indices[lo + i] == target:
             j = i
             break
+    return _sample_look_at(M, p, j, mt)
+
+
+@njit(cache=True, nogil=True)
+def view_index(M, p, c):
+    """The position of cell c in V(p), or −1: bisection (the fan table keeps each view's cells ascending)."""
+    lo, hi = M.indptr[p], M.indptr[p + 1]
+    a, b = lo, hi
+    while a < b:
+        mid = (a + b) // 2
+        if M.indices[mid] < c:
+            a = mid + 1
+        else:
+            b = mid
+    return a - lo if a < hi and M.indices[a] == c else -1
+
+
+@njit(cache=True, nogil=True)
+def _sample_look_at(M, p, j, mt):
+    """:func:`_sample_look` given the object's position j in V(p) (−1: not in view)."""
+    lo = M.indptr[p]
+    nv = M.indptr[p + 1] - lo
+    if nv == 0 and not M.binned:
+        return NULL, 0
     u = _random(mt)
     z = NULL
     if j >= 0:
@@ -450,22 +472,15 @@ def _looks_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs,
         q, z, b = looks_q[0], looks_z[0], looks_b[0]
         lo = M.indptr[q]
         nv = M.indptr[q + 1] - lo
-        i = -1
-        k = 0
-        for j in range(nv):
-            cell = M.indices[lo + j]
-            if cell == c:
-                i = j
-            if cell == z:
-                k = j
+        i = view_index(M, q, c)
         if i >= 0:
+            k = view_index(M, q, z)  # a detection lies in its view
             lik = M.tp_w[b] * (_gauss(M, lo, i, k) / M.rs_pool[M.rs_off[q] + i]) + M.flat_in[b] / nv
             return bc * lik / tot
         return bc * rest_lik / tot
-    lo0 = M.indptr[q0]
-    for j in range(M.indptr[q0 + 1] - lo0):
-        if M.indices[lo0 + j] == c:
-            return w[j] / tot
+    j = view_index(M, q0, c)
+    if j >= 0:
+        return w[j] / tot
     return bc * rest_lik / tot
 
 

@@ -36,6 +36,17 @@ alone (transition, observation, leaf value, action prior, rollout; see
 :mod:`.transition` and :mod:`.policy`). With a simulated sensor
 (``repeat_looks_informative`` True) the search is exactly as before.
 
+Several targets (docs/design.md §9): with ``search=compiled`` (what ``auto``
+picks for the defaults) the planner plans for up to
+:data:`.settings.MAX_TARGETS` targets at once (``max_targets``). Given a
+:class:`lcom.model.factored.FactoredBelief` with two or more unfound
+targets it searches the MOS-style model of :mod:`.compiled_multi` (each
+simulation draws every unfound target's cell from its own belief; a Look
+observes every unfound target; Find(X, Y) is judged for the target most
+likely there); with one target left it plans on that target's belief
+exactly as a search for one target. With the pomdp_py loop it plans for one
+target and the agent drives it one target after another.
+
 ``import pomdp_py`` happens in :meth:`PouctPlanner.reset`, not at import time.
 """
 
@@ -48,7 +59,7 @@ from typing import Any
 
 from lcom.run.interfaces import Planner
 
-from .settings import PouctConfig
+from .settings import MAX_TARGETS, PouctConfig
 from .tables import tables_for
 
 
@@ -78,6 +89,12 @@ class PouctPlanner(Planner):
         self.problem = None
         self.last_num_sims = 0
         self.tree_reused = False  # whether the last plan() started from a reused tree
+        self.last_root: list = []  # several targets: (action, visits, value) of the last plan's root actions
+
+    @property
+    def max_targets(self) -> int:
+        """Targets planned for at once: the compiled loop's :data:`.settings.MAX_TARGETS`, else one."""
+        return MAX_TARGETS if self.search == "compiled" else 1
 
     # ------------------------------------------------------------ lifecycle
     def planning_model_for(self, problem) -> str:
@@ -119,6 +136,7 @@ class PouctPlanner(Planner):
         self._root = RootBelief(rngs[2])
         self._agent = pomdp_py.Agent(self._root, self._policy, T, Om, R)
         self._agent.add_attr("tree", None)
+        self._wrong_finds, self._found_before = 0, None  # several targets: the episode's wrong Finds so far
         self._pouct = LeanPOUCT(
             transition=T,
             observation=Om,
@@ -193,6 +211,12 @@ class PouctPlanner(Planner):
         p = t.pose_index(self.problem.grid.check_pose(pose))
         if self._expected_pose is not None and p != self._expected_pose:
             agent.tree = None  # the robot is not where the model said: the subtree is about another pose
+        if hasattr(belief, "beliefs"):  # a FactoredBelief (docs/design.md §9)
+            self._found_before = sum(belief.found)
+            unfound = belief.unfound()
+            if len(unfound) > 1:
+                return self._plan_targets(belief, p)
+            belief = belief.beliefs[unfound[0]]  # one target left: the search for one target, unchanged
         probs = belief.probs
         self._root.set(probs, p)
         width = t.width
@@ -226,6 +250,24 @@ class PouctPlanner(Planner):
         self._expected_pose = p
         return action.core
 
+    def _plan_targets(self, belief, p: int):
+        """PO-UCT over several unfound targets (:mod:`.multi`); the compiled loop only."""
+        if self.search != "compiled":
+            raise ValueError(f"planner=pouct plans for several targets with search=compiled only (this one runs "
+                             f"{self.search!r}: leaf=rollout or tree_reuse); use the defaults, or multi=sequential")
+        from .multi import plan_multi
+
+        self._agent.tree = None
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            action = plan_multi(self, belief, p, self._wrong_finds)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
+        self._expected_pose = p
+        return action.core
+
     def update(self, action: Any, detection, belief, pose) -> None:
         if self.problem is None:
             raise RuntimeError("PouctPlanner.update() called before reset(problem, seed)")
@@ -247,6 +289,8 @@ class PouctPlanner(Planner):
                 obs = self._obs.of_detection(flat)
         else:
             obs = self._obs.not_found  # the runner only continues after a failed Find
+            if hasattr(belief, "beliefs") and self._found_before is not None and sum(belief.found) == self._found_before:
+                self._wrong_finds += 1  # several targets: no target was found by it, so it was wrong
         q = t.pose_index(pose)
         self._looks_here = self._looks_here + 1 if (a.kind == LOOK and self._last_pose == q) else int(a.kind == LOOK)
         self._last_pose = q

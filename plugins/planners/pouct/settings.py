@@ -27,6 +27,8 @@ LEAVES = ("value", "rollout")
 PLANNING_MODELS = ("auto", "static", "evidence")
 #: how planning_model=evidence cuts the confidence into bins (pouct/evidence.py)
 BINNINGS = ("info", "quantile")
+#: the most targets the compiled loop plans for at once (compiled_multi.py: a Look's key packs n codes in an int64)
+MAX_TARGETS = 4
 
 
 # every message names the key as the command line spells it (planner.<key>), like the other plugins' configs

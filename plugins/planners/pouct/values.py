@@ -21,6 +21,42 @@ import numpy as np
 from .actions import LOOK, MOVE
 
 
+def view_masses(fan, probs: np.ndarray) -> np.ndarray:
+    """m(q) = b(V(q)) for every pose q (``probs`` 1-D), or one row per belief (``probs`` 2-D)."""
+    cs = np.concatenate([np.zeros(probs.shape[:-1] + (1,)), np.cumsum(probs[..., fan.indices], axis=-1)], axis=-1)
+    return cs[..., fan.indptr[1:]] - cs[..., fan.indptr[:-1]]
+
+
+def view_values(policy, mass: np.ndarray, S: float) -> tuple[np.ndarray, np.ndarray]:
+    """(V, the best Move's value) of the view masses ``mass`` (one row per belief when 2-D).
+
+    Looking from q is worth L(q) = R_look + γ · m(q) · ε_TPR · S, with
+    S = γ R_look + γ² R_find (times ``leaf_scale``) the value of a true
+    detection (one confirming look, then Find). V solves
+    V(p) = max(L(p), max_d R_move + γ V(T(p, d))) on the deterministic pose
+    graph (value iteration, numpy, once per plan): the discounted value of
+    walking to the best view and looking there. Rows iterate together until
+    all have converged (a converged row is a fixed point: it stays as it is).
+    A spent view (``policy.spent_views``, deterministic detectors) gives
+    nothing: V walks to the unspent ones.
+    """
+    t = policy.t
+    g, rm, rl = policy.gamma, policy.r_move, policy.r_look
+    L = rl + g * mass * t.tpr * S
+    if policy.spent_views:
+        L[..., np.fromiter(policy.spent_views, np.int64)] = -np.inf
+    nxt = t.next_pose_array
+    V = L.copy()
+    for _ in range(t.n_poses + 1):
+        nv = np.maximum(L, (rm + g * V[..., nxt]).max(axis=-1))
+        if np.array_equal(nv, V):
+            break
+        V = nv
+    if policy.spent_views and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
+        V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
+    return V, (rm + g * V[..., nxt]).max(axis=-1)
+
+
 class BeliefValues:
     """Mixin of :class:`.policy.SearchPolicyModel`: belief-derived values (it sets the tables these read)."""
 
@@ -61,35 +97,12 @@ class BeliefValues:
         return self.actions.moves[int(first[q])]
 
     def _value_tables(self, probs: np.ndarray) -> None:
-        """The belief-based value heuristic of one plan (see :meth:`leaf_value`).
-
-        m(q) = b(V(q)) for every pose q. Looking from q is worth
-        L(q) = R_look + γ · m(q) · ε_TPR · S, with S = γ R_look + γ² R_find the
-        value of a true detection (one confirming look, then Find). V solves
-        V(p) = max(L(p), max_d R_move + γ V(T(p, d))) on the deterministic pose
-        graph (value iteration, numpy, once per plan): the discounted value of
-        walking to the best view and looking there.
-        """
+        """The belief-based value heuristic of one plan (see :meth:`leaf_value` and :func:`view_values`)."""
         t = self.t
-        fan = t.problem.fan
-        g, rm, rl, rf = self.gamma, self.r_move, self.r_look, self.r_find
-        cs = np.concatenate([[0.0], np.cumsum(probs[fan.indices])])
-        mass = cs[fan.indptr[1:]] - cs[fan.indptr[:-1]]
-        S = self.leaf_scale * (g * rl + g * g * rf)
-        L = rl + g * mass * t.tpr * S
-        if self.spent_views:  # a spent view gives nothing: V walks to the unspent ones
-            L[np.fromiter(self.spent_views, np.int64)] = -np.inf
-        nxt = t.next_pose_array
-        V = L.copy()
-        for _ in range(t.n_poses + 1):
-            nv = np.maximum(L, (rm + g * V[nxt]).max(axis=1))
-            if np.array_equal(nv, V):
-                break
-            V = nv
-        if self.spent_views and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
-            V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
+        mass = view_masses(t.problem.fan, probs)
+        S = self.leaf_scale * (self.gamma * self.r_look + self.gamma * self.gamma * self.r_find)
+        V, vmove = view_values(self, mass, S)
         self.detection_value = S  # S: what a true detection is worth at a leaf
-        vmove = (rm + g * V[nxt]).max(axis=1)
         self.value_arrays = (mass, V, vmove)  # the same numbers as numpy arrays, for the compiled search
         self._mass = mass.tolist()
         self._V = V.tolist()
