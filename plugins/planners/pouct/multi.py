@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from .actions import LOOK, MOVE
+from .actions import FIND, LOOK, MOVE
 from .settings import MAX_TARGETS
 from .values import view_masses, view_values
 
@@ -76,7 +76,8 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
     """PO-UCT over the unfound targets of ``belief`` (a FactoredBelief) from pose index ``pose_index``.
 
     Returns the root's best planner action; sets ``planner.last_num_sims`` and ``planner.last_root``
-    ((core action, visits, value) of every root action, in the tree's order).
+    ((core action, visits, value, the target a Find is judged for or None) of every root action, in the
+    tree's order).
     """
     from . import compiled as K
     from . import compiled_multi as KM
@@ -155,6 +156,8 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
         kind, arg = int(tree.q_kind[i]), int(tree.q_arg[i])
         return acts.moves[arg] if kind == MOVE else acts.look if kind == LOOK else acts.find(arg)
 
-    planner.last_root = [(action(i).core, int(tree.q_n[i]), float(tree.q_val[i])) for i in range(nq)]
+    planner.last_root = [(action(i).core, int(tree.q_n[i]), float(tree.q_val[i]),
+                          unfound[owner[i]] if tree.q_kind[i] == FIND else None) for i in range(nq)]
     planner.last_num_sims = count
+    planner.last_tree = (tree, owner)  # for inspection: the arrays of .compiled.Tree and each Q-node's judged target
     return action(int(np.argmax(tree.q_val[:nq])))

@@ -89,7 +89,7 @@ class PouctPlanner(Planner):
         self.problem = None
         self.last_num_sims = 0
         self.tree_reused = False  # whether the last plan() started from a reused tree
-        self.last_root: list = []  # several targets: (action, visits, value) of the last plan's root actions
+        self.last_root: list = []  # several targets: (action, visits, value, judged target) of the root's actions
 
     @property
     def max_targets(self) -> int:
@@ -211,6 +211,7 @@ class PouctPlanner(Planner):
         p = t.pose_index(self.problem.grid.check_pose(pose))
         if self._expected_pose is not None and p != self._expected_pose:
             agent.tree = None  # the robot is not where the model said: the subtree is about another pose
+        self.last_root = []
         if hasattr(belief, "beliefs"):  # a FactoredBelief (docs/design.md §9)
             self._found_before = sum(belief.found)
             unfound = belief.unfound()
