@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from lcom.tools import pictures
 from lcom.run.app import run
 from lcom.run.config import compose
+from lcom.tools import pictures
 
 
 @pytest.mark.parametrize("extra", [["detector.profile=vild"], ["noise=dynamic_both"], ["noise=static"]],
@@ -292,3 +292,179 @@ def test_an_unreadable_line_is_named_not_skipped_silently(one_run, tmp_path, cap
     capsys.readouterr()
     assert pictures.replay(d)["record"]["task_id"] == "grid-0-000"  # the readable episode still replays
     assert capsys.readouterr().err == f"warning: {d / 'episodes.jsonl'}: 1 unreadable line (line 1) left out\n"
+
+
+# ----------------------------------------------------------------------------- several targets
+@pytest.fixture(scope="module")
+def two_run(tmp_path_factory):
+    """A finished grid run of two targets (joint search, 2 tasks)."""
+    d = tmp_path_factory.mktemp("two")
+    run(compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "targets=2", "quiet=true",
+                 "spl_reference=false"]), output_dir=str(d))
+    return d
+
+
+@pytest.mark.parametrize("extra", [["targets=2", "detector.profile=vild"], ["targets=2", "noise=static"],
+                                   ["targets=3", "multi=sequential"]], ids=["evidence", "static", "three-sequential"])
+def test_a_run_of_several_targets_replays_to_the_logged_entropy_at_every_step(tmp_path, extra):
+    run(compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "quiet=true", "spl_reference=false",
+                 *extra]), output_dir=str(tmp_path))
+    recs = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    for rec in recs:
+        rep = pictures.replay(tmp_path, rec["task_id"])
+        n = rec["targets"]
+        assert n == int(extra[0].split("=")[1])
+        assert len(rep["targets"]) == n and all(b.shape == (n, rep["task"].grid.n_cells) for b in rep["beliefs"])
+        assert len(rep["beliefs"]) == len(rep["found"]) == len(rec["trace"]) + 1
+        assert rep["entropy_replayed"] == pytest.approx(rep["entropy_logged"], abs=1e-5)
+        assert rep["found"][0] == [False] * n and rep["found"][-1] == rec["found"]
+        assert [c for _, c in rep["targets"]] == [tuple(c) for _, c in rep["task"].pairs]
+
+
+def _two_by_hand(two_run, tmp_path):
+    """The first episode of ``two_run`` with a trace written by hand: a Look for both targets (target 1 seen at z),
+    a wrong Find for target 1, a Look for target 1 only, a right Find for target 0."""
+    d = _copy(two_run, tmp_path)
+    rec = json.loads((d / "episodes.jsonl").read_text().splitlines()[0])
+    rep = pictures.replay(d, rec["task_id"])
+    fan, g = rep["fan"], rep["task"].grid
+    pose = next(s["pose"] for s in rec["trace"] if s["action"] == "Look")
+    view = [g.unflat(int(c)) for c in fan.cells(tuple(pose))]
+    (_, c0), (_, c1) = rep["targets"]
+    z = [list(c) for c in view if c not in (c0, c1)][0]
+    wrong = [c for c in (g.unflat(int(i)) for i in np.flatnonzero(g.candidate_mask)) if c not in (c0, c1)][-1]
+    trace = [
+        {"pose": pose, "action": "Look", "z": [None, z], "c": [0.4, 1.7], "sigma": [1.0, 0.6], "tpr": [0.5, 0.7],
+         "tnr": [0.918, 0.918], "repeat": [False, False], "targets": [0, 1], "reward": -1.0},
+        {"pose": pose, "action": f"Find({wrong[0]},{wrong[1]})", "target": 1, "reward": -1000.0},
+        {"pose": pose, "action": "Look", "z": [None], "c": [0.2], "sigma": [1.0], "tpr": [0.5], "tnr": [0.918],
+         "repeat": [True], "targets": [1], "reward": -1.0},
+        {"pose": pose, "action": f"Find({c0[0]},{c0[1]})", "target": 0, "reward": 1000.0},
+    ]
+    _rewrite(d, lambda rs: [{**rec, "trace": trace, "found": [True, False], "success": False, "end": "max_steps"}])
+    return d, rec, trace, tuple(pose), tuple(z), wrong
+
+
+def test_the_factored_replay_by_hand(two_run, tmp_path):
+    from lcom.model.belief import Belief
+    from lcom.model.noise import NoiseParams
+    from lcom.model.observation_model import LCOM
+
+    d, rec, trace, pose, z, wrong = _two_by_hand(two_run, tmp_path)
+    cfg = json.loads((d / "run_config.json").read_text())
+    (d / "run_config.json").write_text(json.dumps({**cfg, "repeat_looks": "skip"}))
+    rep = pictures.replay(d, rec["task_id"])
+    g = rep["task"].grid
+    lcom = LCOM(_problem_of(d, rep))
+    b0, b1 = Belief(g), Belief(g)
+    b0.update(lcom.likelihood(pose, None, NoiseParams(1.0, 0.5, 0.918)))
+    b1.update(lcom.likelihood(pose, z, NoiseParams(0.6, 0.7, 0.918)))
+    f = rep["beliefs"]
+    assert np.allclose(f[1][0], b0.probs) and np.allclose(f[1][1], b1.probs)
+    b1.zero(wrong)  # the wrong Find was declared for target 1: its belief only
+    assert np.allclose(f[2][0], b0.probs) and np.allclose(f[2][1], b1.probs) and f[2][1][g.flat(*wrong)] == 0
+    assert np.array_equal(f[3], f[2])  # a repeated Look that is not informative (repeat_looks=skip)
+    (_, c0), _ = rep["targets"]
+    b1.zero(c0)  # target 0 found at c0: no other target is there
+    assert np.allclose(f[4][0], b0.probs) and np.allclose(f[4][1], b1.probs)
+    assert rep["found"] == [[False, False]] * 4 + [[True, False]]
+    # the joint entropy is the sum over the unfound targets: both, then target 1 alone
+    assert rep["entropy_replayed"][:3] == pytest.approx([_h(f[k][0]) + _h(f[k][1]) for k in (1, 2, 3)], abs=1e-6)
+    assert rep["entropy_replayed"][3] == pytest.approx(_h(f[4][1]), abs=1e-6)
+
+
+def _h(p):
+    p = p[p > 0]
+    return float(-(p * np.log(p)).sum())
+
+
+def _problem_of(run_dir, rep):
+    from omegaconf import OmegaConf
+
+    from lcom.run.factory import build_search
+
+    cfg = OmegaConf.create(json.loads((run_dir / "run_config.json").read_text()))
+    search = build_search(cfg, env=False, detector=False, planner=False)
+    return search.problem(rep["task"].grid)
+
+
+def test_draw_gives_each_target_its_own_panel_belief_detection_cell_and_found_marker(two_run, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d, rec, trace, pose, z, wrong = _two_by_hand(two_run, tmp_path)
+    rep = pictures.replay(d, rec["task_id"])
+    g = rep["task"].grid
+    (e0, c0), (e1, c1) = rep["targets"]
+    fig, ax = plt.subplots()
+    try:
+        with pytest.raises(ValueError, match="one target a panel: pass k"):
+            pictures._draw(ax, rep, 1)
+        for k, (expr, cell) in enumerate(rep["targets"]):
+            ax.clear()
+            pictures._draw(ax, rep, 1, k)  # after the Look for both: target 1 was seen at z, target 0 not
+            assert np.array_equal(ax.images[0].get_array().data, rep["beliefs"][1][k].reshape(g.height, g.width))
+            star = ax.collections[-1]
+            assert star.get_offsets().tolist() == [list(cell)]
+            assert [t.get_text() for t in ax.texts] == ["unfound"] and ax.get_ylabel() == expr
+            assert len(ax.collections) == (4 if k == 1 else 3)  # a cross for target 1's detection only
+            if k == 1:
+                assert ax.collections[2].get_offsets().tolist() == [list(z)]
+            assert ax.get_title() == f"t=1: Look  c={(0.4, 1.7)[k]:.2f}"
+        ax.clear()
+        pictures._draw(ax, rep, 3, 0)  # the second Look was for target 1 only: no c for target 0
+        assert ax.get_title() == "t=3: Look" and len(ax.collections) == 3
+        ax.clear()
+        pictures._draw(ax, rep, 4, 0)  # target 0 found: a green star and "found"
+        assert [t.get_text() for t in ax.texts] == ["found"]
+        assert matplotlib.colors.to_hex(ax.collections[-1].get_facecolor()[0]) == "#22ee22"
+        ax.clear()
+        pictures._draw(ax, rep, 4, 1)
+        assert [t.get_text() for t in ax.texts] == ["unfound"]
+        assert matplotlib.colors.to_hex(ax.collections[-1].get_facecolor()[0]) == "#ffffff"
+    finally:
+        plt.close(fig)
+
+
+def _found_green(img) -> np.ndarray:
+    """Pixels of the found marker's green #22ee22 (the star's fill, the "found" label); a GIF's palette may move it
+    a little, the detection cross's #00ff00 stays outside."""
+    d = np.abs(np.asarray(img, int) - (0x22, 0xEE, 0x22))
+    return (d[..., 0] < 15) & (d[..., 1] < 10) & (d[..., 2] < 15)
+
+
+def test_write_draws_a_row_per_target_in_the_png_and_side_by_side_panels_in_the_gif(two_run, tmp_path):
+    from PIL import Image
+
+    d, rec, trace, pose, z, wrong = _two_by_hand(two_run, tmp_path)
+    rep = pictures.replay(d, rec["task_id"])
+    png, gif = pictures.write(rep, tmp_path / "out", frames=3)
+    assert png.name == f"{rec['task_id']}-r0.png" and gif.name == f"{rec['task_id']}-r0.gif"
+    with Image.open(png) as im:
+        assert im.size == (round(1.9 * 3 * 110), round(2.3 * 2 * 110))  # 3 steps x 2 targets of 1.9 x 2.3 in
+        a = np.asarray(im.convert("RGB"))
+    with Image.open(gif) as im:
+        assert im.size == (2 * 256, 272) and im.n_frames == len(rep["beliefs"]) == 5  # 3.2 x 3.4 in a target
+        gifs = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            gifs.append(np.asarray(im.convert("RGB")))
+    # target 0 (the top row, the left panel) is found at the last step, target 1 never: the found marker's
+    # green lies in the top row's last panel and in the GIF's last frame's left half only
+    green = _found_green(a)
+    h, third, w = a.shape[0] // 2, a.shape[1] // 3, gifs[0].shape[1] // 2
+    assert green[:h, 2 * third:].sum() > 20 and green[:h, :2 * third].sum() == 0 and green[h:].sum() == 0
+    assert _found_green(gifs[-1])[:, :w].sum() > 5 and _found_green(gifs[-1])[:, w:].sum() == 0
+    assert not any(_found_green(g).any() for g in gifs[:-1])
+    # the same episode with target 1 made a copy of target 0 (belief, cell, found): its lower row is found too
+    twin = {**rep, "targets": [rep["targets"][0]] * 2, "beliefs": [np.stack([b[0], b[0]]) for b in rep["beliefs"]],
+            "found": [[f[0], f[0]] for f in rep["found"]]}
+    png2, gif2 = pictures.write(twin, tmp_path / "twin", frames=3)
+    with Image.open(png2) as im:
+        b = _found_green(im.convert("RGB"))
+    with Image.open(gif2) as im:
+        im.seek(im.n_frames - 1)
+        t = _found_green(im.convert("RGB"))
+    assert b[h:, 2 * third:].sum() > 20 and t[:, w:].sum() > 5

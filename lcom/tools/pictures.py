@@ -13,6 +13,15 @@ detection, the first and the last step, evenly spread otherwise) and
 ``<task>-r<repeat>.gif`` (every step): the belief as a heatmap over the
 top-down map (walls black, furniture hatched), the robot and its fan V, the
 detection z (a cross) and the true object (a star).
+
+An episode of N targets (``targets=N``, docs/design.md §9) is drawn one
+panel per target: each target's own belief b_i, its detection z_i, its true
+cell, and whether it is found yet (a green star and "found", else a white
+star and "unfound"); the PNG strip has a row per target, the GIF the N
+panels side by side. Its replay runs the factored belief of the run: each
+Look updates the targets it looked for, a wrong Find zeroes the cell in its
+target's belief, a right one marks the target found (and zeroes the cell in
+the others').
 """
 
 from __future__ import annotations
@@ -60,9 +69,6 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
                            + (" ..." if len(ids) > 8 else ""))
     if not rec.get("trace"):
         raise PictureError(f"episode {task_id!r} has no trace (run with traces=true)")
-    if int(rec.get("targets", 1)) > 1:
-        raise PictureError(f"episode {task_id!r} searched for {rec['targets']} targets; pictures draw one target's "
-                           "search (a run with targets=1)")
     return OmegaConf.create(json.loads(cfg_path.read_text(encoding="utf-8"))), rec
 
 
@@ -71,15 +77,18 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     from lcom.model.belief import Belief
     from lcom.model.noise import NoiseParams
     from lcom.model.observation_model import LCOM, EvidenceModel
+    from lcom.run.episode import tasks_with_targets
     from lcom.run.factory import build_search
 
     run_dir = Path(run_dir)
     cfg, rec = _load(run_dir, task_id, repeat)
+    n = int(rec.get("targets", 1))
     # the trace holds every detection: no detector or planner is built, only the tasks' environment
     search = build_search(cfg, env=True, detector=False, planner=False)
     noise = search.noise
     try:
-        task = next((t for t in search.env.tasks(None, int(cfg.seed)) if t.task_id == rec["task_id"]), None)
+        tasks = tasks_with_targets(search.env, None, int(cfg.seed), n)
+        task = next((t for t in tasks if t.task_id == rec["task_id"]), None)
         hints, prior = search.hints(task) if task is not None else ([], None)
     finally:
         search.env.close()
@@ -89,6 +98,8 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     fan = problem.fan
     lcom = LCOM(problem)
     ev = EvidenceModel(problem, noise.evidence, lcom) if noise.evidence is not None else None
+    if n > 1:
+        return _replay_targets(task, fan, rec, prior, lcom, ev, problem.repeat_looks_informative)
     belief = Belief(task.grid, prior)
     informative = problem.repeat_looks_informative
     frames = [belief.probs.copy()]
@@ -113,15 +124,77 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
             "entropy_replayed": ours}
 
 
-def _draw(ax, rep: dict, i: int) -> None:
-    """Step i (0 = the initial belief) on one axis."""
+def _replay_targets(task, fan, rec, prior, lcom, ev, informative: bool) -> dict:
+    """:func:`replay` of an episode of N targets: the factored belief of docs/design.md §9, step by step.
+
+    ``beliefs[t]`` is an [N, cells] array (b_i after step t), ``found[t]`` which targets were found by then.
+    """
+    from lcom.model.belief import Belief
+    from lcom.model.factored import FactoredBelief
+    from lcom.model.noise import NoiseParams
+
+    pairs = task.pairs
+    fb = FactoredBelief([Belief(task.grid, prior) for _ in pairs])
+    frames, found = [np.stack([b.probs for b in fb.beliefs])], [list(fb.found)]
+    logged, ours = [], []
+    for step in rec["trace"]:
+        a = step["action"]
+        if a == "Look":
+            for k, i in enumerate(step["targets"]):  # the targets this Look was for, each its own (z, c)
+                z = tuple(step["z"][k]) if step["z"][k] is not None else None
+                if not step["repeat"][k] or informative:
+                    if ev is not None:
+                        fb.update(i, ev.likelihood(tuple(step["pose"]), z, float(step["c"][k])))
+                    else:
+                        noise_here = NoiseParams(step["sigma"][k], step["tpr"][k], step["tnr"][k])
+                        fb.update(i, lcom.likelihood(tuple(step["pose"]), z, noise_here))
+        elif a.startswith("Find(") and step.get("reward", 0) != 0:
+            x, y = (int(v) for v in a[5:-1].split(","))
+            if step["reward"] < 0:
+                fb.zero(int(step["target"]), (x, y))
+            else:
+                fb.mark_found(int(step["target"]), (x, y))
+        frames.append(np.stack([b.probs for b in fb.beliefs]))
+        found.append(list(fb.found))
+        logged.append(step.get("entropy"))
+        ours.append(round(fb.entropy(), 6))
+    return {"task": task, "fan": fan, "record": rec, "beliefs": frames, "entropy_logged": logged,
+            "entropy_replayed": ours, "targets": [(str(e), tuple(c)) for e, c in pairs], "found": found}
+
+
+def _looked(step: dict | None, k: int | None):
+    """(z, c) of target ``k`` at a Look step (``k`` None: the one target's), or None if it was not looked for."""
+    if step is None or step["action"] != "Look":
+        return None
+    if k is None:
+        return step.get("z"), step.get("c")
+    if k not in step["targets"]:
+        return None
+    j = step["targets"].index(k)
+    return step["z"][j], step["c"][j]
+
+
+def _detected(step: dict) -> bool:
+    """Whether a step is a Look with a detection (of any target)."""
+    if step["action"] != "Look":
+        return False
+    if "targets" in step:
+        return any(z is not None for z in step["z"])
+    return step.get("z") is not None
+
+
+def _draw(ax, rep: dict, i: int, k: int | None = None) -> None:
+    """Step i (0 = the initial belief) on one axis; of target ``k`` in an episode of several targets."""
     import matplotlib.patches as mpatches
 
     from lcom.model.grid import FURNITURE, WALL
 
     task, fan, trace = rep["task"], rep["fan"], rep["record"]["trace"]
     g = task.grid
-    b = rep["beliefs"][i].reshape(g.height, g.width)
+    several = "targets" in rep
+    if several and k is None:
+        raise ValueError("an episode of several targets is drawn one target a panel: pass k")
+    b = (rep["beliefs"][i][k] if several else rep["beliefs"][i]).reshape(g.height, g.width)
     shown = np.ma.masked_where(g.cells == WALL, b)
     ax.imshow(shown, origin="lower", cmap="magma", vmin=0, vmax=max(float(b.max()), 1e-12), interpolation="nearest")
     ax.imshow(np.ma.masked_where(g.cells != WALL, np.ones_like(b)), origin="lower", cmap="gray", vmin=0, vmax=2,
@@ -137,13 +210,18 @@ def _draw(ax, rep: dict, i: int) -> None:
     dx, dy = ((0, 1), (1, 0), (0, -1), (-1, 0))[pose[2]]
     ax.add_patch(mpatches.FancyArrow(pose[0] - 0.35 * dx, pose[1] - 0.35 * dy, 0.7 * dx, 0.7 * dy, width=0.25,
                                      head_width=0.6, head_length=0.35, color="#4cf", length_includes_head=True))
-    if step is not None and step["action"] == "Look" and step.get("z") is not None:
-        ax.scatter([step["z"][0]], [step["z"][1]], marker="x", s=60, c="#0f0", linewidths=2)
-    tx, ty = task.target_cell
-    ax.scatter([tx], [ty], marker="*", s=120, c="white", edgecolors="k", linewidths=0.7)
-    what = "start" if step is None else step["action"] + (
-        f"  c={step['c']:.2f}" if step["action"] == "Look" else "")
+    look = _looked(step, k)
+    if look is not None and look[0] is not None:
+        ax.scatter([look[0][0]], [look[0][1]], marker="x", s=60, c="#0f0", linewidths=2)
+    tx, ty = rep["targets"][k][1] if several else task.target_cell
+    found = several and rep["found"][i][k]
+    ax.scatter([tx], [ty], marker="*", s=120, c="#2e2" if found else "white", edgecolors="k", linewidths=0.7)
+    what = "start" if step is None else step["action"] + (f"  c={look[1]:.2f}" if look is not None else "")
     ax.set_title(f"t={i}: {what}", fontsize=7)
+    if several:  # which target this panel is, and whether it is found
+        ax.set_ylabel(rep["targets"][k][0], fontsize=6)
+        ax.text(0.03, 0.97, "found" if found else "unfound", transform=ax.transAxes, fontsize=6, va="top",
+                color="#2e2" if found else "white", bbox={"facecolor": "black", "alpha": 0.5, "pad": 1})
     ax.set_xticks([])
     ax.set_yticks([])
 
@@ -152,7 +230,7 @@ def strip_steps(rep: dict, frames: int) -> list[int]:
     """Up to ``frames`` steps: the first, the last, every detection, then evenly spread ones."""
     n = len(rep["beliefs"])
     trace = rep["record"]["trace"]
-    must = [0, n - 1] + [i + 1 for i, s in enumerate(trace) if s["action"] == "Look" and s.get("z") is not None]
+    must = [0, n - 1] + [i + 1 for i, s in enumerate(trace) if _detected(s)]
     chosen = list(dict.fromkeys(must))[:frames]
     for i in np.linspace(0, n - 1, frames).round().astype(int).tolist():
         if len(chosen) >= frames:
@@ -174,10 +252,15 @@ def write(rep: dict, out_dir: str | Path, frames: int = 8, gif: bool = True) -> 
     rec = rep["record"]
     stem = f"{rec['task_id']}-r{int(rec.get('repeat', 0))}"
     steps = strip_steps(rep, frames)
-    fig, axes = plt.subplots(1, len(steps), figsize=(1.9 * len(steps), 2.3))
-    for ax, i in zip(np.atleast_1d(axes), steps):
-        _draw(ax, rep, i)
-    fig.suptitle(f"{rec['task_id']}: \"{rep['task'].language}\" — {'found' if rec['success'] else rec['end']} "
+    rows = [None] if "targets" not in rep else list(range(len(rep["targets"])))  # a row per target
+    fig, axes = plt.subplots(len(rows), len(steps), figsize=(1.9 * len(steps), 2.3 * len(rows)), squeeze=False)
+    for row, k in zip(axes, rows):
+        for ax, i in zip(row, steps):
+            _draw(ax, rep, i, k)
+    outcome = "found" if rec["success"] else rec["end"]
+    if len(rows) > 1:
+        outcome = f"{sum(rec.get('found') or [])} of {len(rows)} found" + ("" if rec["success"] else f", {rec['end']},")
+    fig.suptitle(f"{rec['task_id']}: \"{rep['task'].language}\" — {outcome} "
                  f"in {rec['actions']} actions ({rec.get('detector')}, {rec.get('noise')})", fontsize=8)
     fig.tight_layout()
     paths = [out / f"{stem}.png"]
@@ -186,11 +269,12 @@ def write(rep: dict, out_dir: str | Path, frames: int = 8, gif: bool = True) -> 
     if gif:
         from matplotlib.animation import FuncAnimation, PillowWriter
 
-        fig, ax = plt.subplots(figsize=(3.2, 3.4))
+        fig, axs = plt.subplots(1, len(rows), figsize=(3.2 * len(rows), 3.4), squeeze=False)
 
         def frame(i):
-            ax.clear()
-            _draw(ax, rep, i)
+            for ax, k in zip(axs[0], rows):
+                ax.clear()
+                _draw(ax, rep, i, k)
 
         anim = FuncAnimation(fig, frame, frames=len(rep["beliefs"]), interval=400)
         paths.append(out / f"{stem}.gif")
