@@ -6,7 +6,7 @@ per target::
 
     b(o_1, …, o_N) = Π_i b_i(o_i)
 
-One Look gives N observations (z_i, c_i), one detector call per expression on
+One Look gives N observations (z_i, c_i), one detection per expression on
 the same frame; observation i depends on o_i only, so Bayes' rule on the
 product is the product of the per-target updates::
 
