@@ -260,8 +260,13 @@ def write(rep: dict, out_dir: str | Path, frames: int = 8, gif: bool = True) -> 
     outcome = "found" if rec["success"] else rec["end"]
     if len(rows) > 1:
         outcome = f"{sum(rec.get('found') or [])} of {len(rows)} found" + ("" if rec["success"] else f", {rec['end']},")
-    fig.suptitle(f"{rec['task_id']}: \"{rep['task'].language}\" — {outcome} "
-                 f"in {rec['actions']} actions ({rec.get('detector')}, {rec.get('noise')})", fontsize=8)
+    title = (f"{rec['task_id']}: \"{rep['task'].language}\" — {outcome} "
+             f"in {rec['actions']} actions ({rec.get('detector')}, {rec.get('noise')})")
+    if len(rows) > 1:  # the sentence naming every target can be wider than the strip: wrapped (~30 characters a panel)
+        import textwrap
+
+        title = textwrap.fill(title, max(40, 30 * len(steps)))
+    fig.suptitle(title, fontsize=8)
     fig.tight_layout()
     paths = [out / f"{stem}.png"]
     fig.savefig(paths[0], dpi=110)
