@@ -201,6 +201,29 @@ def test_one_target_left_plans_exactly_as_a_search_for_one():
         assert joint.last_root == []  # the one-target search ran, not the joint one
 
 
+def test_the_evidence_planning_model_plans_for_several_targets():
+    from lcom.model.evidence import ConfidenceDensities, EvidenceParams
+
+    knots = np.array([0.0, 0.5, 1.0])
+    dens = np.array([[0.5, 1.0, 1.5], [1.0, 1.0, 1.0], [1.5, 1.0, 0.5], [1.2, 1.0, 0.8], [1.5, 1.0, 0.5]])
+    area = (0.5 * (dens[:, 1:] + dens[:, :-1]) * np.diff(knots)).sum(axis=1, keepdims=True)
+    ev = EvidenceParams(0.6, 0.5, 0.1, 0.9, ConfidenceDensities(knots, dens / area))
+    grid = GridMap.from_text(ROOM)
+    problem = SearchProblem(grid, FanTable(grid, FanParams(max_range=2.0)), NOISE, delta=0.02, evidence=ev)
+    roots = []
+    for _ in range(2):
+        pl = PouctPlanner(num_sims=400)
+        pl.reset(problem, 2)
+        assert pl.model == "evidence" and pl.max_targets == 4
+        fb = FactoredBelief([_belief(grid, {A: 0.5, C: 0.5}), Belief(grid)])
+        a = pl.plan(fb, START)
+        assert isinstance(a, (Move, Look, Find)) and pl.last_num_sims == 400
+        roots.append(pl.last_root)
+    assert roots[0] == roots[1]  # the same seed, the same tree
+    fb = FactoredBelief([_belief(grid, {A: 1.0}), _belief(grid, {B: 1.0})])
+    assert pl.plan(fb, START).cell in (A, B)  # certain targets: Find one
+
+
 # ------------------------------------------------------------------ seeds, refusals
 def _episode(seed: int, n: int = 2):
     env = GridEnvironment(n_tasks=2)
