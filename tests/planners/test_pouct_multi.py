@@ -126,6 +126,25 @@ def test_certain_targets_are_found_with_one_find_each():
         assert sorted(declared) == sorted([A, B, C])
 
 
+def test_the_planner_counts_the_episodes_wrong_finds_for_the_simulated_end():
+    # the simulated episode ends when the wrong Finds reach N, counting the real ones made so far
+    problem = _problem()
+    grid = problem.grid
+    fb = FactoredBelief([_belief(grid, {A: 0.5, C: 0.5}), _belief(grid, {B: 0.5, (8, 8): 0.5})])
+    pl = PouctPlanner(num_sims=200)
+    pl.reset(problem, 0)
+    pl.plan(fb, START)
+    fb.zero(0, A)  # Find(A) was wrong for target 0
+    pl.update(Find(*A), None, fb, START)
+    assert pl._wrong_finds == 1
+    pl.plan(fb, START)
+    fb.mark_found(0, C)  # Find(C) was right
+    pl.update(Find(*C), None, fb, START)
+    assert pl._wrong_finds == 1
+    pl.plan(fb, START)  # one target left: the one-target search
+    assert pl.last_root == []
+
+
 def test_a_perfect_sensor_finds_every_target_and_each_find_is_rewarded_for_its_target():
     env = GridEnvironment(n_tasks=4)
     for n in (2, 3):
