@@ -92,6 +92,22 @@ def test_minilm_missing_weights_is_a_clear_error(tmp_path):
         VildDetector(backend="clip4")
 
 
+def test_minilm_weights_by_shipped_name(tmp_path, monkeypatch):
+    import shutil
+
+    pytest.importorskip("torch")
+    from lcom_plugins.detectors.vild import backends
+
+    shipped = tmp_path / "weights"
+    shipped.mkdir()
+    shutil.copy(backends.DEFAULT_WEIGHTS, shipped / "other_encoder.pt")
+    monkeypatch.setattr(backends, "WEIGHTS_DIR", shipped)
+    b = backends.MiniLMBackend(weights="other_encoder")
+    assert b.weights == shipped / "other_encoder.pt"
+    with pytest.raises(FileNotFoundError, match=r"shipped: \['other_encoder'\]"):
+        backends.MiniLMBackend(weights="nope")
+
+
 class _Counting(EmbeddingBackend):
     dim = 3
 

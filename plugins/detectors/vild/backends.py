@@ -115,9 +115,13 @@ class MiniLMBackend(EmbeddingBackend):
         from . import region_encoder
 
         path = Path(weights) if weights else DEFAULT_WEIGHTS
+        shipped = WEIGHTS_DIR / (str(weights) if str(weights).endswith(".pt") else f"{weights}.pt")
+        if weights and os.sep not in str(weights) and not path.is_file() and shipped.is_file():
+            path = shipped  # a bare shipped name, e.g. detector.weights=region_encoder_mixed
         if not path.is_file():
+            avail = sorted(p.stem for p in WEIGHTS_DIR.glob("*.pt"))
             raise FileNotFoundError(
-                f"region-encoder weights not found: {path}; train them with "
+                f"region-encoder weights not found: {path} (shipped: {avail}); train them with "
                 "`python -m lcom_plugins.detectors.vild.train --data DIR --out FILE` or pass "
                 "detector.weights=PATH"
             )

@@ -65,7 +65,7 @@ class VildConfig:
     name: str = "vild"
     backend: str = "minilm"  # minilm (offline default: frozen MiniLM text + trained region encoder) | open_clip
     threshold: float | None = None  # null → always return the best region (the paper's ViLD); a score → NULL below
-    weights: str | None = None  # minilm: null → shipped weights/region_encoder_minilm.pt, or a path
+    weights: str | None = None  # minilm: null → shipped weights/region_encoder_minilm.pt; a shipped name, or a path
     model: str = "ViT-B-32"  # open_clip: model name, or a model-config .json
     pretrained: str | None = None  # open_clip: local checkpoint path, a pretrained tag (needs network), null = random
     templates: list[str] | None = None  # open_clip: prompt templates with {} (null → ViLD-style ensemble)
