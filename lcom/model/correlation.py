@@ -18,6 +18,28 @@ Bayes), and the prior over the candidate cells C is
 κ (the run's ``hint_confidence``) mixes in the uniform prior, so a room that breaks the
 statistics slows the search down but never rules the target out. A category the table has not
 seen gets the uniform prior. Pure numpy over cells; the environment supplies the masks n_f.
+
+**Correlated observations** (COS-POMDP's observation model, docs/design.md §10 "A correlated object's
+detections"). While searching for T the robot also asks the same detector, on the same frame, for a
+correlated object C (bigger, or a category that stands near T). Its detection (z_C, c_C) has, through
+the run's observation model (the LCOM of §4 or the evidence model of §4b), the likelihood
+ℓ(y) = Pr(z_C, c_C | x_C = y) over C's cells y, and ℓ_∅ where no C is in the room (the value of a cell
+that no view holds). The table learns, per pair (T, C), the presence p = P(a C in T's room | T) and the
+distribution h(d) of the Chebyshev distance d from T to the nearest C (bins 0..D, the last "≥ D"),
+Laplace-smoothed. C's cell given T's spreads h(d) evenly over the candidate cells of each ring
+(R_d(x) = the candidate cells at distance d from x; rings outside the map drop out and the rest are
+renormalised):
+
+    Pr(x_C = y | x_T = x) = p · h(d(x, y)) / (|R_d(x)| · Σ_{d': |R_d'(x)| > 0} h(d'))   for candidate y
+    Pr(x_C = ∅ | x_T = x) = 1 − p
+
+and the update of T's belief is COS-POMDP's Pr(z_C | x_T) = Σ_{x_C} Pr(z_C | x_C) Pr(x_C | x_T):
+
+    L(x) = p · Σ_d h(d) · (Σ_{y ∈ R_d(x)} ℓ(y)) / |R_d(x)| / Σ_{d'} h(d')  +  (1 − p) · ℓ_∅
+    b'(x) ∝ L(x) · b(x)
+
+Each ring sum is a difference of two box sums of ℓ·1_C, read off one integral image
+(:func:`correlated_likelihood`): O(D · cells), no per-cell loop.
 """
 
 from __future__ import annotations
@@ -30,7 +52,9 @@ import numpy as np
 
 #: the table's file format (a JSON object); a file of another format is refused
 FORMAT = "lcom-cooccurrence"
-VERSION = 1
+VERSION = 2
+#: the farthest distance bin of the object pairs (cells, Chebyshev); the last bin holds every d ≥ it
+MAX_DISTANCE = 15
 
 
 class CooccurrenceError(ValueError):
@@ -53,6 +77,13 @@ class CooccurrenceTable:
     cells: int = 0
     cell_near: dict[str, int] = field(default_factory=dict)
     source: str = ""
+    #: ``pair_distance[t][c][d]``: of the ``targets[t]`` objects of category t, how many had the nearest
+    #: object of category c in their room at Chebyshev distance d (the last bin: d ≥ max_distance);
+    #: pairs that never shared a room are absent
+    max_distance: int = MAX_DISTANCE
+    pair_distance: dict[str, dict[str, list[int]]] = field(default_factory=dict)
+    #: mean footprint radius (metres) of each category's training objects: which of two is bigger
+    object_radius: dict[str, float] = field(default_factory=dict)
 
     # ------------------------------------------------------------- fitting
     def add_scene(self, candidates: np.ndarray, near: dict[str, np.ndarray],
@@ -69,6 +100,23 @@ class CooccurrenceTable:
             for f in self.landmarks:
                 m = near.get(f)
                 row[f] = row.get(f, 0) + (int(bool(m[cell])) if m is not None else 0)
+
+    def add_pairs(self, objects: list[tuple[str, int, int, int]]) -> None:
+        """Count one scene's object pairs: (category, x, y, room) per object; for each object and each other
+        category in its room, the Chebyshev distance to the nearest object of that category."""
+        if not objects:
+            return
+        cats = np.array([o[0] for o in objects])
+        xy = np.array([(o[1], o[2]) for o in objects], dtype=int)
+        room = np.array([o[3] for o in objects])
+        d = np.abs(xy[:, None, :] - xy[None, :, :]).max(axis=2)  # objects × objects: a scene holds a few
+        for i, t in enumerate(cats):
+            row = self.pair_distance.setdefault(str(t), {})
+            others = (room == room[i]) & (cats != t)
+            for c in sorted(set(cats[others].tolist())):
+                k = min(int(d[i, others & (cats == c)].min()), self.max_distance)
+                bins = row.setdefault(c, [0] * (self.max_distance + 1))
+                bins[k] += 1
 
     # ----------------------------------------------------------- the model
     def rates(self, category: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -111,11 +159,37 @@ class CooccurrenceTable:
         r = self.rates(category)
         return {} if r is None else {f: float(pf / qf) for f, pf, qf in zip(self.landmarks, *r)}
 
+    def kernel(self, target: str, correlated: str) -> CorrelationKernel | None:
+        """(p, h) of the pair (module docstring), Laplace-smoothed; None where the two never shared a room."""
+        n = self.targets.get(target, 0)
+        counts = self.pair_distance.get(target, {}).get(correlated)
+        if n == 0 or counts is None:
+            return None
+        h = np.asarray(counts, dtype=float)
+        present = float(h.sum())
+        return CorrelationKernel((present + 1.0) / (n + 2.0), (h + 1.0) / (present + h.size))
+
+    def near_rate(self, target: str, correlated: str, within: int = 2) -> float:
+        """P(the nearest C is within ``within`` cells of T | T), absence counted as not near (0: never together)."""
+        n = self.targets.get(target, 0)
+        counts = self.pair_distance.get(target, {}).get(correlated)
+        return 0.0 if not n or counts is None else sum(counts[: within + 1]) / n
+
+    def choose_correlated(self, target: str, within: int = 2) -> str | None:
+        """``correlated=auto``: of the categories bigger than T (larger mean footprint), the one whose nearest
+        object stands within ``within`` cells of T most often (:meth:`near_rate`); ties by name; None if none."""
+        size = self.object_radius.get(target)
+        scores = {c: self.near_rate(target, c, within) for c in self.pair_distance.get(target, {})
+                  if size is None or self.object_radius.get(c, 0.0) > size}
+        best = sorted(scores.items(), key=lambda kv: (-kv[1], kv[0]))
+        return best[0][0] if best and best[0][1] > 0 else None
+
     # ------------------------------------------------------------- files
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "radius": self.radius, "landmarks": self.landmarks,
                 "targets": self.targets, "target_near": self.target_near, "cells": self.cells,
-                "cell_near": self.cell_near, "source": self.source}
+                "cell_near": self.cell_near, "source": self.source, "max_distance": self.max_distance,
+                "pair_distance": self.pair_distance, "object_radius": self.object_radius}
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_dict(), indent=1, sort_keys=True) + "\n")
@@ -132,7 +206,74 @@ class CooccurrenceTable:
             raise CooccurrenceError(f"{path}: version {d.get('version')!r}, this lcom reads version {VERSION}")
         return cls(radius=int(d["radius"]), landmarks=list(d["landmarks"]), targets=dict(d["targets"]),
                    target_near={c: dict(r) for c, r in d["target_near"].items()}, cells=int(d["cells"]),
-                   cell_near=dict(d["cell_near"]), source=str(d.get("source", "")))
+                   cell_near=dict(d["cell_near"]), source=str(d.get("source", "")),
+                   max_distance=int(d["max_distance"]),
+                   pair_distance={t: {c: [int(k) for k in v] for c, v in r.items()} for t, r in d["pair_distance"].items()},
+                   object_radius={c: float(v) for c, v in d["object_radius"].items()})
+
+
+@dataclass(frozen=True)
+class CorrelationKernel:
+    """Pr(x_C | x_T) of one pair (module docstring): ``present`` = p, ``rings[d]`` = h(d), summing to one."""
+
+    present: float
+    rings: np.ndarray
+
+
+@dataclass(frozen=True)
+class CorrelatedObject:
+    """What a search looks for beside its target: C's category, the expression the detector is asked, the
+    kernel, and C's true cell (the nearest C to the target, None if its room has none) for simulated sensors."""
+
+    category: str
+    expression: str
+    kernel: CorrelationKernel
+    cell: tuple[int, int] | None = None
+
+
+def _box_sums(a: np.ndarray, radius: int) -> np.ndarray:
+    """Σ of ``a`` (H×W) over the (2r+1)² square around every cell, clipped to the map (an integral image)."""
+    h, w = a.shape
+    ii = np.zeros((h + 1, w + 1))
+    ii[1:, 1:] = a.cumsum(axis=0).cumsum(axis=1)
+    ys, xs = np.arange(h), np.arange(w)
+    y0, y1 = np.clip(ys - radius, 0, h), np.clip(ys + radius + 1, 0, h)
+    x0, x1 = np.clip(xs - radius, 0, w), np.clip(xs + radius + 1, 0, w)
+    return (ii[y1][:, x1] - ii[y0][:, x1] - ii[y1][:, x0] + ii[y0][:, x0])
+
+
+def ring_sums(a: np.ndarray, n_rings: int) -> np.ndarray:
+    """``out[d]`` = Σ of ``a`` (H×W) over the cells at Chebyshev distance d of each cell, d = 0 .. n_rings − 1,
+    the last ring holding every distance ≥ n_rings − 1 (n_rings × H × W)."""
+    out = np.empty((n_rings,) + a.shape)
+    inner = np.zeros(a.shape)
+    for d in range(n_rings - 1):  # one box sum per ring (D of them), each over every cell at once
+        box = _box_sums(a, d)
+        out[d] = box - inner
+        inner = box
+    out[-1] = a.sum() - inner
+    return out
+
+
+def correlated_likelihood(ell: np.ndarray, ell_absent: float, kernel: CorrelationKernel,
+                          candidates: np.ndarray, width: int, height: int) -> np.ndarray:
+    """L(x) over T's cells (flat) from C's detection likelihood ``ell`` over C's cells (the module docstring).
+
+    ``ell``: Pr(z_C, c_C | x_C = y) for every cell y (flat, the observation model's array); ``ell_absent``:
+    its value with no C in the room; ``candidates``: the cells an object can stand on.
+    """
+    cand = np.asarray(candidates, dtype=float).reshape(height, width)
+    lc = np.asarray(ell, dtype=float).reshape(height, width) * cand
+    n = kernel.rings.size
+    count = ring_sums(cand, n)  # |R_d(x)|
+    mass = ring_sums(lc, n)  # Σ_{y ∈ R_d(x)} ℓ(y)
+    has = count > 0.5
+    h = kernel.rings[:, None, None]
+    mean = np.where(has, mass / np.where(has, count, 1.0), 0.0)
+    z = (h * has).sum(axis=0)
+    inside = (h * mean).sum(axis=0) / np.where(z > 0, z, 1.0)
+    out = kernel.present * inside + (1.0 - kernel.present) * float(ell_absent)
+    return out.reshape(-1)
 
 
 def near_mask(width: int, height: int, footprints: list[list[tuple[int, int]]], radius: int) -> np.ndarray:

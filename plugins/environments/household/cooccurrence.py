@@ -5,9 +5,10 @@
 
 Counts, over scenes generated from ``derive_seed("cooccurrence", seed, i)`` (a namespace no task
 suite or detector dataset draws from), how often a target of each category lies within ``radius``
-cells of each furniture kind, and how often any candidate cell does: the table of
-:class:`lcom.model.correlation.CooccurrenceTable`, whose prior is ``hint=correlation``
-(docs/design.md §10). The shipped table is the default command's output; nothing about which
+cells of each furniture kind, and how often any candidate cell does; and, for every object and every
+other category in its room, the Chebyshev distance to the nearest object of that category (with each
+category's mean footprint): the table of :class:`lcom.model.correlation.CooccurrenceTable`, whose
+prior is ``hint=correlation`` and whose object pairs drive ``correlated=`` (docs/design.md §10). The shipped table is the default command's output; nothing about which
 category goes where is written by hand — it is whatever the generator's placement produced.
 """
 
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.model.correlation import CooccurrenceError, CooccurrenceTable, near_mask
+from lcom.model.correlation import CooccurrenceError, CooccurrenceTable, CorrelatedObject, near_mask
 
 from .scene import FURNITURE_KINDS, ROOM_TYPES, Scene
 
@@ -46,11 +47,16 @@ def learn(scenes: int, seed: int = 0, radius: int = 1, objects: str = "primitive
     table = CooccurrenceTable(radius=radius, landmarks=sorted(FURNITURE_KINDS),
                               source=f"cooccurrence --scenes {scenes} --seed {seed} --radius {radius} --objects {objects}")
     types = list(ROOM_TYPES)
+    radii: dict[str, list[float]] = {}
     for i in range(scenes):
         scene = generate_scene(derive_seed("cooccurrence", seed, i), size, size, room_type=types[i % 4], objects=objects)
         grid = scene.gridmap
         table.add_scene(grid.candidate_mask, landmark_masks(scene, radius),
                         [(o.category, grid.flat(int(o.cell[0]), int(o.cell[1]))) for o in scene.objects])
+        table.add_pairs([(o.category, int(o.cell[0]), int(o.cell[1]), int(o.room)) for o in scene.objects])
+        for o in scene.objects:
+            radii.setdefault(o.category, []).append(float(o.radius))
+    table.object_radius = {c: round(sum(v) / len(v), 4) for c, v in sorted(radii.items())}
     return table
 
 
@@ -70,6 +76,38 @@ def correlation_prior(scene: Scene, category: str, confidence: float, table: Coo
     """b₀ over the scene's cells for a target of ``category`` (:meth:`CooccurrenceTable.prior`)."""
     table = table or load_table()
     return table.prior(scene.gridmap.candidate_mask, landmark_masks(scene, table.radius), category, confidence)
+
+
+def correlated_object(scene: Scene, info: dict, choice: str, table: CooccurrenceTable | None = None
+                      ) -> CorrelatedObject | None:
+    """What a search for the task's target (``info``: its category and index) looks for beside it.
+
+    ``choice``: ``auto`` (:meth:`CooccurrenceTable.choose_correlated`) or a category. None where the
+    target's category is unknown, the choice is the target's own category, or the pair never shared a
+    room in training. C's cell is its object nearest the target in the target's room (None: none there).
+    """
+    from . import language
+
+    table = table or load_table()
+    category = info.get("category")
+    if category is None:
+        return None
+    other = table.choose_correlated(category) if choice == "auto" else choice
+    if other is None or other == category:
+        return None
+    kernel = table.kernel(category, other)
+    if kernel is None:
+        return None
+    cell = None
+    t = info.get("target_index")
+    if t is not None:
+        target = scene.objects[int(t)]
+        near = [o for o in scene.objects if o.category == other and o.room == target.room]
+        if near:
+            o = min(near, key=lambda o: (max(abs(o.cell[0] - target.cell[0]), abs(o.cell[1] - target.cell[1])),
+                                         tuple(o.cell)))
+            cell = (int(o.cell[0]), int(o.cell[1]))
+    return CorrelatedObject(other, language.phrase({"category": other}), kernel, cell)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     for c in a.show or []:
         lifts = sorted(table.lift(c).items(), key=lambda kv: -kv[1])
         print(f"  {c}: " + ", ".join(f"{f} x{v:.2f}" for f, v in lifts[:5]))
+        other = table.choose_correlated(c)
+        if other is not None:
+            print(f"    correlated=auto: {other} (nearest within 2 cells for {table.near_rate(c, other):.2f} of {c})")
     return 0
 
 
