@@ -96,10 +96,13 @@ class SearchAgent:
         prior: the initial belief over cells (uniform if None); with several targets, one array for all
             or a list of one per target.
         multi: ``joint`` or ``sequential``, for tasks with several targets (see the module docstring).
+        correlated: a correlated object (:class:`lcom.model.correlation.CorrelatedObject`) looked for beside
+            the one target on every Look; its detection updates the target's belief (docs/design.md §10).
     """
 
     def __init__(self, problem: SearchProblem, task: Task, detector: Detector, planner: Planner, noise: NoiseModel,
-                 seed: int = 0, lcom: LCOM | None = None, prior: np.ndarray | None = None, multi: str = "joint"):
+                 seed: int = 0, lcom: LCOM | None = None, prior: np.ndarray | None = None, multi: str = "joint",
+                 correlated: Any = None):
         pairs = task.pairs
         for expr, _ in pairs:
             if not expr or not str(expr).strip():
@@ -110,6 +113,9 @@ class SearchAgent:
         self.expressions = [str(e) for e, _ in pairs]
         self.target_cells = [tuple(c) if c is not None else None for _, c in pairs]
         self.n_targets, self.multi = len(pairs), multi
+        if correlated is not None and self.n_targets != 1:
+            raise ValueError(f"task {task.task_id} has {self.n_targets} targets; a correlated object goes with one")
+        self.correlated = correlated
         self.pose = problem.grid.check_pose(task.start)
         self.lcom = lcom or LCOM(problem)
         # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
@@ -194,7 +200,10 @@ class SearchAgent:
         """
         action = self._expect(Look)
         if self.beliefs is None:
-            rec, det = self._look(frame, self.task.language, self.belief)
+            if self.correlated is not None:
+                rec, det = self._look_correlated(frame)
+            else:
+                rec, det = self._look(frame, self.task.language, self.belief)
             self.last_detection = det
             self.planner.update(action, det, self.belief, self.pose)
             return rec
@@ -225,6 +234,48 @@ class SearchAgent:
         """One detection of ``language`` and its update of ``belief`` (§4, §4b)."""
         det = self.detector.detect(frame, language, self.problem)
         return self._apply(det, belief), det
+
+    def _look_correlated(self, frame: Frame) -> tuple[dict[str, Any], Detection]:
+        """The target's and the correlated object's detections on one frame, and both updates of the belief.
+
+        C's detection (z_C, c_C) goes through the same observation model as the target's, ℓ(y) =
+        Pr(z_C, c_C | x_C = y), and multiplies b by L(x) = Σ_y ℓ(y) Pr(x_C = y | x_T = x) (COS-POMDP,
+        :func:`lcom.model.correlation.correlated_likelihood`). A simulated sensor reads C's true cell from
+        the frame; where the room has no C it cannot simulate a look for it, and C is not looked for.
+        """
+        from lcom.model.correlation import correlated_likelihood
+
+        co, belief = self.correlated, self.belief
+        many = getattr(self.detector, "detect_many", None)
+        if getattr(self.detector, "needs_images", True) and callable(many):
+            found = many(frame, [self.task.language, co.expression], self.problem)
+            if len(found) != 2:
+                raise TypeError(f"{type(self.detector).__name__}.detect_many returned {len(found)} detections for "
+                                "2 expressions; it must return one per expression, in order")
+            det, det_c = found
+        else:
+            det = self.detector.detect(frame, self.task.language, self.problem)
+            det_c = (self.detector.detect(replace(frame, target_cell=co.cell), co.expression, self.problem)
+                     if co.cell is not None else None)
+        rec_c = None
+        if det_c is not None:
+            c = float(det_c.confidence)
+            params = self.noise(c, is_null=det_c.cell is None)
+            if self.pose not in belief.looked or self.problem.repeat_looks_informative:
+                ell = (self.evidence.likelihood(self.pose, det_c.cell, c) if self.evidence is not None
+                       else self.lcom.likelihood(self.pose, det_c.cell, params))
+                outside = np.ones(ell.size, dtype=bool)
+                outside[self.problem.view(self.pose)] = False
+                if not outside.any():
+                    raise ValueError("the view holds every cell of the map; a correlated object's absence has no "
+                                     "likelihood there")
+                grid = self.problem.grid
+                belief.update(correlated_likelihood(ell, float(ell[np.argmax(outside)]), co.kernel,
+                                                    grid.candidate_mask, grid.width, grid.height))
+            rec_c = {"category": co.category, "z": list(det_c.cell) if det_c.cell is not None else None, "c": c}
+        rec = self._apply(det, belief)
+        rec["correlated"] = rec_c
+        return rec, det
 
     def _apply(self, det: Detection, belief: Belief) -> dict[str, Any]:
         """The update of ``belief`` by one detection (§4, §4b); its record."""

@@ -157,7 +157,8 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
                         observers = _observers(cfg, out, task, repeat) if role == "main" else []
                         try:
                             rec = _one(task, env, det, planner, nm, problem, seed, limits, cfg.traces, prior,
-                                       observers, multi=str(cfg.get("multi", "joint")))
+                                       observers, multi=str(cfg.get("multi", "joint")),
+                                       correlated=search.correlated(task) if role == "main" else None)
                         finally:
                             for o in observers:
                                 o.close()
@@ -244,13 +245,13 @@ def _lower_bound(fan, task) -> int:
 
 
 def _one(task, env, detector, planner, noise, problem, seed, limits, traces, prior=None, observers=(),
-         multi: str = "joint") -> dict:
+         multi: str = "joint", correlated=None) -> dict:
     """One episode as a record; a plugin's exception becomes a failed-episode record."""
     if not getattr(detector, "needs_images", True):
         env = _GroundTruthView(env)
     try:
         res = run_episode(task, env, detector, planner, noise, problem, seed, limits, traces, LCOM(problem), prior,
-                          observers, multi=multi)
+                          observers, multi=multi, correlated=correlated)
         return res.to_dict()
     except (PluginError, ConfigError):
         raise

@@ -79,6 +79,10 @@ class LcomConfig:
     # what the hints are: room (the environment's named regions) | correlation (where the target's category
     # stands relative to the furniture, learned from training scenes: docs/design.md §10)
     hint: str = "room"
+    # a correlated object looked for beside the target on every Look, whose detections update the target's
+    # belief (COS-POMDP; docs/design.md §10): none | auto (the bigger category most often near the target's)
+    # | a category name. One target per task.
+    correlated: str = "none"
     spl_reference: bool = True  # also run the planner with the perfect sensor (SPL's l_i)
     traces: bool = True  # keep per-step traces in episodes.jsonl
     # true: skip episodes already in episodes.jsonl | false: move the earlier run's files aside and start
@@ -179,6 +183,9 @@ def check_values(cfg) -> None:
     if OmegaConf.select(cfg, "hint", default="room") == "correlation" and not OmegaConf.select(
             cfg, "hint_confidence", default=0.0):
         raise ValueError("hint=correlation needs a trust in the prior: give hint_confidence in (0, 1], e.g. 0.8")
+    if str(OmegaConf.select(cfg, "correlated", default="none")) != "none" and OmegaConf.select(
+            cfg, "targets", default=1) != 1:
+        raise ValueError("correlated= looks for a correlated object beside one target: use targets=1 or correlated=none")
 
 
 def config_dir() -> str:

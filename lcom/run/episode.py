@@ -147,6 +147,7 @@ def run_episode(
     prior: np.ndarray | None = None,
     observers: Sequence[Any] = (),
     multi: str = "joint",
+    correlated: Any = None,
 ) -> EpisodeResult:
     """Run one search; exceptions from plugins propagate (the batch runner records them).
 
@@ -162,7 +163,7 @@ def run_episode(
     if not task.language or not task.language.strip():
         raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
     env.reset(task)
-    agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior, multi=multi)
+    agent = SearchAgent(problem, task, detector, planner, noise, seed, lcom, prior, multi=multi, correlated=correlated)
     for o in observers:
         o.episode(task, problem, seed, agent.belief.probs, prior)
     r = problem.rewards

@@ -147,6 +147,13 @@ class Search:
         hints = self.env.hints(task) if confidence > 0 else []
         return hints, (hint_prior(task.grid, hints, confidence) if hints else None)
 
+    def correlated(self, task):
+        """The correlated object searched for beside ``task``'s target (``cfg.correlated``, docs/design.md §10),
+        a :class:`lcom.model.correlation.CorrelatedObject`; None with ``correlated=none`` or where the
+        environment knows no correlated object for this target."""
+        choice = str(self.cfg.get("correlated", "none"))
+        return None if choice == "none" else self.env.correlated_object(task, choice)
+
 
 def build_search(cfg: DictConfig, *, env: bool = False, detector: bool = True, planner: bool = True) -> Search:
     """The parts of a search from a composed config: g_L always; the environment, detector and planner on request.
@@ -174,10 +181,17 @@ def build_search(cfg: DictConfig, *, env: bool = False, detector: bool = True, p
             and getattr(env_reg.factory, "correlation_prior", None) is Environment.correlation_prior:
         raise ConfigError(f"env={env_name} has no correlation statistics: hint=correlation needs an environment "
                           "that implements correlation_prior (env=household), or use hint=room")
+    correlated = str(cfg.get("correlated", "none"))
+    if env_reg is not None and correlated != "none" and not callable(getattr(env_reg.factory, "correlated_object", None)):
+        raise ConfigError(f"env={env_name} has no object co-occurrence statistics: correlated={correlated} needs "
+                          "env=household, or use correlated=none")
     search = Search(cfg, noise, det_name, det_kw, det_reg.factory, planner_name=plan_name, env_name=env_name,
                     limits=limits)
     if env_reg is not None:
         search.env = build(env_reg, env_kw)
+        if correlated not in ("none", "auto") and correlated not in search.env.correlated_categories():
+            raise ConfigError(f"correlated={correlated} is not a category of env={env_name}'s co-occurrence table; "
+                              f"give auto, none or one of {', '.join(search.env.correlated_categories())}")
     if detector:
         search.detector = build(det_reg, dict(det_kw))
         if callable(getattr(search.detector, "set_calibration", None)):  # Detector.set_calibration: an optional extension

@@ -188,6 +188,18 @@ class HouseholdEnv(Environment):
             return None
         return correlation_prior(self._as_scene(task.scene), category, confidence)
 
+    def correlated_object(self, task, choice: str):
+        """The object searched for beside the target (``correlated=``, :func:`.cooccurrence.correlated_object`)."""
+        from .cooccurrence import correlated_object
+
+        return correlated_object(self._as_scene(task.scene), task.info or {}, choice)
+
+    def correlated_categories(self) -> list[str]:
+        """The categories ``correlated=<category>`` may name: those of the co-occurrence table."""
+        from .cooccurrence import load_table
+
+        return sorted(load_table().targets)
+
     def close(self) -> None:
         for r in (self._renderer, self._depth_renderer):
             if r is not None:
