@@ -52,6 +52,31 @@ def test_the_update_is_the_sum_over_joint_target_and_correlated_states():
     np.testing.assert_allclose(post, reference, rtol=1e-12, atol=1e-15)
 
 
+def test_several_looks_at_c_are_the_exact_joint_posterior_not_a_product_of_single_updates():
+    from lcom.model.correlation import CorrelatedEvidence
+
+    rng = np.random.default_rng(4)
+    w, h = 6, 5
+    n = w * h
+    cand = rng.random(n) > 0.2
+    k = CorrelationKernel(0.7, rng.dirichlet(np.ones(4)))
+    K = _kernel_matrix(k, cand, w)
+    looks = [(rng.random(n), float(rng.random())) for _ in range(4)]
+    ev = CorrelatedEvidence(k, cand, w, h)
+    b = np.where(cand, 1.0, 0.0)
+    joint = np.concatenate([b[:, None] * k.present * K, b[:, None] * (1 - k.present)], axis=1)
+    naive = b.copy()
+    for ell, absent in looks:
+        b = b * ev.update(ell, absent)
+        b /= b.sum()
+        joint = joint * np.concatenate([ell, [absent]])[None, :]  # C is static: one state, every look
+        naive = naive * correlated_likelihood(ell, absent, k, cand, w, h)
+        naive /= naive.sum()
+        np.testing.assert_allclose(b, joint.sum(axis=1) / joint.sum(), rtol=1e-10, atol=1e-14)
+    # treating the looks as independent (a product of single-look updates) is another, wrong, posterior
+    assert np.abs(naive - b).max() > 1e-3
+
+
 def test_a_perfect_sighting_of_c_puts_the_target_within_the_kernels_radius():
     problem = small_problem()
     grid = problem.grid
@@ -198,6 +223,22 @@ def test_the_agent_asks_for_t_and_c_on_one_frame_and_applies_both_updates():
     b.update(correlated_likelihood(ell, float(ell[outside[0]]), k, grid.candidate_mask, grid.width, grid.height))
     b.update(lcom.likelihood(pose, None, noise(0.1, is_null=True)))
     np.testing.assert_allclose(agent.belief.probs, b.probs, rtol=1e-12)
+    # a second look from another pose: the belief is the joint posterior of both looks at C
+    pose2 = (8, 8, 3)
+    view2 = problem.view(pose2)
+    zc2 = grid.unflat(int(view2[0]))
+    det.dets["C"] = Detection(tuple(zc2), 0.8)
+    agent.pose = grid.check_pose(pose2)
+    agent.act()
+    agent.observe(Frame(pose=pose2))
+    ell2 = lcom.likelihood(pose2, tuple(zc2), noise(0.8, is_null=False))
+    out2 = np.setdiff1d(np.arange(grid.n_cells), view2)
+    b = Belief(grid)
+    b.update(correlated_likelihood(ell * ell2, float(ell[outside[0]] * ell2[out2[0]]), k, grid.candidate_mask,
+                                   grid.width, grid.height))
+    b.update(lcom.likelihood(pose, None, noise(0.1, is_null=True)))
+    b.update(lcom.likelihood(pose2, None, noise(0.1, is_null=True)))
+    np.testing.assert_allclose(agent.belief.probs, b.probs, rtol=1e-9)
     # without the correlated object the same look is T's NULL alone: C's update moved the belief
     plain = SearchAgent(problem, task, _TwoExpressionDetector(det_t, det_c), LookPlanner(), noise)
     plain.act()

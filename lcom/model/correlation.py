@@ -40,6 +40,16 @@ and the update of T's belief is COS-POMDP's Pr(z_C | x_T) = Σ_{x_C} Pr(z_C | x_
 
 Each ring sum is a difference of two box sums of ℓ·1_C, read off one integral image
 (:func:`correlated_likelihood`): O(D · cells), no per-cell loop.
+
+C is static, so its looks are not independent given x_T: multiplying b by every look's L(x) counts the
+same C again and again (COS-POMDP's per-step approximation). Given x_T the looks at C and at T are
+independent, so the exact posterior after looks 1..t is
+
+    b_t(x) ∝ b₀(x) · Π_s p(z_T,s | x) · M_t(x),    M_t(x) = Σ_{x_C} Pr(x_C | x_T = x) · Π_{s ≤ t} ℓ_s(x_C)
+
+— the same sum with the product Λ_t = Π_s ℓ_s (and Λ_∅ = Π_s ℓ_∅,s) in place of one ℓ.
+:class:`CorrelatedEvidence` keeps Λ and multiplies b by M_t / M_{t−1} at each look (M_1 = L: the first
+look is COS-POMDP's update exactly).
 """
 
 from __future__ import annotations
@@ -299,3 +309,34 @@ def near_mask(width: int, height: int, footprints: list[list[tuple[int, int]]], 
             out |= shifted | back
         grid = out
     return grid.reshape(-1)
+
+
+class CorrelatedEvidence:
+    """Every look at C so far, as the factor M_t(x) on T's belief (the module docstring's exact update).
+
+    ``update(ell, ell_absent)`` takes one look's likelihood over C's cells and returns M_t / M_{t−1} over
+    T's cells, the factor to multiply T's belief by (M_0 = 1). Λ is rescaled to a maximum of one after
+    each look (a constant factor on M, which the belief's renormalisation removes).
+    """
+
+    def __init__(self, kernel: CorrelationKernel, candidates: np.ndarray, width: int, height: int):
+        self.kernel, self.candidates, self.width, self.height = kernel, np.asarray(candidates, bool), width, height
+        self.acc: np.ndarray | None = None
+        self.acc_absent = 1.0
+        self.m: np.ndarray | None = None
+        self.looks = 0
+
+    def update(self, ell: np.ndarray, ell_absent: float) -> np.ndarray:
+        ell = np.asarray(ell, dtype=float)
+        acc = ell.copy() if self.acc is None else self.acc * ell
+        absent = self.acc_absent * float(ell_absent)
+        scale = max(float(acc[self.candidates].max(initial=0.0)), absent)
+        if not scale > 0:
+            raise CooccurrenceError("the correlated object's looks have zero probability wherever it could be")
+        self.acc, self.acc_absent = acc / scale, absent / scale
+        m = correlated_likelihood(self.acc, self.acc_absent, self.kernel, self.candidates, self.width, self.height)
+        prev, self.m = self.m, m
+        self.looks += 1
+        if prev is None:
+            return m
+        return np.where(prev > 0, m / np.where(prev > 0, prev, 1.0), 0.0)

@@ -116,6 +116,7 @@ class SearchAgent:
         if correlated is not None and self.n_targets != 1:
             raise ValueError(f"task {task.task_id} has {self.n_targets} targets; a correlated object goes with one")
         self.correlated = correlated
+        self._c_evidence = None  # every look at the correlated object so far (CorrelatedEvidence)
         self.pose = problem.grid.check_pose(task.start)
         self.lcom = lcom or LCOM(problem)
         # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
@@ -240,10 +241,12 @@ class SearchAgent:
 
         C's detection (z_C, c_C) goes through the same observation model as the target's, ℓ(y) =
         Pr(z_C, c_C | x_C = y), and multiplies b by L(x) = Σ_y ℓ(y) Pr(x_C = y | x_T = x) (COS-POMDP,
-        :func:`lcom.model.correlation.correlated_likelihood`). A simulated sensor reads C's true cell from
+        :func:`lcom.model.correlation.correlated_likelihood`) at C's first look; later looks condition on
+        all of C's looks at once (C is static: :class:`lcom.model.correlation.CorrelatedEvidence`). A
+        simulated sensor reads C's true cell from
         the frame; where the room has no C it cannot simulate a look for it, and C is not looked for.
         """
-        from lcom.model.correlation import correlated_likelihood
+        from lcom.model.correlation import CorrelatedEvidence
 
         co, belief = self.correlated, self.belief
         many = getattr(self.detector, "detect_many", None)
@@ -269,9 +272,10 @@ class SearchAgent:
                 if not outside.any():
                     raise ValueError("the view holds every cell of the map; a correlated object's absence has no "
                                      "likelihood there")
-                grid = self.problem.grid
-                belief.update(correlated_likelihood(ell, float(ell[np.argmax(outside)]), co.kernel,
-                                                    grid.candidate_mask, grid.width, grid.height))
+                if self._c_evidence is None:
+                    grid = self.problem.grid
+                    self._c_evidence = CorrelatedEvidence(co.kernel, grid.candidate_mask, grid.width, grid.height)
+                belief.update(self._c_evidence.update(ell, float(ell[np.argmax(outside)])))
             rec_c = {"category": co.category, "z": list(det_c.cell) if det_c.cell is not None else None, "c": c}
         rec = self._apply(det, belief)
         rec["correlated"] = rec_c
