@@ -44,7 +44,7 @@ def main() -> None:
     small = sorted(radius, key=radius.get)[: a.small]
     tasks = [t for t in search.env.tasks(None, a.seed) if t.info.get("category") in small][: a.tasks]
     print(f"{len(tasks)} tasks of {', '.join(small)}; {' '.join(base)}; correlated={a.correlated} vs none")
-    rows = []
+    rows, looks = [], []
     t0 = time.perf_counter()
     for task in tasks:
         seed = episode_seed(a.seed, task.task_id, 0)
@@ -54,8 +54,19 @@ def main() -> None:
         for name, corr in (("off", None), ("on", co)):
             problem = search.problem(task.grid, search.fan(task.grid))
             res = run_episode(task, search.env, search.detector, search.planner, search.noise, problem, seed,
-                              search.limits, False, LCOM(problem), prior, correlated=corr)
+                              search.limits, corr is not None, LCOM(problem), prior, correlated=corr)
             out[name] = res
+        if co is not None:  # how well the detector answers C's expression: hits where a C is in view
+            target = task.scene.objects[task.info["target_index"]]
+            cs = [tuple(o.cell) for o in task.scene.objects if o.category == co.category and o.room == target.room]
+            for s in out["on"].trace:
+                c = s.get("correlated")
+                if s["action"] != "Look" or c is None:
+                    continue
+                view = set(problem.view(tuple(s["pose"])).tolist())
+                seen = [xy for xy in cs if task.grid.flat(*xy) in view]
+                hit = c["z"] is not None and any(max(abs(c["z"][0] - x), abs(c["z"][1] - y)) <= 1 for x, y in seen)
+                looks.append((bool(cs), bool(seen), hit, c["z"] is not None, c["c"]))
         rows.append((task.info["category"], co.category if co else None, co is not None and co.cell is not None,
                      out["off"].actions, out["on"].actions, float(out["off"].success), float(out["on"].success)))
     search.env.close()
@@ -74,6 +85,12 @@ def main() -> None:
               f"Δ {d.mean():+.2f} ± {se(d):.2f}; completion {s_off.mean():.3f} -> {s_on.mean():.3f}: "
               f"Δ {ds.mean():+.3f} ± {se(ds):.3f}")
 
+    lk = np.array(looks, dtype=float).reshape(-1, 5)
+    for label, m in (("a C in view", lk[:, 1] == 1), ("C in the room, none in view", (lk[:, 0] == 1) & (lk[:, 1] == 0)),
+                     ("no C in the room", lk[:, 0] == 0)):
+        if m.any():
+            print(f"C's looks, {label}: {int(m.sum())}, detected {lk[m, 3].mean():.2f}, within 1 cell of a C "
+                  f"{lk[m, 2].mean():.2f}, mean confidence {lk[m, 4].mean():.3f}")
     report("all", rows)
     for c in small:
         cs = [r for r in rows if r[0] == c]
