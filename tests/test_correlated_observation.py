@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from lcom.model.belief import Belief
-from lcom.model.correlation import CooccurrenceTable, CorrelatedObject, CorrelationKernel, correlated_likelihood
+from lcom.model.correlation import (
+    CooccurrenceTable,
+    CorrelatedObject,
+    CorrelationKernel,
+    correlated_likelihood,
+)
 from lcom.model.observation_model import LCOM
 from lcom.run.testing import small_problem
 
@@ -258,8 +263,9 @@ def test_the_household_environment_names_c_and_its_nearest_cell():
         if co.cell is None:
             assert not same
         else:
-            d = lambda o: max(abs(o.cell[0] - target.cell[0]), abs(o.cell[1] - target.cell[1]))  # noqa: E731
-            assert max(abs(co.cell[0] - target.cell[0]), abs(co.cell[1] - target.cell[1])) == min(map(d, same))
+            tx, ty = target.cell
+            nearest = min(max(abs(o.cell[0] - tx), abs(o.cell[1] - ty)) for o in same)
+            assert max(abs(co.cell[0] - tx), abs(co.cell[1] - ty)) == nearest
         assert correlated_object(task.scene, task.info, target.category) is None  # T is not its own C
 
 
