@@ -65,6 +65,25 @@ NULL, NONE, NOT_FOUND, FOUND = -1, -2, -3, -4
 
 # ---------------------------------------------------------------- CPython's Mersenne Twister
 @njit(cache=True, nogil=True)
+def ucb_child(T, node, c):
+    """The Q node UCB1 picks under V node ``node``: exactly pomdp_py's _ucb, with its float32 running best
+    (an unvisited child first, in order)."""
+    first, nq = T.v_firstq[node], T.v_nq[node]
+    ln = math.log(T.v_visits[node] + 1)
+    best_i = -1
+    best = -np.inf
+    for i in range(first, first + nq):
+        nv = T.q_n[i]
+        if nv == 0:
+            return i
+        val = T.q_val[i] + c * math.sqrt(ln / nv)
+        if val > best:
+            best_i = i
+            best = np.float64(np.float32(val))
+    return best_i
+
+
+@njit(cache=True, nogil=True)
 def _genrand_uint32(mt):
     """CPython's ``genrand_uint32`` (Modules/_randommodule.c) on ``mt`` = 624 words + the index."""
     idx = mt[624]
@@ -601,20 +620,7 @@ def simulate(n_todo, max_children, S, H, M, T, belief_cdf, belief_cells, mt_beli
         node, depth = 0, 0
         value = 0.0
         while True:
-            # UCB1 exactly as pomdp_py's _ucb, with its float32 running best
-            first, nq = T.v_firstq[node], T.v_nq[node]
-            ln = math.log(T.v_visits[node] + 1)
-            best_i = -1
-            best = -np.inf
-            for i in range(first, first + nq):
-                nv = T.q_n[i]
-                if nv == 0:
-                    best_i = i
-                    break
-                val = T.q_val[i] + c * math.sqrt(ln / nv)
-                if val > best:
-                    best_i = i
-                    best = np.float64(np.float32(val))
+            best_i = ucb_child(T, node, c)
             kind, arg = T.q_kind[best_i], T.q_arg[best_i]
             # R(s, a) of .reward (on the state before the step), then T and O
             if found:

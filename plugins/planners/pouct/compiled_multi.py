@@ -41,7 +41,6 @@ search for one target, bit for bit).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -62,8 +61,10 @@ from .compiled import (
     _sample_look_at,
     _view_mass,
     obs_key,
+    ucb_child,
     view_index,
 )
+
 
 class MultiTables(NamedTuple):
     """The belief tables of one plan for n targets (k = 0 … n − 1 the unfound targets, in index order)."""
@@ -275,19 +276,7 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
         node, depth = 0, 0
         value = 0.0
         while True:
-            first, nq = T.v_firstq[node], T.v_nq[node]
-            ln = math.log(T.v_visits[node] + 1)
-            best_i = -1
-            best = -np.inf
-            for i in range(first, first + nq):
-                nv = T.q_n[i]
-                if nv == 0:
-                    best_i = i
-                    break
-                val = T.q_val[i] + c * math.sqrt(ln / nv)
-                if val > best:
-                    best_i = i
-                    best = np.float64(np.float32(val))
+            best_i = ucb_child(T, node, c)  # UCB1 as pomdp_py's
             kind, arg = T.q_kind[best_i], T.q_arg[best_i]
             r = 0.0
             if kind == MOVE:
