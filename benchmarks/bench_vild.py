@@ -1,9 +1,10 @@
 """detector=vild inference time per frame: the offline default vs an open_clip ViT-B-32 baseline.
 
-    python benchmarks/bench_vild.py [--data data/household] [--frames 40] [--threads 1 2] [--no-clip]
+    python benchmarks/bench_vild.py [--data data/household] [--split test] [--weights NAME] [--frames 40]
+                                    [--threads 1 2] [--no-clip]
 
-Frames are the dataset's test split (320×240) when it exists, else rendered
-test layouts. Times, per frame (median and p90 over the frames, ms), in this run:
+Frames are the dataset's ``--split`` files (320×240) when they exist, else rendered
+test layouts. ``--weights`` names the region encoder (``region_encoder_mixed`` for detector=vild_mixed). Times, per frame (median and p90 over the frames, ms), in this run:
 
 * proposals only (OpenCV);
 * the offline default (proposals + region encoder + cached text embedding),
@@ -24,8 +25,8 @@ import time
 import numpy as np
 
 
-def frames(data: str, n: int):
-    files = sorted(glob.glob(os.path.join(data, "test-*.npz")))
+def frames(data: str, n: int, split: str = "test"):
+    files = sorted(glob.glob(os.path.join(data, f"{split}-*.npz")))
     out = []
     for f in files:
         with np.load(f) as z:
@@ -62,6 +63,8 @@ def row(name: str, t: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default="data/household")
+    ap.add_argument("--split", default="test")
+    ap.add_argument("--weights", default=None)
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
     ap.add_argument("--no-clip", action="store_true")
@@ -71,8 +74,8 @@ def main() -> None:
     from lcom_plugins.detectors.vild import VildDetector
     from lcom_plugins.detectors.vild.proposals import propose
 
-    items = frames(a.data, a.frames)
-    det = VildDetector()
+    items = frames(a.data, a.frames, a.split)
+    det = VildDetector(weights=a.weights)
     for _, _, e in items:  # text embeddings are per episode, not per frame: cache them first
         det.backend.encode_text([e])
     n_props = np.mean([len(propose(r, d, det.proposal_config)) for r, d, _ in items])

@@ -127,3 +127,25 @@ def test_corrupt_or_missing_weights_are_named(tmp_path):
         region_encoder.load(bad)
     with pytest.raises(ValueError, match="do not exist"):
         region_encoder.load(tmp_path / "missing.pt")
+
+
+def test_the_inference_model_is_the_trained_model_fused():
+    """Conv-BN fusion and the channels-last layout change the arithmetic's order only: the embeddings of real
+    crops agree with the unfused eager model to float rounding, for both shipped encoders."""
+    torch = pytest.importorskip("torch")
+    from lcom_plugins.detectors.vild import region_encoder
+    from lcom_plugins.detectors.vild.backends import WEIGHTS_DIR
+
+    rng = np.random.default_rng(0)
+    crops = torch.from_numpy(rng.uniform(-0.5, 0.5, (9, 4, 32, 32)).astype(np.float32))
+    geo = torch.from_numpy(rng.normal(0, 0.5, (9, region_encoder.GEO_DIM)).astype(np.float32))
+    for path in sorted(WEIGHTS_DIR.glob("*.pt")):
+        model, _, _ = region_encoder.load(path)
+        fast = region_encoder.for_inference(model)
+        n_bn = sum(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+        assert n_bn == 4 and not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+        with torch.inference_mode():
+            want = model(crops, geo)
+            got = fast(crops.contiguous(memory_format=torch.channels_last), geo)
+        assert torch.allclose(got, want, atol=1e-5), path.name
+        assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())  # the original is untouched

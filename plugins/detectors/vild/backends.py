@@ -131,7 +131,8 @@ class MiniLMBackend(EmbeddingBackend):
             torch.set_num_threads(int(num_threads))
         self.device = device
         self.weights = path
-        self.model, cache, self.metadata = region_encoder.load(path, device)
+        model, cache, self.metadata = region_encoder.load(path, device)
+        self.model = region_encoder.for_inference(model)
         self.crop = int(self.model.config["crop"])
         self.background = _unit(self.model.background.detach().cpu().numpy())
         self._text_cache.update({normalize_expression(k): _unit(v) for k, v in cache.items()})
@@ -148,7 +149,8 @@ class MiniLMBackend(EmbeddingBackend):
             return np.zeros((0, self.dim), np.float32)
         crops, geo = region_inputs(rgb, depth, regions, crop=self.crop)
         with torch.inference_mode():
-            e = self.model(torch.from_numpy(crops).to(self.device), torch.from_numpy(geo).to(self.device))
+            x = torch.from_numpy(crops).to(self.device).contiguous(memory_format=torch.channels_last)
+            e = self.model(x, torch.from_numpy(geo).to(self.device))
         return e.cpu().numpy()
 
 

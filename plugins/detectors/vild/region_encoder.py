@@ -114,6 +114,21 @@ def build_model(dim: int = 384, width: int = 32, crop: int = 32):
     return RegionEncoder()
 
 
+def for_inference(model):
+    """A copy of ``model`` for CPU inference: each Conv-BatchNorm-ReLU block fused into one convolution (exact up to
+    float rounding; BatchNorm in eval mode is an affine map per channel) and the weights in channels-last layout,
+    which oneDNN's CPU convolutions prefer. Together about 1.2× faster on 2 cores
+    (``benchmarks/bench_vild.py``); the result is for forward passes only: train the unfused model."""
+    import copy
+
+    import torch
+
+    fused = copy.deepcopy(model).eval()
+    blocks = [[f"{i}.0", f"{i}.1", f"{i}.2"] for i, m in enumerate(fused.cnn) if isinstance(m, torch.nn.Sequential)]
+    torch.ao.quantization.fuse_modules(fused.cnn, blocks, inplace=True)
+    return fused.to(memory_format=torch.channels_last)
+
+
 def save(model, path, text_cache: dict | None = None, metadata: dict | None = None) -> None:
     """Write the weights, architecture config, text-embedding cache and metadata to ``path``."""
     import torch
