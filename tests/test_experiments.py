@@ -25,13 +25,19 @@ def _sweep_variants(experiment):
 def test_the_paper_sweep_names_every_variant_once(experiment, suite, repeats):
     names, cfg = _sweep_variants(experiment)
     assert sorted(names) == sorted(p.stem for p in VARIANTS.glob("*.yaml")) and len(set(names)) == len(names)
-    assert (cfg.env.suite, cfg.repeats, cfg.tasks, cfg.planner.name) == (suite, repeats, None, "pouct")
+    assert (cfg.env.suite, cfg.repeats, cfg.tasks) == (suite, repeats, None)
 
 
 @pytest.mark.parametrize("variant", sorted(p.stem for p in VARIANTS.glob("*.yaml")))
 def test_each_variant_sets_the_detector_and_noise_its_name_says(variant):
     cfg = compose(["+experiment=paper", f"+paper_variant={variant}"])
     head, _, mode = variant.partition("_")
+    planner = "pouct"  # the paper's planner, unless the name says otherwise
+    if mode.endswith("_viewpoint"):  # the same row under the default planner
+        mode, planner = mode[: -len("_viewpoint")], "viewpoint"
+    assert cfg.planner.name == planner
+    # a sweep's jobs list the swept +paper_variant first: the variant's planner must hold in that order too
+    assert compose([f"+paper_variant={variant}", "+experiment=paper"]).planner.name == planner
     if mode.endswith("_assets"):  # the same row with held-out mesh objects in dressed rooms
         mode = mode[: -len("_assets")]
         assert (cfg.env.objects, cfg.env.split, cfg.env.world) == ("assets", "heldout_asset", "assets")

@@ -1,6 +1,7 @@
 # @package _global_
 # conf/experiment/paper.yaml: detector=hu noise=dynamic_sigma
 defaults:
+  - override /planner: pouct  # the paper's planner (the variant, not the experiment, sets it: see paper.yaml)
   - override /detector: hu
   - override /noise: dynamic_sigma
 detector:

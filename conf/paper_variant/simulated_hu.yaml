@@ -2,6 +2,7 @@
 # conf/experiment/paper.yaml: the upper bound for hu: a simulated sensor that behaves exactly as the
 # evidence model fitted to hu says (docs/design.md §4b), searched with that model
 defaults:
+  - override /planner: pouct  # the paper's planner (the variant, not the experiment, sets it: see paper.yaml)
   - override /detector: simulated
   - override /noise: evidence
 detector:

@@ -3,6 +3,7 @@
 # trained on (held-out assets of seen categories), in rooms dressed with the asset packs' textures
 # (docs/household.md); needs the packs: pip install -e ".[assets]"
 defaults:
+  - override /planner: pouct  # the paper's planner (the variant, not the experiment, sets it: see paper.yaml)
   - override /detector: vild
   - override /noise: evidence
 env:

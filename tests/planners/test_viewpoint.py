@@ -265,3 +265,83 @@ def test_a_cheaper_failed_find_finds_earlier():
         assert planner.plan(Belief(grid, prior), Pose(1, 1, 1)) == expected
     with pytest.raises(ValueError, match="planner.find_failure"):
         ViewpointConfig(find_failure=5.0)
+
+
+def deterministic_corridor(evidence=None) -> SearchProblem:
+    p = corridor_problem(evidence)
+    return SearchProblem(p.grid, p.fan, p.planning_noise, evidence=evidence, repeat_looks_informative=False)
+
+
+def test_freshness_counts_the_poses_that_saw_each_cell():
+    """f(o) = ρ^n(o): from (1,1,E) the fan holds cells 2, 3; from (2,1,E) cells 3, 4 — so n = 1, 2, 1 there."""
+    problem = deterministic_corridor()
+    grid = problem.grid
+    planner = ViewpointPlanner(stale_weight=0.5)
+    planner.reset(problem, 0)
+    belief = Belief(grid, grid.candidate_mask / grid.candidate_mask.sum())
+    belief.looked[Pose(1, 1, 1)] = 3  # repeats from one pose count once: the same image, the same answer
+    belief.looked[Pose(2, 1, 1)] = 1
+    f = planner._freshness(belief)
+    want = np.ones(grid.n_cells)
+    want[[grid.flat(2, 1), grid.flat(4, 1)]] = 0.5
+    want[grid.flat(3, 1)] = 0.25
+    np.testing.assert_allclose(f, want)
+    # an informative sensor (fresh noise per look) and stale_weight 1 leave every look fresh
+    informative = ViewpointPlanner(stale_weight=0.5)
+    informative.reset(corridor_problem(), 0)
+    assert informative._freshness(belief) is None
+    independent = ViewpointPlanner(stale_weight=1.0)
+    independent.reset(problem, 0)
+    assert independent._freshness(belief) is None
+    with pytest.raises(ValueError, match="planner.stale_weight"):
+        ViewpointConfig(stale_weight=1.5)
+
+
+@pytest.mark.parametrize("evidence", [None, "hand"])
+def test_a_stale_view_mixes_the_look_with_no_information(evidence):
+    """E V = φ Σ p(z,k) V_leaf(b') + (1 − φ) V_leaf(b), φ the belief-weighted freshness of the view; all fresh is
+    the independent-looks expectation and all stale is the leaf value of b itself."""
+    problem = deterministic_corridor(hand_evidence() if evidence else None)
+    grid, fan = problem.grid, problem.fan
+    sensor = PlanningSensor(problem, 3)
+    vps = [fan.pose_index(Pose(x, 1, 1)) for x in (2, 4, 6)]
+    b = np.random.default_rng(4).random(grid.n_cells) * grid.candidate_mask
+    b /= b.sum()
+    v = vps[1]
+    view = sensor.binned_rows(v)[0]
+    fresh = np.ones(grid.n_cells)
+    fresh[view[0]] = 0.25  # one of the view's cells seen twice before at ρ = 0.5
+
+    def search(f):
+        return MacroSearch(problem, pose_graph(grid), sensor, np.random.default_rng(0), ViewpointConfig(), 0.9,
+                           vps, False, f)
+
+    s = search(fresh)
+    phi = (0.25 * b[view[0]] + b[view[1:]].sum()) / b[view].sum()
+    want = phi * s.look_value(b, v, b) + (1 - phi) * s.leaf(b, v, b)
+    assert s.fresh_look_value(b, v, b) == pytest.approx(want, rel=1e-12)
+    assert 0 < phi < 1
+    plain = search(None)
+    assert plain.fresh_look_value(b, v, b) == plain.look_value(b, v, b)
+    stale = search(np.zeros(grid.n_cells))
+    assert stale.fresh_look_value(b, v, b) == pytest.approx(stale.leaf(b, v, b))
+    # the tour's weights carry f: a cell nobody can tell anything more about is worth nothing to the tour
+    assert np.all(stale.tour_weights(v, b) == 0.0)
+    w_fresh, w_plain = s.tour_weights(v, b), plain.tour_weights(v, b)
+    assert w_fresh[view[0]] < w_plain[view[0]]
+
+
+def test_stale_weight_leaves_an_informative_sensors_plan_unchanged():
+    problem = small_problem()
+    grid = problem.grid
+    rng = np.random.default_rng(2)
+    prior = rng.random(grid.n_cells) * grid.candidate_mask
+    belief = Belief(grid, prior / prior.sum())
+    belief.looked[Pose(1, 1, 0)] = 1
+    pose = next(iter(grid.free_poses()))
+    actions = []
+    for rho in (1.0, 0.3):
+        planner = ViewpointPlanner(stale_weight=rho)
+        planner.reset(problem, 5)
+        actions.append(planner.plan(belief, pose))
+    assert actions[0] == actions[1]

@@ -86,6 +86,7 @@ class ViewpointPlanner(Planner):
         dist = self.graph.dist(p)
         spent = frozenset(fan.pose_index(q) for q in getattr(belief, "looked", ())) \
             if not self.repeat_informative else frozenset()
+        fresh = self._freshness(belief) if spent else None
         if spent:
             # a deterministic detector answers near-identical views alike: a pose whose fan lies mostly inside the
             # fans already looked through is spent too (the model would count its look as fresh evidence)
@@ -98,13 +99,14 @@ class ViewpointPlanner(Planner):
             # while the fresh views still hold most of the belief, offer only them; once the mass sits in views
             # already looked through, every pose not looked from itself (a rule that does not depend on the pose,
             # so the offered set does not flip between two neighbouring poses)
-            fresh = (dist >= 0) & (sizes > 0)
-            fresh[np.fromiter(similar, dtype=np.int64)] = False
+            offered = (dist >= 0) & (sizes > 0)
+            offered[np.fromiter(similar, dtype=np.int64)] = False
             covered = np.zeros(grid.n_cells, dtype=bool)
-            covered[fan.indices[fresh[self._entry_pose]]] = True
+            covered[fan.indices[offered[self._entry_pose]]] = True
             if probs[covered].sum() >= 0.5:
                 spent = similar
-            vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
+            mass = probs if fresh is None else probs * fresh
+            vps = sample_viewpoints(fan, mass, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
         else:
             vps = sample_viewpoints(fan, probs, dist, cfg.num_viewpoints, cfg.num_far)
         extra = []
@@ -117,7 +119,7 @@ class ViewpointPlanner(Planner):
             if v not in vps:
                 vps.append(v)
         search = MacroSearch(self.problem, self.graph, self.sensor, self.rng, cfg, self.gamma, vps,
-                             self.repeat_informative)
+                             self.repeat_informative, fresh)
         root = Node(probs.copy(), p, spent)
         search.expand(root, root.belief, exact=True)
         self.tree_reused = False
@@ -149,6 +151,22 @@ class ViewpointPlanner(Planner):
         nxt = int(self.graph.next_pose[p, first])
         self._chosen = (a, p, root.children[i], float(root.n[i]), float(after), nxt, first)
         return Move(first)
+
+    def _freshness(self, belief) -> np.ndarray | None:
+        """f(o) = stale_weight^n(o), n(o) the number of poses looked from whose fan holds o (None: all fresh).
+
+        A deterministic detector answers a view it has seen the same way from a neighbouring pose too (the same
+        distractor fires again, a miss stays a miss), which the independent-looks model cannot express: f is the
+        share of a cell's belief a new look can still tell something about (docs/pouct.md, "Stale views")."""
+        rho = float(self.config.stale_weight)
+        if rho >= 1.0 or self.repeat_informative:
+            return None
+        fan = self.problem.fan
+        n = np.zeros(self.problem.grid.n_cells)
+        for q in getattr(belief, "looked", ()):
+            i = fan.pose_index(q)
+            n[fan.indices[fan.indptr[i]:fan.indptr[i + 1]]] += 1.0
+        return rho ** n
 
     def update(self, action: Any, detection, belief, pose) -> None:
         if self.problem is None:

@@ -63,7 +63,8 @@ def find_cell(action: int) -> int:
 class MacroSearch:
     """One plan's search: viewpoints, tours, tree, simulations."""
 
-    def __init__(self, problem, graph, sensor, rng, cfg, gamma: float, viewpoints: list[int], repeat_informative: bool):
+    def __init__(self, problem, graph, sensor, rng, cfg, gamma: float, viewpoints: list[int], repeat_informative: bool,
+                 fresh: np.ndarray | None = None):
         self.problem, self.graph, self.sensor, self.rng, self.cfg = problem, graph, sensor, rng, cfg
         self.gamma = float(gamma)
         r = problem.rewards
@@ -72,6 +73,8 @@ class MacroSearch:
         self.r_fail = r.find_failure if cfg.find_failure is None else float(cfg.find_failure)
         self.viewpoints = list(viewpoints)
         self.repeat_informative = repeat_informative
+        # f(o): the share of a cell's belief a new look can still tell about (None: every look is fresh)
+        self.fresh = fresh
         self.n_cells = problem.grid.n_cells
         graph.dist_from(self.viewpoints)
         self._vp_arr = np.asarray(self.viewpoints, dtype=np.int64)
@@ -94,7 +97,7 @@ class MacroSearch:
             return w
         g, k = self.gamma, len(self.viewpoints)
         w = np.zeros(self.n_cells)
-        left = root_belief.copy()
+        left = root_belief.copy() if self.fresh is None else root_belief * self.fresh
         unseen = np.ones(self.n_cells)
         todo = np.ones(k, dtype=bool)
         at, t = pose, 0
@@ -122,6 +125,8 @@ class MacroSearch:
             todo[j] = False
             at = self.viewpoints[j]
         w += unseen * (scale * g ** (t + 4))  # cells no stop sees: found later, a few steps past the tour
+        if self.fresh is not None:
+            w *= self.fresh  # a stale cell's target is found by the tour's looks with f(o) of the chance
         self._tours[pose] = w
         return w
 
@@ -178,6 +183,22 @@ class MacroSearch:
                 total += max(tn, fn)
         return total
 
+    def fresh_look_value(self, b: np.ndarray, v: int, root_belief: np.ndarray) -> float:
+        """The look's exact expectation with stale views: with φ = Σ_{o∈V} f(o) b(o) / b(V) the look tells what
+        :meth:`look_value` says, else it repeats an earlier answer and leaves b as it is::
+
+            E V(v) = φ Σ_{z,k} p(z, k) V_leaf(b'_{z,k}, v) + (1 − φ) V_leaf(b, v)
+        """
+        if self.fresh is None:
+            return self.look_value(b, v, root_belief)
+        view = self.sensor.binned_rows(v)[0]
+        m = float(b[view].sum())
+        phi = float(self.fresh[view] @ b[view]) / m if m > 0 else 1.0
+        if phi >= 1.0:
+            return self.look_value(b, v, root_belief)
+        stay = self.leaf(b, v, root_belief)
+        return stay if phi <= 0.0 else phi * self.look_value(b, v, root_belief) + (1.0 - phi) * stay
+
     # ------------------------------------------------------------ tree
     def expand(self, node: Node, root_belief: np.ndarray, exact: bool = False) -> None:
         """The node's actions, each at its prior: 1 pseudo-visit at the leaf's no-information value, or with
@@ -193,7 +214,7 @@ class MacroSearch:
             acts.append(v)
             rew.append(r)
             disc.append(g)
-            q.append(r + g * (self.look_value(b, v, root_belief) if exact else self.leaf(b, v, root_belief)))
+            q.append(r + g * (self.fresh_look_value(b, v, root_belief) if exact else self.leaf(b, v, root_belief)))
         k = min(self.cfg.find_top_k, int((b > 0).sum()))
         top = np.argpartition(-b, k - 1)[:k]
         top = top[np.argsort(-b[top], kind="stable")]

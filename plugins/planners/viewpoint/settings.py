@@ -41,6 +41,9 @@ class ViewpointConfig:
     prior_visits: int = 50  # root actions start at their exact one-look expectation with this many pseudo-visits
     spent_overlap: float = 1.0  # deterministic detector: a pose with this share of its fan already looked through is spent
     tour_scale: float = 0.6  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
+    # deterministic detector: a cell already seen from n poses counts stale_weight^n of its belief towards what a
+    # new look there can tell (1: every look is fresh evidence, the independent-looks model)
+    stale_weight: float = 0.25
     # the planning reward of a failed Find (null: the problem's R_fail, −1000). The episode ends only at a Find on
     # the target, and a failed one costs one action and zeroes its cell: a smaller penalty Finds earlier
     find_failure: float | None = -50.0
@@ -73,5 +76,6 @@ class ViewpointConfig:
         _int("prior_visits", self.prior_visits, 1)
         if not 0.0 < float(self.spent_overlap) <= 1.0:
             raise ValueError(f"planner.spent_overlap must be in (0, 1], got {self.spent_overlap!r}")
+        _prob("stale_weight", self.stale_weight)
         if not 0.0 < float(self.tour_scale) <= 1.0:
             raise ValueError(f"planner.tour_scale must be in (0, 1], got {self.tour_scale!r}")
