@@ -149,3 +149,37 @@ def test_the_inference_model_is_the_trained_model_fused():
             got = fast(crops.contiguous(memory_format=torch.channels_last), geo)
         assert torch.allclose(got, want, atol=1e-5), path.name
         assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())  # the original is untouched
+
+
+def test_region_features_by_hand():
+    """region_inputs on a hand-made region: box geometry, median depth, and the mean / population std of CIE Lab
+    over the mask (OpenCV's masked statistics) against numpy on the same pixels; the crop's mask channel."""
+    import cv2
+
+    from lcom_plugins.detectors.vild.proposals import Region
+    from lcom_plugins.detectors.vild.region_encoder import GEO_DIM, region_inputs
+
+    rng = np.random.default_rng(1)
+    h, w = 60, 80
+    rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    depth = np.full((h, w), 2.0, np.float32)
+    mask = np.zeros((h, w), dtype=bool)
+    mask[10:30, 20:30] = True
+    mask[12:14, 20:22] = False  # not a full box: statistics over the mask, not the box
+    depth[10:20, 20:30] = 1.0
+    depth[20:30, 20:30] = 3.0
+    depth[10, 25] = np.nan  # invalid depth is left out of the median
+    region = Region(mask, (20, 10, 30, 30), int(mask.sum()))
+    crops, geo = region_inputs(rgb, depth, [region], crop=16)
+    assert crops.shape == (1, 4, 16, 16) and geo.shape == (1, GEO_DIM)
+    lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float64)
+    lab[..., 0] *= 100.0 / 255.0
+    lab[..., 1:] -= 128.0
+    px = lab[mask]
+    d = depth[mask & np.isfinite(depth)]
+    zd = float(np.median(d))
+    want = [25 / w - 0.5, 20 / h - 0.5, 10 / w, 20 / h, np.log(mask.sum() / (h * w)) / 5.0, zd / 4.0,
+            10 / w * zd, 20 / h * zd, *(px.mean(0) / 50.0), *(px.std(0) / 25.0)]
+    np.testing.assert_allclose(geo[0], want, rtol=1e-5, atol=1e-5)
+    # the mask channel: the crop's centre lies inside the region, its corners (context padding) outside
+    assert crops[0, 3, 8, 8] > 0.5 and crops[0, 3, 0, 0] == 0.0

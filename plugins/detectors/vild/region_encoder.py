@@ -68,7 +68,9 @@ def region_inputs(
         m = r.mask[y0:y1, x0:x1]
         dz = d[y0:y1, x0:x1][m & dvalid[y0:y1, x0:x1]]
         zd = float(np.median(dz)) if dz.size else 0.0
-        px = lab[y0:y1, x0:x1][m]
+        # mean and (population) std of Lab over the mask in OpenCV's C loop: numpy's mean/std per region cost
+        # as much as the resizes
+        mean, std = cv2.meanStdDev(lab[y0:y1, x0:x1], mask=m.view(np.uint8))
         geo[i] = (
             cx / w - 0.5,
             cy / h - 0.5,
@@ -78,8 +80,8 @@ def region_inputs(
             zd / 4.0,
             bw / w * zd,
             bh / h * zd,
-            *(px.mean(0) / 50.0),
-            *(px.std(0) / 25.0),
+            *(mean[:, 0] / 50.0),
+            *(std[:, 0] / 25.0),
         )
     return crops, geo
 
