@@ -3,7 +3,8 @@
 Each call:
 
 1. samples viewpoints from the current belief (:func:`.viewpoints.sample_viewpoints`; plus the current pose
-   and the viewpoint of the macro being executed, so a plan can keep its course);
+   and the viewpoint of the macro being executed, so a plan can keep its course), with a deterministic
+   detector by the fresh share of each cell's belief (``stale_weight``: :meth:`ViewpointPlanner._freshness`);
 2. searches a tree of ``LookFrom(v)`` and ``Find(X, Y)`` macro-actions over exact beliefs (:mod:`.search`);
 3. returns the first primitive step of the best macro: a Move of its shortest path, the Look if the robot is at
    v, or the Find.

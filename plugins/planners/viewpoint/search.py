@@ -28,6 +28,11 @@ the max: the chance that the posterior is peaked enough to Find. Each action of 
 under this leaf with one pseudo-visit (``LookFrom``: R(p, v) + γ^{d+1} V_leaf(b, v), no information;
 ``Find``: its exact expectation), so UCB does not spend simulations on hopeless ones. UCB1, unvisited actions first
 (none, with the prior), ties to the first action.
+
+Stale views (``fresh``, from ``stale_weight``; deterministic detectors): f(o) = ρ^n(o), n(o) the poses already
+looked from that saw o. The root's look value is the mixture φ Σ p(z, k) V_leaf(b'_{z,k}) + (1 − φ) V_leaf(b),
+φ = Σ_{o∈V} f(o) b(o) / b(V) (:meth:`MacroSearch.fresh_look_value`), and the tour's weights carry f
+(docs/pouct.md, "Stale views").
 """
 
 from __future__ import annotations
