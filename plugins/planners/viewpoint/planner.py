@@ -87,13 +87,13 @@ class ViewpointPlanner(Planner):
         dist = self.graph.dist(p)
         spent = frozenset(fan.pose_index(q) for q in getattr(belief, "looked", ())) \
             if not self.repeat_informative else frozenset()
-        fresh = self._freshness(belief) if spent else None
+        fresh = None
         if spent:
+            counts = self._look_counts(belief)
+            fresh = self._freshness(belief, counts)
             # a deterministic detector answers near-identical views alike: a pose whose fan lies mostly inside the
             # fans already looked through is spent too (the model would count its look as fresh evidence)
-            seen = np.zeros(grid.n_cells)
-            for q in spent:
-                seen[fan.indices[fan.indptr[q]:fan.indptr[q + 1]]] = 1.0
+            seen = (counts > 0).astype(np.float64)
             sizes = np.diff(fan.indptr)
             overlap = view_mass(fan, seen) / np.maximum(sizes, 1)
             similar = spent | frozenset(np.flatnonzero((overlap >= cfg.spent_overlap) & (sizes > 0)).tolist())
@@ -153,8 +153,16 @@ class ViewpointPlanner(Planner):
         self._chosen = (a, p, root.children[i], float(root.n[i]), float(after), nxt, first)
         return Move(first)
 
-    def _freshness(self, belief) -> np.ndarray | None:
-        """f(o) = stale_weight^n(o), n(o) the number of poses looked from whose fan holds o (None: all fresh).
+    def _look_counts(self, belief) -> np.ndarray:
+        """n(o): the number of poses looked from (``belief.looked``) whose fan holds cell o."""
+        fan = self.problem.fan
+        n = np.zeros(self.problem.grid.n_cells)
+        for q in getattr(belief, "looked", ()):
+            n[fan.cells(q)] += 1.0
+        return n
+
+    def _freshness(self, belief, counts: np.ndarray | None = None) -> np.ndarray | None:
+        """f(o) = stale_weight^n(o), n(o) from :meth:`_look_counts` (or ``counts``) (None: all fresh).
 
         A deterministic detector answers a view it has seen the same way from a neighbouring pose too (the same
         distractor fires again, a miss stays a miss), which the independent-looks model cannot express: f is the
@@ -162,12 +170,7 @@ class ViewpointPlanner(Planner):
         rho = float(self.config.stale_weight)
         if rho >= 1.0 or self.repeat_informative:
             return None
-        fan = self.problem.fan
-        n = np.zeros(self.problem.grid.n_cells)
-        for q in getattr(belief, "looked", ()):
-            i = fan.pose_index(q)
-            n[fan.indices[fan.indptr[i]:fan.indptr[i + 1]]] += 1.0
-        return rho ** n
+        return rho ** (self._look_counts(belief) if counts is None else counts)
 
     def update(self, action: Any, detection, belief, pose) -> None:
         if self.problem is None:

@@ -196,7 +196,8 @@ class MacroSearch:
         """
         if self.fresh is None:
             return self.look_value(b, v, root_belief)
-        view = self.sensor.binned_rows(v)[0]
+        fan = self.problem.fan
+        view = fan.cells(fan.pose_of(v))  # V(v) alone: binned_rows would build the look's matrices twice
         m = float(b[view].sum())
         phi = float(self.fresh[view] @ b[view]) / m if m > 0 else 1.0
         if phi >= 1.0:
