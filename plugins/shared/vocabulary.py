@@ -22,7 +22,8 @@ that names the household modules as a dependency of another plugin.
 
 from __future__ import annotations
 
-from lcom_plugins.environments.household.language import VOCABULARY, all_words, tokenize
+from lcom_plugins.environments.household.language import SIDE_PHRASES, VOCABULARY, all_words, parse, tokenize
 from lcom_plugins.environments.household.objects import CATEGORIES, COLOURS, SIZES, Category
 
-__all__ = ["CATEGORIES", "COLOURS", "SIZES", "VOCABULARY", "Category", "all_words", "tokenize"]
+__all__ = ["CATEGORIES", "COLOURS", "SIDE_PHRASES", "SIZES", "VOCABULARY", "Category", "all_words", "parse",
+           "tokenize"]

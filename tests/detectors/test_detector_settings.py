@@ -135,10 +135,12 @@ PINNED_TRAIN = {
            "num_threads": 2, "device": "auto",  # the GPU when torch sees one
            "resume": True, "init": None, "checkpoint_every": 100, "limit_train": None, "limit_val": 256,
            "val_split": "val", "progress_interval": 5, "export": None,
+           "phrasing": "canonical", "variants_per_caption": 6, "variant_share": 0.5,
            "model": {"widths": [16, 40, 80, 128], "dim": 64, "hidden": 64, "text_hidden": 256}},
     "vild": {"data": "data/household", "synthetic": 0, "out": None, "limit": None, "epochs": 8, "batch": 256,
              "lr": 0.003, "width": 32, "crop": 32, "max_bg": 6, "threads": 2, "seed": 0, "max_minutes": 0,
-             "extra_text": []},
+             "extra_text": [], "phrasing": "canonical", "variant_share": 0.5, "init": None, "resume": True,
+             "cache": True, "checkpoint_minutes": 5.0},
 }
 
 
@@ -170,3 +172,18 @@ def test_a_bad_training_value_fails_when_the_config_is_checked_naming_the_key(de
     cfg = compose([f"detector={detector}", override], config_name="train")
     with pytest.raises(ValueError, match=message):
         check_sections(cfg)
+
+
+@pytest.mark.parametrize("cls, kw, key", [
+    ("vild", {"phrasing": "poetic"}, "train.phrasing"),
+    ("vild", {"variant_share": 1.5}, "train.variant_share"),
+    ("hu", {"phrasing": "poetic"}, "train.phrasing"),
+    ("hu", {"variant_share": -0.1}, "train.variant_share"),
+    ("hu", {"variants_per_caption": 0}, "train.variants_per_caption"),
+])
+def test_a_wrong_phrasing_option_names_the_key(cls, kw, key):
+    from lcom_plugins.detectors.hu.settings import HuTrainConfig
+    from lcom_plugins.detectors.vild.settings import VildTrainConfig
+
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        {"vild": VildTrainConfig, "hu": HuTrainConfig}[cls](**kw)

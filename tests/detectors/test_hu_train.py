@@ -255,3 +255,46 @@ def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeyp
                     assert not mask.any()
                     n_neg += 1
         assert n_pos > 0 and (n_neg > 0) == negatives  # the ablation keeps only the positives
+
+
+def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, monkeypatch):
+    from lcom.detect.detection_data import load_split
+    from lcom_plugins.detectors.hu.train import Batches, reworded
+    from lcom_plugins.shared.vocabulary import parse
+
+    _fake_text(monkeypatch)
+    d = load_split(data, "train", ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id"))
+    kw = dict(seed=0, flip=False, other_objects=3, cross_negatives=2, min_object_pixels=1)
+    canon = Batches(d, 8, **kw)
+    varied = Batches(d, 8, phrasing="varied", variants_per_caption=4, variant_share=0.5, **kw)
+    assert not canon.alternatives and varied.alternatives
+    _, pi0, pt0, pm0, _ = canon.batch(0, 1)
+    _, pi1, pt1, pm1, _ = varied.batch(0, 1)
+    # the same images, pairs and masks: only the words change, never what they name
+    assert torch.equal(pi0, pi1) and torch.equal(pm0, pm1)
+
+    def said(b, e):
+        return next(t for t, x in zip(b.texts, b.emb) if np.array_equal(x, e.numpy()))
+
+    changed = 0
+    for e0, e1 in zip(pt0, pt1):
+        a, b = said(canon, e0), said(varied, e1)
+        if a != b:
+            changed += 1
+            assert b in reworded(a, 4, seed=0)
+            words = b.split()
+            assert all(parse(a)[k] in words for k in ("colour", "size") if k in parse(a))  # the same attributes
+    assert changed > 0
+    # a canonical run draws the captions it always drew: the option adds its own RNG
+    again = Batches(d, 8, **kw).batch(0, 1)
+    assert torch.equal(again[2], pt0)
+
+
+def test_reworded_keeps_the_viewpoint_relation_and_names():
+    from lcom_plugins.detectors.hu.train import reworded
+
+    out = reworded("where is the small red mug on the desk on your left", 50)
+    assert out and all("small red " in o and " on the desk on your left" in o for o in out)
+    assert "the small red mug on the desk on your left please" in out
+    assert len(reworded("the red mug", 3)) == 3 and reworded("the red mug", 3) == reworded("the red mug", 3)
+    assert reworded("a thing over there", 3) == []

@@ -122,6 +122,9 @@ class HuTrainConfig:
     swap_from_step: int = 0  # ... from this global step on (a curriculum: categories first)
     aux_weight: float = 1.0  # weight of the auxiliary dense heads (category / colour / size per pixel); 0: none
     flip: bool = True  # mirror images (and swap left/right in the expression)
+    phrasing: str = "canonical"  # canonical | varied: objects' expressions also said as lcom.detect.phrasing words them
+    variants_per_caption: int = 6  # with varied: other phrasings drawn for each expression
+    variant_share: float = 0.5  # with varied: the chance that a caption is said another way
     num_threads: int = 2
     device: str = "auto"  # auto: the GPU when torch sees one (cuda), else cpu | cpu | cuda | cuda:N
     resume: bool = True  # continue from <out>/last.pt when it exists
@@ -137,7 +140,8 @@ class HuTrainConfig:
     def __post_init__(self) -> None:
         for key, lo in (("epochs", 1), ("batch_size", 1), ("topk", 1), ("margin_px", 0), ("other_objects", 0),
                         ("cross_negatives", 0), ("min_object_pixels", 0), ("swap_captions", 0),
-                        ("swap_from_step", 0), ("num_threads", 0), ("checkpoint_every", 1), ("seed", 0)):
+                        ("swap_from_step", 0), ("num_threads", 0), ("checkpoint_every", 1), ("seed", 0),
+                        ("variants_per_caption", 1)):
             integer(f"train.{key}", getattr(self, key), lo)
         optional_integer("train.limit_train", self.limit_train, 1)
         optional_integer("train.limit_val", self.limit_val, 1)
@@ -147,4 +151,6 @@ class HuTrainConfig:
         for key in ("weight_decay", "fg_weight", "image_loss_weight", "aux_weight", "max_minutes", "progress_interval"):
             number(f"train.{key}", getattr(self, key), 0.0, what="a finite number >= 0")
         choice("train.pixel_loss", self.pixel_loss, PIXEL_LOSSES)
+        choice("train.phrasing", self.phrasing, ("canonical", "varied"))
+        number("train.variant_share", self.variant_share, 0.0, 1.0, what="a share in [0, 1]")
         check_device(self.device)

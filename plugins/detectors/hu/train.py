@@ -99,6 +99,23 @@ def text_embeddings(texts: list[str], cache: Path | None = None) -> np.ndarray:
     return emb
 
 
+def reworded(expression: str, k: int, seed: int = 0) -> list[str]:
+    """Up to ``k`` other phrasings of a household expression (:func:`lcom.detect.phrasing.variants` of its
+    attributes, its viewpoint relation kept), drawn by (``seed``, the text); [] when it names no category."""
+    import zlib
+
+    from lcom.detect.phrasing import variants
+    from lcom_plugins.shared.vocabulary import SIDE_PHRASES, parse  # the household generator's words
+
+    spec = parse(expression)
+    if "category" not in spec:
+        return []
+    out = [v for v in variants((spec["category"], spec.get("colour"), spec.get("size"), spec.get("support"),
+                                spec.get("name")), SIDE_PHRASES.get(spec.get("side"), "")) if v != expression]
+    r = np.random.default_rng([seed, zlib.crc32(expression.encode())])
+    return [out[i] for i in sorted(r.choice(len(out), size=min(k, len(out)), replace=False))] if out else []
+
+
 class Batches:
     """In-memory samples → seeded, resumable mini-batches of (images, pairs, aux labels).
 
@@ -109,7 +126,8 @@ class Batches:
     def __init__(self, data: dict, batch_size: int, seed: int, flip: bool, negatives: bool = True,
                  other_objects: int = 3, cross_negatives: int = 2, min_object_pixels: int = 4,
                  classes: dict | None = None, cache: Path | None = None, swap_captions: int = 0,
-                 swap_from_step: int = 0):
+                 swap_from_step: int = 0, phrasing: str = "canonical", variants_per_caption: int = 6,
+                 variant_share: float = 0.5):
         self.rgb, self.mask, self.seg = data["rgb"], data["mask"], data["segmentation"]
         self.positive = data["positive"].astype(bool)
         self.target_id = data["target_id"].astype(int)
@@ -150,6 +168,15 @@ class Batches:
         self.visible = [[(int(o["id"]), o["category"], o["colour"], int(o["pixels"])) for o in ob] for ob in objects]
         self.swap_text = {(c, k): tid(f"the {c} {k.replace('_', ' ')}")
                           for c in classes["colour"] for k in classes["category"]}
+        # varied phrasing: each object's expression may be said another way (lcom.detect.phrasing)
+        self.variant_share = float(variant_share)
+        self.alternatives: dict[int, np.ndarray] = {}
+        if phrasing == "varied":
+            said = list(texts)
+            for t in sorted(set(self.own.tolist()) | {t for o in self.others for t, _ in o}):
+                alts = reworded(said[t], int(variants_per_caption), self.seed)
+                if alts:
+                    self.alternatives[t] = np.array([tid(a) for a in alts])
         names = list(texts)
         self.mirrored = np.array([tid(mirror(s)) for s in names]) if flip else np.arange(len(names))
         self.texts = list(texts)
@@ -196,6 +223,13 @@ class Batches:
         mask = (seg == matches[0][0]) if matches else np.zeros(seg.shape, bool)
         return self.swap_text[(new, cat)], mask
 
+    def _reword(self, t: int, r: np.random.Generator) -> int:
+        """Caption ``t`` or, with probability ``variant_share``, one of its other phrasings."""
+        alts = self.alternatives.get(t)
+        if alts is None or r.random() >= self.variant_share:
+            return t
+        return int(alts[int(r.integers(len(alts)))])
+
     def batch(self, epoch: int, step: int):
         import torch
 
@@ -232,6 +266,9 @@ class Batches:
                 swap = self._swap(i, r, seg[j])
                 if swap is not None:
                     caps.append(swap)
+            if self.alternatives:  # its own RNG: a canonical run's captions stay those it always drew
+                rv = np.random.default_rng([self.seed, epoch, int(i), 1])
+                caps = [(self._reword(t, rv), m) for t, m in caps]
             for t, m in caps:
                 pair_img.append(j)
                 pair_txt.append(self.mirrored[t] if flip else t)
@@ -482,6 +519,9 @@ def train(cfg, out_dir: str) -> str:
                       min_object_pixels=int(_get(cfg, "min_object_pixels", 4)),
                       swap_captions=int(_get(cfg, "swap_captions", 0)),
                       swap_from_step=int(_get(cfg, "swap_from_step", 0)),
+                      phrasing=str(_get(cfg, "phrasing", "canonical")),
+                      variants_per_caption=int(_get(cfg, "variants_per_caption", 6)),
+                      variant_share=float(_get(cfg, "variant_share", 0.5)),
                       classes=classes, cache=out / "text_cache.npz")
     val_emb = text_embeddings(list(val_data["expression"]), out / "val_text_cache.npz")
     log.info("loaded %d train / %d val samples %s, %d captions, in %.1fs", n, len(val_data["rgb"]), image_size,

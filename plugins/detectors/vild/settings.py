@@ -20,7 +20,7 @@ from typing import Any
 
 from lcom.run.plugins import yaml_default
 
-from ...checks import integer, number, number_list, optional_integer
+from ...checks import choice, integer, number, number_list, optional_integer
 from .proposals import ProposalConfig
 
 BACKENDS = ("minilm", "open_clip")
@@ -133,8 +133,17 @@ class VildTrainConfig:
     seed: int = 0
     max_minutes: float = 0  # > 0: stop training after this many minutes
     extra_text: list[str] = field(default_factory=list)  # expressions whose embeddings are cached in the weights
+    phrasing: str = "canonical"  # canonical | varied: also lcom.detect.phrasing's wordings of each caption
+    variant_share: float = 0.5  # with varied: the chance that a caption is a varied wording at a step
+    init: str | None = None  # start from these region-encoder weights (fine-tune)
+    resume: bool = True  # continue from <out>.ckpt when it exists (written with the same options)
+    cache: bool = True  # read / write the extracted regions next to the data (vild_regions-*.npz)
+    checkpoint_minutes: float = 5.0  # write <out>.ckpt this often, and after every epoch
 
     def __post_init__(self) -> None:
+        choice("train.phrasing", self.phrasing, ("canonical", "varied"))
+        number("train.variant_share", self.variant_share, 0.0, 1.0, what="a share in [0, 1]")
+        number("train.checkpoint_minutes", self.checkpoint_minutes, 0.0, what="a finite number >= 0")
         for key, lo in (("synthetic", 0), ("epochs", 1), ("batch", 1), ("width", 1), ("crop", 4), ("max_bg", 0),
                         ("threads", 0), ("seed", 0)):
             integer(f"train.{key}", getattr(self, key), lo)
