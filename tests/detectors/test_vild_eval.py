@@ -104,3 +104,29 @@ def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
     if len(same) == out["canonical"]["n"]:  # every paraphrase spells its canonical expression
         assert out["canonical"]["object_rank"] == out["paraphrase"]["object_rank"]
     json.dumps(out)  # the report is plain JSON
+
+
+def test_object_rank_is_also_reported_per_asset_split(tmp_path):
+    import pytest
+
+    pytest.importorskip("torch")
+    from lcom_plugins.environments.household import assets as C
+
+    if not C.packs_installed():
+        pytest.skip('needs the asset packs: pip install -e ".[assets]"')
+    import numpy as np
+
+    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.evaluate import evaluate
+    from lcom_plugins.environments.household.dataset import build
+
+    build(str(tmp_path / "d"), 2, 10, seed=4, val_frac=0, test_frac=1, splits=["test"], progress=False,
+          negative_frac=0.0, objects="assets", asset_split="all")
+    z = np.load(tmp_path / "d" / "test-0000.npz")
+    out = evaluate(VildDetector(), str(tmp_path / "d"), "test", progress=False)
+    splits = {k: v for k, v in out.items() if k.startswith("split:")}
+    assert splits and sum(v["n"] for v in splits.values()) == out["original"]["n"]
+    assert set(splits) <= {f"split:{s}" for s in (*C.SPLITS, "primitive")}
+    for k, v in splits.items():  # each split's looks are the positives of that split that had proposals
+        assert 0 < v["n"] <= int(sum(bool(p) and (str(a) or "primitive") == k[6:]
+                                     for p, a in zip(z["positive"], z["asset_split"])))

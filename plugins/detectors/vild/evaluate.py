@@ -88,7 +88,8 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
     for f in files:
         with np.load(f, allow_pickle=False) as zf:
             z = {k: zf[k] for k in ("rgb", "depth", "mask", "positive", "expression", "category", "colour",
-                                    "segmentation", "target_id") + (("objects",) if phrasings else ())}
+                                    "segmentation", "target_id") + (("objects",) if phrasings else ())
+                 + (("asset_split",) if "asset_split" in zf.files else ())}
         base, offset = offset, offset + len(z["positive"])
         for i in np.nonzero(z["positive"])[0]:
             if limit is not None and n_seen >= limit:
@@ -123,6 +124,8 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
                 top1, rank = bool(on_t[int(np.argmax(s))]), bool(best_t > best_o)
                 chance = 1.0 / (1 + sum(bool(o.any()) for o in owner))
                 keys = [c]
+                if c == "original" and "asset_split" in z:  # also per asset split (docs/household.md)
+                    keys.append(f"split:{str(z['asset_split'][i]) or 'primitive'}")
                 if c in ("colour", "category"):  # also per unseen word
                     old = set(expr.split())
                     keys.append(f"{c}:{' '.join(w for w in e.split() if w not in old)}")
