@@ -500,6 +500,9 @@ def run(options: dict, out: str | None = None) -> str:
     if o["init"]:
         from .region_encoder import load
 
+        if not os.path.isfile(str(o["init"])):
+            raise ValueError(f"train.init {str(o['init'])!r} does not exist; give the weights file of an earlier run "
+                             "(e.g. plugins/detectors/vild/weights/region_encoder_mixed.pt)")
         try:
             init_model, _, _ = load(o["init"])
         except ValueError as e:
