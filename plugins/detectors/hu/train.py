@@ -10,7 +10,10 @@ attribute swaps: "the <colour> <category>" for a visible object's category
 in another colour — mostly hard negatives (the right category in view, the
 wrong colour: empty mask), sometimes another visible object (its mask),
 from global step ``swap_from_step`` on (a curriculum: categories first). A 9.5k-image dataset so
-gives ~50k (image, caption) pairs an epoch for the price of 9.5k encodings.
+gives ~50k (image, caption) pairs an epoch for the price of 9.5k encodings. With ``phrasing:
+varied`` an object's expression is, with probability ``variant_share``, said in one of
+``variants_per_caption`` other phrasings of the same attributes (:func:`reworded`,
+lcom.detect.phrasing); the pair's mask stays the same.
 
 Loss per (image, caption) pair, averaged over pairs:
 
