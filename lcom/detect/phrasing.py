@@ -22,6 +22,9 @@ from __future__ import annotations
 
 from typing import Sequence
 
+#: the values of the training commands' ``train.phrasing``
+PHRASINGS: tuple[str, ...] = ("canonical", "varied")
+
 #: ``{np}`` is the noun phrase ("small red mug"); the relation, if any, follows it.
 TEMPLATES: tuple[str, ...] = (
     "a {np}",

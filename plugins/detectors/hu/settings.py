@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lcom.detect.phrasing import PHRASINGS
 from lcom.run.plugins import yaml_default
 
 from ...checks import choice, integer, number, optional_integer
@@ -151,6 +152,6 @@ class HuTrainConfig:
         for key in ("weight_decay", "fg_weight", "image_loss_weight", "aux_weight", "max_minutes", "progress_interval"):
             number(f"train.{key}", getattr(self, key), 0.0, what="a finite number >= 0")
         choice("train.pixel_loss", self.pixel_loss, PIXEL_LOSSES)
-        choice("train.phrasing", self.phrasing, ("canonical", "varied"))
+        choice("train.phrasing", self.phrasing, PHRASINGS)
         number("train.variant_share", self.variant_share, 0.0, 1.0, what="a share in [0, 1]")
         check_device(self.device)

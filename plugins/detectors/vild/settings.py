@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lcom.detect.phrasing import PHRASINGS
 from lcom.run.plugins import yaml_default
 
 from ...checks import choice, integer, number, number_list, optional_integer
@@ -141,7 +142,7 @@ class VildTrainConfig:
     checkpoint_minutes: float = 5.0  # write <out>.ckpt this often, and after every epoch
 
     def __post_init__(self) -> None:
-        choice("train.phrasing", self.phrasing, ("canonical", "varied"))
+        choice("train.phrasing", self.phrasing, PHRASINGS)
         number("train.variant_share", self.variant_share, 0.0, 1.0, what="a share in [0, 1]")
         number("train.checkpoint_minutes", self.checkpoint_minutes, 0.0, what="a finite number >= 0")
         for key, lo in (("synthetic", 0), ("epochs", 1), ("batch", 1), ("width", 1), ("crop", 4), ("max_bg", 0),

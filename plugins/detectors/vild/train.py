@@ -48,6 +48,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 # the household scenes' object library: a declared dependency (see that module)
+from lcom.detect.phrasing import PHRASINGS
 from lcom_plugins.shared.vocabulary import CATEGORIES, parse
 
 from .proposals import ProposalConfig, Region, propose
@@ -288,7 +289,7 @@ class OptionsMismatch(ValueError):
 
 def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=32, seed=0, val_frac=0.05,
           threads=2, max_minutes=0.0, log=print, variants=None, variant_share=0.5, init_state=None,
-          checkpoint=None, checkpoint_minutes=5.0, fingerprint=None):
+          checkpoint=None, checkpoint_minutes=5.0, options=None):
     """Fit the region encoder; returns (model, history dict).
 
     Multi-positive contrastive loss in both directions (a region is true for
@@ -302,7 +303,7 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     ``variants`` (from :func:`variant_table`): at each step each spec's text is one of its phrasings
     with probability ``variant_share``. ``init_state``: a state dict to start from. ``checkpoint``: a
     file written every ``checkpoint_minutes`` and after each epoch, and resumed from when it exists
-    (its ``fingerprint``, the training options, must equal this run's).
+    (the training ``options`` it was written with must equal this run's).
     """
     import torch
     from torch import nn
@@ -337,11 +338,12 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     done = 0
     hist = {"epoch_loss": [], "val_acc": []}
     start_ep, start_j, order, elapsed0, finished = 0, 0, None, 0.0, False
+    options = json.loads(json.dumps(options or {}))  # plain JSON values: compared as saved, loaded weights_only
     if checkpoint is not None and Path(checkpoint).is_file():
         st = torch.load(checkpoint, map_location="cpu", weights_only=True)
-        if st.get("fingerprint") != fingerprint:
-            old, new = st.get("options", {}), json.loads(fingerprint or "{}")
-            diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        old = st.get("options", {})
+        if old != options:
+            diff = sorted(k for k in set(old) | set(options) if old.get(k) != options.get(k))
             raise OptionsMismatch(
                 f"checkpoint {checkpoint} was written with other training options ({', '.join(diff) or 'format'} "
                 f"differ); give the same options to resume it, or delete it (or set resume=false) to start over")
@@ -358,7 +360,7 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     def save_checkpoint(ep, j, order_, finished_=False):
         if checkpoint is None:
             return
-        st = {"fingerprint": fingerprint, "options": json.loads(fingerprint or "{}"), "model": model.state_dict(),
+        st = {"options": options, "model": model.state_dict(),
               "opt": opt.state_dict(), "torch_rng": torch.get_rng_state(), "np_rng": json.loads(json.dumps(rng.bit_generator.state, default=int)),  # plain ints: weights_only loads it
               "epoch": ep, "j": j, "done": done, "elapsed": time.time() - t0,
               "order": None if order_ is None else torch.from_numpy(np.asarray(order_)), "hist": hist,
@@ -390,9 +392,9 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     def phrased():  # this step's text of each spec: a varied phrasing with probability variant_share
         if V is None:
             return T
-        pick = V0 + (torch.rand(K) * VN).long().clamp(max=VN.clamp(min=1) - 1)
+        pick = (V0 + (torch.rand(K) * VN).long()).clamp(max=len(V) - 1)  # a spec's rows: V0 .. V0 + VN - 1
         use = (torch.rand(K) < variant_share) & (VN > 0)
-        return torch.where(use[:, None], V[pick.clamp(max=len(V) - 1)], T)
+        return torch.where(use[:, None], V[pick], T)
 
     def step_loss(e, b, Tk):
         rc, o = RC[b], OBJ[b]
@@ -475,7 +477,6 @@ DEFAULTS = {
 }
 #: options that do not change what is trained (left out of a checkpoint's fingerprint)
 _RUN_ONLY = ("out", "threads", "extra_text", "resume", "cache", "checkpoint_minutes")
-PHRASINGS = ("canonical", "varied")
 
 
 def _file_sha(path: str) -> str:
@@ -544,7 +545,7 @@ def run(options: dict, out: str | None = None) -> str:
                         lr=float(o["lr"]), width=int(o["width"]), seed=int(o["seed"]), threads=int(o["threads"]),
                         max_minutes=float(o["max_minutes"]), variants=variants,
                         variant_share=float(o["variant_share"]), init_state=init_state, checkpoint=str(ckpt),
-                        checkpoint_minutes=float(o["checkpoint_minutes"]), fingerprint=json.dumps(fp, sort_keys=True))
+                        checkpoint_minutes=float(o["checkpoint_minutes"]), options=fp)
     from .backends import normalize_expression
     from .region_encoder import save
 
