@@ -1,4 +1,7 @@
-"""Ground-truth masks of a split's positives: exact-cell rate, old projection (centroid pixel at mean depth) vs new."""
+"""Ground-truth masks of a split's positives: exact-cell rate, old projection (centroid pixel at mean depth) vs new.
+
+Usage: python benchmarks/localisation_gt.py SPLIT [DATA]   (DATA defaults to data/household_large)
+"""
 
 import sys
 
@@ -8,7 +11,7 @@ from lcom.detect.detection_data import camera_of, load_split
 from lcom.model.projection import mask_to_point
 
 split = sys.argv[1]
-d = load_split("data/household_large", split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))
+d = load_split(sys.argv[2] if len(sys.argv) > 2 else "data/household_large", split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))
 H, W = d["mask"].shape[1:]
 
 
@@ -23,9 +26,11 @@ for name, f in (("old", old), ("new", mask_to_point)):
     for i in np.flatnonzero(d["positive"]):
         cam = camera_of(d["K"][i], d["T_world_cam"][i], H, W)
         p = f(d["mask"][i], d["depth"][i].astype(np.float32), cam)
+        n += 1
+        if p is None:  # no valid depth under the mask: a miss
+            continue
         dx = np.floor(p[0] / 0.25) - np.floor(d["target_xyz"][i, 0] / 0.25)
         dy = np.floor(p[1] / 0.25) - np.floor(d["target_xyz"][i, 1] / 0.25)
-        n += 1
         hit = np.hypot(dx, dy) <= 1.5
         h += hit
         e += hit and dx == 0 and dy == 0
