@@ -8,10 +8,11 @@ import sys
 import numpy as np
 
 from lcom.detect.detection_data import camera_of, load_split
-from lcom.model.projection import mask_to_point
+from lcom.model.projection import RESOLUTION, mask_to_point
 
 split = sys.argv[1]
-d = load_split(sys.argv[2] if len(sys.argv) > 2 else "data/household_large", split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))
+data = sys.argv[2] if len(sys.argv) > 2 else "data/household_large"
+d = load_split(data, split, ("depth", "mask", "positive", "K", "T_world_cam", "target_xyz"))
 H, W = d["mask"].shape[1:]
 
 
@@ -29,8 +30,8 @@ for name, f in (("old", old), ("new", mask_to_point)):
         n += 1
         if p is None:  # no valid depth under the mask: a miss
             continue
-        dx = np.floor(p[0] / 0.25) - np.floor(d["target_xyz"][i, 0] / 0.25)
-        dy = np.floor(p[1] / 0.25) - np.floor(d["target_xyz"][i, 1] / 0.25)
+        dx = np.floor(p[0] / RESOLUTION) - np.floor(d["target_xyz"][i, 0] / RESOLUTION)
+        dy = np.floor(p[1] / RESOLUTION) - np.floor(d["target_xyz"][i, 1] / RESOLUTION)
         hit = np.hypot(dx, dy) <= 1.5
         h += hit
         e += hit and dx == 0 and dy == 0

@@ -130,3 +130,12 @@ def test_object_rank_is_also_reported_per_asset_split(tmp_path):
     for k, v in splits.items():  # each split's looks are the positives of that split that had proposals
         assert 0 < v["n"] <= int(sum(bool(p) and (str(a) or "primitive") == k[6:]
                                      for p, a in zip(z["positive"], z["asset_split"])))
+
+
+def test_evaluation_command_names_a_missing_dataset_in_one_line_with_exit_code_2(tmp_path, capsys):
+    from lcom_plugins.detectors.vild.evaluate import main
+
+    (tmp_path / "data").mkdir()  # a folder with no test shards
+    assert main(["--data", str(tmp_path / "data"), "--split", "test"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("error: ") and "no test-*.npz shards" in err

@@ -145,3 +145,15 @@ def test_extracted_regions_are_cached_per_dataset_and_options(tmp_path, monkeypa
     assert l2 == labels and np.array_equal(c2, crops) and np.array_equal(g2, geos)
     with pytest.raises(AssertionError, match="extracted again"):  # another option is another cache entry
         vt.cached_extract(str(data), "train", None, pc, 16, 3, 0, log=lambda *a, **k: None)
+
+
+@pytest.mark.parametrize("make, says", [("missing", "does not exist"), ("empty", "no train-*.npz shards")])
+def test_training_command_names_a_missing_dataset_in_one_line_with_exit_code_2(tmp_path, capsys, make, says):
+    from lcom_plugins.detectors.vild.train import main
+
+    data = tmp_path / "data"
+    if make == "empty":
+        data.mkdir()  # a folder with no train shards
+    assert main(["--data", str(data), "--out", str(tmp_path / "w.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("error: ") and says in err and str(data) in err

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import sys
 import time
 
 import numpy as np
@@ -65,10 +66,8 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
              paraphrases: str | None = None) -> dict:
     """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file (lcom.detect.paraphrase),
     adding the condition ``paraphrase`` and the canonical expressions of the same looks (``canonical``)."""
-    import glob
-    import os
-
     from lcom.detect import paraphrase as para
+    from lcom.detect.detection_data import shard_paths
 
     from .proposals import propose
 
@@ -81,9 +80,7 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
     phrasings = para.load(paraphrases) if paraphrases else None
     conds = ("original", "colour", "category", "both") + (("canonical", "paraphrase") if phrasings else ())
     res = {c: {"n": 0, "top1": 0, "rank": 0, "chance": 0.0} for c in conds}
-    files = sorted(glob.glob(os.path.join(data, f"{split}-*.npz")))
-    if not files:
-        raise FileNotFoundError(f"no {split}-*.npz shards under {data}")
+    files = shard_paths(data, split)
     n_seen, t0, ms, offset = 0, time.time(), [], 0
     for f in files:
         with np.load(f, allow_pickle=False) as zf:
@@ -191,13 +188,17 @@ def main(argv: list | None = None) -> int:
     a = ap.parse_args(argv)
     from . import VildDetector
 
-    det = VildDetector(weights=a.weights)
-    if a.thresholds:
-        t = youden_threshold(records(det, a.data, "val", a.limit))
-        test = records(det, a.data, a.split, a.limit)
-        out = {"always": at_threshold(test, None), "fitted_on_val": at_threshold(test, t)}
-    else:
-        out = evaluate(det, a.data, a.split, a.limit, paraphrases=a.paraphrases)
+    try:  # bad input (a missing dataset or weights file, a malformed paraphrase file): one line, exit code 2
+        det = VildDetector(weights=a.weights)
+        if a.thresholds:
+            t = youden_threshold(records(det, a.data, "val", a.limit))
+            test = records(det, a.data, a.split, a.limit)
+            out = {"always": at_threshold(test, None), "fitted_on_val": at_threshold(test, t)}
+        else:
+            out = evaluate(det, a.data, a.split, a.limit, paraphrases=a.paraphrases)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     print(json.dumps(out, indent=1))
     if a.json:
         with open(a.json, "w") as fh:

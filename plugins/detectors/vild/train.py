@@ -36,10 +36,10 @@ the training vocabulary never loads MiniLM) and metadata for the model card.
 from __future__ import annotations
 
 import argparse
-import glob
 import hashlib
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +48,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 # the household scenes' object library: a declared dependency (see that module)
+from lcom.detect.detection_data import shard_paths
 from lcom.detect.phrasing import PHRASINGS
 from lcom_plugins.shared.vocabulary import CATEGORIES, parse
 
@@ -70,12 +71,7 @@ class Sample:
 # ----------------------------------------------------------------- sources
 def dataset_samples(data: str | os.PathLike, split: str = "train", limit: int | None = None) -> Iterator[Sample]:
     """Frames of the household dataset's ``{split}-NNNN.npz`` shards (every frame, positives and negatives)."""
-    files = sorted(glob.glob(os.path.join(str(data), f"{split}-*.npz")))
-    if not files:
-        raise FileNotFoundError(
-            f"no {split}-*.npz shards under {data}; build them with "
-            "`python -m lcom_plugins.environments.household.dataset --out DIR`"
-        )
+    files = shard_paths(data, split)
     n = 0
     for f in files:
         with np.load(f, allow_pickle=False) as zf:  # an npz member is decompressed at every access: once
@@ -208,9 +204,9 @@ def cached_extract(data: str, split: str, limit: int | None, proposal_config: Pr
 
     from .region_encoder import FEATURE_VERSION
 
-    shards = sorted(glob.glob(os.path.join(str(data), f"{split}-*.npz")))
+    shards = shard_paths(data, split)
     key = hashlib.sha256(json.dumps({
-        "shards": [(os.path.basename(f), os.path.getsize(f)) for f in shards], "limit": limit,
+        "shards": [(f.name, f.stat().st_size) for f in shards], "limit": limit,
         "proposals": dataclasses.asdict(proposal_config), "crop": crop, "max_bg": max_bg, "seed": seed,
         "features": FEATURE_VERSION, "labels": LABEL_FIELDS}, sort_keys=True).encode()).hexdigest()[:12]
     path = Path(data) / f"vild_regions-{split}-{key}.npz"
@@ -585,7 +581,7 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--lr", type=float, default=DEFAULTS["lr"])
     ap.add_argument("--max-minutes", type=float, default=0.0, help="stop training after this long")
     ap.add_argument("--extra-text", nargs="*", default=[], help="more expressions to cache in the weights")
-    ap.add_argument("--phrasing", choices=PHRASINGS, default="canonical",
+    ap.add_argument("--phrasing", choices=PHRASINGS, default=DEFAULTS["phrasing"],
                     help="varied: also train on lcom.detect.phrasing's wordings of each caption")
     ap.add_argument("--variant-share", type=float, default=DEFAULTS["variant_share"])
     ap.add_argument("--init", default=None, help="start from these region-encoder weights (fine-tune)")
@@ -598,7 +594,7 @@ def main(argv: list | None = None) -> int:
     try:
         run(vars(a))
     except ValueError as e:
-        print(f"error: {e}", file=__import__("sys").stderr)
+        print(f"error: {e}", file=sys.stderr)
         return 2
     return 0
 
