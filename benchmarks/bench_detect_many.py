@@ -32,7 +32,7 @@ def frames():
     from lcom.model.grid import GridMap
     from lcom.model.noise import NoiseParams
     from lcom.model.problem import SearchProblem
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
 
     grid = GridMap(np.zeros((16, 16), np.int8), 0.25)
     problem = SearchProblem(grid, FanTable(grid, FanParams(90.0, 0.5, 4.0)), NoiseParams(0.5, 0.6, 0.9))

@@ -33,7 +33,7 @@ from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
 from lcom.run.app import episode_seed
 from lcom.run.episode import Limits, run_episode
-from lcom.run.reference import PERFECT_NOISE
+from lcom.plugin.reference import PERFECT_NOISE
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment, generate_room
 from lcom_plugins.planners.pouct import PouctPlanner

@@ -45,7 +45,7 @@ def pct(x, q):
 def latency(steps: int) -> None:
     from lcom.model.camera import Camera, Intrinsics
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
     from lcom.tools.server import Client, SearchServer
 
     with socket.socket() as s:

@@ -1,12 +1,8 @@
 """lcom: visual object search with Language-Conditioned Observation Models.
 
-Plugins import only the marker: ``from lcom import hookimpl``.
+A plugin imports what it needs from :mod:`lcom.api`, the public API (docs/plugin_guide.md).
 """
-
-import pluggy
 
 __version__ = "0.2.0"
 
-hookimpl = pluggy.HookimplMarker("lcom")
-
-__all__ = ["hookimpl", "__version__"]
+__all__ = ["__version__"]

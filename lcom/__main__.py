@@ -23,7 +23,7 @@ def _run(cfg) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["plugins"]:
-        from lcom.run.plugins import get_plugin_host
+        from lcom.plugin.host import get_plugin_host
 
         print(get_plugin_host().describe())
         return 0

@@ -13,7 +13,7 @@ import math
 import numbers
 from typing import Any, Iterable
 
-from lcom.model.fan import FanParams
+from lcom.api import FanParams
 
 #: an environment's ``fan`` default: the run's own fan section (the core plans with it), interpolated by Hydra.
 #: An environment built in Python, without a run, gets the string unresolved and treats it as null.

@@ -12,7 +12,7 @@ from lcom.model.actions import Find, Look, Move
 from lcom.run.agent import AgentError, SearchAgent, snap_pose
 from lcom.run.episode import run_episode
 from lcom.model.grid import WALL, GridMap, Pose
-from lcom.run.interfaces import Task
+from lcom.plugin.interfaces import Task
 from lcom.model.noise import NoiseModel
 from lcom_plugins.planners.greedy import GreedyPlanner
 
@@ -126,7 +126,7 @@ class _Rec(GreedyPlanner):
 
 def test_each_report_updates_the_belief_and_tells_the_planner():
     from lcom.model.belief import Belief
-    from lcom.run.interfaces import Detection, Frame
+    from lcom.plugin.interfaces import Detection, Frame
     from lcom.model.observation_model import LCOM
 
     env, task, problem, det = setup()
@@ -166,7 +166,7 @@ def test_each_report_updates_the_belief_and_tells_the_planner():
 def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
     from dataclasses import replace
 
-    from lcom.run.interfaces import Detection, Frame
+    from lcom.plugin.interfaces import Detection, Frame
 
     env, task, problem, det = setup()
     problem = replace(problem, repeat_looks_informative=False)
@@ -183,7 +183,7 @@ def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
 def test_evidence_mode_updates_with_the_evidence_model():
     from lcom.model.belief import Belief
     from lcom.model.evidence import ConfidenceDensities, EvidenceParams
-    from lcom.run.interfaces import Detection, Frame
+    from lcom.plugin.interfaces import Detection, Frame
     from lcom.model.noise import Calibration
     from lcom.model.observation_model import EvidenceModel
 

@@ -8,7 +8,7 @@ import pytest
 
 from lcom.run.app import ConfigError, run
 from lcom.run.config import compose
-from lcom.run.plugins import PluginNotFoundError
+from lcom.plugin.host import PluginNotFoundError
 from lcom.run.rundir import RunDirError
 
 
@@ -74,7 +74,7 @@ def test_image_detector_on_grid_env_is_a_config_error(tmp_path):
     cfg = small()
     from omegaconf import open_dict
 
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     if "hu" not in get_plugin_host().detectors:
         pytest.fail("the hu detector should be installed with lcom")
@@ -330,7 +330,7 @@ def test_agent_from_config_builds_the_agent_the_overrides_describe():
     from lcom.run.app import agent_from_config
     from lcom.model.fan import FanParams
     from lcom.model.grid import GridMap, Pose
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
     from lcom.model.noise import NoiseParams
     from lcom.model.problem import Rewards
 
@@ -362,7 +362,7 @@ def test_agent_from_config_builds_the_agent_the_overrides_describe():
 def test_agent_from_config_seed_fixes_the_detectors_draws():
     from lcom.run.app import agent_from_config
     from lcom.model.grid import GridMap
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
 
     grid = GridMap.from_text(ROOM, 0.5)
 
@@ -445,7 +445,7 @@ def test_run_records_what_each_episode_is_and_summarises_it(tmp_path):
     from lcom.run.app import episode_seed
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.navigation import geometric_lower_bound
-    from lcom.run.plugins import build, get_plugin_host
+    from lcom.plugin.host import build, get_plugin_host
 
     s = run(tiny("repeats=2", "seed=5", "noise=static"), output_dir=str(tmp_path))
     recs = _lines(tmp_path / "episodes.jsonl")
@@ -574,7 +574,7 @@ def test_hints_are_the_initial_belief_of_both_roles_only_when_trusted(tmp_path, 
 
 def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_error():
     from lcom.run.app import _one
-    from lcom.run.plugins import PluginError
+    from lcom.plugin.host import PluginError
 
     class Boom:
         needs_images = False
@@ -588,10 +588,10 @@ def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_err
     from lcom.run.episode import Limits
     from lcom.model.fan import FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.run.interfaces import Task
+    from lcom.plugin.interfaces import Task
     from lcom.model.noise import Calibration, NoiseModel
     from lcom.model.problem import SearchProblem
-    from lcom.run.reference import PERFECT_NOISE
+    from lcom.plugin.reference import PERFECT_NOISE
     from lcom_plugins.environments.grid import GridEnvironment
     from lcom_plugins.planners.greedy import GreedyPlanner
 
@@ -612,10 +612,10 @@ def test_a_detector_without_images_never_makes_the_environment_render():
     from lcom.run.episode import Limits
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.run.interfaces import Environment, Frame, Task
+    from lcom.plugin.interfaces import Environment, Frame, Task
     from lcom.model.noise import Calibration, NoiseModel
     from lcom.model.problem import SearchProblem
-    from lcom.run.reference import PERFECT_NOISE, PerfectDetector
+    from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
     from lcom_plugins.planners.greedy import GreedyPlanner
 
     grid = GridMap.from_text(ROOM, 0.5)

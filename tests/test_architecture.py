@@ -96,12 +96,16 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
 
 
-#: who may import whom inside the core: each layer sees itself and the layers listed (docs/architecture.md)
+#: who may import whom inside the core: each layer sees itself and the layers listed (docs/architecture.md).
+#: model (the math) < plugin (the contract) < detect (detector support) < run (the application) < tools (CLIs);
+#: the public API (lcom.api) gathers names from the layers a plugin may use, never from tools.
 LAYERS = {
     "lcom.model": {"lcom.model"},
-    "lcom.run": {"lcom.model", "lcom.run"},
-    "lcom.detect": {"lcom.model", "lcom.run", "lcom.detect"},
-    "lcom.tools": {"lcom.model", "lcom.run", "lcom.detect", "lcom.tools"},
+    "lcom.plugin": {"lcom.model", "lcom.plugin"},
+    "lcom.detect": {"lcom.model", "lcom.plugin", "lcom.detect"},
+    "lcom.run": {"lcom.model", "lcom.plugin", "lcom.run"},
+    "lcom.tools": {"lcom.model", "lcom.plugin", "lcom.detect", "lcom.run", "lcom.tools"},
+    "lcom.api": {"lcom.model", "lcom.plugin", "lcom.detect", "lcom.run", "lcom.api"},
 }
 
 
@@ -133,9 +137,11 @@ def test_the_layer_check_sees_an_upward_import():
 def test_the_top_level_holds_the_sub_packages_and_only_entry_points():
     top = sorted(p.stem for p in (ROOT / "lcom").glob("*.py"))
     assert len(top) <= 15, top
-    assert {p.name for p in (ROOT / "lcom").iterdir() if (p / "__init__.py").exists()} >= set(n.split(".")[1] for n in LAYERS)
-    # every top-level module other than the package's own is a ``python -m lcom.<tool>`` shim into lcom.tools
-    for name in set(top) - {"__init__", "__main__"}:
+    packages = {p.name for p in (ROOT / "lcom").iterdir() if (p / "__init__.py").exists()}
+    assert packages >= {n.split(".")[1] for n in LAYERS} - {"api"}
+    # every top-level module other than the package's own and the public API is a ``python -m lcom.<tool>``
+    # shim into lcom.tools
+    for name in set(top) - {"__init__", "__main__", "api"}:
         assert f'run_module("lcom.tools.{name}"' in (ROOT / "lcom" / f"{name}.py").read_text(), name
 
 

@@ -4,7 +4,7 @@ tests/test_app.py and tests/test_config.py, run them as subprocesses)."""
 import pytest
 
 from lcom.run import cli
-from lcom.run.plugins import PluginNotFoundError
+from lcom.plugin.host import PluginNotFoundError
 
 
 def exits_with(capsys, fn, *args):

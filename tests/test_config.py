@@ -44,9 +44,9 @@ def test_detector_calibration_is_borrowed_by_name():
 
 
 def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
-    from lcom import hookimpl
+    from lcom.api import hookimpl
     from lcom.run import plugins as plugins_mod
-    from lcom.run.plugins import PluginHost
+    from lcom.plugin.host import PluginHost
 
     class Bare:
         @hookimpl
@@ -97,9 +97,9 @@ def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(mo
 
     from omegaconf import OmegaConf
 
-    from lcom import hookimpl
+    from lcom.api import hookimpl
     from lcom.run import plugins as plugins_mod
-    from lcom.run.plugins import PluginError, PluginHost, yaml_default
+    from lcom.plugin.host import PluginError, PluginHost, yaml_default
 
     (tmp_path / "blob.yaml").write_text("calibration:\n  static: {sigma: 1.0, tpr: 0.7, tnr: 0.8}\n  threshold: 0.5\n")
 
@@ -177,7 +177,7 @@ def only(monkeypatch):
     """A plugin host holding only the given plugin (no entry points: nothing else to store or look up)."""
     import importlib.metadata
 
-    from lcom.run.plugins import PluginHost
+    from lcom.plugin.host import PluginHost
 
     monkeypatch.setattr(importlib.metadata, "entry_points", lambda **kw: [])
     return lambda plugin: PluginHost(extra=[("t", plugin)])
@@ -186,7 +186,7 @@ def only(monkeypatch):
 def test_register_schema_stores_the_schema_and_every_plugins_config(store, only, tmp_path, monkeypatch):
     from omegaconf import OmegaConf
 
-    from lcom import hookimpl
+    from lcom.api import hookimpl
 
     from lcom.run import config
 
@@ -234,7 +234,7 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
     """Every compose registers; an entry already stored from the same config object is kept as it is."""
     from omegaconf import OmegaConf
 
-    from lcom import hookimpl
+    from lcom.api import hookimpl
 
     from lcom.run import config
 
@@ -261,7 +261,7 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
 
 
 def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
-    from lcom import hookimpl
+    from lcom.api import hookimpl
     from lcom.run import config
     from lcom.run import plugins as plugins_mod
 
@@ -304,7 +304,7 @@ def test_a_calibration_in_a_conf_yaml_is_borrowed_resolved(tmp_path, monkeypatch
 def test_a_calibration_from_a_structured_config_is_a_plain_dict(only, monkeypatch):
     from typing import Any
 
-    from lcom import hookimpl
+    from lcom.api import hookimpl
     from lcom.run import plugins as plugins_mod
 
     @dataclasses.dataclass

@@ -2,8 +2,8 @@
 
 import pytest
 
-from lcom.run.plugins import build, get_plugin_host
-from lcom.run.testing import ConformanceError, check_detector, check_environment, check_planner, small_problem
+from lcom.plugin.host import build, get_plugin_host
+from lcom.plugin.testing import ConformanceError, check_detector, check_environment, check_planner, small_problem
 
 HOST = get_plugin_host()
 
@@ -59,7 +59,7 @@ def test_detector(name, image_env):
 
 
 def test_checker_catches_a_detector_outside_v():
-    from lcom.run.interfaces import Detection, Detector
+    from lcom.plugin.interfaces import Detection, Detector
 
     class Wild(Detector):
         needs_images = False
@@ -73,7 +73,7 @@ def test_checker_catches_a_detector_outside_v():
 
 def test_checker_catches_a_planner_that_never_finds():
     from lcom.model.actions import LOOK
-    from lcom.run.interfaces import Planner
+    from lcom.plugin.interfaces import Planner
 
     class Lazy(Planner):
         def plan(self, belief, pose):
@@ -84,7 +84,7 @@ def test_checker_catches_a_planner_that_never_finds():
 
 
 def test_checker_catches_a_detector_that_never_detects():
-    from lcom.run.interfaces import Detection, Detector
+    from lcom.plugin.interfaces import Detection, Detector
 
     class Blind(Detector):
         needs_images = False

@@ -15,7 +15,7 @@ from lcom.model.correlation import (
     correlated_likelihood,
 )
 from lcom.model.observation_model import LCOM
-from lcom.run.testing import small_problem
+from lcom.plugin.testing import small_problem
 
 
 def _cheb(w: int, n: int) -> np.ndarray:
@@ -190,7 +190,7 @@ def test_the_agent_asks_for_t_and_c_on_one_frame_and_applies_both_updates():
     from lcom.model.actions import Look
     from lcom.model.noise import Calibration, NoiseModel, NoiseParams
     from lcom.run.agent import SearchAgent
-    from lcom.run.interfaces import Detection, Frame, Task
+    from lcom.plugin.interfaces import Detection, Frame, Task
 
     problem = small_problem()
     grid = problem.grid

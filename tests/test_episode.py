@@ -6,7 +6,7 @@ import pytest
 
 from lcom.run.episode import Limits, run_episode
 from lcom.model.fan import FanParams, FanTable
-from lcom.run.interfaces import Detection, Detector, Task
+from lcom.plugin.interfaces import Detection, Detector, Task
 from lcom.model.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
@@ -87,7 +87,7 @@ def test_empty_language_is_refused():
 # ---------------------------------------------------------------- mutation testing
 from lcom.model.actions import LOOK, Find, Move  # noqa: E402
 from lcom.model.grid import GridMap, Pose  # noqa: E402
-from lcom.run.interfaces import Environment, Frame, Planner  # noqa: E402
+from lcom.plugin.interfaces import Environment, Frame, Planner  # noqa: E402
 
 ROOM = """
 ######

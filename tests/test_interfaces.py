@@ -1,8 +1,8 @@
-"""lcom/run/interfaces.py: the default behaviour the abstract interfaces give a plugin that does not override it."""
+"""lcom/plugin/interfaces.py: the default behaviour the abstract interfaces give a plugin that does not override it."""
 
 from lcom.model.grid import Direction, GridMap, Pose
-from lcom.run.interfaces import Detector, Environment, Planner, Task
-from lcom.run.testing import small_problem
+from lcom.plugin.interfaces import Detector, Environment, Planner, Task
+from lcom.plugin.testing import small_problem
 
 
 class _Env(Environment):

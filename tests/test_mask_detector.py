@@ -6,7 +6,7 @@ import pytest
 from lcom.model.camera import Camera, Intrinsics, robot_camera_pose
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Frame
+from lcom.plugin.interfaces import Frame
 from lcom.detect.mask_detector import FrameError, MaskDetector, aligned_depth, check_frame
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem

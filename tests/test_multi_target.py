@@ -14,8 +14,8 @@ from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
 from lcom.run.episode import Limits, run_episode, tasks_with_targets
-from lcom.run.interfaces import Environment, Frame, Planner, Task
-from lcom.run.testing import small_problem
+from lcom.plugin.interfaces import Environment, Frame, Planner, Task
+from lcom.plugin.testing import small_problem
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner

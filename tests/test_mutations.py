@@ -71,7 +71,7 @@ def test_discounted_return_by_hand():
     """Bug: the discounted return off by one factor of γ (no test read it)."""
     from lcom.model.actions import LOOK, Find
     from lcom.run.episode import run_episode
-    from lcom.run.interfaces import Detection, Detector, Environment, Frame, Planner, Task
+    from lcom.plugin.interfaces import Detection, Detector, Environment, Frame, Planner, Task
     from lcom.model.problem import SearchProblem
 
     g = GridMap.from_text(ROOM)

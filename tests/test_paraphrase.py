@@ -18,7 +18,7 @@ def test_the_shipped_set_covers_every_category_and_colour():
     from lcom_plugins.environments.household import assets as C
     from lcom_plugins.environments.household import objects as lib
 
-    p = para.load(str(SHIPPED))
+    p = para.load_paraphrases(str(SHIPPED))
     assert set(lib.CATEGORIES) | set(C.asset_categories()) <= set(p.nouns)
     assert set(lib.COLOURS) <= set(p.colours)
     assert len(p.templates) >= 12
@@ -28,7 +28,7 @@ def test_no_paraphrase_is_an_expression_the_generator_makes():
     from lcom_plugins.environments.household import language
     from lcom_plugins.environments.household import objects as lib
 
-    p = para.load(str(SHIPPED))
+    p = para.load_paraphrases(str(SHIPPED))
     made = set()
     for cat in p.nouns:
         noun = cat.replace("_", " ")
@@ -52,23 +52,23 @@ def test_a_look_gets_the_same_phrasing_every_time_and_all_words_take_turns():
 
 def test_only_looks_the_pair_alone_names_are_rewritten():
     objs = json.dumps([{"id": 0, "category": "mug", "colour": "red"}, {"id": 1, "category": "mug", "colour": "blue"}])
-    assert para.eligible("mug", "red", 0, objs)  # the other mug is blue
+    assert para.paraphrase_eligible("mug", "red", 0, objs)  # the other mug is blue
     twin = json.dumps([{"id": 0, "category": "mug", "colour": "red"}, {"id": 3, "category": "mug", "colour": "red"}])
-    assert not para.eligible("mug", "red", 0, twin)  # "my red mug" would name both
-    assert not para.eligible("mug", "red", -1, objs)  # a negative: a red mug is in view
-    assert para.eligible("bowl", "red", -1, objs)
+    assert not para.paraphrase_eligible("mug", "red", 0, twin)  # "my red mug" would name both
+    assert not para.paraphrase_eligible("mug", "red", -1, objs)  # a negative: a red mug is in view
+    assert para.paraphrase_eligible("bowl", "red", -1, objs)
 
 
 def test_a_malformed_file_names_its_field(tmp_path):
     f = tmp_path / "p.yaml"
     f.write_text("templates: ['my {noun}']\ncolours: {red: [red]}\nnouns: {mug: [mug]}\n")
     with pytest.raises(para.ParaphraseError, match=r"template 'my \{noun\}' must hold both"):
-        para.load(str(f))
+        para.load_paraphrases(str(f))
     f.write_text("templates: ['my {colour} {noun}']\ncolours: {red: []}\nnouns: {mug: [mug]}\n")
     with pytest.raises(para.ParaphraseError, match=r"'colours.red' must be a non-empty list"):
-        para.load(str(f))
+        para.load_paraphrases(str(f))
     with pytest.raises(para.ParaphraseError, match="not found"):
-        para.load(str(tmp_path / "nope.yaml"))
+        para.load_paraphrases(str(tmp_path / "nope.yaml"))
 
 
 class WordBound(MaskDetector):

@@ -7,13 +7,13 @@ from pathlib import Path
 import pytest
 
 from lcom.detect import phrasing
-from lcom.detect.paraphrase import load
+from lcom.detect.paraphrase import load_paraphrases
 
 PARAPHRASES = Path(__file__).parent / "data" / "paraphrases.yaml"
 
 
 def test_no_training_phrasing_is_a_paraphrase_set_phrasing():
-    p = load(str(PARAPHRASES))
+    p = load_paraphrases(str(PARAPHRASES))
     for cat, test_nouns in p.nouns.items():
         canonical = phrasing.noun_of(cat)
         assert not (set(phrasing.NOUNS.get(cat, ())) & (set(test_nouns) - {canonical})), cat

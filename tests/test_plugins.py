@@ -2,8 +2,8 @@
 
 import pytest
 
-from lcom import hookimpl
-from lcom.run.plugins import PluginError, PluginHost, PluginNotFoundError
+from lcom.api import hookimpl
+from lcom.plugin.host import PluginError, PluginHost, PluginNotFoundError
 
 
 def test_builtins_come_through_the_entry_point_group():
@@ -104,7 +104,7 @@ def test_a_plugins_detector_and_train_configs_reach_every_app(monkeypatch):
 
 
 def test_load_config_reads_a_plugins_yaml_and_names_a_bad_one(tmp_path):
-    from lcom.run.plugins import load_config
+    from lcom.plugin.host import load_config
 
     good = tmp_path / "c.yaml"
     good.write_text("threshold: 0.5\nfan: ${fan}\n")
@@ -249,7 +249,7 @@ def test_describe_lists_each_kind_with_sources(entry_points):
 def test_a_registry_lists_sorted_and_refuses_bad_registrations():
     from dataclasses import dataclass
 
-    from lcom.run.plugins import Registry
+    from lcom.plugin.host import Registry
 
     reg = Registry("planner")
     with pytest.raises(PluginNotFoundError) as e:
@@ -298,7 +298,7 @@ def test_an_unknown_name_is_a_key_error_whose_message_is_not_quoted():
 def test_yaml_default_reads_the_file_once_and_copies_the_section(tmp_path):
     import dataclasses
 
-    from lcom.run.plugins import yaml_default
+    from lcom.plugin.host import yaml_default
 
     path = tmp_path / "p.yaml"
     path.write_text("calibration:\n  static: {sigma: 1.0}\nother: {a: [1, 2]}\n")
@@ -320,7 +320,7 @@ def test_yaml_default_reads_the_file_once_and_copies_the_section(tmp_path):
 
 
 def test_load_config_names_a_file_that_is_not_yaml(tmp_path):
-    from lcom.run.plugins import load_config
+    from lcom.plugin.host import load_config
 
     bad = tmp_path / "broken.yaml"
     bad.write_text("a: [1, 2\n")
@@ -344,7 +344,7 @@ def test_the_process_wide_host_is_made_once_and_remade_on_reload(entry_points, m
 
 
 def test_build_passes_the_config_keys_and_names_bad_ones():
-    from lcom.run.plugins import Registration, build
+    from lcom.plugin.host import Registration, build
 
     def factory(a, b=2):
         return (a, b)

@@ -26,7 +26,7 @@ def _run(out, *args):
 def _replay(paths, *overrides):
     from lcom.run.app import _section, noise_model
     from lcom.run.config import compose
-    from lcom.run.plugins import build, get_plugin_host
+    from lcom.plugin.host import build, get_plugin_host
 
     cfg = compose(list(overrides))
     name, kw = _section(cfg, "detector")

@@ -1,13 +1,13 @@
-"""lcom.run.reference: the perfect sensor (SPL's reference searcher) on a fan worked out by hand."""
+"""lcom.plugin.reference: the perfect sensor (SPL's reference searcher) on a fan worked out by hand."""
 
 import numpy as np
 import pytest
 
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Frame
+from lcom.plugin.interfaces import Frame
 from lcom.model.problem import SearchProblem
-from lcom.run.reference import PERFECT_NOISE, PerfectDetector
+from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
 
 # 6 x 3 cells of 1 m; a fan of 90° from 0.5 m to 2.5 m
 GRID = GridMap(np.zeros((3, 6), dtype=np.int8), 1.0)

@@ -83,7 +83,7 @@ def test_a_separate_depth_camera_registers_onto_the_single_camera_render():
 
 
 def test_mismatched_sizes_without_a_depth_camera_name_the_fix():
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
     from lcom.detect.mask_detector import FrameError, check_frame
 
     cam = _cam(64, 48, 90)

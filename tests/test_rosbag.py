@@ -86,7 +86,7 @@ def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(househo
     from lcom.run.app import _section, noise_model
     from lcom.run.config import compose
     from lcom.model.fan import FanParams, FanTable
-    from lcom.run.plugins import build, get_plugin_host
+    from lcom.plugin.host import build, get_plugin_host
     from lcom.model.problem import SearchProblem
     from lcom.tools.rosbag import camera_grid_pose, read_frames, replay_frames
 

@@ -62,7 +62,7 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
     from lcom.run.app import _section, noise_model
     from lcom.run.config import compose
     from lcom.run.episode import repeats_informative, run_episode
-    from lcom.run.plugins import build, get_plugin_host
+    from lcom.plugin.host import build, get_plugin_host
 
     addr, _ = served
     env = household.HouseholdEnv(suite="smoke")
@@ -373,7 +373,7 @@ def test_a_session_through_handle_by_hand(monkeypatch):
     """start → act/moved (metric odometry) → observe (uint16 mm depth, a depth camera) → a failed Find → belief → end."""
     from lcom.model.actions import Find, Look, Move
     from lcom.run.agent import ScriptedPlanner
-    from lcom.run.interfaces import Detection
+    from lcom.plugin.interfaces import Detection
 
     s = SearchServer(token="s3cret")
     r = _reply(s.handle(_req("start", language="the red mug", map={"rows": ROOM, "resolution": 0.5}, start=[1, 1, 0],
@@ -429,7 +429,7 @@ def test_a_session_through_handle_by_hand(monkeypatch):
 def test_observe_depth_in_metres_and_a_reply_without_nan(monkeypatch):
     from lcom.model.actions import Look
     from lcom.run.agent import ScriptedPlanner
-    from lcom.run.interfaces import Detection
+    from lcom.plugin.interfaces import Detection
 
     s = SearchServer()
     sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
@@ -561,7 +561,7 @@ def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
         assert agent.problem.grid.resolution == 0.5 and agent.task.task_id == "c1"
         from lcom.model.actions import Look
         from lcom.run.agent import ScriptedPlanner
-        from lcom.run.interfaces import Detection
+        from lcom.plugin.interfaces import Detection
 
         agent.planner = ScriptedPlanner([Look()])
         got = []
@@ -878,7 +878,7 @@ def test_start_takes_a_list_of_expressions_and_each_reply_carries_the_agents_per
     """start with two expressions → a Look's per-target z and c → a Find declared for its target → beliefs → end."""
     from lcom.model.actions import Find, Look
     from lcom.run.agent import ScriptedPlanner
-    from lcom.run.interfaces import Detection
+    from lcom.plugin.interfaces import Detection
 
     s = SearchServer()
     r = _reply(s.handle(_req("start", token=None, **TWO)))

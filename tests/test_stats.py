@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from lcom.detect import calibration
 from lcom.tools import stats
 from lcom.detect.detection_data import iter_samples
 from lcom.detect.mask_detector import MaskDetector
@@ -59,10 +60,10 @@ def data(tmp_path):
 
 
 def test_rates_and_sigma_by_hand(data):
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     assert [r.outcome for r in recs] == ["hit", "hit", "miss", "false_positive", "true_negative"]
     assert (recs[1].dx, recs[1].dy) == (1.0, 0.0)
-    s = stats.summarize(recs)
+    s = calibration.summarize(recs)
     assert s["tpr"] == pytest.approx(2 / 3)
     assert s["tnr"] == pytest.approx(1 / 2)
     assert s["sigma"] == pytest.approx((0 + (1 + 0) / 2) / 2)  # mean over hits of (Δx² + Δy²)/2
@@ -70,27 +71,27 @@ def test_rates_and_sigma_by_hand(data):
 
 
 def test_exact_cell_of_each_record_and_its_rate_over_hits(data):
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     # the hit in the target's cell, the hit one cell east, a null, a false positive, a null
     assert [r.exact_cell for r in recs] == [True, False, False, False, False]
-    s = stats.summarize(recs)
+    s = calibration.summarize(recs)
     assert s["exact_cell_rate_of_hits"] == pytest.approx(1 / 2)
-    assert "| exact_cell_rate_of_hits | 0.500 |" in stats.table(s, stats.suggest_calibration(recs))
+    assert "| exact_cell_rate_of_hits | 0.500 |" in stats.table(s, calibration.suggest_calibration(recs))
     # a Record built without the field derives it from (dx, dy); NaN errors (no detection) are not exact
-    assert stats.Record(0, True, True, True, 1.0, 0.0, 0.0, 5, 1.0).exact_cell is True
-    assert stats.Record(0, True, True, True, 1.0, 0.0, -1.0, 5, 1.0).exact_cell is False
-    assert stats.Record(0, True, False, False, 1.0, math.nan, math.nan, 0, 1.0).exact_cell is False
-    assert math.isnan(stats.summarize([recs[2]])["exact_cell_rate_of_hits"])  # no hits
+    assert calibration.Record(0, True, True, True, 1.0, 0.0, 0.0, 5, 1.0).exact_cell is True
+    assert calibration.Record(0, True, True, True, 1.0, 0.0, -1.0, 5, 1.0).exact_cell is False
+    assert calibration.Record(0, True, False, False, 1.0, math.nan, math.nan, 0, 1.0).exact_cell is False
+    assert math.isnan(calibration.summarize([recs[2]])["exact_cell_rate_of_hits"])  # no hits
 
 
 def test_hit_radius_turns_a_far_detection_into_a_miss(data):
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 0.5, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 0.5, progress=False)
     assert [r.outcome for r in recs][:2] == ["hit", "miss"]
 
 
 def test_calibration_splits_detections_from_nulls(data):
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
-    cal = stats.suggest_calibration(recs, "reported")
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    cal = calibration.suggest_calibration(recs, "reported")
     assert -1.0 < cal["threshold"] <= 2.0
     assert cal["high"]["tpr"] == 1.0 and cal["high"]["tnr"] == 0.0 and cal["high"]["sigma"] == 0.25
     assert cal["low"]["tpr"] == 0.0 and cal["low"]["tnr"] == 1.0
@@ -136,9 +137,9 @@ def test_stats_refuses_a_detector_without_masks():
 def test_curve_is_a_valid_calibration_curve_and_tracks_the_bins(data):
     from lcom.model.noise import Calibration, make_noise_model
 
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
-    cal = stats.suggest_calibration(recs)
-    cal["curve"] = stats.fit_curve(recs, n_bins=2, prior=0.0)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    cal = calibration.suggest_calibration(recs)
+    cal["curve"] = calibration.fit_curve(recs, n_bins=2, prior=0.0)
     c = cal["curve"]
     # bin 1: the two nulls (miss, TN) at c = −1; bin 2: the three detections (hit, hit, FP) at c = 2
     assert c["confidence"] == [-1.0, 2.0]
@@ -149,14 +150,14 @@ def test_curve_is_a_valid_calibration_curve_and_tracks_the_bins(data):
 
 
 def _rec(i, positive, detected, hit, c):
-    return stats.Record(i, positive, detected, hit, c, 0.0 if hit else math.nan, 0.0 if hit else math.nan, 5, 1.0)
+    return calibration.Record(i, positive, detected, hit, c, 0.0 if hit else math.nan, 0.0 if hit else math.nan, 5, 1.0)
 
 
 def test_smoothed_density_integrates_to_one_and_peaks_at_the_data():
     import numpy as np
 
     knots = np.linspace(-2, 4, 61)
-    d = stats.smoothed_density(np.array([1.0] * 50), knots, 0.3)
+    d = calibration.smoothed_density(np.array([1.0] * 50), knots, 0.3)
     assert float(np.sum(0.5 * (d[1:] + d[:-1]) * np.diff(knots))) == pytest.approx(1.0)
     assert knots[int(np.argmax(d))] == pytest.approx(1.0)
     # a Gaussian of sd 0.3 has density 1/(0.3·√2π) ≈ 1.33 at its mode
@@ -175,7 +176,7 @@ def test_fit_evidence_rates_densities_and_a_valid_section():
                                  (20, True, False, False, -1.0), (70, False, False, False, -2.0),
                                  (30, False, True, False, 0.5)):
         recs += [_rec(len(recs), pos, det, hit, float(mu + 0.2 * rng.standard_normal())) for _ in range(n)]
-    ev = stats.fit_evidence(recs, n_knots=80)
+    ev = calibration.fit_evidence(recs, n_knots=80)
     assert ev["rates"] == {"tpr": 0.6, "wrong_place": 0.2, "tnr": 0.7}
     assert ev["counts"] == {"tp": 60, "wp": 20, "miss": 20, "fp": 30, "tn": 70}
     p = EvidenceParams.from_config(ev)
@@ -194,7 +195,7 @@ def test_fit_evidence_event_never_seen_falls_back_to_the_pooled_density():
 
     # ViLD-like: never NULL, so MISS and TN have no looks
     recs = [_rec(i, i % 2 == 0, True, i % 4 == 0, float(i % 7)) for i in range(40)]
-    ev = stats.fit_evidence(recs)
+    ev = calibration.fit_evidence(recs)
     assert ev["counts"]["miss"] == 0 and ev["counts"]["tn"] == 0
     from lcom.model.evidence import RATE_FLOOR
 
@@ -206,23 +207,23 @@ def test_fit_evidence_event_never_seen_falls_back_to_the_pooled_density():
 
 
 def _rec(i, positive, detected, hit, c, dx=math.nan, dy=math.nan):
-    return stats.Record(i, positive, detected, hit, c, dx, dy, 5 if detected else 0, 1.0)
+    return calibration.Record(i, positive, detected, hit, c, dx, dy, 5 if detected else 0, 1.0)
 
 
 def test_sigma_is_the_mean_per_axis_squared_error_of_the_hits_by_hand():
     """σ over hits with Δx ≠ Δy and non-integer errors: ((0.5² + 1.5²)/2 + (2² + 0²)/2) / 2 = 1.625."""
     recs = [_rec(0, True, True, True, 1.0, 0.5, 1.5), _rec(1, True, True, True, 1.0, 2.0, 0.0),
             _rec(2, True, True, False, 1.0, 4.0, 4.0), _rec(3, False, False, False, 0.0)]
-    assert stats.summarize(recs)["sigma"] == pytest.approx(1.625)
+    assert calibration.summarize(recs)["sigma"] == pytest.approx(1.625)
     # the curve's per-bin σ shrinks the same per-axis error towards the overall σ: one bin holding both hits
-    curve = stats.fit_curve(recs + [_rec(4, False, False, False, 0.1)], n_bins=2, prior=0.0)
+    curve = calibration.fit_curve(recs + [_rec(4, False, False, False, 0.1)], n_bins=2, prior=0.0)
     assert curve["sigma"][-1] == pytest.approx(1.625)
 
 
 def test_the_evidence_fit_without_a_single_hit_falls_back_to_sigma_one():
     recs = [_rec(i, True, False, False, 0.1 * i) for i in range(6)] + [_rec(6 + i, False, i % 2 == 0, False, 0.2 * i)
                                                                        for i in range(6)]
-    assert stats.fit_evidence(recs)["sigma"] == 1.0
+    assert calibration.fit_evidence(recs)["sigma"] == 1.0
 
 
 class SlowRedOnly(RedOnly):
@@ -235,7 +236,7 @@ class SlowRedOnly(RedOnly):
 
 def test_each_record_times_its_frame_in_milliseconds(tmp_path):
     data = _write(tmp_path / "hand")
-    recs = stats.evaluate(SlowRedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    recs = calibration.evaluate_detector(SlowRedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     assert all(3.0 <= r.ms < 10_000 for r in recs)  # milliseconds: not seconds, not microseconds
 
 
@@ -245,7 +246,7 @@ def test_a_calibration_with_nothing_to_split_on_is_the_static_one_in_both_bins()
 
     recs = [_rec(0, True, True, True, 0.5, 0.0, 0.0), _rec(1, True, False, False, 0.5),
             _rec(2, False, False, False, 0.5), _rec(3, False, True, False, 0.5, 1.0, 1.0)]
-    cal = stats.suggest_calibration(recs)
+    cal = calibration.suggest_calibration(recs)
     assert cal["threshold"] == 0.5 and cal["information_gain_bits"] == 0.0
     assert cal["high"] == cal["low"] == cal["static"]
     assert cal["static"]["tpr"] == 0.5 and cal["static"]["tnr"] == 0.5
@@ -258,7 +259,7 @@ def test_a_calibration_with_nothing_to_split_on_is_the_static_one_in_both_bins()
 
 def test_evaluate_measures_errors_in_cells_of_the_given_resolution(data):
     # at 0.5 m cells the detection at x = 2.375 and the target at x = 2.125 share cell 4: no error
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.5, 1.5, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.5, 1.5, progress=False)
     assert [(r.dx, r.dy) for r in recs[:2]] == [(0.0, 0.0), (0.0, 0.0)]
     assert [r.exact_cell for r in recs[:2]] == [True, True]
     # a negative has no target: its detection has no error, whatever it found
@@ -266,15 +267,15 @@ def test_evaluate_measures_errors_in_cells_of_the_given_resolution(data):
 
 
 def test_a_detection_exactly_hit_radius_cells_away_is_a_hit(data):
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.0, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.0, progress=False)
     assert [r.outcome for r in recs][:2] == ["hit", "hit"]  # Δ = (1, 0): |Δ| = 1 <= 1
-    recs = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 0.999, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 0.999, progress=False)
     assert [r.outcome for r in recs][:2] == ["hit", "miss"]
 
 
 def test_each_record_counts_the_masks_pixels_and_keeps_the_confidence(data):
     samples = list(iter_samples(data, "test"))
-    recs = stats.evaluate(RedOnly(), samples, 0.25, 1.5, progress=False)
+    recs = calibration.evaluate_detector(RedOnly(), samples, 0.25, 1.5, progress=False)
     red = [int(np.all(s.rgb == synthetic.COLOURS["red"], axis=-1).sum()) for s in samples]
     assert [r.pixels for r in recs] == red and red[0] > 0 and red[2] == red[4] == 0
     assert [r.confidence for r in recs] == [2.0, 2.0, -1.0, 2.0, -1.0]
@@ -283,9 +284,9 @@ def test_each_record_counts_the_masks_pixels_and_keeps_the_confidence(data):
 
 
 def test_evaluate_shows_a_progress_bar_only_when_asked(data, capsys):
-    stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     assert "stats" not in capsys.readouterr().err
-    stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=True)
+    calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=True)
     assert "stats" in capsys.readouterr().err
 
 
@@ -304,7 +305,7 @@ def _six():
 
 
 def test_summary_of_six_looks_by_hand():
-    s = stats.summarize(_six())
+    s = calibration.summarize(_six())
     assert (s["n_pos"], s["n_neg"]) == (4, 2)
     assert s["tpr"] == pytest.approx(2 / 4) and s["tnr"] == pytest.approx(1 / 2)
     assert s["sigma"] == pytest.approx((0 + 0.5) / 2)
@@ -314,7 +315,7 @@ def test_summary_of_six_looks_by_hand():
     assert s["exact_cell_rate_of_hits"] == pytest.approx(1 / 2)
     assert s["ms_per_frame"] == pytest.approx(3.5)  # the median of 1, 2, 3, 4, 5, 10
     c = s["confidence"]
-    assert {o: c[o]["n"] for o in stats.OUTCOMES} == {"hit": 2, "miss": 2, "false_positive": 1, "true_negative": 1}
+    assert {o: c[o]["n"] for o in calibration.OUTCOMES} == {"hit": 2, "miss": 2, "false_positive": 1, "true_negative": 1}
     assert c["hit"] == pytest.approx({"n": 2, "mean": 0.85, "std": 0.05, "p10": 0.81, "median": 0.85, "p90": 0.89})
     # the wrong place (0.5) and the null (0.1) are both misses
     assert c["miss"] == pytest.approx({"n": 2, "mean": 0.3, "std": 0.2, "p10": 0.14, "median": 0.3, "p90": 0.46})
@@ -322,14 +323,14 @@ def test_summary_of_six_looks_by_hand():
 
 
 def test_summary_without_positives_negatives_or_looks_is_nan_not_an_error():
-    s = stats.summarize([_rec(0, False, False, False, 0.0)])
+    s = calibration.summarize([_rec(0, False, False, False, 0.0)])
     for k in ("tpr", "sigma", "detection_rate_pos", "wrong_place_rate_pos", "sigma_all_detections",
               "exact_cell_rate_of_hits"):
         assert math.isnan(s[k]), k
     assert s["tnr"] == 1.0 and s["confidence"]["hit"] == {"n": 0}
-    s = stats.summarize([_rec(0, True, False, False, 0.0)])
+    s = calibration.summarize([_rec(0, True, False, False, 0.0)])
     assert math.isnan(s["tnr"]) and s["tpr"] == 0.0 and s["detection_rate_pos"] == 0.0
-    assert math.isnan(stats.summarize([])["ms_per_frame"])
+    assert math.isnan(calibration.summarize([])["ms_per_frame"])
 
 
 def test_binary_entropy_in_bits():
@@ -358,7 +359,7 @@ def _h(p):
 def test_the_threshold_is_the_split_with_the_most_information_by_hand():
     # correct (in order of confidence): C C C I I C I I. Splitting off the top three leaves 1 of 5 correct
     # below: I(high; correct) = H(1/2) - 5/8·H(1/5) = 0.549 bits; every other split gains less
-    cal = stats.suggest_calibration(_eight())
+    cal = calibration.suggest_calibration(_eight())
     assert 0.6 < cal["threshold"] <= 0.7
     assert cal["information_gain_bits"] == pytest.approx(1 - 5 / 8 * _h(1 / 5), abs=1e-4)
     assert cal["high_fraction"] == 0.375 and cal["null_policy"] == "reported"
@@ -372,7 +373,7 @@ def test_the_threshold_is_the_split_with_the_most_information_by_hand():
 def test_a_low_bin_null_policy_puts_every_null_in_the_low_bin_by_hand():
     # the null at 0.7 now sits below any threshold: the best split keeps the two hits alone above,
     # 2 of the 6 others correct: H(1/2) - 6/8·H(1/3) = 0.311 bits
-    cal = stats.suggest_calibration(_eight(), null_policy="low_bin")
+    cal = calibration.suggest_calibration(_eight(), null_policy="low_bin")
     assert cal["null_policy"] == "low_bin" and cal["high_fraction"] == 0.25
     assert cal["information_gain_bits"] == pytest.approx(1 - 6 / 8 * _h(1 / 3), abs=1e-4)
     assert 0.6 < cal["threshold"] <= 0.8
@@ -381,7 +382,7 @@ def test_a_low_bin_null_policy_puts_every_null_in_the_low_bin_by_hand():
 
 def test_min_fraction_forbids_small_bins_by_hand():
     # with at least 40% of the looks in each bin only the 4 | 4 split is left: 3/4 vs 1/4 correct
-    cal = stats.suggest_calibration(_eight(), min_fraction=0.4)
+    cal = calibration.suggest_calibration(_eight(), min_fraction=0.4)
     assert cal["high_fraction"] == 0.5 and 0.2 < cal["threshold"] <= 0.6
     assert cal["information_gain_bits"] == pytest.approx(1 - _h(1 / 4), abs=1e-4)
 
@@ -391,14 +392,14 @@ def test_equally_good_thresholds_take_the_lowest():
     # the candidates are the 5%..95% quantiles, the lowest inside (0, 1] is 0.05
     recs = [_rec(i, False, True, False, 0.0) for i in range(5)] + [_rec(5 + i, True, True, True, 1.0, 0.0, 0.0)
                                                                   for i in range(5)]
-    cal = stats.suggest_calibration(recs)
+    cal = calibration.suggest_calibration(recs)
     assert cal["threshold"] == 0.05 and cal["information_gain_bits"] == 1.0
     assert cal["high"] == {"sigma": 0.05, "tpr": 1.0, "tnr": 0.0}  # σ = 0 floored
-    assert stats.suggest_calibration(recs, sigma_floor=0.2)["high"]["sigma"] == 0.2
+    assert calibration.suggest_calibration(recs, sigma_floor=0.2)["high"]["sigma"] == 0.2
 
 
 def test_a_calibration_of_no_looks_is_the_fallback_static_values():
-    cal = stats.suggest_calibration([])
+    cal = calibration.suggest_calibration([])
     assert cal["static"] == cal["high"] == cal["low"] == {"sigma": 1.0, "tpr": 0.5, "tnr": 0.5}
     assert cal["threshold"] == 0.0 and cal["information_gain_bits"] == 0.0
 
@@ -417,44 +418,44 @@ def _two_bins():
 
 def test_curve_bins_are_shrunk_towards_the_overall_rates_by_four_pseudo_looks():
     # overall: TPR 3/4, TNR 3/4, σ = (0 + 2 + 1)/3 = 1; each bin: (k + 4·overall) / (n + 4)
-    c = stats.fit_curve(_two_bins(), n_bins=2)
+    c = calibration.fit_curve(_two_bins(), n_bins=2)
     assert c["confidence"] == [0.0, 1.0]
     assert c["tpr"] == [round((1 + 3) / 6, 4), round((2 + 3) / 6, 4)]
     assert c["tnr"] == [round((2 + 3) / 6, 4), round((1 + 3) / 6, 4)]
     assert c["sigma"] == [round((0 + 4) / 5, 4), round((3 + 4) / 6, 4)]
     # without pseudo-looks each bin is its own rates; σ of a bin of exact hits is floored
-    c = stats.fit_curve(_two_bins(), n_bins=2, prior=0.0)
+    c = calibration.fit_curve(_two_bins(), n_bins=2, prior=0.0)
     assert c["tpr"] == [0.5, 1.0] and c["tnr"] == [1.0, 0.5] and c["sigma"] == [0.05, 1.5]
-    assert stats.fit_curve(_two_bins(), n_bins=2, prior=0.0, sigma_floor=0.3)["sigma"] == [0.3, 1.5]
+    assert calibration.fit_curve(_two_bins(), n_bins=2, prior=0.0, sigma_floor=0.3)["sigma"] == [0.3, 1.5]
 
 
 def test_a_curve_bin_without_positives_or_negatives_keeps_the_overall_rate():
     recs = [_rec(0, True, True, True, 0.0, 1.0, 1.0), _rec(1, True, False, False, 0.0),
             _rec(2, False, False, False, 1.0), _rec(3, False, True, False, 1.0)]
-    c = stats.fit_curve(recs, n_bins=2, prior=0.0)
+    c = calibration.fit_curve(recs, n_bins=2, prior=0.0)
     assert c["tpr"] == [0.5, 0.5] and c["tnr"] == [0.5, 0.5] and c["sigma"] == [1.0, 1.0]
     # no negatives at all (TNR undefined): 0.5; no hits at all: σ 1
-    c = stats.fit_curve([_rec(0, True, False, False, 0.0), _rec(1, True, False, False, 1.0)], n_bins=2)
+    c = calibration.fit_curve([_rec(0, True, False, False, 0.0), _rec(1, True, False, False, 1.0)], n_bins=2)
     assert c["tnr"] == [0.5, 0.5] and c["sigma"] == [1.0, 1.0] and c["tpr"] == [0.0, 0.0]
 
 
 def test_curve_knots_are_the_medians_of_quantile_bins():
     recs = [_rec(i, i % 2 == 0, False, False, float(i)) for i in range(10)]
     # quintile edges 1.8, 3.6, 5.4, 7.2: bins {0, 1} {2, 3} {4, 5} {6, 7} {8, 9}
-    assert stats.fit_curve(recs)["confidence"] == [0.5, 2.5, 4.5, 6.5, 8.5]
+    assert calibration.fit_curve(recs)["confidence"] == [0.5, 2.5, 4.5, 6.5, 8.5]
     # tercile edges 3, 6, and a look at an edge goes to the bin above it: {0, 1, 2} {3, 4, 5} {6..9}
-    assert stats.fit_curve(recs, n_bins=3)["confidence"] == [1.0, 4.0, 7.5]
+    assert calibration.fit_curve(recs, n_bins=3)["confidence"] == [1.0, 4.0, 7.5]
 
 
 def test_curve_knots_that_round_to_the_same_value_are_pushed_apart():
     recs = [_rec(0, True, False, False, 0.10001), _rec(1, False, False, False, 0.10004)]
-    assert stats.fit_curve(recs, n_bins=2)["confidence"] == [0.1, 0.101]
+    assert calibration.fit_curve(recs, n_bins=2)["confidence"] == [0.1, 0.101]
 
 
 def test_a_curve_needs_two_different_confidences():
     for recs in ([], [_rec(0, True, False, False, 0.3), _rec(1, False, False, False, 0.3)]):
         with pytest.raises(ValueError, match="at least two different confidences"):
-            stats.fit_curve(recs)
+            calibration.fit_curve(recs)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -471,19 +472,19 @@ def test_smoothed_density_is_a_gaussian_kde_to_within_the_binning(h):
     knots = np.linspace(-3, 3, 121)
     c = np.random.default_rng(1).normal(0.4, 0.8, 200)
     c = c[np.abs(c) < 2.9]
-    assert np.allclose(stats.smoothed_density(c, knots, h), _kde(c, knots, h), rtol=0.02, atol=1e-3)
+    assert np.allclose(calibration.smoothed_density(c, knots, h), _kde(c, knots, h), rtol=0.02, atol=1e-3)
 
 
 def test_smoothed_density_splits_a_point_between_its_two_knots():
     knots = np.arange(0.0, 11.0)  # step 1
-    mid = stats.smoothed_density([4.5], knots, 1.0)
+    mid = calibration.smoothed_density([4.5], knots, 1.0)
     assert mid[4] == pytest.approx(mid[5]) and mid[3] == pytest.approx(mid[6])
     # a quarter of the way from knot 4 to knot 5: three quarters of its mass at knot 4
-    q = stats.smoothed_density([4.25], knots, 1.0)
+    q = calibration.smoothed_density([4.25], knots, 1.0)
     assert q == pytest.approx(_kde_binned([(4, 0.75), (5, 0.25)], knots, 1.0), rel=1e-3, abs=1e-5)
     # looks beyond the knots are counted at the end knots
-    assert stats.smoothed_density([-7.0], knots, 1.0) == pytest.approx(stats.smoothed_density([0.0], knots, 1.0))
-    assert stats.smoothed_density([99.0], knots, 1.0) == pytest.approx(stats.smoothed_density([10.0], knots, 1.0))
+    assert calibration.smoothed_density([-7.0], knots, 1.0) == pytest.approx(calibration.smoothed_density([0.0], knots, 1.0))
+    assert calibration.smoothed_density([99.0], knots, 1.0) == pytest.approx(calibration.smoothed_density([10.0], knots, 1.0))
 
 
 def _kde_binned(weights, knots, h):
@@ -493,7 +494,7 @@ def _kde_binned(weights, knots, h):
 
 def test_smoothed_density_bandwidth_is_at_least_half_a_knot_step():
     knots = np.arange(0.0, 11.0)
-    d = stats.smoothed_density([5.0], knots, 1e-6)  # kernel exp(-½ (Δ / ½)²) = exp(-2 Δ²)
+    d = calibration.smoothed_density([5.0], knots, 1e-6)  # kernel exp(-½ (Δ / ½)²) = exp(-2 Δ²)
     assert d[5] / d[6] == pytest.approx(math.exp(2)) and d[6] / d[7] == pytest.approx(math.exp(6))
     assert d[4] == pytest.approx(d[6])
 
@@ -514,7 +515,7 @@ def test_evidence_knots_span_the_central_98_percent_padded_by_two_silverman_band
 
     sd = statistics.stdev(conf)  # 29.3, below IQR / 1.34 = 37.3
     h = 0.9 * sd * 101 ** -0.2
-    ev = stats.fit_evidence(recs, n_knots=11)
+    ev = calibration.fit_evidence(recs, n_knots=11)
     k = ev["confidence"]
     assert len(k) == 11
     assert k[0] == pytest.approx(1 - 2 * h, abs=1e-5) and k[-1] == pytest.approx(99 + 2 * h, abs=1e-5)
@@ -528,13 +529,13 @@ def test_silverman_takes_the_iqr_when_the_tails_are_long():
     q25, q75 = np.percentile(conf, [25, 75])
     h = 0.9 * (q75 - q25) / 1.34 * 100 ** -0.2
     q1, q99 = np.percentile(conf, [1, 99])
-    k = stats.fit_evidence(recs, n_knots=5)["confidence"]
+    k = calibration.fit_evidence(recs, n_knots=5)["confidence"]
     assert k[0] == pytest.approx(q1 - 2 * h, abs=1e-5) and k[-1] == pytest.approx(q99 + 2 * h, abs=1e-5)
 
 
 def test_evidence_knots_stay_distinct_for_a_confidence_that_barely_varies():
     recs = [_rec(i, i % 2 == 0, i % 4 == 0, i % 4 == 0, 0.5 + 1e-8 * i, 0.0, 0.0) for i in range(20)]
-    ev = stats.fit_evidence(recs, n_knots=11)
+    ev = calibration.fit_evidence(recs, n_knots=11)
     k = ev["confidence"]
     # 11 knots 1e-4 apart (what 5 decimals can still tell apart), centred on the looks
     assert k[0] == pytest.approx(0.5 - 5e-4, abs=1e-6) and k[-1] == pytest.approx(0.5 + 5e-4, abs=1e-6)
@@ -548,7 +549,7 @@ def test_every_evidence_density_integrates_to_one_and_has_a_floor():
     rng = np.random.default_rng(3)
     recs = [_rec(i, True, True, True, float(2 + 0.1 * rng.standard_normal()), 0.0, 0.0) for i in range(50)]
     recs += [_rec(50 + i, False, False, False, float(-2 + 0.1 * rng.standard_normal())) for i in range(50)]
-    ev = stats.fit_evidence(recs, n_knots=64, prior=0.0)
+    ev = calibration.fit_evidence(recs, n_knots=64, prior=0.0)
     k = ev["confidence"]
     floor = 0.001 / (k[-1] - k[0])
     for e, d in ev["density"].items():
@@ -569,14 +570,14 @@ def test_evidence_densities_mix_in_the_pooled_one_with_weight_prior_over_n_plus_
     rng = np.random.default_rng(4)
     recs = [_rec(i, True, True, True, float(2 + 0.1 * rng.standard_normal()), 0.0, 0.0) for i in range(15)]
     recs += [_rec(15 + i, False, False, False, float(-2 + 0.1 * rng.standard_normal())) for i in range(15)]
-    k = stats.fit_evidence(recs, prior=0.0)["confidence"]
+    k = calibration.fit_evidence(recs, prior=0.0)["confidence"]
     floor = 0.001 / (k[-1] - k[0])
-    tp0 = np.asarray(stats.fit_evidence(recs, prior=0.0)["density"]["tp"])
-    pooled = np.asarray(stats.fit_evidence(recs, prior=0.0)["density"]["fp"])
-    tp5 = np.asarray(stats.fit_evidence(recs, prior=5.0)["density"]["tp"])
+    tp0 = np.asarray(calibration.fit_evidence(recs, prior=0.0)["density"]["tp"])
+    pooled = np.asarray(calibration.fit_evidence(recs, prior=0.0)["density"]["fp"])
+    tp5 = np.asarray(calibration.fit_evidence(recs, prior=5.0)["density"]["tp"])
     w = 5 / (15 + 5)
     assert np.allclose(tp5, (1 - w) * tp0 + w * pooled, rtol=1e-3, atol=floor * 1e-3)
-    assert np.allclose(stats.fit_evidence(recs)["density"]["tp"], tp5)  # the default prior is 5
+    assert np.allclose(calibration.fit_evidence(recs)["density"]["tp"], tp5)  # the default prior is 5
 
 
 def test_evidence_rates_floors_and_sigma_by_hand():
@@ -585,7 +586,7 @@ def test_evidence_rates_floors_and_sigma_by_hand():
     # 3 hits with errors (1, 0) and (0, 1) and (1, 1): σ = (0.5 + 0.5 + 1)/3; one wrong place; no negatives
     recs = [_rec(0, True, True, True, 1.0, 1.0, 0.0), _rec(1, True, True, True, 1.1, 0.0, 1.0),
             _rec(2, True, True, True, 1.2, 1.0, 1.0), _rec(3, True, True, False, 0.2, 5.0, 0.0)]
-    ev = stats.fit_evidence(recs, n_knots=8)
+    ev = calibration.fit_evidence(recs, n_knots=8)
     assert ev["sigma"] == round(2 / 3, 4)
     assert ev["counts"] == {"tp": 3, "wp": 1, "miss": 0, "fp": 0, "tn": 0}
     # TP 3/4 and WP 1/4 leave no MISS: both scaled down to leave RATE_FLOOR; TNR unknown: 0.5
@@ -594,16 +595,16 @@ def test_evidence_rates_floors_and_sigma_by_hand():
     # a detector that is never right on a negative, and whose hits are exact: floors
     recs = [_rec(0, True, True, True, 1.0, 0.0, 0.0), _rec(1, True, False, False, 0.0),
             _rec(2, False, True, False, 0.5)]
-    ev = stats.fit_evidence(recs, n_knots=8, sigma_floor=0.1)
+    ev = calibration.fit_evidence(recs, n_knots=8, sigma_floor=0.1)
     assert ev["sigma"] == 0.1
     assert ev["rates"] == {"tpr": 0.5, "wrong_place": RATE_FLOOR, "tnr": RATE_FLOOR}
     with pytest.raises(ValueError, match="at least one look"):
-        stats.fit_evidence([])
+        calibration.fit_evidence([])
 
 
 def test_evidence_density_values_have_five_significant_digits():
     recs = [_rec(i, i % 3 == 0, i % 2 == 0, i % 6 == 0, math.sin(i), 0.0, 0.0) for i in range(30)]
-    ev = stats.fit_evidence(recs, n_knots=16)
+    ev = calibration.fit_evidence(recs, n_knots=16)
     for d in ev["density"].values():
         assert all(float(f"{v:.5g}") == v for v in d)
     assert all(round(v, 5) == v for v in ev["confidence"])
@@ -615,9 +616,9 @@ def test_evidence_density_values_have_five_significant_digits():
 
 
 def _calibration(recs):
-    cal = stats.suggest_calibration(recs)
-    cal["curve"] = stats.fit_curve(recs, n_bins=2)
-    cal["evidence"] = stats.fit_evidence(recs, n_knots=8)
+    cal = calibration.suggest_calibration(recs)
+    cal["curve"] = calibration.fit_curve(recs, n_bins=2)
+    cal["evidence"] = calibration.fit_evidence(recs, n_knots=8)
     return cal
 
 
@@ -625,7 +626,7 @@ def test_the_table_shows_every_summary_value_and_its_yaml_block_parses_back():
     import yaml
 
     recs = _six()
-    s, cal = stats.summarize(recs), _calibration(recs)
+    s, cal = calibration.summarize(recs), _calibration(recs)
     md = stats.table(s, cal, "a title")
     lines = md.splitlines()
     assert lines[0] == "## a title" and md.endswith("```\n")
@@ -644,8 +645,8 @@ def test_the_table_shows_every_summary_value_and_its_yaml_block_parses_back():
 
 
 def test_the_table_without_a_title_curve_or_evidence_and_with_missing_values():
-    s = stats.summarize([_rec(0, False, False, False, 0.0)])
-    md = stats.table(s, stats.suggest_calibration([_rec(0, False, False, False, 0.0)]))
+    s = calibration.summarize([_rec(0, False, False, False, 0.0)])
+    md = stats.table(s, calibration.suggest_calibration([_rec(0, False, False, False, 0.0)]))
     lines = md.splitlines()
     assert lines[0] == "| metric | value |"
     assert "| tpr | – |" in lines and "| tnr | 1.000 |" in lines and "| n_pos | 0 |" in lines
@@ -656,7 +657,7 @@ def test_the_table_without_a_title_curve_or_evidence_and_with_missing_values():
 def test_evidence_yaml_parses_back_to_the_section_at_any_indent():
     import yaml
 
-    ev = stats.fit_evidence(_six(), n_knots=6)
+    ev = calibration.fit_evidence(_six(), n_knots=6)
     assert yaml.safe_load(stats.evidence_yaml(ev, indent=0)) == {"evidence": ev}
     text = stats.evidence_yaml(ev, indent=4)
     assert all(ln.startswith("    ") for ln in text.splitlines()) and text.endswith("\n")
@@ -719,7 +720,7 @@ def test_the_confidence_plot_without_looks_or_threshold(tmp_path, figures):
 
 
 def test_the_evidence_plot_draws_each_density_and_the_log_ratios(tmp_path, figures):
-    ev = stats.fit_evidence(_six(), n_knots=12)
+    ev = calibration.fit_evidence(_six(), n_knots=12)
     stats.plot_evidence(ev, str(tmp_path / "e.png"), "ev")
     assert _png_size(tmp_path / "e.png") == (1100, 396)
     (fig,) = figures
@@ -771,9 +772,9 @@ class Recording(MaskDetector):
 def fake_host(monkeypatch):
     from hydra.core.config_store import ConfigStore
 
-    from lcom import hookimpl
+    from lcom.api import hookimpl
     from lcom.run import plugins as plugins_mod
-    from lcom.run.plugins import PluginHost
+    from lcom.plugin.host import PluginHost
 
     class Plugin:
         @hookimpl
@@ -825,7 +826,7 @@ def test_run_writes_what_it_returns(data, tmp_path, capsys):
     assert len(cal["curve"]["confidence"]) == 2 and len(cal["evidence"]["confidence"]) == 10
     assert cal["null_policy"] == "reported"
     assert json.loads((out / "stats.json").read_text()) == json.loads(json.dumps(result))
-    want = stats.evaluate(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
+    want = calibration.evaluate_detector(RedOnly(), iter_samples(data, "test"), 0.25, 1.5, progress=False)
     back = stats.load_records(str(out / "records.jsonl"))
     assert len(back) == 5 and all(_same(dataclasses.replace(a, ms=0.0), dataclasses.replace(b, ms=0.0))
                                   for a, b in zip(back, want))
@@ -908,7 +909,7 @@ class Witness(RedOnly):
 def test_the_detector_sees_each_samples_image_depth_and_expression(data):
     samples = list(iter_samples(data, "test"))
     det = Witness()
-    stats.evaluate(det, samples, 0.25, 1.5, progress=False)
+    calibration.evaluate_detector(det, samples, 0.25, 1.5, progress=False)
     assert len(det.seen) == len(samples)
     for (rgb, depth, language), s in zip(det.seen, samples):
         assert rgb is s.rgb and depth is s.depth and language == s.expression
@@ -955,7 +956,7 @@ def test_rates_per_split_and_category_by_hand(tmp_path):
     assert by["asset_split"][""]["tnr"] == 1.0  # record 5, the true negative
     assert by["category"]["mug"]["tpr"] == 1.0 and by["category"]["can"]["tpr"] == 0.0
     assert "| heldout_asset | 2 | 1 | 0.500 | 0.000 | 0.000 |" in stats.table(
-        {**stats.summarize(recs), "by": by}, stats.suggest_calibration(recs))
+        {**calibration.summarize(recs), "by": by}, calibration.suggest_calibration(recs))
     bare = tmp_path / "bare"
     bare.mkdir()
     np.savez_compressed(bare / "test-0000.npz", positive=np.zeros(6, bool))

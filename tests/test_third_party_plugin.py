@@ -59,7 +59,7 @@ def test_example_passes_the_conformance_checker(site):
     try:
         from lcom_example_detector import RangeOracle
 
-        from lcom.run.testing import check_detector
+        from lcom.plugin.testing import check_detector
 
         check_detector(RangeOracle())
     finally:

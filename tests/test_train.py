@@ -8,7 +8,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from lcom.tools import train as app
-from lcom.run.plugins import PluginNotFoundError, get_plugin_host
+from lcom.plugin.host import PluginNotFoundError, get_plugin_host
 
 
 @pytest.fixture

@@ -48,7 +48,7 @@ class FakeRerun:
 def test_the_view_logs_the_map_belief_robot_fan_and_images_by_hand():
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.run.interfaces import Detection, Frame, Task
+    from lcom.plugin.interfaces import Detection, Frame, Task
     from lcom.model.noise import NoiseParams
     from lcom.model.problem import SearchProblem
 
@@ -194,7 +194,7 @@ def test_the_view_saves_to_a_new_folder_or_spawns_and_needs_one_of_them(tmp_path
 
 def test_episode_logs_the_map_and_the_start_static_and_the_belief_at_step_0(tmp_path):
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Task
+    from lcom.plugin.interfaces import Task
 
     problem = _problem()
     rr = Recording()
@@ -217,7 +217,7 @@ def test_episode_logs_the_map_and_the_start_static_and_the_belief_at_step_0(tmp_
 
 def test_frame_logs_only_the_images_it_has():
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
 
     rr = Recording()
     view = RerunView("x.rrd", rr=rr)
@@ -232,7 +232,7 @@ def test_frame_logs_only_the_images_it_has():
 @pytest.mark.parametrize("theta, arrow", [(0, [0, -0.8]), (1, [0.8, 0]), (2, [0, 0.8]), (3, [-0.8, 0])])
 def test_step_draws_the_robots_heading_and_its_fan(theta, arrow):
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Task
+    from lcom.plugin.interfaces import Task
 
     problem = _problem(max_range=1.0, min_range=0.0)
     rr = Recording()
@@ -252,7 +252,7 @@ def test_step_draws_the_robots_heading_and_its_fan(theta, arrow):
 
 def test_a_look_logs_its_detection_its_mask_one_step_early_and_its_noise():
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Detection, Task
+    from lcom.plugin.interfaces import Detection, Task
 
     problem = _problem()
     rr = Recording()

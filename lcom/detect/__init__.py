@@ -1,2 +1,2 @@
-"""What a detector plugin builds on: the mask-detector base class (h_L = projection ∘ segmentation), the
-detector dataset format, and the shared offline sentence encoder. Imports lcom.model and lcom.run."""
+"""Detector support: the mask-detector base, scoring and calibration, the detector dataset format,
+phrasings and paraphrases, and the shared offline sentence encoder. Imports lcom.model and lcom.plugin."""

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lcom.run.interfaces import Detection, Detector, Frame
+from lcom.plugin.interfaces import Detection, Detector, Frame
 from lcom.model.projection import mask_to_cell
 
 if TYPE_CHECKING:  # pragma: no cover

@@ -7,7 +7,7 @@ named object is a (category, colour) pair is rewritten as
 ``templates[k % T].format(colour=colours[c][k % C], noun=nouns[cat][k % N])``, with
 ``k`` the look's index, so the same look always gets the same phrasing.
 
-Only looks that the pair alone still identifies are rewritten (:func:`eligible`):
+Only looks that the pair alone still identifies are rewritten (:func:`paraphrase_eligible`):
 a canonical expression may need its size or a relation ("the small red mug on the
 desk") when another visible object shares the pair, and then a paraphrase without
 them would name two objects. ``python -m lcom.stats paraphrases=FILE`` scores the
@@ -39,7 +39,7 @@ class Paraphrases:
         return t.format(colour=colours[(k // len(self.templates)) % len(colours)], noun=nouns[k % len(nouns)])
 
 
-def load(path: str) -> Paraphrases:
+def load_paraphrases(path: str) -> Paraphrases:
     """Read and check a paraphrase file."""
     import os
 
@@ -68,7 +68,7 @@ def load(path: str) -> Paraphrases:
     return Paraphrases(tuple(templates), words["colours"], words["nouns"])
 
 
-def eligible(category: str, colour: str, target_id: int, objects_json: str) -> bool:
+def paraphrase_eligible(category: str, colour: str, target_id: int, objects_json: str) -> bool:
     """Whether (``category``, ``colour``) alone names the look's object: no *other* visible object shares it.
 
     ``objects_json``: the look's visible objects (the dataset's ``objects`` array,

@@ -7,7 +7,7 @@ cells C becomes
     b₀(o) = κ · 1[o ∈ H ∩ C] / |H ∩ C|  +  (1 − κ) · 1[o ∈ C] / |C|
 
 so a wrong hint slows the search down but never rules the target out.
-Environments supply hints through :meth:`lcom.run.interfaces.Environment.hints`.
+Environments supply hints through :meth:`lcom.plugin.interfaces.Environment.hints`.
 """
 
 from __future__ import annotations

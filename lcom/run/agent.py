@@ -41,7 +41,7 @@ from lcom.model.actions import Action, Find, Look, Move
 from lcom.model.belief import Belief
 from lcom.model.factored import FactoredBelief
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection, Detector, Frame, Planner, Task
+from lcom.plugin.interfaces import Detection, Detector, Frame, Planner, Task
 from lcom.model.noise import NoiseModel
 from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.model.problem import SearchProblem

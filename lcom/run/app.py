@@ -30,8 +30,8 @@ from lcom.run.agent import SearchAgent
 from lcom.run.episode import repeats_informative, run_episode, tasks_with_targets
 from lcom.run.factory import ConfigError, build_search, noise_model, perfect_reference  # noqa: F401 (re-exported)
 from lcom.run.factory import section as _section  # noqa: F401 (re-exported)
-from lcom.run.interfaces import Environment, Frame, Task
-from lcom.run.plugins import PluginError
+from lcom.plugin.interfaces import Environment, Frame, Task
+from lcom.plugin.host import PluginError
 from lcom.run.rundir import RunLock, prepare, read_episodes, resume_note, say  # noqa: F401 (read_episodes re-exported)
 
 

@@ -27,7 +27,7 @@ HELP_FLAGS = ("--help", "-h")
 
 def user_errors() -> tuple[type[BaseException], ...]:
     """The exception types that mean "the input is wrong" (bad values, unknown plugins, missing files)."""
-    from lcom.run.plugins import PluginError, PluginNotFoundError
+    from lcom.plugin.host import PluginError, PluginNotFoundError
 
     return (ValueError, TypeError, PluginError, PluginNotFoundError, FileNotFoundError)
 

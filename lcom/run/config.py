@@ -210,7 +210,7 @@ def register_schema(host=None) -> None:
     cs = ConfigStore.instance()
     _store(cs, None, "lcom_schema", LcomConfig, LcomConfig)
     if host is None:
-        from lcom.run.plugins import get_plugin_host
+        from lcom.plugin.host import get_plugin_host
 
         host = get_plugin_host()
     root = Path(config_dir())
@@ -287,7 +287,7 @@ def detector_calibration(name: str) -> dict:
     """
     from omegaconf import OmegaConf
 
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     path = Path(config_dir()) / "detector" / f"{name}.yaml"
     if path.exists():

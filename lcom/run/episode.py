@@ -17,7 +17,7 @@ import numpy as np
 
 from lcom.model.actions import Look, Move
 from lcom.run.agent import SearchAgent, episode_seeds  # noqa: F401  (episode_seeds: re-exported)
-from lcom.run.interfaces import Detector, Environment, Planner, Task
+from lcom.plugin.interfaces import Detector, Environment, Planner, Task
 from lcom.model.noise import NoiseModel
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
@@ -62,39 +62,6 @@ class EpisodeResult:
         if self.targets == 1:  # a one-target record keeps the one-target fields only
             del d["targets"], d["found"]
         return d
-
-
-def group_tasks(tasks: Sequence[Task], targets: int) -> list[Task]:
-    """One-target tasks grouped into tasks of ``targets`` objects (docs/design.md §9).
-
-    ``targets`` consecutive tasks of one scene (the same ``scene`` object, or the same map when there
-    is none), with distinct target cells, make one task that starts where the first of them starts;
-    a scene's leftover tasks (fewer than ``targets``) are dropped.
-    """
-    from lcom.model.expressions import join_expressions
-
-    groups: list[list[Task]] = []
-    for t in tasks:
-        g = groups[-1] if groups else None
-        same = g is not None and len(g) < targets and (
-            (t.scene is not None and t.scene is g[0].scene) or
-            (t.scene is None and np.array_equal(t.grid.cells, g[0].grid.cells)))
-        if same and tuple(t.target_cell) in {tuple(x.target_cell) for x in g}:
-            continue  # an object in a cell another target holds: not a task of distinct cells
-        if same:
-            g.append(t)
-        else:
-            groups.append([t])
-    out = []
-    for g in groups:
-        if len(g) < targets:
-            continue
-        first = g[0]
-        pairs = tuple((t.language, tuple(t.target_cell)) for t in g)
-        out.append(Task(f"{first.task_id}-n{targets}", first.grid, first.start, tuple(first.target_cell),
-                        join_expressions([e for e, _ in pairs]), scene=first.scene,
-                        info={**first.info, "targets": [t.info for t in g]}, targets=pairs))
-    return out
 
 
 def tasks_with_targets(env: Environment, n: int | None, seed: int, targets: int = 1) -> list[Task]:

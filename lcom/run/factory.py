@@ -32,9 +32,9 @@ from lcom.model.hints import hint_prior
 from lcom.model.noise import Calibration, NoiseModel
 from lcom.model.problem import Rewards, SearchProblem
 from lcom.run.episode import Limits, repeats_informative
-from lcom.run.interfaces import Environment
-from lcom.run.plugins import build, get_plugin_host
-from lcom.run.reference import PERFECT_NOISE, PerfectDetector
+from lcom.plugin.interfaces import Environment
+from lcom.plugin.host import build, get_plugin_host
+from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
 
 
 class ConfigError(ValueError):

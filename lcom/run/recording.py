@@ -178,10 +178,10 @@ class Log:
         return GridMap(np.asarray(m["cells"], dtype=np.int8), float(m["resolution"]))
 
     def frame(self, t: int, target_cell=None):
-        """The Look at step ``t`` as an :class:`lcom.run.interfaces.Frame`."""
+        """The Look at step ``t`` as an :class:`lcom.plugin.interfaces.Frame`."""
         from lcom.model.camera import Camera, Intrinsics
         from lcom.model.grid import Pose
-        from lcom.run.interfaces import Frame
+        from lcom.plugin.interfaces import Frame
 
         z = self.frames[t]
 

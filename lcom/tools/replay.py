@@ -45,7 +45,7 @@ def replay(log, detector, noise, cfg) -> dict:
     from lcom.model.grid import Pose
     from lcom.run.agent import ScriptedPlanner, SearchAgent
     from lcom.run.factory import search_problem
-    from lcom.run.interfaces import Task
+    from lcom.plugin.interfaces import Task
 
     grid = log.grid()
     # the recording's own fan: its looks saw these cells, whatever cfg.fan says now

@@ -10,7 +10,7 @@ and the localisation) holds, per topic:
 
 :func:`read_frames` pairs every RGB image with the nearest depth image and
 camera pose in time (within ``max_dt`` seconds) and returns
-:class:`lcom.run.interfaces.Frame` objects; a depth image from another camera
+:class:`lcom.plugin.interfaces.Frame` objects; a depth image from another camera
 than the RGB one is registered by the detector (``Frame.depth_camera``).
 ``python -m lcom.replay --bag DIR --map FILE --language TEXT`` replays them
 as Looks through any detector and g_L (:func:`replay_frames`).
@@ -102,7 +102,7 @@ def read_frames(path, topics: BagTopics = BagTopics(), max_dt: float = 0.05) -> 
     from rosbags.typesys import Stores, get_typestore
 
     from lcom.model.grid import Pose
-    from lcom.run.interfaces import Frame
+    from lcom.plugin.interfaces import Frame
 
     ts = get_typestore(Stores.ROS2_HUMBLE)
     wanted = {t for t in (topics.rgb, topics.rgb_info, topics.depth, topics.depth_info, topics.pose, topics.depth_pose)
@@ -163,7 +163,7 @@ def replay_frames(frames, grid, language: str, detector, noise, cfg, target=None
     from lcom.model.actions import LOOK, Move
     from lcom.run.agent import ScriptedPlanner, SearchAgent
     from lcom.run.factory import search_problem
-    from lcom.run.interfaces import Task
+    from lcom.plugin.interfaces import Task
 
     poses = [camera_grid_pose(grid, f.camera) for f in frames]
     if not poses:

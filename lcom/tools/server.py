@@ -439,7 +439,7 @@ class SearchServer:
         return {"pose": list(s.agent.pose)}, []
 
     def op_observe(self, req, arrays):
-        from lcom.run.interfaces import Frame
+        from lcom.plugin.interfaces import Frame
 
         s = self._session(req)
         rgb, depth = arrays.get("rgb"), arrays.get("depth")

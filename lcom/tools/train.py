@@ -28,7 +28,7 @@ class NotTrainableError(ValueError):
 
 def trainer_for(name: str):
     """The ``train_from_config`` function of detector ``name``."""
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     reg = get_plugin_host().detectors.get(name)
     fn = getattr(reg.factory, "train_from_config", None)  # Detector.train_from_config: an optional extension

@@ -16,7 +16,7 @@ event, and c from the event's fitted density p(c | e) — the generative model
 of ``noise=evidence`` (docs/design.md §4b), so grid experiments run with
 realistic confidence.
 
-``detector=perfect`` (:class:`lcom.run.reference.PerfectDetector`, owned by the
+``detector=perfect`` (:class:`lcom.plugin.reference.PerfectDetector`, owned by the
 core because SPL's l_i needs it) reports the target's cell whenever it is in
 V and NULL otherwise.
 """
@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from lcom import hookimpl
-from lcom.run.interfaces import Detection, Detector, Frame, Task
-from lcom.model.noise import Calibration, NoiseModel
-from lcom.model.observation_model import LCOM, EvidenceModel
-from lcom.run.plugins import yaml_default
-from lcom.run.reference import PerfectDetector
+from lcom.api import hookimpl
+from lcom.api import Detection, Detector, Frame, Task
+from lcom.api import Calibration, NoiseModel
+from lcom.api import LCOM, EvidenceModel
+from lcom.api import yaml_default
+from lcom.api import PerfectDetector
 
 from ..checks import number, number_list
 
@@ -110,7 +110,7 @@ class SimulatedDetector(Detector):
         self._true_noise = NoiseModel(calibration, "dynamic_both", "reported")
         if self.profile is not None:
             if calibration.evidence is None:
-                from lcom.model.evidence import FIT_COMMAND
+                from lcom.api import FIT_COMMAND
 
                 raise ValueError(
                     f"detector.profile={self.profile!r} has no fitted evidence densities (calibration.evidence); "

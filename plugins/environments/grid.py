@@ -14,12 +14,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from lcom import hookimpl
-from lcom.model.expressions import join_expressions
-from lcom.model.fan import FanParams, FanTable
-from lcom.model.grid import FREE, FURNITURE, WALL, GridMap, MapError, Pose
-from lcom.run.interfaces import Environment, Frame, Task
-from lcom.model.navigation import bfs, poses_seeing
+from lcom.api import hookimpl
+from lcom.api import join_expressions
+from lcom.api import FanParams, FanTable
+from lcom.api import FREE, FURNITURE, WALL, GridMap, MapError, Pose
+from lcom.api import Environment, Frame, Task
+from lcom.api import bfs, poses_seeing
 
 from ..checks import RUN_FAN, fan_option, integer
 

@@ -33,10 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom import hookimpl
-from lcom.model.actions import LOOK, Find, Move
-from lcom.run.interfaces import Planner
-from lcom.model.navigation import bfs
+from lcom.api import hookimpl
+from lcom.api import LOOK, Find, Move
+from lcom.api import Planner
+from lcom.api import bfs
 
 
 @dataclass

@@ -12,7 +12,7 @@ from lcom.model.fan import FanParams, FanTable  # noqa: E402
 from lcom.model.grid import GridMap, Pose  # noqa: E402
 from lcom.model.noise import NoiseParams  # noqa: E402
 from lcom.model.problem import SearchProblem  # noqa: E402
-from lcom.run.interfaces import Frame  # noqa: E402
+from lcom.plugin.interfaces import Frame  # noqa: E402
 
 GRID = GridMap(np.zeros((24, 24), dtype=np.int8), 0.25)
 POSE = Pose(12, 1, 0)  # facing north, the synthetic room's 0.8-4 m of depth ahead

@@ -12,7 +12,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 import lcom_plugins.detectors as detectors_pkg
 from lcom.run.config import check_sections, compose
-from lcom.run.plugins import load_config
+from lcom.plugin.host import load_config
 from lcom_plugins.detectors.hu.settings import HuConfig
 from lcom_plugins.detectors.simulated import PerfectConfig, SimulatedConfig, SimulatedDetector
 from lcom_plugins.detectors.vild.proposals import ProposalConfig

@@ -129,7 +129,7 @@ def test_confidence_is_mean_over_mask_or_max_when_empty(det):
 
 
 def test_plugin_is_registered():
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     reg = get_plugin_host().detectors.get("hu")
     assert reg.factory is HuDetector

@@ -12,7 +12,7 @@ household = pytest.importorskip("lcom_plugins.environments.household")
 from lcom.model.camera import Camera, robot_camera_pose  # noqa: E402
 from lcom.model.fan import FanParams, FanTable  # noqa: E402
 from lcom.model.grid import FREE, Direction, Pose  # noqa: E402
-from lcom.run.interfaces import Frame  # noqa: E402
+from lcom.plugin.interfaces import Frame  # noqa: E402
 from lcom.model.noise import NoiseParams  # noqa: E402
 from lcom.model.problem import SearchProblem  # noqa: E402
 from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
@@ -147,7 +147,7 @@ def test_the_ablation_without_negatives_says_null_less_often(cases, det):
 
 
 def test_passes_the_conformance_checker(det):
-    from lcom.run.testing import check_detector
+    from lcom.plugin.testing import check_detector
     from lcom_plugins.environments.household import HouseholdEnv
 
     env = HouseholdEnv(suite="smoke")

@@ -74,7 +74,7 @@ def test_no_proposals_is_null_with_the_lowest_confidence(detector):
 @pytest.mark.render
 def test_conformance_on_the_household_environment(detector):
     pytest.importorskip("mujoco")
-    from lcom.run.testing import check_detector
+    from lcom.plugin.testing import check_detector
     from lcom_plugins.environments.household.env import HouseholdEnv
 
     env = HouseholdEnv(suite="smoke")
@@ -86,7 +86,7 @@ def test_conformance_on_the_household_environment(detector):
 
 
 def test_registered_as_vild():
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     reg = get_plugin_host().detectors.get("vild")
     assert reg.factory is VildDetector

@@ -26,7 +26,7 @@ def test_synonyms_are_outside_the_generators_vocabulary():
 
 
 def test_threshold_sweep_turns_low_scores_into_nulls():
-    from lcom.tools.stats import Record
+    from lcom.detect.calibration import Record
     from lcom_plugins.detectors.vild.evaluate import at_threshold, youden_threshold
 
     def rec(pos, hit, c, dx=0.0):
@@ -72,7 +72,7 @@ def test_vild_reads_another_plugin_only_through_the_shared_modules():
 
 def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
     """``--paraphrases``: the canonical and paraphrased conditions hold the same looks, those that
-    lcom.detect.paraphrase.eligible admits; a paraphrase that spells the canonical expression ranks as it."""
+    lcom.detect.paraphrase.paraphrase_eligible admits; a paraphrase that spells the canonical expression ranks as it."""
     import json
 
     import numpy as np
@@ -87,7 +87,7 @@ def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
     build(str(tmp_path / "d"), 2, 12, seed=4, val_frac=0, test_frac=1, splits=["test"], progress=False,
           negative_frac=0.0)
     z = np.load(tmp_path / "d" / "test-0000.npz")
-    expect = sum(bool(z["positive"][i]) and para.eligible(str(z["category"][i]), str(z["colour"][i]),
+    expect = sum(bool(z["positive"][i]) and para.paraphrase_eligible(str(z["category"][i]), str(z["colour"][i]),
                                                           int(z["target_id"][i]), str(z["objects"][i]))
                  for i in range(len(z["positive"])))
     cats = sorted(set(map(str, z["category"])))

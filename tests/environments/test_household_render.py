@@ -171,7 +171,7 @@ def test_same_seed_same_pixels_and_json_round_trip(tmp_path, renderer):
 
 
 def test_environment_conformance_and_frames():
-    from lcom.run.testing import check_environment
+    from lcom.plugin.testing import check_environment
 
     env = HouseholdEnv(suite="smoke", width=160, height=120)
     try:

@@ -15,8 +15,8 @@ from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
-from lcom.run.interfaces import Detection
-from lcom.run.testing import check_planner
+from lcom.plugin.interfaces import Detection
+from lcom.plugin.testing import check_planner
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """
@@ -226,7 +226,7 @@ def test_planning_observation_model_is_the_lcom_at_static_noise(problem):
 
 
 def test_registered_and_listing_does_not_import_pomdp_py():
-    from lcom.run.plugins import get_plugin_host
+    from lcom.plugin.host import get_plugin_host
 
     assert get_plugin_host().planners.get("pouct").factory is PouctPlanner
     code = ("import sys, lcom_plugins.planners.pouct; "

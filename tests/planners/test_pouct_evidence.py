@@ -23,7 +23,7 @@ from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import NoiseParams
 from lcom.model.observation_model import EvidenceModel
 from lcom.model.problem import SearchProblem
-from lcom.run.interfaces import Detection
+from lcom.plugin.interfaces import Detection
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

@@ -20,7 +20,7 @@ from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
 from lcom.run.episode import Limits, run_episode
-from lcom.run.interfaces import Detection, Detector
+from lcom.plugin.interfaces import Detection, Detector
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

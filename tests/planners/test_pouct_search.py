@@ -27,7 +27,7 @@ from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
-from lcom.run.interfaces import Detection
+from lcom.plugin.interfaces import Detection
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

@@ -14,7 +14,7 @@ from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
-from lcom.run.testing import check_planner, small_problem
+from lcom.plugin.testing import check_planner, small_problem
 from lcom_plugins.planners.viewpoint import ViewpointConfig, ViewpointPlanner
 from lcom_plugins.planners.viewpoint.planner import pose_graph
 from lcom_plugins.planners.viewpoint.search import MacroSearch, Node

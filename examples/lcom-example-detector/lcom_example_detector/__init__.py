@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom import hookimpl
-from lcom.run.interfaces import Detection, Detector
-from lcom.run.plugins import load_config
+from lcom.api import hookimpl
+from lcom.api import Detection, Detector
+from lcom.api import load_config
 
 from .colour_blob import ColourBlobDetector
 

@@ -26,7 +26,7 @@ import re
 
 import numpy as np
 
-from lcom.detect.mask_detector import MaskDetector
+from lcom.api import MaskDetector
 
 #: colour words → sRGB in [0, 1] (the household simulator's palette; a real deployment measures its own)
 PALETTE = {

@@ -6,7 +6,7 @@ See MODEL_CARD.md for the shipped weights.
 
 from pathlib import Path
 
-from lcom import hookimpl
+from lcom.api import hookimpl
 
 from .detector import HuDetector
 from .settings import HuConfig

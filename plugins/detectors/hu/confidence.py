@@ -127,7 +127,7 @@ def collect_at(det, samples, points, resolution: float = 0.25, hit_radius: float
     One forward pass per sample serves every operating point (``tune --head-data`` fits a head at each); the
     detector's own point is restored afterwards.
     """
-    from lcom.model.projection import mask_to_point
+    from lcom.api import mask_to_point
 
     points = [tuple(pt) for pt in points]
     out = {pt: [] for pt in points}
@@ -273,7 +273,7 @@ def main(argv=None) -> int:
 
     import torch
 
-    from lcom.detect.detection_data import iter_pooled
+    from lcom.api import iter_pooled
 
     from . import checkpoint as ck
     from .detector import HuDetector
@@ -329,6 +329,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    from lcom.run.cli import one_line_errors
+    from lcom.api import one_line_errors
 
     raise SystemExit(one_line_errors(main)())  # a missing folder or a bad checkpoint: one line, exit 2

@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from lcom.detect.mask_detector import FrameError, MaskDetector
+from lcom.api import FrameError, MaskDetector
 
 from .settings import HuConfig
 

@@ -9,6 +9,6 @@ import numpy as np
 
 def encode(texts: Sequence[str]) -> np.ndarray:
     """Unit sentence embeddings [N, 384] float32."""
-    from lcom.detect.text import minilm_encode
+    from lcom.api import minilm_encode
 
     return np.ascontiguousarray(minilm_encode(list(texts)), dtype=np.float32)

@@ -107,7 +107,7 @@ def reworded(expression: str, k: int, seed: int = 0) -> list[str]:
     attributes, its viewpoint relation kept), drawn by (``seed``, the text); [] when it names no category."""
     import zlib
 
-    from lcom.detect.phrasing import variants
+    from lcom.api import variants
     from lcom_plugins.shared.vocabulary import SIDE_PHRASES, parse  # the household generator's words
 
     spec = parse(expression)
@@ -466,7 +466,7 @@ def train(cfg, out_dir: str) -> str:
     import torch
     from tqdm import tqdm
 
-    from lcom.detect.detection_data import load_split, manifest
+    from lcom.api import load_split, manifest
 
     from . import checkpoint as ck
     from .model import HuConfig, HuSegmenter, upsample

@@ -52,7 +52,7 @@ def sweep(det, samples, thresholds, resolution: float = 0.25, hit_radius: float 
 
     ``None`` in the filter lists means the detector's own setting.
     """
-    from lcom.model.projection import mask_to_point
+    from lcom.api import mask_to_point
 
     cached = [(det.scores(s.rgb, s.expression), s) for s in samples]
     rows = []
@@ -161,7 +161,7 @@ def main(argv=None) -> int:
 
     import torch
 
-    from lcom.detect.detection_data import iter_pooled
+    from lcom.api import iter_pooled
 
     from . import checkpoint as ck
     from .detector import HuDetector
@@ -232,6 +232,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    from lcom.run.cli import one_line_errors
+    from lcom.api import one_line_errors
 
     raise SystemExit(one_line_errors(main)())  # a missing folder or a bad checkpoint: one line, exit 2

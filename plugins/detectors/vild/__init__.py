@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom import hookimpl
-from lcom.detect.mask_detector import MaskDetector
+from lcom.api import hookimpl
+from lcom.api import MaskDetector
 
 from .proposals import ProposalConfig, Region, propose
 from .settings import VildConfig

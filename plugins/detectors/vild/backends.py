@@ -29,7 +29,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from lcom.detect.text import hide_triton, load_minilm, minilm_encode  # noqa: F401  (re-exported)
+from lcom.api import hide_triton, load_minilm, minilm_encode
 
 from .proposals import Region
 

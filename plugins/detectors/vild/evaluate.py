@@ -66,8 +66,8 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
              paraphrases: str | None = None) -> dict:
     """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file (lcom.detect.paraphrase),
     adding the condition ``paraphrase`` and the canonical expressions of the same looks (``canonical``)."""
-    from lcom.detect import paraphrase as para
-    from lcom.detect.detection_data import shard_paths
+    from lcom.api import load_paraphrases, paraphrase_eligible
+    from lcom.api import shard_paths
 
     from .proposals import propose
 
@@ -77,7 +77,7 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
             for w in words:
                 if set(w.split()) <= vocab:
                     raise AssertionError(f"synonym {w!r} is inside the generator's vocabulary")
-    phrasings = para.load(paraphrases) if paraphrases else None
+    phrasings = load_paraphrases(paraphrases) if paraphrases else None
     conds = ("original", "colour", "category", "both") + (("canonical", "paraphrase") if phrasings else ())
     res = {c: {"n": 0, "top1": 0, "rank": 0, "chance": 0.0} for c in conds}
     files = shard_paths(data, split)
@@ -110,7 +110,7 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
             variants["both"] = both or None
             if phrasings is not None:  # the look's own index in the split: the phrasing lcom.stats gives it
                 text = phrasings.phrase(cat, col, base + int(i))
-                ok = text and para.eligible(cat, col, tid, str(z["objects"][i]))
+                ok = text and paraphrase_eligible(cat, col, tid, str(z["objects"][i]))
                 variants["canonical"], variants["paraphrase"] = (expr, text) if ok else (None, None)
             for c, e in variants.items():
                 if not e:
@@ -144,13 +144,13 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
 
 def records(detector, data: str, split: str, limit: int | None = None) -> list:
     """``lcom.tools.stats`` records of ``detector`` (run with ``threshold: null``) on a split."""
-    from lcom.detect.detection_data import iter_samples, manifest
-    from lcom.tools.stats import evaluate as stats_evaluate
+    from lcom.api import iter_samples, manifest
+    from lcom.api import evaluate_detector
 
     res = manifest(data).get("resolution") or 0.25
     exprs = sorted({s.expression for s in iter_samples(data, split, limit=limit)})
     detector.backend.encode_text(exprs)  # one batch: far cheaper than one sentence per look
-    return stats_evaluate(detector, iter_samples(data, split, limit=limit), resolution=res, progress=False)
+    return evaluate_detector(detector, iter_samples(data, split, limit=limit), resolution=res, progress=False)
 
 
 def at_threshold(recs: list, t: float | None) -> dict:

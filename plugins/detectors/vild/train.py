@@ -48,8 +48,8 @@ from typing import Iterable, Iterator
 import numpy as np
 
 # the household scenes' object library: a declared dependency (see that module)
-from lcom.detect.detection_data import shard_paths
-from lcom.detect.phrasing import PHRASINGS
+from lcom.api import shard_paths
+from lcom.api import PHRASINGS
 from lcom_plugins.shared.vocabulary import CATEGORIES, parse
 
 from .proposals import ProposalConfig, Region, propose
@@ -264,7 +264,7 @@ def caption_specs(labels: list, categories: dict | None = None) -> list[tuple]:
 def variant_table(specs: list[tuple], embed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The varied phrasings of ``specs`` (:func:`lcom.detect.phrasing.variants`, the canonical phrase left
     out): (embeddings [M, D], first row of each spec [K], number of rows of each spec [K])."""
-    from lcom.detect.phrasing import variants
+    from lcom.api import variants
 
     rows, first, count = [], [], []
     for sp in specs:

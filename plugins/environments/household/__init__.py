@@ -12,7 +12,7 @@ stays fast.
 
 from __future__ import annotations
 
-from lcom import hookimpl
+from lcom.api import hookimpl
 
 from .env import HouseholdEnv
 from .settings import HouseholdConfig

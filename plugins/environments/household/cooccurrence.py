@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.model.correlation import CooccurrenceError, CooccurrenceTable, CorrelatedObject, near_mask
+from lcom.api import CooccurrenceError, CooccurrenceTable, CorrelatedObject, near_mask
 
 from .scene import FURNITURE_KINDS, ROOM_TYPES, Scene
 

@@ -85,8 +85,8 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from lcom.model.camera import robot_camera_pose
-from lcom.model.grid import FREE, Direction, Pose
+from lcom.api import robot_camera_pose
+from lcom.api import FREE, Direction, Pose
 
 from . import assets as cat_lib
 from . import language
@@ -317,7 +317,7 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     bad = sorted(set(splits) - set(SPLITS))
     if bad:
         raise ValueError(f"unknown splits {bad}; valid: {', '.join(SPLITS)}")
-    from lcom.model.fan import FanParams, FanTable
+    from lcom.api import FanParams, FanTable
 
     fan_params = fan_params or FanParams()
     check_objects(objects)
@@ -487,7 +487,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(f"--textures must be a share in [0, 1], got {a.textures}")
     if a.catalogue:
         cat_lib.use_catalogue(*a.catalogue)
-    from lcom.model.fan import FanParams
+    from lcom.api import FanParams
 
     fan = FanParams(max_range=a.fan_max_range) if a.fan_max_range else FanParams()
     m = build(a.out, a.scenes, a.samples_per_scene, a.seed, a.width, a.height, a.hfov, a.camera_height, a.pitch,

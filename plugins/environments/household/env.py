@@ -1,4 +1,4 @@
-"""``env=household``: the embedded household simulator as an lcom :class:`~lcom.run.interfaces.Environment`."""
+"""``env=household``: the embedded household simulator as an lcom :class:`~lcom.plugin.interfaces.Environment`."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from lcom.model.camera import Camera, robot_camera_pose
-from lcom.model.grid import Pose
-from lcom.run.episode import group_tasks
-from lcom.run.interfaces import Environment, Frame, Task
+from lcom.api import Camera, robot_camera_pose
+from lcom.api import Pose
+from lcom.api import group_tasks
+from lcom.api import Environment, Frame, Task
 
 from ...checks import fan_option
 from .scene import Scene, SceneError
@@ -168,7 +168,7 @@ class HouseholdEnv(Environment):
 
     def hints(self, task: Task) -> list:
         """"it is in the <room type>": every room of the target's room type (a house may have several)."""
-        from lcom.model.hints import Hint
+        from lcom.api import Hint
 
         scene = self._as_scene(task.scene)
         room_type = (task.info or {}).get("room_type")

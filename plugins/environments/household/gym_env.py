@@ -34,8 +34,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lcom.model.grid import Pose
-from lcom.model.problem import Rewards
+from lcom.api import Pose
+from lcom.api import Rewards
 
 from . import language
 from .env import HouseholdEnv

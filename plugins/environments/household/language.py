@@ -29,7 +29,7 @@ import random
 import re
 from typing import Any, Sequence
 
-from lcom.model.grid import Direction, Pose
+from lcom.api import Direction, Pose
 
 from . import objects as lib
 from .scene import FURNITURE_KINDS, ObjectInstance, Scene

@@ -39,7 +39,7 @@ def colourise_segmentation(seg: np.ndarray, highlight: int | None = None) -> np.
 
 def best_view(task, env, min_dist: float = 1.5):
     """The free pose, at least ``min_dist`` m from the target, whose view shows most target pixels."""
-    from lcom.model.grid import FREE, Pose
+    from lcom.api import FREE, Pose
 
     scene, tid = task.scene, task.info["target_index"]
     o = scene.objects[tid]

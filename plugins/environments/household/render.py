@@ -31,7 +31,7 @@ import os
 
 import numpy as np
 
-from lcom.model.camera import Intrinsics
+from lcom.api import Intrinsics
 
 from . import assets as cat_lib
 from . import objects as lib

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lcom.model.grid import FREE, FURNITURE, WALL, GridMap
+from lcom.api import FREE, FURNITURE, WALL, GridMap
 
 from . import assets as cat_lib
 from . import objects as lib

@@ -1,6 +1,6 @@
 """Task suites fixed by seed: ``paper``, ``large``, ``big`` (and ``smoke`` for quick checks).
 
-A suite is a list of scenes, each with a few targets; a :class:`lcom.run.interfaces.Task`
+A suite is a list of scenes, each with a few targets; a :class:`lcom.plugin.interfaces.Task`
 per (scene, target) carries the grid, a start pose on a free cell, the target's
 cell, the referring expression (unique in the scene, with viewpoint relations
 relative to the start pose) and the :class:`~.scene.Scene` itself.
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.model.grid import FREE, Pose
-from lcom.run.episode import group_tasks
-from lcom.run.interfaces import Task
+from lcom.api import FREE, Pose
+from lcom.api import group_tasks
+from lcom.api import Task
 
 from . import assets as cat_lib
 from . import language
@@ -103,7 +103,7 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None,
     grid = scene.gridmap
     table = None
     if fan is not None:
-        from lcom.model.fan import FanTable
+        from lcom.api import FanTable
 
         table = FanTable(grid, fan)
     out: list[Task] = []
@@ -115,7 +115,7 @@ def scene_tasks(scene: Scene, k: int, rng: random.Random, prefix: str, fan=None,
         start = pick_start(scene, i, rng)
         cell = tuple(scene.objects[i].cell)
         if table is not None:
-            from lcom.model.navigation import bfs, poses_seeing
+            from lcom.api import bfs, poses_seeing
 
             dist, _ = bfs(grid, start)
             seen = poses_seeing(table, cell)

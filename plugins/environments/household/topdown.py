@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from lcom.model.grid import WALL
+from lcom.api import WALL
 
 from . import objects as lib
 from .scene import Scene

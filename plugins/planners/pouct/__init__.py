@@ -9,7 +9,7 @@ Listing plugins imports only this module and :mod:`.planner`; pomdp_py is
 imported when an episode starts.
 """
 
-from lcom import hookimpl
+from lcom.api import hookimpl
 
 from .planner import PouctPlanner
 from .settings import PouctConfig

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import pomdp_py
 
-from lcom.model.actions import LOOK as CORE_LOOK
-from lcom.model.actions import MOVES as CORE_MOVES
-from lcom.model.actions import Find, Look, Move
+from lcom.api import LOOK as CORE_LOOK
+from lcom.api import MOVES as CORE_MOVES
+from lcom.api import Find, Look, Move
 
 MOVE, LOOK, FIND = 0, 1, 2
 

@@ -41,8 +41,8 @@ import random
 
 import numpy as np
 
-from lcom.model.evidence import EVENTS, EvidenceParams
-from lcom.model.noise import NoiseParams
+from lcom.api import EVENTS, EvidenceParams
+from lcom.api import NoiseParams
 
 from .actions import LOOK
 from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel

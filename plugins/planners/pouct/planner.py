@@ -57,7 +57,7 @@ import random
 from dataclasses import fields
 from typing import Any
 
-from lcom.run.interfaces import Planner
+from lcom.api import Planner
 
 from .settings import MAX_TARGETS, PouctConfig
 from .tables import tables_for

@@ -101,7 +101,7 @@ class SearchPolicyModel(BeliefValues, HeuristicRollout, pomdp_py.RolloutPolicy):
         # no Look at a spent pose and no Move that leaves the pose unchanged (deterministic detector only)
         self.prune_noops = self.track_looks and bool(prune_spent_looks)
         self._no_look: dict[tuple, tuple] = {}
-        from lcom.model.problem import Rewards
+        from lcom.api import Rewards
 
         r = Rewards() if rewards is None else rewards  # the one place the paper's rewards are written down
         self.r_move, self.r_look = float(r.move), float(r.look)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pomdp_py
 
-from lcom.model.problem import Rewards
+from lcom.api import Rewards
 
 from .actions import FIND, MOVE
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lcom.model.problem import SearchProblem
+from lcom.api import SearchProblem
 
 #: rollout policies of leaf=rollout (the planner validates, the policy runs them)
 ROLLOUTS = ("heuristic", "random")

@@ -77,7 +77,7 @@ class BeliefValues:
         shortest path to it (``skip_here``: the current view has been looked
         at ``max_look_repeats`` times in a row; go elsewhere).
         """
-        from lcom.model.navigation import bfs
+        from lcom.api import bfs
 
         t = self.t
         fan = t.problem.fan

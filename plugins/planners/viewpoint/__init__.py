@@ -6,7 +6,7 @@ tree, the leaf value), :mod:`.planner` (the plugin). The model and its measureme
 "planner=viewpoint".
 """
 
-from lcom import hookimpl
+from lcom.api import hookimpl
 
 from .planner import ViewpointPlanner
 from .settings import ViewpointConfig

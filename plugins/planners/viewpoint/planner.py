@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from lcom.model.actions import LOOK, Find, Move
-from lcom.run.interfaces import Planner
+from lcom.api import LOOK, Find, Move
+from lcom.api import Planner
 
 from .search import MacroSearch, Node, find_cell
 from .sensor import PlanningSensor

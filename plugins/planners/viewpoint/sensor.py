@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from lcom.model.grid import Pose
-from lcom.model.observation_model import LCOM, EvidenceModel
+from lcom.api import Pose
+from lcom.api import LCOM, EvidenceModel
 
 NULL = -1
 

@@ -18,7 +18,7 @@ from typing import Any, Callable, Iterable
 
 import pluggy
 
-from lcom.run import hookspecs
+from lcom.plugin import hookspecs
 
 ENTRY_POINT_GROUP = "lcom"
 DISABLE_AUTOLOAD_ENV = "LCOM_DISABLE_PLUGIN_AUTOLOAD"
@@ -107,7 +107,7 @@ class PluginHost:
     """The PluginManager and the three registries built from it."""
 
     def __init__(self, autoload: bool | None = None, extra: Iterable[tuple[str, object]] = ()):
-        self.pm = pluggy.PluginManager("lcom")
+        self.pm = pluggy.PluginManager(hookspecs.PROJECT)
         self.pm.add_hookspecs(hookspecs)
         self.sources: dict[str, str] = {}
         if autoload is None:
@@ -152,10 +152,7 @@ class PluginHost:
             for impl in hook.get_hookimpls():
                 src = self.sources.get(impl.plugin_name, impl.plugin_name)
 
-                def register(name, factory, description="", config=None, train_config=None, _src=src, _reg=registry):
-                    _reg.register(name, factory, description, config, source=_src, train_config=train_config)
-
-                impl.function(register=register)
+                impl.function(register=_registrar(registry, src))
 
     def registry(self, kind: str) -> Registry:
         return {"detector": self.detectors, "planner": self.planners, "environment": self.environments}[kind]
@@ -219,6 +216,15 @@ def yaml_default(path, key: str = "calibration"):
         return copy.deepcopy(data[key])
 
     return dataclasses.field(default_factory=factory)
+
+
+def _registrar(registry: Registry, source: str) -> hookspecs.Register:
+    """The ``register`` callback a hook implementation receives: :class:`hookspecs.Register`'s signature."""
+
+    def register(name, factory, description="", config=None, train_config=None):
+        registry.register(name, factory, description, config, source=source, train_config=train_config)
+
+    return register
 
 
 _HOST: PluginHost | None = None

@@ -1,9 +1,9 @@
 """Conformance checkers that plugin authors run on their plugins (and our tests run on ours).
 
-    from lcom.run.testing import check_detector, check_planner, check_environment
+    from lcom.plugin.testing import check_detector, check_planner, check_environment
     check_detector(MyDetector(), env=my_env)      # raises ConformanceError naming what broke
 
-Each checker exercises the contract of :mod:`lcom.run.interfaces` on a small
+Each checker exercises the contract of :mod:`lcom.plugin.interfaces` on a small
 problem and raises :class:`ConformanceError` with what to fix.
 """
 
@@ -17,7 +17,7 @@ from lcom.model.actions import Find, Look, Move
 from lcom.model.belief import Belief
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.run.interfaces import Detection, Detector, Environment, Planner, Task
+from lcom.plugin.interfaces import Detection, Detector, Environment, Planner, Task
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
 
@@ -87,7 +87,7 @@ def check_detector(
     if env is None:
         if detector.needs_images:
             _fail("this detector needs images: pass an image environment, e.g. check_detector(det, env=HouseholdEnv())")
-        from lcom.run.plugins import build, get_plugin_host
+        from lcom.plugin.host import build, get_plugin_host
 
         env = build(get_plugin_host().environments.get("grid"), {"n_tasks": 1})  # through the registry
     if detector.needs_images and not env.renders_images:
@@ -111,7 +111,7 @@ def check_detector(
     first, second = run_once(), run_once()
     for p, d in zip(poses, first):
         if not isinstance(d, Detection):
-            _fail(f"detect() must return lcom.run.interfaces.Detection, got {type(d).__name__}")
+            _fail(f"detect() must return lcom.plugin.interfaces.Detection, got {type(d).__name__}")
         if not isinstance(d.confidence, (float, int)) or not math.isfinite(d.confidence):
             _fail(f"confidence must be a finite number for every look (nulls included), got {d.confidence!r}")
         if d.cell is not None:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 import numpy as np
 
 from lcom.model.camera import Camera
+from lcom.model.expressions import join_expressions
 from lcom.model.grid import GridMap, Pose
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -199,3 +200,34 @@ class Planner(abc.ABC):
 
     def update(self, action: Action, detection: Detection | None, belief: Belief, pose: Pose) -> None:
         """Told what happened after executing ``action`` (for tree reuse)."""
+
+
+def group_tasks(tasks: Sequence[Task], targets: int) -> list[Task]:
+    """One-target tasks grouped into tasks of ``targets`` objects (docs/design.md §9).
+
+    ``targets`` consecutive tasks of one scene (the same ``scene`` object, or the same map when there
+    is none), with distinct target cells, make one task that starts where the first of them starts;
+    a scene's leftover tasks (fewer than ``targets``) are dropped.
+    """
+    groups: list[list[Task]] = []
+    for t in tasks:
+        g = groups[-1] if groups else None
+        same = g is not None and len(g) < targets and (
+            (t.scene is not None and t.scene is g[0].scene) or
+            (t.scene is None and np.array_equal(t.grid.cells, g[0].grid.cells)))
+        if same and tuple(t.target_cell) in {tuple(x.target_cell) for x in g}:
+            continue  # an object in a cell another target holds: not a task of distinct cells
+        if same:
+            g.append(t)
+        else:
+            groups.append([t])
+    out = []
+    for g in groups:
+        if len(g) < targets:
+            continue
+        first = g[0]
+        pairs = tuple((t.language, tuple(t.target_cell)) for t in g)
+        out.append(Task(f"{first.task_id}-n{targets}", first.grid, first.start, tuple(first.target_cell),
+                        join_expressions([e for e, _ in pairs]), scene=first.scene,
+                        info={**first.info, "targets": [t.info for t in g]}, targets=pairs))
+    return out

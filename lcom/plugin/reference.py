@@ -9,7 +9,7 @@ for direct use.
 
 from __future__ import annotations
 
-from lcom.run.interfaces import Detection, Detector, Frame
+from lcom.plugin.interfaces import Detection, Detector, Frame
 from lcom.model.noise import NoiseParams
 
 #: the perfect sensor's g_L (static): σ small, no false positives or misses
