@@ -1,6 +1,7 @@
 """Paraphrased expressions: a detector read with phrasings its training never saw.
 
-A paraphrase file (YAML; the project's hand-written set is ``tests/data/paraphrases.yaml``)
+A paraphrase file (YAML; the project's hand-written set ships as
+``lcom/data/paraphrases.yaml``, named ``shipped`` on the command line)
 holds ``templates`` with ``{colour}`` and ``{noun}`` slots, the words for each colour
 (``colours``) and the nouns people use for each category (``nouns``). A look whose
 named object is a (category, colour) pair is rewritten as
@@ -17,7 +18,12 @@ eligible looks with both phrasings (docs/household.md).
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
+
+#: the project's hand-written paraphrase set, what ``paraphrases=shipped`` reads
+SHIPPED = Path(__file__).resolve().parents[1] / "data" / "paraphrases.yaml"
 
 
 class ParaphraseError(ValueError):
@@ -40,13 +46,12 @@ class Paraphrases:
 
 
 def load_paraphrases(path: str) -> Paraphrases:
-    """Read and check a paraphrase file."""
-    import os
+    """Read and check a paraphrase file (``"shipped"``: :data:`SHIPPED`)."""
+    from omegaconf import OmegaConf  # omegaconf is Hydra's: a plugin's import of lcom.api stays light
 
-    from omegaconf import OmegaConf
-
+    path = SHIPPED if str(path) == "shipped" else path
     if not os.path.isfile(str(path)):
-        raise ParaphraseError(f"paraphrase file {str(path)!r} not found (the project's: tests/data/paraphrases.yaml)")
+        raise ParaphraseError(f"paraphrase file {str(path)!r} not found (the project's own: paraphrases=shipped)")
     d = OmegaConf.to_container(OmegaConf.load(str(path)))
     if not isinstance(d, dict):
         raise ParaphraseError(f"{path}: expected a mapping with templates, colours and nouns")

@@ -10,7 +10,7 @@ an object's attributes with :data:`TEMPLATES` and, for its noun, the category's 
 The phrasings here are for training only. They are kept apart from the two places that measure how a
 detector reads words it never trained on (tested in tests/test_phrasing.py):
 
-* the hand-written paraphrase set ``tests/data/paraphrases.yaml`` (``lcom.stats paraphrases=…``): no
+* the hand-written paraphrase set ``lcom/data/paraphrases.yaml`` (``lcom.stats paraphrases=…``): no
   template here is one of its templates, and no noun here is one of its nouns other than the canonical one;
 * ViLD's open-vocabulary rewrites (``plugins/detectors/vild/evaluate.py``: "teacup", "crimson", …):
   no noun here is one of them, and colours keep their canonical words.

@@ -75,6 +75,14 @@ def by_group(records: list[Record], labels: dict[str, np.ndarray]) -> dict:
     return out
 
 
+def _absolute(path: str) -> str:
+    """``path`` against the folder the command was started in (Hydra may have changed into its run folder;
+    outside a Hydra run, the working folder)."""
+    from hydra.utils import to_absolute_path
+
+    return to_absolute_path(path)
+
+
 def paraphrase_summary(detector, data: str, cfg, records: list[Record], resolution: float) -> dict:
     """The looks a paraphrase can name (:func:`lcom.detect.paraphrase.paraphrase_eligible`), scored with both phrasings.
 
@@ -87,12 +95,7 @@ def paraphrase_summary(detector, data: str, cfg, records: list[Record], resoluti
     from lcom.detect import paraphrase as para
     from lcom.detect.detection_data import iter_samples, load_split, shard_paths
 
-    try:
-        from hydra.utils import to_absolute_path
-
-        path = to_absolute_path(str(cfg.paraphrases))
-    except Exception:
-        path = os.path.abspath(str(cfg.paraphrases))
+    path = str(para.SHIPPED) if str(cfg.paraphrases) == "shipped" else _absolute(str(cfg.paraphrases))
     table_ = para.load_paraphrases(path)
     keys = ("category", "colour", "objects", "target_id")
     with np.load(shard_paths(data, cfg.split)[0]) as z:
@@ -260,12 +263,7 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = cfg.data
-    try:
-        from hydra.utils import to_absolute_path
-
-        data = to_absolute_path(str(data))
-    except Exception:
-        data = os.path.abspath(str(data))
+    data = _absolute(str(data))
     res = cfg.get("resolution") or manifest(data).get("resolution") or 0.25
     detector = detector or build_detector(cfg.detector)
     name = cfg.detector.name

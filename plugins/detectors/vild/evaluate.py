@@ -181,7 +181,7 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--json", default=None, help="also write the results here")
     ap.add_argument("--paraphrases", default=None,
-                    help="a paraphrase file (tests/data/paraphrases.yaml): also rank with its phrasings")
+                    help="a paraphrase file, or shipped (lcom/data/paraphrases.yaml): also rank with its phrasings")
     ap.add_argument("--thresholds", action="store_true",
                     help="instead: fit a NULL threshold on val (Youden) and report TPR/TNR/σ on --split with and "
                          "without it")

@@ -11,7 +11,7 @@ from lcom.detect.mask_detector import MaskDetector
 from lcom.tools import stats
 from lcom_plugins.detectors.hu import synthetic
 
-SHIPPED = Path(__file__).parent / "data" / "paraphrases.yaml"
+SHIPPED = Path(__file__).resolve().parents[2] / "lcom" / "data" / "paraphrases.yaml"
 
 
 def test_the_shipped_set_covers_every_category_and_colour():

@@ -9,7 +9,7 @@ import pytest
 from lcom.detect import phrasing
 from lcom.detect.paraphrase import load_paraphrases
 
-PARAPHRASES = Path(__file__).parent / "data" / "paraphrases.yaml"
+PARAPHRASES = Path(__file__).resolve().parents[2] / "lcom" / "data" / "paraphrases.yaml"
 
 
 def test_no_training_phrasing_is_a_paraphrase_set_phrasing():

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "lcom-example-detector"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "lcom-example-detector"
 
 
 @pytest.fixture(scope="module")

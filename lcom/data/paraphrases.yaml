@@ -1,6 +1,6 @@
 # How people ask for things, written by hand: never produced by the household generator's
 # templates (plugins/environments/household/language.py) and never used in training.
-# `python -m lcom.stats detector=<d> data=<dir> paraphrases=tests/data/paraphrases.yaml` reports
+# `python -m lcom.stats detector=<d> data=<dir> paraphrases=shipped` reports
 # TPR on these phrasings beside the canonical expressions of the same looks (docs/household.md).
 # {colour}: one of the colour's words; {noun}: one of the category's nouns.
 templates:
