@@ -32,6 +32,8 @@ class ParaphraseError(ValueError):
 
 @dataclass(frozen=True)
 class Paraphrases:
+    """A paraphrase table: templates with ``{colour}`` and ``{noun}`` slots and the words for each slot."""
+
     templates: tuple[str, ...]
     colours: dict[str, tuple[str, ...]]
     nouns: dict[str, tuple[str, ...]]

@@ -68,7 +68,7 @@ MAX_DISTANCE = 15
 
 
 class CooccurrenceError(ValueError):
-    pass
+    """A co-occurrence table that is malformed or names an unknown category; the message says which."""
 
 
 @dataclass
