@@ -87,7 +87,7 @@ def test_a_plugins_detector_and_train_configs_reach_every_app(monkeypatch):
     # what a plugin registers is what `python -m lcom`, `lcom.tools.stats` and `lcom.tools.train` compose
     from hydra.core.config_store import ConfigStore
 
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
     from lcom.run.config import compose
 
     host = PluginHost(extra=[("trainable", Trainable())])
@@ -333,7 +333,7 @@ def test_load_config_names_a_file_that_is_not_yaml(tmp_path):
 
 
 def test_the_process_wide_host_is_made_once_and_remade_on_reload(entry_points, monkeypatch):
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
 
     entry_points(_EP("one", _detector_plugin("d1"), "lcom"))
     monkeypatch.setattr(plugins_mod, "_HOST", None)

@@ -45,7 +45,7 @@ def test_detector_calibration_is_borrowed_by_name():
 
 def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
     from lcom.api import hookimpl
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
     from lcom.plugin.host import PluginHost
 
     class Bare:
@@ -98,7 +98,7 @@ def test_a_plugins_dataclass_config_composes_with_its_fitted_data_from_a_yaml(mo
     from omegaconf import OmegaConf
 
     from lcom.api import hookimpl
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
     from lcom.plugin.host import PluginError, PluginHost, yaml_default
 
     (tmp_path / "blob.yaml").write_text("calibration:\n  static: {sigma: 1.0, tpr: 0.7, tnr: 0.8}\n  threshold: 0.5\n")
@@ -263,7 +263,7 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
 def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
     from lcom.api import hookimpl
     from lcom.run import config
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
 
     class Plugin:
         @hookimpl
@@ -305,7 +305,7 @@ def test_a_calibration_from_a_structured_config_is_a_plain_dict(only, monkeypatc
     from typing import Any
 
     from lcom.api import hookimpl
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
 
     @dataclasses.dataclass
     class CamConfig:

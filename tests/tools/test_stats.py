@@ -773,7 +773,7 @@ def fake_host(monkeypatch):
     from hydra.core.config_store import ConfigStore
 
     from lcom.api import hookimpl
-    from lcom.run import plugins as plugins_mod
+    from lcom.plugin import host as plugins_mod
     from lcom.plugin.host import PluginHost
 
     class Plugin:
