@@ -51,6 +51,6 @@ def test_no_function_of_the_core_or_the_plugins_exceeds_120_lines():
 def test_the_length_check_counts_a_function_from_def_to_its_last_line():
     body = "".join(f"        x{i} = {i}\n" for i in range(4))
     src = f"class A:\n    def f(self):\n{body}        return 1\n\n\ndef g():\n    pass\n"
-    assert long_functions(src, limit=5) == [] and long_functions(src, limit=4) == [("A.f", 6)]
+    assert long_functions(src, limit=6) == [] and long_functions(src, limit=5) == [("A.f", 6)]  # def, 4 lines, return
     nested = "def outer():\n    def inner():\n        a = 1\n        b = 2\n        return a + b\n    return inner\n"
     assert long_functions(nested, limit=4) == [("outer", 6)]
