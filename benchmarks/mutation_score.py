@@ -1,9 +1,9 @@
 """Mutation score of lcom/: the share of mutants the tests kill, per module and overall.
 
 Drives mutmut 3 (``pip install -e ".[dev,mutation]"``) **one module at a time, against a mapped subset
-of the tests**: lcom/model/belief.py is mutated and judged by tests/test_belief.py + tests/test_mutations.py,
-lcom/model/fan.py by tests/test_fan.py + tests/test_mutations.py, and so on (``TESTS`` below; ``--tests``
-overrides it). Running the whole suite (~465 tests, ~200 s) for every module would cost minutes per
+of the tests**: a module is named by its path under lcom/ without ``.py`` (``model/belief``); it is
+mutated and judged by its mirror test file, tests/model/test_belief.py, + tests/model/test_mutations.py,
+and so on (``TESTS`` below; ``--tests`` overrides it). Running the whole suite (~465 tests, ~200 s) for every module would cost minutes per
 module before the first mutant; a module's mirror test file is where its tests belong (tests/ mirrors
 the package), so a mutant that only a far-away integration test notices counts here as a survivor.
 Within the subset mutmut runs, for each mutant, only the tests that call the mutated function.
@@ -22,7 +22,7 @@ constants or class bodies, so those lines are outside the score.
 prints the estimated share with its binomial standard error (finite-population corrected).
 
     .venv/bin/python benchmarks/mutation_score.py                       # the core modules that carry the math
-    .venv/bin/python benchmarks/mutation_score.py --modules belief fan   # some modules
+    .venv/bin/python benchmarks/mutation_score.py --modules model/belief model/fan   # some modules
     .venv/bin/python benchmarks/mutation_score.py --modules all --sample 40 --seed 0 --json out.json
 
 One mutmut worker (``--max-children 1``); run it with OMP_NUM_THREADS=1 on a shared machine.
@@ -46,25 +46,27 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-CORE = ["belief", "fan", "grid", "noise", "evidence", "observation_model", "projection", "camera", "metrics",
-        "episode", "agent", "navigation", "hints", "problem", "actions"]
+CORE = [f"model/{m}" for m in ("belief", "fan", "grid", "noise", "evidence", "observation_model", "projection",
+                                "camera", "metrics", "navigation", "hints", "problem", "actions")] + ["run/episode", "run/agent"]
 
-# Modules whose tests live under another name than tests/test_<module>.py, or that need a neighbour's.
+# Modules whose tests live under another name than their mirror tests/<layer>/test_<module>.py, or that need
+# a neighbour's.
 TESTS: dict[str, list[str]] = {
-    "mask_detector": ["tests/test_mask_detector.py", "tests/test_projection.py", "tests/test_registration.py",
-                      "tests/test_stats.py"],
-    "detection_data": ["tests/test_detection_data.py", "tests/test_stats.py"],
-    "reference": ["tests/test_reference.py", "tests/test_episode.py"],
-    "interfaces": ["tests/test_interfaces.py", "tests/test_conformance.py"],
-    "testing": ["tests/test_conformance.py"],
-    "hookspecs": ["tests/test_plugins.py"],
-    "cli": ["tests/test_cli.py"],
-    "train": ["tests/test_train.py", "tests/detectors/test_hu_train.py"],
-    "text": ["tests/test_text.py", "tests/detectors/test_hu_model.py", "tests/detectors/test_vild_backends.py"],
-    "__main__": ["tests/test_main.py"],  # tests/test_app.py runs `python -m lcom` in subprocesses only
-    "replay": ["tests/test_recording.py", "tests/test_rosbag.py"],  # replay is tested with the logs it reads
+    "detect/mask_detector": ["tests/detect/test_mask_detector.py", "tests/model/test_projection.py",
+                             "tests/model/test_registration.py", "tests/tools/test_stats.py"],
+    "detect/calibration": ["tests/tools/test_stats.py"],
+    "detect/detection_data": ["tests/detect/test_detection_data.py", "tests/tools/test_stats.py"],
+    "plugin/reference": ["tests/plugin/test_reference.py", "tests/run/test_episode.py"],
+    "plugin/interfaces": ["tests/plugin/test_interfaces.py", "tests/plugin/test_conformance.py"],
+    "plugin/testing": ["tests/plugin/test_conformance.py"],
+    "plugin/hookspecs": ["tests/plugin/test_host.py", "tests/plugin/test_public_api.py"],
+    "tools/train": ["tests/tools/test_train.py", "tests/detectors/test_hu_train.py"],
+    "detect/text": ["tests/detect/test_text.py", "tests/detectors/test_hu_model.py",
+                    "tests/detectors/test_vild_backends.py"],
+    "__main__": ["tests/run/test_main.py"],  # tests/run/test_app.py runs `python -m lcom` in subprocesses only
+    "tools/replay": ["tests/run/test_recording.py", "tests/tools/test_rosbag.py"],  # tested with the logs it reads
 }
-ALWAYS = ["tests/test_mutations.py"]
+ALWAYS = ["tests/model/test_mutations.py"]
 SKIP = {"__init__"}
 
 KILLED = {"killed", "timeout", "segfault", "suspicious"}  # the tests noticed (failed, hung or crashed)
@@ -103,8 +105,21 @@ json.dump(sorted(m.exit_code_by_key), sys.stdout)
 """
 
 
+def modules_of_the_core() -> list[str]:
+    """Every module of lcom/ by its path without ``.py`` (``model/belief``), the packages' ``__init__`` and the
+    ``python -m lcom.<tool>`` shims (one line each) left out."""
+    out = []
+    for p in sorted((ROOT / "lcom").rglob("*.py")):
+        rel = p.relative_to(ROOT / "lcom").with_suffix("").as_posix()
+        shim = p.parent == ROOT / "lcom" and "run_module(" in p.read_text()
+        if p.stem not in SKIP and "__pycache__" not in p.parts and not shim:
+            out.append(rel)
+    return out
+
+
 def tests_for(module: str) -> list[str]:
-    mirror = f"tests/test_{module}.py"
+    layer, _, stem = module.rpartition("/")
+    mirror = f"tests/{layer}/test_{stem}.py" if layer else f"tests/test_{stem}.py"
     tests = list(TESTS.get(module, [mirror] if (ROOT / mirror).exists() else []))
     return tests + [t for t in ALWAYS if t not in tests]
 
@@ -207,7 +222,7 @@ def source_line(src_lines: list[str], tree: ast.Module, row: dict) -> tuple[int 
 
 
 def run_module(module: str, args) -> dict:
-    work = Path(args.workdir).resolve() / module
+    work = Path(args.workdir).resolve() / module.replace("/", ".")
     tests = args.tests or tests_for(module)
     missing = [t for t in tests if not (ROOT / t).exists()]
     if missing:
@@ -320,7 +335,8 @@ def _code_share(*results) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--modules", nargs="+", default=CORE,
-                    help="lcom modules to mutate (names without .py; 'all' = every lcom/*.py); default: the core")
+                    help="lcom modules to mutate (paths under lcom/ without .py, e.g. model/belief; 'all' = every "
+                         "module); default: the core")
     ap.add_argument("--tests", nargs="+", help="test files for every module instead of the mapping")
     ap.add_argument("--sample", type=int, default=0, help="mutants per module to test (0 = all)")
     ap.add_argument("--seed", type=int, default=0, help="seed of --sample")
@@ -341,7 +357,7 @@ def main(argv=None) -> int:
         raise SystemExit('mutmut is not installed: pip install -e ".[dev,mutation]"') from None
     modules = args.modules
     if modules == ["all"]:
-        modules = sorted(p.stem for p in (ROOT / "lcom").glob("*.py") if p.stem not in SKIP)
+        modules = modules_of_the_core()
     before = _digest(ROOT / "lcom")
     t0 = time.perf_counter()
     results = []
@@ -355,7 +371,7 @@ def main(argv=None) -> int:
                 Path(args.json).parent.mkdir(parents=True, exist_ok=True)
                 Path(args.json).write_text(json.dumps({"modules": results, "partial": True}, indent=1))
             p, se = estimate(res["killed"], res["mutants"], res["population"])
-            print(f"  {module:18s} {res['killed']:4d}/{res['mutants']:<4d} killed  {100 * p:5.1f} %"
+            print(f"  {module:26s} {res['killed']:4d}/{res['mutants']:<4d} killed  {100 * p:5.1f} %"
                   + (f" ± {100 * se:.1f}" if args.sample else "") + f"   ({res['seconds']:.0f} s)", flush=True)
     finally:
         if _digest(ROOT / "lcom") != before:
@@ -365,18 +381,18 @@ def main(argv=None) -> int:
     killed = sum(r["killed"] for r in results)
     n = sum(r["mutants"] for r in results)
     print()
-    print(f"{'module':18s} {'mutants':>8s} {'killed':>7s} {'survived':>9s} {'no tests':>9s} {'timeout':>8s} "
+    print(f"{'module':26s} {'mutants':>8s} {'killed':>7s} {'survived':>9s} {'no tests':>9s} {'timeout':>8s} "
           f"{'score':>8s} {'code only':>10s}")
     for r in results:
         c = r["counts"]
         p, se = estimate(r["killed"], r["mutants"], r["population"])
-        print(f"{r['module']:18s} {r['mutants']:8d} {r['killed']:7d} {c.get('survived', 0):9d} "
+        print(f"{r['module']:26s} {r['mutants']:8d} {r['killed']:7d} {c.get('survived', 0):9d} "
               f"{c.get('no tests', 0):9d} {c.get('timeout', 0):8d} {100 * p:7.1f}%"
               + (f" ± {100 * se:.1f}" if args.sample else "") + f" {100 * _code_share(r):9.1f}%")
     if args.sample:
         # stratified: each module's estimate weighted by its number of mutants (modules without any left out)
         share, se, pop = stratified(results)
-        print(f"{'all (estimated)':18s} {n:8d} {killed:7d} {'':9s} {'':9s} {'':8s} {100 * share:7.1f}% ± {100 * se:.1f}"
+        print(f"{'all (estimated)':26s} {n:8d} {killed:7d} {'':9s} {'':9s} {'':8s} {100 * share:7.1f}% ± {100 * se:.1f}"
               f"   (of {pop} mutants)")
     else:
         share = killed / n if n else float("nan")

@@ -37,3 +37,15 @@ def test_combine_takes_each_modules_latest_result(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "lcom/ (2 modules, 8 mutants): 87.5 % ± 0.0 killed" in out  # x from b (4/4), y from a (3/4)
     assert "b.json" in out.splitlines()[1] and "a.json" in out.splitlines()[2]
+
+
+def test_every_mapped_module_and_test_file_exists_under_the_current_layout():
+    root = _PATH.parents[1]
+    for module in ms.CORE + list(ms.TESTS):
+        assert (root / "lcom" / f"{module}.py").is_file(), module
+        tests = ms.tests_for(module)
+        assert tests[-1] == "tests/model/test_mutations.py"
+        assert all((root / t).is_file() for t in tests), (module, tests)
+    assert ms.tests_for("model/belief")[0] == "tests/model/test_belief.py"
+    every = ms.modules_of_the_core()
+    assert "model/belief" in every and "api" in every and "stats" not in every  # lcom/stats.py is a shim
