@@ -7,6 +7,7 @@ Read from the source with ``ast`` (no module is imported), so a test fails the d
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,28 +146,43 @@ def test_the_top_level_holds_the_sub_packages_and_only_entry_points():
         assert f'run_module("lcom.tools.{name}"' in (ROOT / "lcom" / f"{name}.py").read_text(), name
 
 
-def unnamed_modules(doc: str, files: list[Path]) -> list[str]:
-    """The modules of lcom/ that ``doc`` does not name: a module by its path (``lcom/model/grid.py``), a
-    package's ``__init__.py`` by its folder (``lcom/model/``) or its path."""
-    missing = []
-    for f in files:
-        rel = f.relative_to(ROOT).as_posix()
-        names = {rel} | ({rel.removesuffix("__init__.py")} if f.name == "__init__.py" and f.parent != ROOT / "lcom" else set())
-        if not any(f"`{n}`" in doc for n in names):
-            missing.append(rel)
-    return sorted(missing)
+def module_names(doc: str) -> list[str]:
+    """The paths the module tables of ``doc`` name: every backticked path in a table row's first cell, each
+    time it appears (a package's ``__init__.py`` is named by its folder, ``lcom/model/``)."""
+    out = []
+    for line in doc.splitlines():
+        if line.startswith("|") and not line.startswith("|---"):
+            first = line.split("|")[1]
+            out += [n for n in re.findall(r"`([^`]+)`", first) if n.startswith(("lcom/", "plugins/"))]
+    return out
 
 
-def test_docs_architecture_names_every_module_of_the_core():
-    files = [p for p in (ROOT / "lcom").rglob("*.py") if "__pycache__" not in p.parts]
-    assert len(files) > 40
-    assert unnamed_modules((ROOT / "docs" / "architecture.md").read_text(), files) == []
+def naming_problems(doc: str, files: list[Path]) -> dict[str, list[str]]:
+    """Modules the tables leave out, name more than once, or name though they do not exist."""
+    names = module_names(doc)
+    counts = {n: names.count(n) for n in set(names)}
+    rels = [f.relative_to(ROOT).as_posix() for f in files]
+    # a package's __init__.py may go by its path or by its folder
+    aliases = {rel: {rel, rel.removesuffix("__init__.py")} if rel.endswith("/__init__.py") else {rel} for rel in rels}
+    known = set().union(*aliases.values())
+    return {
+        "unnamed": sorted(rel for rel in rels if not aliases[rel] & counts.keys()),
+        "named twice": sorted(rel for rel in rels if sum(counts.get(a, 0) for a in aliases[rel]) > 1),
+        "no such module": sorted(n for n in counts if n not in known and not (ROOT / n).is_file()),
+    }
 
 
-def test_the_naming_check_sees_a_module_the_page_leaves_out():
+def test_docs_architecture_names_every_module_once_the_plugins_included():
+    files = [p for folder in PACKAGES.values() for p in folder.rglob("*.py") if "__pycache__" not in p.parts]
+    assert len(files) > 100
+    problems = naming_problems((ROOT / "docs" / "architecture.md").read_text(), files)
+    assert problems == {"unnamed": [], "named twice": [], "no such module": []}
+
+
+def test_the_naming_check_sees_a_module_left_out_named_twice_or_gone():
     lcom = ROOT / "lcom"
-    files = [lcom / "model" / "grid.py", lcom / "model" / "__init__.py", lcom / "__init__.py", lcom / "run" / "new.py"]
-    doc = "| `lcom/model/grid.py` | M |\n| `lcom/model/` | the package |\n| `lcom/__init__.py` | marker |\nlcom/run/new.py"
-    # a bare mention outside backticks is not a name in the module tables
-    assert unnamed_modules(doc, files) == ["lcom/run/new.py"]
-    assert unnamed_modules(doc.replace("`lcom/model/`", "model"), files) == ["lcom/model/__init__.py", "lcom/run/new.py"]
+    files = [lcom / "model" / "grid.py", lcom / "model" / "__init__.py", lcom / "run" / "new.py"]
+    doc = ("| `lcom/model/grid.py` | M |\n| `lcom/model/` | the package |\n| `lcom/model/grid.py`, `lcom/old.py` | again |"
+           "\nlcom/run/new.py is mentioned outside a table: not a name")
+    assert naming_problems(doc, files) == {"unnamed": ["lcom/run/new.py"], "named twice": ["lcom/model/grid.py"],
+                                           "no such module": ["lcom/old.py"]}
