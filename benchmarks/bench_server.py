@@ -18,7 +18,7 @@ memory: ``python -m lcom.server`` in a subprocess; its resident memory
 with 320x240 frames, a search sent 1280x960 frames, a 150x150 map, and
 sessions abandoned mid-search (dropped after --idle-seconds). The baseline,
 in the same run: the same server with its release of ended sessions' memory
-(lcom.tools.server.release_memory) switched off. Also printed: a live
+(lcom.tools.server.session.release_memory) switched off. Also printed: a live
 150x150 session's RSS against the server's estimate of what it holds.
 """
 
@@ -46,14 +46,16 @@ def latency(steps: int) -> None:
     from lcom.model.camera import Camera, Intrinsics
     from lcom.model.grid import Pose
     from lcom.plugin.interfaces import Frame
-    from lcom.tools.server import Client, SearchServer
+    from lcom.tools.server.client import Client
+    from lcom.tools.server.loop import serve
+    from lcom.tools.server.session import SearchServer
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     server, stop = SearchServer(), threading.Event()
     addr = f"tcp://127.0.0.1:{port}"
-    th = threading.Thread(target=server.serve, args=(addr,), kwargs={"stop": stop.is_set}, daemon=True)
+    th = threading.Thread(target=serve, args=(server, addr), kwargs={"stop": stop.is_set}, daemon=True)
     th.start()
     c = Client(addr)
     ping = []
@@ -142,11 +144,12 @@ def _serve(release: bool, idle: float, log):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     addr = f"tcp://127.0.0.1:{port}"
-    code = ("import sys, lcom.tools.server as s\n" + ("" if release else "s.release_memory = lambda: None\n")
-            + "sys.exit(s.main(sys.argv[1:]))")
+    code = ("import sys\nfrom lcom.tools.server import cli, loop, session\n"
+            + ("" if release else "session.release_memory = loop.release_memory = lambda: None\n")
+            + "sys.exit(cli.main(sys.argv[1:]))")
     proc = subprocess.Popen([sys.executable, "-c", code, "--bind", addr, "--idle-seconds", str(idle)],
                             stdout=log, stderr=log)
-    from lcom.tools.server import Client
+    from lcom.tools.server.client import Client
 
     c = Client(addr, timeout_ms=500)
     for _ in range(120):  # bounded: up to a minute for the server to start
@@ -166,7 +169,7 @@ def _search(addr: str, rows: list[str], frame_hw: tuple[int, int], steps: int, e
     """One client session: start, ``on_start()``, ``steps`` actions (Looks get a frame of ``frame_hw``), then end
     (or not: the client leaves)."""
     from lcom.model.camera import Camera, Intrinsics
-    from lcom.tools.server import Client
+    from lcom.tools.server.client import Client
 
     h, w = frame_hw
     cam = Camera(Intrinsics.from_fov(w, h, 90), np.eye(4))
@@ -192,7 +195,8 @@ def _search(addr: str, rows: list[str], frame_hw: tuple[int, int], steps: int, e
 
 def memory(sessions: int) -> None:
     from lcom.model.fan import FanParams
-    from lcom.tools.server import CELL_HELD_BYTES, FAN_BUILD_BYTES, FAN_HELD_BYTES, Client, fan_entries_bound
+    from lcom.tools.server.client import Client
+    from lcom.tools.server.session import CELL_HELD_BYTES, FAN_BUILD_BYTES, FAN_HELD_BYTES, fan_entries_bound
 
     small, big = ["." * 16] * 16, ["." * 150] * 150
     idle = 2.0

@@ -85,7 +85,7 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
     try:
         cfg = compose(argv, config_name=config_name, return_hydra_config=config_name == "config")
     except (HydraException, OmegaConfBaseException) as e:
-        fail(ValueError(_composition_message(e) + " (python -m lcom --help lists the groups and keys)"))
+        fail(ValueError(composition_message(e) + " (python -m lcom --help lists the groups and keys)"))
     try:
         check_sections(cfg)  # the plugins' value checks (their structured configs' __post_init__)
         if config_name == "config":
@@ -93,7 +93,7 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
             check_run(cfg)  # the optional dependencies the run needs (lcom.run.extras)
             check_creatable(str(cfg.hydra.run.dir), "hydra.run.dir")  # Hydra creates it before the run starts
     except OmegaConfBaseException as e:
-        fail(ValueError(_composition_message(e)))
+        fail(ValueError(composition_message(e)))
     except user_errors() as e:
         fail(e)
 
@@ -121,7 +121,7 @@ def check_creatable(path: str, key: str) -> None:
                          f"pick a writable {key}") from None
 
 
-def _composition_message(e: BaseException) -> str:
+def composition_message(e: BaseException) -> str:
     """Hydra's multi-line composition error (and its cause) as one line; option lists as a comma list."""
     text = str(e)
     if e.__cause__ is not None and str(e.__cause__) not in text:
@@ -254,7 +254,7 @@ def help_text(overrides: list[str], config_name: str = "config", prog: str = "py
     try:
         cfg = compose(overrides, config_name=config_name)
     except (HydraException, OmegaConfBaseException) as e:
-        raise ValueError(_composition_message(e)) from None
+        raise ValueError(composition_message(e)) from None
     groups = "\n".join(f"{g}: {', '.join(o)}" for g, o in config_groups().items())
     body = yaml.dump(_brief(OmegaConf.to_container(cfg, resolve=False)), Dumper=_help_dumper(), sort_keys=False,
                      width=120, allow_unicode=True)

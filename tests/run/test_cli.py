@@ -85,5 +85,5 @@ def _chained(outer: str, inner: str) -> Exception:
                     "Use +planner=x to add.\nSet the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace."),
      "Could not override 'planner'; Available options in 'planner': greedy, pouct; Use +planner=x to add"),
 ])
-def test_composition_messages_become_one_line_with_the_options_as_a_list(error, line):
-    assert cli._composition_message(error) == line
+def testcomposition_messages_become_one_line_with_the_options_as_a_list(error, line):
+    assert cli.composition_message(error) == line

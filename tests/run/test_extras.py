@@ -106,7 +106,7 @@ def test_run_itself_checks_the_extras_too(tmp_path, monkeypatch):
 
 
 def test_the_server_without_pyzmq_is_one_line_naming_the_robot_extra():
-    r = _run_without("zmq", "from lcom.tools.server import main; sys.exit(main([]))")
+    r = _run_without("zmq", "from lcom.tools.server.cli import main; sys.exit(main([]))")
     _one_line(r, 'python -m lcom.server needs the \'robot\' extra (zmq is not installed); '
                  'install it with: pip install -e ".[robot]"')
 

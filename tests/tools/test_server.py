@@ -11,7 +11,11 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
-from lcom.tools.server import Client, RequestError, SearchServer, decode  # noqa: E402
+from lcom.tools.server.client import Client  # noqa: E402
+from lcom.tools.server.loop import serve  # noqa: E402
+from lcom.tools.server.protocol import decode  # noqa: E402
+from lcom.tools.server.schema import RequestError  # noqa: E402
+from lcom.tools.server.session import SearchServer  # noqa: E402
 
 
 def _port():
@@ -26,7 +30,7 @@ def served():
     server = SearchServer(token="s3cret", max_bytes=8 << 20, max_side=1024)
     addr = f"tcp://127.0.0.1:{_port()}"
     stop = threading.Event()
-    t = threading.Thread(target=server.serve, args=(addr,), kwargs={"stop": stop.is_set}, daemon=True)
+    t = threading.Thread(target=serve, args=(server, addr), kwargs={"stop": stop.is_set}, daemon=True)
     t.start()
     yield addr, server
     stop.set()
@@ -59,10 +63,10 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
     household = pytest.importorskip("lcom_plugins.environments.household")
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.problem import Rewards, SearchProblem
+    from lcom.plugin.host import build, get_plugin_host
     from lcom.run.app import _section, noise_model
     from lcom.run.config import compose
     from lcom.run.episode import repeats_informative, run_episode
-    from lcom.plugin.host import build, get_plugin_host
 
     addr, _ = served
     env = household.HouseholdEnv(suite="smoke")
@@ -206,9 +210,9 @@ def test_decode_by_hand():
 
 def test_listening_beyond_loopback_needs_allow_remote_and_a_token():
     with pytest.raises(ValueError, match="--allow-remote"):
-        SearchServer().serve("tcp://0.0.0.0:5999")
+        serve(SearchServer(), "tcp://0.0.0.0:5999")
     with pytest.raises(ValueError, match="--token"):
-        SearchServer().serve("tcp://0.0.0.0:5999", allow_remote=True)
+        serve(SearchServer(), "tcp://0.0.0.0:5999", allow_remote=True)
 
 
 def test_idle_sessions_are_dropped(served):
@@ -234,13 +238,13 @@ def _reply(frames):
 
 
 def test_loopback_addresses_by_hand():
-    from lcom.tools.server import _loopback
+    from lcom.tools.server.address import is_loopback
 
     for addr in ("tcp://127.0.0.1:5555", "tcp://localhost:1", "tcp://[::1]:7", "ipc:///tmp/lcom.sock", "inproc://x"):
-        assert _loopback(addr), addr
+        assert is_loopback(addr), addr
     for addr in ("tcp://0.0.0.0:5555", "tcp://10.1.2.3:5555", "tcp://*:5555", "tcp://127.0.0.1.evil.net:5",
                  "tcp://[::]:5"):
-        assert not _loopback(addr), addr
+        assert not is_loopback(addr), addr
 
 
 def test_decode_reads_every_dtype_and_checks_each_spec_by_hand():
@@ -286,17 +290,17 @@ def test_decode_reads_every_dtype_and_checks_each_spec_by_hand():
 
 
 def test_matrices_and_cameras_from_a_header_by_hand():
-    from lcom.tools.server import _camera, _matrix
+    from lcom.tools.server.protocol import camera, matrix
 
     K = [[10, 0, 3.5], [0, 20, 2.5], [0, 0, 1]]
-    m = _matrix(K, "K")
+    m = matrix(K, "K")
     assert m.dtype == np.float64 and m.tolist() == K
-    assert _matrix(None, "depth_K") is None
+    assert matrix(None, "depth_K") is None
     with pytest.raises(RequestError, match=r"^K must be a finite 3x3 matrix, got \[\[nan, 0.0, 0.0\]"):
-        _matrix([[float("nan"), 0, 0], [0, 1, 0], [0, 0, 1]], "K")
+        matrix([[float("nan"), 0, 0], [0, 1, 0], [0, 0, 1]], "K")
     T = np.eye(4)
     T[:3, 3] = [1, 2, 3]
-    cam = _camera(m, T, 6, 8)
+    cam = camera(m, T, 6, 8)
     k = cam.intrinsics
     assert (k.fx, k.fy, k.cx, k.cy, k.width, k.height) == (10.0, 20.0, 3.5, 2.5, 8, 6)
     assert np.array_equal(cam.T_world_cam, T)
@@ -304,7 +308,7 @@ def test_matrices_and_cameras_from_a_header_by_hand():
         bad = m.copy()
         bad[0, 0], bad[1, 1] = fx, fy
         with pytest.raises(RequestError, match=f"fx={float(fx)}, fy={float(fy)}"):
-            _camera(bad, T, 6, 8)
+            camera(bad, T, 6, 8)
 
 
 def test_handle_checks_size_then_token_and_reports_every_failure_as_one_line(monkeypatch, caplog):
@@ -340,8 +344,8 @@ def test_idle_sessions_expire_after_strictly_more_than_idle_seconds(monkeypatch,
     import types
 
     from lcom.model.actions import Find, Look, Move
-    from lcom.tools import server as srv
-    from lcom.tools.server import Session
+    from lcom.tools.server import session as srv
+    from lcom.tools.server.session import Session
 
     now = {"t": 200.0}
     monkeypatch.setattr(srv.time, "monotonic", lambda: now["t"])
@@ -372,8 +376,8 @@ ROOM = ["........", "........", "........", "........"]  # 8 x 4, y = 3 at the t
 def test_a_session_through_handle_by_hand(monkeypatch):
     """start → act/moved (metric odometry) → observe (uint16 mm depth, a depth camera) → a failed Find → belief → end."""
     from lcom.model.actions import Find, Look, Move
-    from lcom.run.agent import ScriptedPlanner
     from lcom.plugin.interfaces import Detection
+    from lcom.run.agent import ScriptedPlanner
 
     s = SearchServer(token="s3cret")
     r = _reply(s.handle(_req("start", language="the red mug", map={"rows": ROOM, "resolution": 0.5}, start=[1, 1, 0],
@@ -428,8 +432,8 @@ def test_a_session_through_handle_by_hand(monkeypatch):
 
 def test_observe_depth_in_metres_and_a_reply_without_nan(monkeypatch):
     from lcom.model.actions import Look
-    from lcom.run.agent import ScriptedPlanner
     from lcom.plugin.interfaces import Detection
+    from lcom.run.agent import ScriptedPlanner
 
     s = SearchServer()
     sid = _reply(s.handle(_req("start", token=None, language="mug", map={"rows": ROOM}, start=[0, 0, 1],
@@ -560,8 +564,8 @@ def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
         agent = server.sessions[c.session].agent
         assert agent.problem.grid.resolution == 0.5 and agent.task.task_id == "c1"
         from lcom.model.actions import Look
-        from lcom.run.agent import ScriptedPlanner
         from lcom.plugin.interfaces import Detection
+        from lcom.run.agent import ScriptedPlanner
 
         agent.planner = ScriptedPlanner([Look()])
         got = []
@@ -584,24 +588,23 @@ def test_the_client_sends_buffers_and_reads_them_back(served, monkeypatch):
 
 
 def test_main_passes_its_options_to_the_server_and_fails_in_one_line(monkeypatch, capsys):
-    from lcom.tools import server as srv
+    from lcom.tools.server import cli as srv
 
     calls = []
 
-    def serve(self, bind, allow_remote=False, stop=None):
-        calls.append((self.token, self.max_bytes, self.idle_seconds, bind, allow_remote))
+    def fake_serve(server, bind, allow_remote=False, stop=None):
+        calls.append((server.token, server.max_bytes, server.idle_seconds, bind, allow_remote))
         if bind == "tcp://127.0.0.1:1":
             raise KeyboardInterrupt
 
-    real = SearchServer.serve
-    monkeypatch.setattr(SearchServer, "serve", serve)
+    monkeypatch.setattr(srv, "serve", fake_serve)
     assert srv.main([]) == 0
     assert srv.main(["--bind", "tcp://10.0.0.2:7", "--token", "t", "--allow-remote", "--max-bytes", "100",
                      "--idle-seconds", "2.5"]) == 0
     assert srv.main(["--bind", "tcp://127.0.0.1:1"]) == 0  # Ctrl-C ends it quietly
     assert calls == [(None, 64 << 20, 600.0, "tcp://127.0.0.1:5555", False),
                      ("t", 100, 2.5, "tcp://10.0.0.2:7", True), (None, 64 << 20, 600.0, "tcp://127.0.0.1:1", False)]
-    monkeypatch.setattr(SearchServer, "serve", real)
+    monkeypatch.setattr(srv, "serve", serve)
     monkeypatch.delenv("LCOM_TRACEBACK", raising=False)
     capsys.readouterr()
     with pytest.raises(SystemExit) as e:
@@ -709,7 +712,7 @@ def test_maps_beyond_the_cell_and_memory_limits_are_refused_before_anything_is_b
 def test_the_fan_bound_is_an_upper_bound_on_the_built_table():
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import GridMap
-    from lcom.tools.server import fan_entries_bound
+    from lcom.tools.server.session import fan_entries_bound
 
     grid = GridMap.from_text("\n".join(["." * 12] * 9), 0.25)
     fan = FanParams(fov_deg=90.0, min_range=0.5, max_range=1.5)
@@ -877,8 +880,8 @@ TWO = {"language": ["the red mug", "the blue book"], "map": {"rows": ROOM, "reso
 def test_start_takes_a_list_of_expressions_and_each_reply_carries_the_agents_per_target_results(monkeypatch):
     """start with two expressions → a Look's per-target z and c → a Find declared for its target → beliefs → end."""
     from lcom.model.actions import Find, Look
-    from lcom.run.agent import ScriptedPlanner
     from lcom.plugin.interfaces import Detection
+    from lcom.run.agent import ScriptedPlanner
 
     s = SearchServer()
     r = _reply(s.handle(_req("start", token=None, **TWO)))
@@ -976,11 +979,11 @@ def test_bad_lists_of_expressions_are_refused_in_one_line():
 
 
 def test_reply_values_that_json_cannot_hold_become_null_in_lists_too():
-    from lcom.tools.server import _finite
+    from lcom.tools.server.protocol import finite
 
-    assert _finite(float("nan")) is None and _finite(float("-inf")) is None and _finite(0.5) == 0.5
-    assert _finite([0.25, float("nan"), None, [1, 2]]) == [0.25, None, None, [1, 2]]
-    assert _finite("x") == "x" and _finite(True) is True
+    assert finite(float("nan")) is None and finite(float("-inf")) is None and finite(0.5) == 0.5
+    assert finite([0.25, float("nan"), None, [1, 2]]) == [0.25, None, None, [1, 2]]
+    assert finite("x") == "x" and finite(True) is True
 
 
 def test_a_two_target_search_through_the_socket(served):
