@@ -7,7 +7,6 @@ import re
 from pathlib import Path
 
 import pytest
-
 from _docs import ROOT, markdown_files, rel
 
 # [text](target) and ![alt](target); the target ends at whitespace or ')'

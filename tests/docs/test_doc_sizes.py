@@ -10,7 +10,6 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from _docs import DOCS, markdown_files, product_files, rel
 
 MAX_LINES = 600

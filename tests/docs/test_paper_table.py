@@ -11,7 +11,6 @@ from __future__ import annotations
 import re
 
 import yaml
-
 from _docs import DOCS, ROOT
 
 TABLE = DOCS / "paper_table.md"
@@ -49,19 +48,37 @@ def test_the_sweep_is_read():
         assert (VARIANTS / f"{v}.yaml").is_file(), f"the sweep names {v}, which conf/paper_variant/ lacks"
 
 
-def test_every_swept_variant_has_one_row():
-    variants = swept_variants()
-    named = []
-    for row in table_rows():
+def problems(variants: list[str], rows: list[dict]) -> list[str]:
+    """What keeps the table from holding exactly one row per swept variant."""
+    out, named = [], []
+    for row in rows:
         m = re.fullmatch(r"`([A-Za-z0-9_]+)`", row["variant"])
-        assert m, f"a row's first cell must be its variant in backticks, got {row['variant']!r}"
+        if not m:
+            out.append(f"a row's first cell must be its variant in backticks, got {row['variant']!r}")
+            continue
         named.append(m.group(1))
     missing = [v for v in variants if v not in named]
     extra = [v for v in named if v not in variants]
     twice = sorted({v for v in named if named.count(v) > 1})
-    assert not missing, f"docs/paper_table.md lacks a row for {missing} (python -m lcom -m +experiment=paper runs them)"
-    assert not extra, f"docs/paper_table.md has rows for {extra}, which the sweep does not run"
-    assert not twice, f"docs/paper_table.md has more than one row for {twice}"
+    if missing:
+        out.append(f"docs/paper_table.md lacks a row for {missing} (python -m lcom -m +experiment=paper runs them)")
+    if extra:
+        out.append(f"docs/paper_table.md has rows for {extra}, which the sweep does not run")
+    if twice:
+        out.append(f"docs/paper_table.md has more than one row for {twice}")
+    return out
+
+
+def test_every_swept_variant_has_one_row():
+    found = problems(swept_variants(), table_rows())
+    assert not found, "\n".join(found)
+
+
+def test_a_variant_added_without_a_row_fails():
+    rows = table_rows()
+    assert problems([*swept_variants(), "hu_new_variant"], rows)
+    assert problems(swept_variants(), rows[1:])
+    assert problems(swept_variants(), [*rows, rows[0]])
 
 
 def test_job_numbers_are_the_sweeps():
@@ -75,9 +92,7 @@ def test_job_numbers_are_the_sweeps():
 
 def test_a_row_without_a_measurement_says_so():
     for row in table_rows():
-        cells = [c for k, c in row.items() if k not in ("variant", "run")]
-        if not any(re.search(r"\d", c) for c in cells):
-            continue
         for k in ("completion", "SPL"):
-            if k in row:
-                assert row[k], f"{row['variant']}: empty {k} cell (write 'not measured' instead)"
+            cell = row.get(k, "")
+            assert re.search(r"\d", cell) or "not measured" in cell, \
+                f"{row['variant']}: its {k} cell holds neither a number nor 'not measured': {cell!r}"
