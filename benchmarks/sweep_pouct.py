@@ -5,7 +5,7 @@
 Each argument is LABEL:KWARGS, KWARGS being PouctPlanner keyword arguments
 (or the word greedy). detector=simulated, noise=dynamic_both, seed 0: the
 tasks and episode seeds of benchmarks/bench_pouct.py. Used for the
-"Why these defaults" table of docs/pouct.md.
+"Why these defaults" table of docs/planners/pouct.md.
 """
 import sys
 import time

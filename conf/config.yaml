@@ -1,6 +1,6 @@
 # python -m lcom: a small default batch of searches on the embedded default:
 # MuJoCo household rooms, the shipped ViLD-style detector with its confidence as evidence, PO-UCT over viewpoints
-# (planner=viewpoint: docs/pouct.md; planner=pouct, the paper's planner, stays selectable and is the paper presets').
+# (planner=viewpoint: docs/planners/viewpoint.md; planner=pouct, the paper's planner, stays selectable and is the paper presets').
 # The default detector is the one that searches best by measurement (docs/results.md: vild finds
 # 0.92 of the large suite's targets with noise=evidence, the shipped Hu-style segmenter 0.61).
 # seed, tasks, repeats and every other top-level default live in lcom/run/config.py's LcomConfig.

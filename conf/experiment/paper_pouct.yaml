@@ -4,7 +4,7 @@
 # python -m lcom +experiment=paper_pouct   (add planner.num_sims=N for the budget)
 # Measured: it finds nothing on env=grid, at 2,000 or 10,000 simulations or 1 s per action; the rollouts are
 # the cause, and the smallest change that makes it search is planner.leaf=value (0.8 completion; with the
-# action prior, planner.prior_visits=10, 1.0): docs/pouct.md, "Budgets per action, and the paper's settings".
+# action prior, planner.prior_visits=10, 1.0): docs/planners/pouct.md, "Budgets per action, and the paper's settings".
 defaults:
   - override /planner: pouct
 

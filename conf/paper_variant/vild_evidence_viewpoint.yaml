@@ -1,6 +1,6 @@
 # @package _global_
 # conf/experiment/paper.yaml: detector=vild noise=evidence with the default planner (planner=viewpoint, PO-UCT over
-# "go there and look" macro-actions; docs/pouct.md) in place of the paper's PO-UCT over single moves
+# "go there and look" macro-actions; docs/planners/viewpoint.md) in place of the paper's PO-UCT over single moves
 defaults:
   - override /detector: vild
   - override /noise: evidence

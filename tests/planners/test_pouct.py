@@ -59,7 +59,7 @@ def test_point_mass_is_found(problem):
 def test_concentrated_out_of_view_moves_toward_it_then_looks(problem, seed):
     # With the paper's exploration constant (10000 against rewards of ±1000)
     # the tree policy is near uniform and root values stay noisy at a test's
-    # budget (docs/pouct.md); 1000 lets 1500 simulations separate the actions.
+    # budget (docs/planners/pouct.md); 1000 lets 1500 simulations separate the actions.
     grid, fan = problem.grid, problem.fan
     cell = (7, 2)  # behind the robot, which faces north
     prior = np.full(grid.n_cells, 0.6 / grid.candidate_mask.sum())

@@ -2,7 +2,7 @@
 
 With ``noise=evidence`` the core updates the real belief with the fitted
 (z, c) model of :mod:`lcom.model.evidence` (docs/design.md §4b). Planning with the
-paper's static sensor model then disagrees with the update (docs/pouct.md,
+paper's static sensor model then disagrees with the update (docs/planners/pouct.md,
 "Planning with the evidence model"). This module makes the planner simulate
 and reason with the same model, the confidence discretised into B bins:
 

@@ -1,7 +1,7 @@
 """``planner=pouct``: PO-UCT (pomdp_py) on the search POMDP with lean models.
 
 The paper's planner (docs/design.md §8) keeps PO-UCT with depth 3 and γ = 0.9,
-and adds three defaults measured to make it search well (docs/pouct.md):
+and adds three defaults measured to make it search well (docs/planners/pouct.md):
 
 * a belief-based leaf value (``leaf="value"``): no sampled rollouts;
 * a heuristic pomdp_py ``ActionPrior`` (``prior_visits=10``), which starts
@@ -183,7 +183,7 @@ class PouctPlanner(Planner):
 
     def _evidence_models(self, problem, rngs, gamma: float):
         """Planning model ``evidence``: a look simulated as (z, confidence bin) from the fitted evidence model
-        of ``noise=evidence`` (docs/design.md §4b, docs/pouct.md). Returns what :meth:`_static_models` does."""
+        of ``noise=evidence`` (docs/design.md §4b, docs/planners/pouct.md). Returns what :meth:`_static_models` does."""
         from .actions import ActionSpace
         from .evidence import (
             EvidenceLook,

@@ -5,7 +5,7 @@ values a leaf from the root belief without sampling, and :class:`HeuristicPrior`
 (a pomdp_py ``ActionPrior``) starts each new node's actions at heuristic Q
 values (:meth:`SearchPolicyModel.prior_values`), its Finds at the exact
 posterior of the simulated looks (:meth:`SearchPolicyModel.find_prob`). See
-docs/pouct.md, "How it searches".
+docs/planners/pouct.md, "How it searches".
 
 **Find(X, Y) kept tractable.** The paper's action space has a Find for every
 candidate cell — hundreds of actions per tree node, almost all of them a

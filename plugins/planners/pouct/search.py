@@ -34,7 +34,7 @@ pomdp_py 1.3.5's own loop, whose ``agent.tree``, ``update`` (tree reuse) and
 ``argmax`` this class uses unchanged. tests/planners/test_pouct_search.py
 checks that the two grow the same tree. A third loop, the same algorithm as
 Python over pomdp_py's nodes, ran 0.9–1.8× pomdp_py's loop and 1/8–1/18 of
-the compiled one, so it is not kept (docs/pouct.md "Search loops").
+the compiled one, so it is not kept (docs/planners/pouct.md "Search loops").
 
 With a deterministic detector (the policy's ``track_looks``) the heuristic
 rollout keeps the set of poses looked from (the real belief's spent views,

@@ -1,7 +1,7 @@
 """The planning sensor model in array form: one structure for the static and the evidence model.
 
 PO-UCT simulates looks and values nodes with a *planning* sensor model
-(docs/pouct.md). Under the paper's static model a look is z; under the
+(docs/planners/pouct.md). Under the paper's static model a look is z; under the
 evidence model (``planning_model: evidence``, :mod:`.evidence`) it is (z, b),
 b the bin of the detector's confidence. Both are the same equations with
 per-bin numbers (docs/design.md §4 and §4b; |V| the fan region's size,

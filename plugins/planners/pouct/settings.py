@@ -4,7 +4,7 @@ It is the planner's structured config: the plugin registers it (Hydra then
 rejects a wrong type at compose time, naming the key), and
 :class:`~.planner.PouctPlanner` builds one from its keyword arguments (the
 value checks of ``__post_init__`` run for every way of building a planner).
-Defaults chosen by measurement (docs/pouct.md "Why these defaults"): the
+Defaults chosen by measurement (docs/planners/pouct.md "Why these defaults"): the
 paper's depth 3 and γ 0.9, with a belief-based leaf value, a heuristic
 ActionPrior and exploration constant 100. The paper's own settings
 (exploration 10000, rollouts): ``python -m lcom +experiment=paper_pouct``.
@@ -23,7 +23,7 @@ LOOPS = ("compiled", "pomdp_py")
 SEARCHES = ("auto", *LOOPS)
 LEAVES = ("value", "rollout")
 #: the model the simulated looks follow: static (the paper's fixed σ, ε_TPR, ε_TNR), evidence (the fitted
-#: (z, c) model of noise=evidence, the confidence in bins; docs/pouct.md), auto: evidence when the problem has it
+#: (z, c) model of noise=evidence, the confidence in bins; docs/planners/pouct.md), auto: evidence when the problem has it
 PLANNING_MODELS = ("auto", "static", "evidence")
 #: how planning_model=evidence cuts the confidence into bins (pouct/evidence.py)
 BINNINGS = ("info", "quantile")
@@ -80,12 +80,12 @@ class PouctConfig:
     # auto: evidence when noise=evidence (problem.evidence), else static | static: the paper's fixed sensor
     # (σ, ε_TPR, ε_TNR) | evidence: simulate looks as (z, confidence bin) from the fitted evidence model
     planning_model: str = "auto"
-    confidence_bins: int = 3  # planning_model evidence: confidence bins of a simulated look (docs/pouct.md)
-    # planning_model evidence: no Look where m'(q)·tpr·γ(γR_look + γ²R_find) < |R_look| (docs/pouct.md)
+    confidence_bins: int = 3  # planning_model evidence: confidence bins of a simulated look (docs/planners/pouct.md)
+    # planning_model evidence: no Look where m'(q)·tpr·γ(γR_look + γ²R_find) < |R_look| (docs/planners/pouct.md)
     prune_futile_looks: bool = True
     confidence_binning: str = "info"  # info: cuts maximising I(event; bin | detected) | quantile: equal-mass cuts
     # auto: compiled where it applies (leaf=value, no tree reuse; either planning model), else pomdp_py |
-    # compiled: numba, 8-18x pomdp_py's loop (docs/pouct.md) | pomdp_py: its own loop (the same tree)
+    # compiled: numba, 8-18x pomdp_py's loop (docs/planners/pouct.md) | pomdp_py: its own loop (the same tree)
     search: str = "auto"
     tree_reuse: bool = False  # the real belief is updated with the dynamic-noise LCOM: a fresh tree per step
 

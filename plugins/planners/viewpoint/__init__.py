@@ -2,7 +2,7 @@
 
 Modules: :mod:`.settings` (the config), :mod:`.viewpoints` (pose graph, shortest paths, viewpoints sampled
 from the belief), :mod:`.sensor` (the simulated look: evidence model or static LCOM), :mod:`.search` (the
-tree, the leaf value), :mod:`.planner` (the plugin). The model and its measurements: docs/pouct.md,
+tree, the leaf value), :mod:`.planner` (the plugin). The model and its measurements: docs/planners/viewpoint.md,
 "planner=viewpoint".
 """
 

@@ -1,4 +1,4 @@
-"""``planner=viewpoint``: PO-UCT over "go there and look" macro-actions (docs/pouct.md, "planner=viewpoint").
+"""``planner=viewpoint``: PO-UCT over "go there and look" macro-actions (docs/planners/viewpoint.md, "planner=viewpoint").
 
 Each call:
 
@@ -166,7 +166,7 @@ class ViewpointPlanner(Planner):
 
         A deterministic detector answers a view it has seen the same way from a neighbouring pose too (the same
         distractor fires again, a miss stays a miss), which the independent-looks model cannot express: f is the
-        share of a cell's belief a new look can still tell something about (docs/pouct.md, "Stale views")."""
+        share of a cell's belief a new look can still tell something about (docs/planners/viewpoint.md, "Stale views")."""
         rho = float(self.config.stale_weight)
         if rho >= 1.0 or self.repeat_informative:
             return None

@@ -1,4 +1,4 @@
-"""PO-UCT over macro-actions, on exact beliefs: the search of ``planner=viewpoint`` (docs/pouct.md).
+"""PO-UCT over macro-actions, on exact beliefs: the search of ``planner=viewpoint`` (docs/planners/viewpoint.md).
 
 Actions at a belief node with the robot at pose p:
 
@@ -32,7 +32,7 @@ under this leaf with one pseudo-visit (``LookFrom``: R(p, v) + γ^{d+1} V_leaf(b
 Stale views (``fresh``, from ``stale_weight``; deterministic detectors): f(o) = ρ^n(o), n(o) the poses already
 looked from that saw o. The root's look value is the mixture φ Σ p(z, k) V_leaf(b'_{z,k}) + (1 − φ) V_leaf(b),
 φ = Σ_{o∈V} f(o) b(o) / b(V) (:meth:`MacroSearch.fresh_look_value`), and the tour's weights carry f
-(docs/pouct.md, "Stale views").
+(docs/planners/viewpoint.md, "Stale views").
 """
 
 from __future__ import annotations

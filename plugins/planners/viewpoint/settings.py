@@ -4,7 +4,7 @@ It is the planner's structured config (registered with the plugin, so Hydra
 rejects a wrong type at compose time, naming the key);
 :class:`~.planner.ViewpointPlanner` builds one from its keyword arguments, so
 the value checks of ``__post_init__`` run however the planner is built.
-The model and the measurements behind the defaults: docs/pouct.md,
+The model and the measurements behind the defaults: docs/planners/viewpoint.md,
 "planner=viewpoint".
 """
 

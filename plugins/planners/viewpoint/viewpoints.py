@@ -6,7 +6,7 @@ problem as ``next_pose[p, d]``. Distances are fewest Moves under T (the graph is
 directed: a step back needs a turn), computed by breadth-first search in
 scipy's C code from the sources a plan asks for and cached for the episode.
 
-Viewpoint sampling (docs/pouct.md, "planner=viewpoint"): with m(q) = b(V(q)) the
+Viewpoint sampling (docs/planners/viewpoint.md, "planner=viewpoint"): with m(q) = b(V(q)) the
 belief mass in pose q's fan and d(r, q) the path cost from the robot's pose r,
 
     pick q₁ = argmax m(q) / (d(r, q) + 1),   then  q_k = argmax m_k(q) / (d(r, q) + 1)
