@@ -45,7 +45,7 @@ def build(name: str, threads: int):
         from lcom_plugins.detectors.hu import HuDetector
 
         return HuDetector(num_threads=threads)
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
 
     return VildDetector(num_threads=threads)
 

@@ -71,7 +71,7 @@ def main() -> None:
     a = ap.parse_args()
     import torch
 
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
     from lcom_plugins.detectors.vild.proposals import propose
 
     items = frames(a.data, a.frames, a.split)

@@ -68,7 +68,7 @@ def shipped_hu():
 
 @pytest.fixture(scope="module")
 def vild():
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
 
     return VildDetector(num_threads=1)
 
@@ -110,7 +110,7 @@ def test_hu_encodes_the_image_once_and_runs_its_head_per_expression(tiny_hu, mon
 
 
 def test_vild_proposes_and_encodes_regions_once_and_scores_them_in_one_product(vild, monkeypatch):
-    import lcom_plugins.detectors.vild as mod
+    import lcom_plugins.detectors.vild.detector as mod
 
     calls = {"propose": 0, "regions": 0, "text": []}
     propose, regions, text = mod.propose, vild.backend.encode_regions, vild.backend.encode_text

@@ -31,7 +31,7 @@ def frame():
 
 
 def test_open_clip_random_init_scores_regions(tiny_config, frame):
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
 
     det = VildDetector(backend="open_clip", model=tiny_config, pretrained=None, templates=["{}.", "a photo of {}."])
     b = det.backend
@@ -84,7 +84,7 @@ def test_open_clip_bad_input(tiny_config):
 
 
 def test_minilm_missing_weights_is_a_clear_error(tmp_path):
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
 
     with pytest.raises(FileNotFoundError, match="region-encoder weights not found.*train"):
         VildDetector(weights=str(tmp_path / "missing.pt"))

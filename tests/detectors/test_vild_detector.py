@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("torch")
 
-from lcom_plugins.detectors.vild import NO_REGION_CONFIDENCE, VildDetector  # noqa: E402
 from lcom_plugins.detectors.vild.backends import DEFAULT_WEIGHTS  # noqa: E402
+from lcom_plugins.detectors.vild.detector import NO_REGION_CONFIDENCE, VildDetector  # noqa: E402
 
 
 def test_the_weights_ship_with_the_package():
@@ -104,8 +104,8 @@ def test_plugin_import_is_light():
 
 
 def test_hydra_config_builds_the_detector_and_its_calibration():
-    from lcom.run.config import compose
     from lcom.model.noise import Calibration
+    from lcom.run.config import compose
     from lcom.tools.stats import build_detector
 
     cfg = compose(["detector=vild", "env=household", "detector.threshold=0.3"])

@@ -80,7 +80,7 @@ def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
 
     pytest.importorskip("torch")
     from lcom.detect import paraphrase as para
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
     from lcom_plugins.detectors.vild.evaluate import evaluate
     from lcom_plugins.environments.household.dataset import build
 
@@ -116,7 +116,7 @@ def test_object_rank_is_also_reported_per_asset_split(tmp_path):
         pytest.skip('needs the asset packs: pip install -e ".[assets]"')
     import numpy as np
 
-    from lcom_plugins.detectors.vild import VildDetector
+    from lcom_plugins.detectors.vild.detector import VildDetector
     from lcom_plugins.detectors.vild.evaluate import evaluate
     from lcom_plugins.environments.household.dataset import build
 

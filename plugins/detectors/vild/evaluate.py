@@ -186,7 +186,7 @@ def main(argv: list | None = None) -> int:
                     help="instead: fit a NULL threshold on val (Youden) and report TPR/TNR/σ on --split with and "
                          "without it")
     a = ap.parse_args(argv)
-    from . import VildDetector
+    from .detector import VildDetector
 
     try:  # bad input (a missing dataset or weights file, a malformed paraphrase file): one line, exit code 2
         det = VildDetector(weights=a.weights)

@@ -2,7 +2,7 @@
 
 It is the detector's structured config: the plugin registers it (Hydra then
 rejects a wrong type at compose time, naming the key), and
-:class:`~lcom_plugins.detectors.vild.VildDetector` builds one from its
+:class:`~lcom_plugins.detectors.vild.detector.VildDetector` builds one from its
 keyword arguments, so the value checks of ``__post_init__`` run for every
 way of building a detector. ``proposals`` is typed by :class:`ProposalOptions`,
 whose defaults are :class:`~.proposals.ProposalConfig`'s (defined there

@@ -31,6 +31,10 @@ from it, and refuses a checkpoint written with other training options.
 ``init`` starts from the weights of an earlier run (fine-tuning).
 The output file carries the weights, the caption embeddings (so inference on
 the training vocabulary never loads MiniLM) and metadata for the model card.
+
+The frames and their regions are :mod:`.regions`' (extraction and its cache), the
+caption specs, their words and embeddings :mod:`.captions`'; this module is the
+loop (:func:`train`) and the command (:func:`run`, :func:`main`).
 """
 
 from __future__ import annotations
@@ -41,238 +45,16 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import numpy as np
 
-# the household scenes' object library: a declared dependency (see that module)
-from lcom.api import shard_paths
 from lcom.api import PHRASINGS
-from lcom_plugins.shared.vocabulary import CATEGORIES, parse
+from lcom_plugins.shared.vocabulary import CATEGORIES  # the household scenes' library: a declared dependency
 
-from .proposals import ProposalConfig, Region, propose
-from .region_encoder import region_inputs
-
-MEDIUM = "medium"  # never spoken: a medium object's size attribute is None
-
-
-@dataclass
-class Sample:
-    """One training frame: images, instance masks and their attributes."""
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    instances: dict  # id -> bool mask
-    attrs: dict  # id -> (category, colour, size | None, support | None, name | None)
-
-
-# ----------------------------------------------------------------- sources
-def dataset_samples(data: str | os.PathLike, split: str = "train", limit: int | None = None) -> Iterator[Sample]:
-    """Frames of the household dataset's ``{split}-NNNN.npz`` shards (every frame, positives and negatives)."""
-    files = shard_paths(data, split)
-    n = 0
-    for f in files:
-        with np.load(f, allow_pickle=False) as zf:  # an npz member is decompressed at every access: once
-            z = {k: zf[k] for k in ("rgb", "depth", "segmentation", "objects")}
-        seg = z["segmentation"]
-        for i in range(len(seg)):
-            objs = json.loads(str(z["objects"][i]))
-            if isinstance(objs, dict):  # {id: attrs} as well as [{id, ...}]
-                objs = [{"id": k, **v} for k, v in objs.items()]
-            s = seg[i].astype(np.int32)
-            inst, attrs = {}, {}
-            for o in objs:
-                m = s == int(o["id"])
-                if m.any():
-                    size = o.get("size")
-                    inst[int(o["id"])] = m
-                    attrs[int(o["id"])] = (o["category"], o["colour"], None if size in (None, MEDIUM) else size,
-                                           o.get("support"), own_name(o))
-            yield Sample(z["rgb"][i], z["depth"][i].astype(np.float32), inst, attrs)
-            n += 1
-            if limit is not None and n >= limit:
-                return
-
-
-def own_name(obj: dict) -> str | None:
-    """A scene object's own name as its expression says it ("the ramekin" → "ramekin"), None for a category noun."""
-    spec = parse(str(obj.get("expression") or ""))
-    return spec.get("name") if spec.get("category") == obj.get("category") else None
-
-
-def synthetic_samples(n: int, seed: int = 0) -> Iterator[Sample]:
-    """Frames from :mod:`.synthetic` (for development without the simulator)."""
-    from .synthetic import render
-
-    rng = np.random.default_rng(seed)
-    for _ in range(n):
-        f = render(rng)
-        yield Sample(f.rgb, f.depth, dict(enumerate(f.masks)),
-                     {i: (s, c, None, None, None) for i, (c, s) in enumerate(f.labels)})
-
-
-# ------------------------------------------------------------- extraction
-def match_regions(regions: list[Region], instances: dict) -> list[int | None]:
-    """Instance id per proposal, ``-1`` for background, None for ambiguous (not trained on)."""
-    if not regions:
-        return []
-    ids = list(instances)
-    P = np.stack([r.mask for r in regions]).reshape(len(regions), -1).astype(np.float32)
-    if not ids:
-        return [-1] * len(regions)
-    M = np.stack([instances[i] for i in ids]).reshape(len(ids), -1).astype(np.float32)
-    inter = P @ M.T
-    pa, ma = P.sum(1, keepdims=True), M.sum(1)[None]
-    iou = inter / np.maximum(pa + ma - inter, 1)
-    inside, cover = inter / np.maximum(pa, 1), inter / np.maximum(ma, 1)
-    out: list[int | None] = []
-    for j in range(len(regions)):
-        k = int(np.argmax(iou[j]))
-        kk = int(np.argmax(inside[j]))
-        if iou[j, k] >= 0.5:
-            out.append(ids[k])
-        elif inside[j, kk] >= 0.8 and cover[j, kk] >= 0.3:
-            out.append(ids[kk])  # a part of one object (a plant's pot) still names that object
-        elif inside[j].sum() <= 0.1:
-            out.append(-1)
-        else:
-            out.append(None)
-    return out
-
-
-def extract(samples: Iterable[Sample], proposal_config: ProposalConfig, crop: int = 32, max_bg: int = 6,
-            min_area: int = 6, seed: int = 0, log_every: int = 500):
-    """Crops, features and (category, colour, size) labels of training regions; bg label = None."""
-    rng = np.random.default_rng(seed)
-    crops, geos, labels = [], [], []
-    t0 = time.time()
-    for n, s in enumerate(samples):
-        regions = propose(s.rgb, s.depth, proposal_config)
-        match = match_regions(regions, s.instances)
-        chosen: list[Region] = []
-        lab: list = []
-        for iid, m in s.instances.items():
-            a = int(m.sum())
-            if a >= min_area:
-                ys, xs = np.nonzero(m)
-                chosen.append(Region(m, (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1), a))
-                lab.append(s.attrs[iid])
-        bg = [r for r, k in zip(regions, match) if k == -1]
-        for r, k in zip(regions, match):
-            if k is not None and k >= 0:
-                chosen.append(r)
-                lab.append(s.attrs[k])
-        for i in rng.permutation(len(bg))[:max_bg]:
-            chosen.append(bg[i])
-            lab.append(None)
-        c, g = region_inputs(s.rgb, s.depth, chosen, crop=crop)
-        crops.append(c.astype(np.float16))
-        geos.append(g)
-        labels += lab
-        if log_every and (n + 1) % log_every == 0:
-            print(f"  extracted {n + 1} frames, {len(labels)} regions, {time.time() - t0:.0f}s", flush=True)
-    return np.concatenate(crops), np.concatenate(geos), labels
-
-
-def text_table(captions: list[str], cache_file: Path | None = None) -> np.ndarray:
-    """MiniLM embeddings of ``captions`` ``[K, 384]``, cached in ``cache_file`` (npz) when given."""
-    from .backends import minilm_encode
-
-    cached: dict = {}
-    if cache_file is not None and cache_file.is_file():
-        z = np.load(cache_file, allow_pickle=False)
-        cached = dict(zip(z["texts"].tolist(), z["emb"]))
-    missing = [c for c in captions if c not in cached]
-    if missing:
-        cached.update(zip(missing, minilm_encode(missing)))
-        if cache_file is not None:
-            keys = sorted(cached)
-            np.savez(cache_file, texts=np.array(keys), emb=np.stack([cached[k] for k in keys]))
-    return np.stack([cached[c] for c in captions]).astype(np.float32)
-
-
-def cached_extract(data: str, split: str, limit: int | None, proposal_config: ProposalConfig, crop: int,
-                   max_bg: int, seed: int, use_cache: bool = True, log=print):
-    """:func:`extract` over a dataset split, read from / written to ``<data>/vild_regions-<split>-<key>.npz``.
-
-    The key hashes the shards' names and sizes and every extraction option, so a changed dataset or
-    option extracts again rather than reusing another run's regions.
-    """
-    import dataclasses
-
-    from .region_encoder import FEATURE_VERSION
-
-    shards = shard_paths(data, split)
-    key = hashlib.sha256(json.dumps({
-        "shards": [(f.name, f.stat().st_size) for f in shards], "limit": limit,
-        "proposals": dataclasses.asdict(proposal_config), "crop": crop, "max_bg": max_bg, "seed": seed,
-        "features": FEATURE_VERSION, "labels": LABEL_FIELDS}, sort_keys=True).encode()).hexdigest()[:12]
-    path = Path(data) / f"vild_regions-{split}-{key}.npz"
-    if use_cache and path.is_file():
-        with np.load(path, allow_pickle=False) as z:
-            crops, geos = z["crops"], z["geos"]
-            labels = [None if x is None else tuple(x) for x in json.loads(str(z["labels"]))]
-        log(f"{len(labels)} regions read from {path}", flush=True)
-        return crops, geos, labels
-    crops, geos, labels = extract(dataset_samples(data, split, limit), proposal_config, crop=crop, max_bg=max_bg,
-                                  seed=seed)
-    if use_cache:
-        tmp = path.with_name(path.name + ".part.npz")  # written whole, then renamed: a killed run leaves no half file
-        np.savez(tmp, crops=crops, geos=geos, labels=np.array(json.dumps(labels)))
-        os.replace(tmp, path)
-    return crops, geos, labels
-
-
-# ----------------------------------------------------------------- training
-#: a caption spec's and a region label's fields; None in a spec means "any"
-LABEL_FIELDS = ("category", "colour", "size", "support", "name")
-
-
-def _full(label) -> tuple:
-    """A label or spec with every field of :data:`LABEL_FIELDS` (older 4-field ones have no name)."""
-    return tuple(label) + (None,) * (len(LABEL_FIELDS) - len(label))
-
-
-def phrase(spec: tuple) -> str:
-    """Words of an attribute spec: 'the small red mug on the table'; a name replaces the category's noun
-    ('the white moka pot')."""
-    cat, col, size, sup, name = _full(spec)
-    words = [w for w in (size, col) if w] + [name or cat.replace("_", " ")]
-    return "the " + " ".join(words) + (f" on the {sup.replace('_', ' ')}" if sup else "")
-
-
-def caption_specs(labels: list, categories: dict | None = None) -> list[tuple]:
-    """Every attribute subset (category always kept) of every training instance, plus the library's
-    (category) and (category, colour) specs when ``categories`` is given. A spec is true for a region
-    when each of its non-None attributes equals the region's."""
-    from itertools import product
-
-    specs = set()
-    for a in {_full(x) for x in labels if x is not None}:
-        cat = a[0]
-        for keep in product((0, 1), repeat=len(LABEL_FIELDS) - 1):
-            sp = (cat,) + tuple(v if k else None for v, k in zip(a[1:], keep))
-            specs.add(sp)
-    for name, cat in (categories or {}).items():
-        specs.add(_full((name,)))
-        specs.update(_full((name, c)) for c in cat.colours)
-    return sorted(specs, key=lambda s: tuple("" if v is None else v for v in s))
-
-
-def variant_table(specs: list[tuple], embed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The varied phrasings of ``specs`` (:func:`lcom.detect.phrasing.variants`, the canonical phrase left
-    out): (embeddings [M, D], first row of each spec [K], number of rows of each spec [K])."""
-    from lcom.api import variants
-
-    rows, first, count = [], [], []
-    for sp in specs:
-        v = [t for t in dict.fromkeys(variants(sp)) if t != phrase(sp)]
-        first.append(len(rows))
-        count.append(len(v))
-        rows += v
-    return embed(rows) if rows else np.zeros((0, 1), np.float32), np.array(first), np.array(count)
+from .captions import caption_specs, full_label, phrase, text_table, variant_table
+from .proposals import ProposalConfig
+from .regions import LABEL_FIELDS, cached_extract, extract, synthetic_samples
 
 
 def _codes(values: list, table: dict) -> np.ndarray:
@@ -281,6 +63,223 @@ def _codes(values: list, table: dict) -> np.ndarray:
 
 class OptionsMismatch(ValueError):
     """A checkpoint written with other training options than the run that would resume it."""
+
+
+class _TrainingRun:
+    """One fit of the region encoder: the data as tensors, the model, its optimiser, the RNGs, the position.
+
+    Each part of the loop is a method (a batch's augmentation, a step's loss, one epoch, the validation,
+    the checkpoint) so that it reads on its own; :func:`train` drives them. They draw from torch's and
+    numpy's generators in the order a checkpoint's RNG states resume, so a resumed run is bit for bit an
+    uninterrupted one.
+    """
+
+    def __init__(self, crops, geos, labels, specs, text, *, epochs, batch, lr, width, val_frac, max_minutes,
+                 variants, variant_share, init_state, checkpoint, checkpoint_minutes, options, rng, log):
+        import torch
+
+        from .region_encoder import build_model
+
+        self.epochs, self.batch, self.lr, self.max_minutes = epochs, batch, lr, max_minutes
+        self.variant_share, self.checkpoint, self.checkpoint_minutes = variant_share, checkpoint, checkpoint_minutes
+        self.rng, self.log = rng, log
+        self.F = F = len(LABEL_FIELDS)
+        specs = [full_label(s) for s in specs]
+        tables = [dict() for _ in LABEL_FIELDS]
+        spec_codes = np.stack([_codes([s[i] for s in specs], tables[i]) for i in range(F)], 1)  # [K, F]
+        obj = np.array([x is not None for x in labels])
+        reg = [full_label(x) if x is not None else (None,) * F for x in labels]
+        reg_codes = np.stack([_codes([r[i] for r in reg], tables[i]) for i in range(F)], 1)  # [N, F]
+        idx = rng.permutation(len(labels))
+        nval = max(1, int(len(idx) * val_frac))
+        self.val, self.tr = idx[:nval], idx[nval:]
+        self.model = build_model(text.shape[1], width, crops.shape[-1])
+        if init_state is not None:
+            self.model.load_state_dict(init_state)
+        self.T = torch.from_numpy(text)
+        self.SC, self.RC, self.OBJ = torch.from_numpy(spec_codes), torch.from_numpy(reg_codes), torch.from_numpy(obj)
+        self.K = len(specs)
+        if variants is not None and len(variants[0]):
+            self.V, self.V0, self.VN = (torch.from_numpy(variants[0]), torch.from_numpy(variants[1]),
+                                        torch.from_numpy(variants[2]))
+        else:
+            self.V = self.V0 = self.VN = None
+        self.opt = torch.optim.AdamW(self.model.parameters(), lr=lr, weight_decay=1e-4)
+        self.steps = epochs * int(np.ceil(len(self.tr) / batch))
+        self.done = 0
+        self.hist = {"epoch_loss": [], "val_acc": []}
+        self.start_ep, self.start_j, self.order, self.elapsed0, self.finished = 0, 0, None, 0.0, False
+        self.options = json.loads(json.dumps(options or {}))  # plain JSON values: compared as saved, loaded weights_only
+        self.X, self.G = torch.from_numpy(crops), torch.from_numpy(geos)
+        self.t0 = self.last_save = time.time()
+        self.progress = 0.0
+
+    def resume(self) -> None:
+        """Continue from the checkpoint file when it exists (weights, optimiser, RNG states, position).
+
+        A checkpoint written with other training options is refused (:class:`OptionsMismatch`): resuming
+        it would mix two runs.
+        """
+        import torch
+
+        checkpoint = self.checkpoint
+        if checkpoint is None or not Path(checkpoint).is_file():
+            return
+        st = torch.load(checkpoint, map_location="cpu", weights_only=True)
+        old, options = st.get("options", {}), self.options
+        if old != options:
+            diff = sorted(k for k in set(old) | set(options) if old.get(k) != options.get(k))
+            raise OptionsMismatch(
+                f"checkpoint {checkpoint} was written with other training options ({', '.join(diff) or 'format'} "
+                f"differ); give the same options to resume it, or delete it (or set resume=false) to start over")
+        self.model.load_state_dict(st["model"])
+        self.opt.load_state_dict(st["opt"])
+        torch.set_rng_state(st["torch_rng"])
+        self.rng.bit_generator.state = st["np_rng"]
+        self.start_ep, self.start_j = int(st["epoch"]), int(st["j"])
+        self.done, self.elapsed0 = int(st["done"]), float(st["elapsed"])
+        self.order = st["order"].numpy() if st["order"] is not None else None
+        self.hist, self.finished = st["hist"], bool(st["finished"])
+        elapsed0 = self.elapsed0
+        self.log(f"{checkpoint} holds a finished run ({elapsed0:.0f}s trained): writing its weights" if self.finished
+                 else f"resumed from {checkpoint}: epoch {self.start_ep + 1}, step {self.done}, {elapsed0:.0f}s trained",
+                 flush=True)
+
+    def save_checkpoint(self, ep, j, order_, finished_=False) -> None:
+        """Write the checkpoint file (atomically: a kill mid-write keeps the previous one); a no-op without one."""
+        import torch
+
+        if self.checkpoint is None:
+            return
+        st = {"options": self.options, "model": self.model.state_dict(),
+              "opt": self.opt.state_dict(), "torch_rng": torch.get_rng_state(),
+              "np_rng": json.loads(json.dumps(self.rng.bit_generator.state, default=int)),  # plain ints: weights_only loads it
+              "epoch": ep, "j": j, "done": self.done, "elapsed": time.time() - self.t0,
+              "order": None if order_ is None else torch.from_numpy(np.asarray(order_)), "hist": self.hist,
+              "finished": finished_}
+        tmp = Path(str(self.checkpoint) + ".part")
+        torch.save(st, tmp)
+        os.replace(tmp, self.checkpoint)
+
+    def set_lr(self) -> float:
+        """Set the learning rate for the next step; returns the run's progress in [0, 1].
+
+        Warm-up then cosine decay over the run's progress: steps done, or time used when a time budget is
+        set (whichever is further), so a run cut by max_minutes still ends annealed.
+        """
+        p = self.done / self.steps
+        if self.max_minutes:
+            p = max(p, (time.time() - self.t0) / (60 * self.max_minutes))
+        p = min(p, 1.0)
+        f = p / 0.1 if p < 0.1 else 0.5 * (1 + np.cos(np.pi * (p - 0.1) / 0.9))
+        for g in self.opt.param_groups:
+            g["lr"] = float(self.lr * max(f, 0.01))  # a Python float: the checkpoint loads with weights_only
+        return p
+
+    def truth(self, rc, o):
+        """[B, K]: spec k is true for region b (its category equal, each other attribute any or equal)."""
+        import torch
+
+        SC = self.SC
+        t = torch.ones(len(rc), self.K, dtype=torch.bool)
+        t &= SC[None, :, 0] == rc[:, None, 0]
+        for i in range(1, self.F):
+            t &= (SC[None, :, i] < 0) | (SC[None, :, i] == rc[:, None, i])
+        return t & o[:, None]
+
+    def phrased(self):
+        """This step's text of each spec: a varied phrasing with probability variant_share."""
+        import torch
+
+        V, V0, VN, K = self.V, self.V0, self.VN, self.K
+        if V is None:
+            return self.T
+        pick = (V0 + (torch.rand(K) * VN).long()).clamp(max=len(V) - 1)  # a spec's rows: V0 .. V0 + VN - 1
+        use = (torch.rand(K) < self.variant_share) & (VN > 0)
+        return torch.where(use[:, None], V[pick], self.T)
+
+    def step_loss(self, e, b, Tk):
+        """The loss of :func:`train`'s docstring for region embeddings ``e`` of regions ``b`` against texts
+        ``Tk``; returns (loss, region → text logits [B, K+1], truth [B, K])."""
+        import torch
+        from torch import nn
+
+        model, K = self.model, self.K
+        rc, o = self.RC[b], self.OBJ[b]
+        tru = self.truth(rc, o)
+        s = model.logit_scale.exp().clamp(max=100)
+        bgv = nn.functional.normalize(model.background, dim=0)[None]
+        lt = s * e @ torch.cat([Tk, bgv]).T  # [B, K+1]
+        tgt = torch.full((len(b),), K, dtype=torch.long)
+        if o.any():
+            tgt[o] = torch.multinomial(tru[o].float(), 1)[:, 0]
+        other = torch.cat([tru, torch.zeros(len(b), 1, dtype=torch.bool)], 1)
+        other[torch.arange(len(b)), tgt] = False
+        loss = nn.functional.cross_entropy(lt.masked_fill(other, -1e4), tgt)
+        if o.sum() > 1:
+            q = tgt[o]
+            lr_ = s * Tk[q] @ e.T  # [B_o, B]
+            same = tru[:, q].T.clone()  # region j true for caption q_i
+            rows = torch.nonzero(o)[:, 0]
+            same[torch.arange(len(q)), rows] = False
+            loss = loss + nn.functional.cross_entropy(lr_.masked_fill(same, -1e4), rows)
+        return loss, lt, tru
+
+    def augment(self, b):
+        """The crops and geometry of regions ``b``, randomly mirrored (a mirrored object is the same object)
+        and brightened by a factor in [0.8, 1.2]."""
+        import torch
+
+        x = self.X[b].float()
+        g = self.G[b].clone()
+        flip = torch.rand(len(b)) < 0.5
+        x[flip] = x[flip].flip(-1)
+        g[flip, 0] = -g[flip, 0]
+        x[:, :3] = (x[:, :3] + 0.5) * torch.empty(len(b), 1, 1, 1).uniform_(0.8, 1.2) - 0.5
+        return x, g
+
+    def run_epoch(self, ep):
+        """Epoch ``ep``'s steps from the resumed position (checkpointing every ``checkpoint_minutes``); stops
+        early when the run's progress reaches 1. Returns (summed loss, steps)."""
+        import torch
+
+        batch, opt = self.batch, self.opt
+        self.model.train()
+        tot, nb = 0.0, 0
+        if self.order is None:
+            self.order = self.rng.permutation(self.tr)
+        order = self.order
+        for j in range(self.start_j, len(order), batch):
+            b = torch.from_numpy(order[j : j + batch])
+            x, g = self.augment(b)
+            self.progress = self.set_lr()
+            loss, _, _ = self.step_loss(self.model(x, g), b, self.phrased())
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            self.done += 1
+            tot, nb = tot + loss.item(), nb + 1
+            if self.progress >= 1.0:
+                break
+            if self.checkpoint_minutes and time.time() - self.last_save > 60 * self.checkpoint_minutes:
+                self.save_checkpoint(ep, j + batch, order)
+                self.last_save = time.time()
+        self.start_j, self.order = 0, None
+        return tot, nb
+
+    def validate(self) -> float:
+        """Top-caption accuracy on the held-out regions: an object's best caption is true of it, a
+        background region's best is the background."""
+        import torch
+
+        K = self.K
+        self.model.eval()
+        with torch.inference_mode():
+            vb = torch.from_numpy(self.val)
+            _, lt, tru = self.step_loss(self.model(self.X[vb].float(), self.G[vb]), vb, self.T)
+            top = lt.argmax(1)
+            ok = torch.where(self.OBJ[vb], tru[torch.arange(len(vb)), top.clamp(max=K - 1)] & (top < K), top == K)
+            return float(ok.float().mean())
 
 
 def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=32, seed=0, val_frac=0.05,
@@ -302,167 +301,33 @@ def train(crops, geos, labels, specs, text, epochs=8, batch=256, lr=3e-3, width=
     (the training ``options`` it was written with must equal this run's).
     """
     import torch
-    from torch import nn
-
-    from .region_encoder import build_model
 
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
-    rng = np.random.default_rng(seed)
-    F = len(LABEL_FIELDS)
-    specs = [_full(s) for s in specs]
-    tables = [dict() for _ in LABEL_FIELDS]
-    spec_codes = np.stack([_codes([s[i] for s in specs], tables[i]) for i in range(F)], 1)  # [K, F]
-    obj = np.array([x is not None for x in labels])
-    reg = [_full(x) if x is not None else (None,) * F for x in labels]
-    reg_codes = np.stack([_codes([r[i] for r in reg], tables[i]) for i in range(F)], 1)  # [N, F]
-    idx = rng.permutation(len(labels))
-    nval = max(1, int(len(idx) * val_frac))
-    val, tr = idx[:nval], idx[nval:]
-    model = build_model(text.shape[1], width, crops.shape[-1])
-    if init_state is not None:
-        model.load_state_dict(init_state)
-    T = torch.from_numpy(text)
-    SC, RC, OBJ = torch.from_numpy(spec_codes), torch.from_numpy(reg_codes), torch.from_numpy(obj)
-    K = len(specs)
-    if variants is not None and len(variants[0]):
-        V, V0, VN = torch.from_numpy(variants[0]), torch.from_numpy(variants[1]), torch.from_numpy(variants[2])
-    else:
-        V = None
-    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-4)
-    steps = epochs * int(np.ceil(len(tr) / batch))
-    done = 0
-    hist = {"epoch_loss": [], "val_acc": []}
-    start_ep, start_j, order, elapsed0, finished = 0, 0, None, 0.0, False
-    options = json.loads(json.dumps(options or {}))  # plain JSON values: compared as saved, loaded weights_only
-    if checkpoint is not None and Path(checkpoint).is_file():
-        st = torch.load(checkpoint, map_location="cpu", weights_only=True)
-        old = st.get("options", {})
-        if old != options:
-            diff = sorted(k for k in set(old) | set(options) if old.get(k) != options.get(k))
-            raise OptionsMismatch(
-                f"checkpoint {checkpoint} was written with other training options ({', '.join(diff) or 'format'} "
-                f"differ); give the same options to resume it, or delete it (or set resume=false) to start over")
-        model.load_state_dict(st["model"])
-        opt.load_state_dict(st["opt"])
-        torch.set_rng_state(st["torch_rng"])
-        rng.bit_generator.state = st["np_rng"]
-        start_ep, start_j, done, elapsed0 = int(st["epoch"]), int(st["j"]), int(st["done"]), float(st["elapsed"])
-        order = st["order"].numpy() if st["order"] is not None else None
-        hist, finished = st["hist"], bool(st["finished"])
-        log(f"{checkpoint} holds a finished run ({elapsed0:.0f}s trained): writing its weights" if finished else
-            f"resumed from {checkpoint}: epoch {start_ep + 1}, step {done}, {elapsed0:.0f}s trained", flush=True)
-
-    def save_checkpoint(ep, j, order_, finished_=False):
-        if checkpoint is None:
-            return
-        st = {"options": options, "model": model.state_dict(),
-              "opt": opt.state_dict(), "torch_rng": torch.get_rng_state(), "np_rng": json.loads(json.dumps(rng.bit_generator.state, default=int)),  # plain ints: weights_only loads it
-              "epoch": ep, "j": j, "done": done, "elapsed": time.time() - t0,
-              "order": None if order_ is None else torch.from_numpy(np.asarray(order_)), "hist": hist,
-              "finished": finished_}
-        tmp = Path(str(checkpoint) + ".part")
-        torch.save(st, tmp)
-        os.replace(tmp, checkpoint)  # atomic: a kill mid-write keeps the previous checkpoint
-
-    def set_lr() -> float:
-        # Warm-up then cosine decay over the run's progress: steps done, or time used when a time
-        # budget is set (whichever is further), so a run cut by max_minutes still ends annealed.
-        p = done / steps
-        if max_minutes:
-            p = max(p, (time.time() - t0) / (60 * max_minutes))
-        p = min(p, 1.0)
-        f = p / 0.1 if p < 0.1 else 0.5 * (1 + np.cos(np.pi * (p - 0.1) / 0.9))
-        for g in opt.param_groups:
-            g["lr"] = float(lr * max(f, 0.01))  # a Python float: the checkpoint loads with weights_only
-        return p
-    X, G = torch.from_numpy(crops), torch.from_numpy(geos)
-
-    def truth(rc, o):  # [B, K]: spec k is true for region b
-        t = torch.ones(len(rc), K, dtype=torch.bool)
-        t &= SC[None, :, 0] == rc[:, None, 0]
-        for i in range(1, F):
-            t &= (SC[None, :, i] < 0) | (SC[None, :, i] == rc[:, None, i])
-        return t & o[:, None]
-
-    def phrased():  # this step's text of each spec: a varied phrasing with probability variant_share
-        if V is None:
-            return T
-        pick = (V0 + (torch.rand(K) * VN).long()).clamp(max=len(V) - 1)  # a spec's rows: V0 .. V0 + VN - 1
-        use = (torch.rand(K) < variant_share) & (VN > 0)
-        return torch.where(use[:, None], V[pick], T)
-
-    def step_loss(e, b, Tk):
-        rc, o = RC[b], OBJ[b]
-        tru = truth(rc, o)
-        s = model.logit_scale.exp().clamp(max=100)
-        bgv = nn.functional.normalize(model.background, dim=0)[None]
-        lt = s * e @ torch.cat([Tk, bgv]).T  # [B, K+1]
-        tgt = torch.full((len(b),), K, dtype=torch.long)
-        if o.any():
-            tgt[o] = torch.multinomial(tru[o].float(), 1)[:, 0]
-        other = torch.cat([tru, torch.zeros(len(b), 1, dtype=torch.bool)], 1)
-        other[torch.arange(len(b)), tgt] = False
-        loss = nn.functional.cross_entropy(lt.masked_fill(other, -1e4), tgt)
-        if o.sum() > 1:
-            q = tgt[o]
-            lr_ = s * Tk[q] @ e.T  # [B_o, B]
-            same = tru[:, q].T.clone()  # region j true for caption q_i
-            rows = torch.nonzero(o)[:, 0]
-            same[torch.arange(len(q)), rows] = False
-            loss = loss + nn.functional.cross_entropy(lr_.masked_fill(same, -1e4), rows)
-        return loss, lt, tru
-
-    t0 = time.time() - elapsed0
-    last_save = time.time()
-    progress = 0.0
-    for ep in range(start_ep, epochs):
-        if finished:
+    fit = _TrainingRun(crops, geos, labels, specs, text, epochs=epochs, batch=batch, lr=lr, width=width,
+                       val_frac=val_frac, max_minutes=max_minutes, variants=variants, variant_share=variant_share,
+                       init_state=init_state, checkpoint=checkpoint, checkpoint_minutes=checkpoint_minutes,
+                       options=options, rng=np.random.default_rng(seed), log=log)
+    fit.resume()
+    fit.t0 = time.time() - fit.elapsed0
+    fit.last_save = time.time()
+    for ep in range(fit.start_ep, epochs):
+        if fit.finished:
             break
-        model.train()
-        tot, nb = 0.0, 0
-        if order is None:
-            order = rng.permutation(tr)
-        for j in range(start_j, len(order), batch):
-            b = torch.from_numpy(order[j : j + batch])
-            x = X[b].float()
-            g = G[b].clone()
-            flip = torch.rand(len(b)) < 0.5  # a mirrored object is the same object
-            x[flip] = x[flip].flip(-1)
-            g[flip, 0] = -g[flip, 0]
-            x[:, :3] = (x[:, :3] + 0.5) * torch.empty(len(b), 1, 1, 1).uniform_(0.8, 1.2) - 0.5
-            progress = set_lr()
-            loss, _, _ = step_loss(model(x, g), b, phrased())
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            done += 1
-            tot, nb = tot + loss.item(), nb + 1
-            if progress >= 1.0:
-                break
-            if checkpoint_minutes and time.time() - last_save > 60 * checkpoint_minutes:
-                save_checkpoint(ep, j + batch, order)
-                last_save = time.time()
-        start_j, order = 0, None
-        model.eval()
-        with torch.inference_mode():
-            vb = torch.from_numpy(val)
-            _, lt, tru = step_loss(model(X[vb].float(), G[vb]), vb, T)
-            top = lt.argmax(1)
-            ok = torch.where(OBJ[vb], tru[torch.arange(len(vb)), top.clamp(max=K - 1)] & (top < K), top == K)
-            acc = float(ok.float().mean())
-        hist["epoch_loss"].append(tot / max(nb, 1))
-        hist["val_acc"].append(acc)
-        finished = progress >= 1.0 or ep + 1 == epochs
-        save_checkpoint(ep + 1, 0, None, finished)
-        last_save = time.time()
+        tot, nb = fit.run_epoch(ep)
+        acc = fit.validate()
+        fit.hist["epoch_loss"].append(tot / max(nb, 1))
+        fit.hist["val_acc"].append(acc)
+        fit.finished = fit.progress >= 1.0 or ep + 1 == epochs
+        fit.save_checkpoint(ep + 1, 0, None, fit.finished)
+        fit.last_save = time.time()
         log(f"epoch {ep + 1}/{epochs}: loss {tot / max(nb, 1):.3f}, val top-caption acc {acc:.3f}, "
-            f"{time.time() - t0:.0f}s", flush=True)
-        if progress >= 1.0 and ep + 1 < epochs:
+            f"{time.time() - fit.t0:.0f}s", flush=True)
+        if fit.progress >= 1.0 and ep + 1 < epochs:
             log(f"stopping: max_minutes={max_minutes} reached")
             break
-    hist["train_seconds"] = time.time() - t0
-    return model, hist
+    fit.hist["train_seconds"] = time.time() - fit.t0
+    return fit.model, fit.hist
 
 
 DEFAULTS = {
@@ -601,3 +466,4 @@ def main(argv: list | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
