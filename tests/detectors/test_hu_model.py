@@ -5,6 +5,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from lcom_plugins.detectors.hu.batches import mirror  # noqa: E402
 from lcom_plugins.detectors.hu.model import (  # noqa: E402
     TEXT_DIM,
     HuConfig,
@@ -14,7 +15,7 @@ from lcom_plugins.detectors.hu.model import (  # noqa: E402
     upsample,
 )
 from lcom_plugins.detectors.hu.synthetic import make_samples  # noqa: E402
-from lcom_plugins.detectors.hu.train import loss_fn, mirror  # noqa: E402
+from lcom_plugins.detectors.hu.train import loss_fn  # noqa: E402
 
 TINY = HuConfig(widths=(4, 8, 8, 8), dim=8, hidden=8, text_hidden=16)
 

@@ -42,7 +42,7 @@ def _fake_text(monkeypatch):
 @pytest.mark.parametrize("negatives", [True, False])
 def test_a_batch_scores_each_image_against_its_objects_and_absent_captions(data, monkeypatch, negatives):
     from lcom.detect.detection_data import load_split
-    from lcom_plugins.detectors.hu.train import FURNITURE, Batches
+    from lcom_plugins.detectors.hu.batches import FURNITURE, Batches
 
     _fake_text(monkeypatch)
     d = load_split(data, "train", ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id"))
@@ -231,7 +231,7 @@ def test_a_detector_without_training_is_refused():
 
 def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeypatch):
     from lcom.detect.detection_data import load_split
-    from lcom_plugins.detectors.hu.train import Batches
+    from lcom_plugins.detectors.hu.batches import Batches
 
     _fake_text(monkeypatch)
     d = load_split(data, "train", ("rgb", "mask", "positive", "expression", "segmentation", "objects", "target_id"))
@@ -259,7 +259,7 @@ def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeyp
 
 def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, monkeypatch):
     from lcom.detect.detection_data import load_split
-    from lcom_plugins.detectors.hu.train import Batches, reworded
+    from lcom_plugins.detectors.hu.batches import Batches, reworded
     from lcom_plugins.shared.vocabulary import parse
 
     _fake_text(monkeypatch)
@@ -291,7 +291,7 @@ def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, m
 
 
 def test_reworded_keeps_the_viewpoint_relation_and_names():
-    from lcom_plugins.detectors.hu.train import reworded
+    from lcom_plugins.detectors.hu.batches import reworded
 
     out = reworded("where is the small red mug on the desk on your left", 50)
     assert out and all("small red " in o and " on the desk on your left" in o for o in out)
