@@ -313,10 +313,8 @@ def _tint(v) -> list[float]:
     return [float(c) for c in v]
 
 
-def validate_scene_dict(d: Any) -> Scene:
-    """Check a scene description field by field; raise :class:`SceneError` naming the first bad field."""
-    if not isinstance(d, dict):
-        raise SceneError(f"a scene must be a JSON object, got {type(d).__name__}")
+def _grid(d: dict) -> tuple[int, int, float, list, GridMap]:
+    """The scene's format and size fields and its grid: (width, height, resolution, grid rows, the GridMap)."""
     fmt = d.get("format", FORMAT)
     if fmt != FORMAT:
         raise SceneError(f"field 'format' must be {FORMAT!r}, got {fmt!r}")
@@ -334,7 +332,11 @@ def validate_scene_dict(d: Any) -> Scene:
         gm = GridMap.from_text("\n".join(rows), res)
     except ValueError as e:
         raise SceneError(f"field 'grid': {e}") from None
-    cells = gm.cells
+    return width, height, res, rows, gm
+
+
+def _rooms(d: dict, width: int, height: int) -> list[Room]:
+    """The ``rooms`` list: each a known type, a rectangle inside the grid, its floor and wall looks; at least one."""
     rooms = []
     for i, r in enumerate(_need(d, "rooms", list, "")):
         w = f"rooms[{i}]."
@@ -353,6 +355,12 @@ def validate_scene_dict(d: Any) -> Scene:
                           *imgs))
     if not rooms:
         raise SceneError("field 'rooms' must list at least one room")
+    return rooms
+
+
+def _furniture(d: dict, cells: np.ndarray, width: int, height: int, n_rooms: int) -> list[Furniture]:
+    """The ``furniture`` list: each piece a known kind of its size, facing a wall direction, in a room, on
+    '=' cells no other piece holds, with a mesh made for its kind; and no '=' cell without a piece."""
     furn = []
     owned = np.zeros_like(cells, dtype=bool)
     for i, f in enumerate(_need(d, "furniture", list, "")):
@@ -363,8 +371,8 @@ def validate_scene_dict(d: Any) -> Scene:
         x, y, fw, fh, facing, room = (_need(f, k, int, w) for k in ("x", "y", "w", "h", "facing", "room"))
         if facing not in (0, 1, 2, 3):
             raise SceneError(f"field '{w}facing' must be 0..3 (N, E, S, W), got {facing}")
-        if not 0 <= room < len(rooms):
-            raise SceneError(f"field '{w}room' = {room} is not a room index (0..{len(rooms) - 1})")
+        if not 0 <= room < n_rooms:
+            raise SceneError(f"field '{w}room' = {room} is not a room index (0..{n_rooms - 1})")
         a, b = FURNITURE_KINDS[kind].size
         if sorted((fw, fh)) != sorted((a, b)) or (fw, fh) != ((a, b) if facing in (0, 2) else (b, a)):
             raise SceneError(f"field '{w}w,h' = {fw}x{fh} does not match a {kind} ({a}x{b}) facing {facing}")
@@ -387,68 +395,108 @@ def validate_scene_dict(d: Any) -> Scene:
     if len(stray):
         yy, xx = stray[0]
         raise SceneError(f"field 'grid': cell ({xx}, {yy}) is furniture '=' but no entry of 'furniture' covers it")
+    return furn
+
+
+def _object_kind(o: dict, w: str) -> tuple[str, str, str, str]:
+    """An object's (category, colour, size, asset): words of the library, or a catalogued asset's category."""
+    cat = _need(o, "category", str, w)
+    colour = _need(o, "colour", str, w)
+    size = _need(o, "size", str, w)
+    asset_id = o.get("asset", "") or ""
+    if not isinstance(asset_id, str):
+        raise SceneError(f"field '{w}asset' must be a catalogued asset id (a string), got {asset_id!r}")
+    if asset_id:
+        try:
+            entry = cat_lib.asset(asset_id)
+        except cat_lib.CatalogueError as e:
+            raise SceneError(f"field '{w}asset': {e}") from None
+        if cat != entry["category"]:
+            raise SceneError(f"field '{w}category' is {cat!r} but asset {asset_id!r} is a {entry['category']}")
+    for fld, val, table in (("category", cat, lib.CATEGORIES), ("colour", colour, lib.COLOURS),
+                            ("size", size, lib.SIZES)):
+        if val not in table and not (fld == "category" and asset_id):
+            hint = " (or name a catalogued mesh object with 'asset')" if fld == "category" else ""
+            raise SceneError(f"field '{w}{fld}': unknown {fld} {val!r}; valid: {', '.join(table)}{hint}")
+    return cat, colour, size, asset_id
+
+
+def _object_place(o: dict, w: str, gm: GridMap, cells: np.ndarray, furn: list[Furniture], used: set):
+    """An object's (cell, pos, support): a cell in the grid, not a wall, that no other object holds (added to
+    ``used``), a position inside it, resting on the floor of a free cell or on a furniture piece over it."""
+    cell = _need(o, "cell", list, w)
+    pos = _need(o, "pos", list, w)
+    if len(cell) != 2 or not all(isinstance(c, int) for c in cell):
+        raise SceneError(f"field '{w}cell' must be [x, y] integers, got {cell!r}")
+    if len(pos) != 3 or not all(isinstance(c, (int, float)) for c in pos):
+        raise SceneError(f"field '{w}pos' must be [x, y, z] metres, got {pos!r}")
+    cx, cy = cell
+    if not gm.in_bounds(cx, cy) or cells[cy, cx] == WALL:
+        raise SceneError(f"field '{w}cell' {cell} is outside the grid or a wall")
+    if gm.world_to_cell(pos[0], pos[1]) != (cx, cy):
+        raise SceneError(f"field '{w}pos' {pos} is not inside its cell {cell}")
+    if (cx, cy) in used:
+        raise SceneError(f"field '{w}cell' {cell} already holds another object (one object per cell)")
+    used.add((cx, cy))
+    support = o.get("support")
+    if support == "floor":
+        if cells[cy, cx] != FREE:
+            raise SceneError(f"field '{w}support' is 'floor' but cell {cell} is not free")
+    elif isinstance(support, int) and not isinstance(support, bool) and 0 <= support < len(furn):
+        if (cx, cy) not in furn[support].cells():
+            raise SceneError(f"field '{w}support': cell {cell} is not on furniture[{support}]")
+    else:
+        raise SceneError(f"field '{w}support' must be 'floor' or a furniture index, got {support!r}")
+    return (cx, cy), pos, support
+
+
+def _object_texture(o: dict, w: str, asset_id: str) -> str:
+    """An object's ``texture``: a pack image for a primitive object (a catalogued asset wears its own), or ''."""
+    texture = o.get("texture", "") or ""
+    if texture:
+        if not isinstance(texture, str):
+            raise SceneError(f"field '{w}texture' must be a pack image path (a string), got {texture!r}")
+        if asset_id:
+            raise SceneError(f"field '{w}texture': a catalogued asset wears its own textures; "
+                             "texture is for primitive objects")
+        from .world import check_object_texture
+
+        try:
+            check_object_texture(texture, w + "texture")
+        except (ValueError, cat_lib.CatalogueError) as e:
+            raise SceneError(str(e)) from None
+    return texture
+
+
+def _objects(d: dict, gm: GridMap, cells: np.ndarray, furn: list[Furniture]) -> list[ObjectInstance]:
+    """The ``objects`` list, each checked field by field in the order the error of the first bad one names."""
     objs = []
-    used = set()
+    used: set = set()
     for i, o in enumerate(_need(d, "objects", list, "")):
         w = f"objects[{i}]."
-        cat = _need(o, "category", str, w)
-        colour = _need(o, "colour", str, w)
-        size = _need(o, "size", str, w)
-        asset_id = o.get("asset", "") or ""
-        if not isinstance(asset_id, str):
-            raise SceneError(f"field '{w}asset' must be a catalogued asset id (a string), got {asset_id!r}")
-        if asset_id:
-            try:
-                entry = cat_lib.asset(asset_id)
-            except cat_lib.CatalogueError as e:
-                raise SceneError(f"field '{w}asset': {e}") from None
-            if cat != entry["category"]:
-                raise SceneError(f"field '{w}category' is {cat!r} but asset {asset_id!r} is a {entry['category']}")
-        for fld, val, table in (("category", cat, lib.CATEGORIES), ("colour", colour, lib.COLOURS),
-                                ("size", size, lib.SIZES)):
-            if val not in table and not (fld == "category" and asset_id):
-                hint = " (or name a catalogued mesh object with 'asset')" if fld == "category" else ""
-                raise SceneError(f"field '{w}{fld}': unknown {fld} {val!r}; valid: {', '.join(table)}{hint}")
-        cell = _need(o, "cell", list, w)
-        pos = _need(o, "pos", list, w)
-        if len(cell) != 2 or not all(isinstance(c, int) for c in cell):
-            raise SceneError(f"field '{w}cell' must be [x, y] integers, got {cell!r}")
-        if len(pos) != 3 or not all(isinstance(c, (int, float)) for c in pos):
-            raise SceneError(f"field '{w}pos' must be [x, y, z] metres, got {pos!r}")
-        cx, cy = cell
-        if not gm.in_bounds(cx, cy) or cells[cy, cx] == WALL:
-            raise SceneError(f"field '{w}cell' {cell} is outside the grid or a wall")
-        if gm.world_to_cell(pos[0], pos[1]) != (cx, cy):
-            raise SceneError(f"field '{w}pos' {pos} is not inside its cell {cell}")
-        if (cx, cy) in used:
-            raise SceneError(f"field '{w}cell' {cell} already holds another object (one object per cell)")
-        used.add((cx, cy))
-        support = o.get("support")
-        if support == "floor":
-            if cells[cy, cx] != FREE:
-                raise SceneError(f"field '{w}support' is 'floor' but cell {cell} is not free")
-        elif isinstance(support, int) and not isinstance(support, bool) and 0 <= support < len(furn):
-            if (cx, cy) not in furn[support].cells():
-                raise SceneError(f"field '{w}support': cell {cell} is not on furniture[{support}]")
-        else:
-            raise SceneError(f"field '{w}support' must be 'floor' or a furniture index, got {support!r}")
+        cat, colour, size, asset_id = _object_kind(o, w)
+        (cx, cy), pos, support = _object_place(o, w, gm, cells, furn, used)
         yaw = _need(o, "yaw", float, w)
         room = _need(o, "room", int, w)
-        texture = o.get("texture", "") or ""
-        if texture:
-            if not isinstance(texture, str):
-                raise SceneError(f"field '{w}texture' must be a pack image path (a string), got {texture!r}")
-            if asset_id:
-                raise SceneError(f"field '{w}texture': a catalogued asset wears its own textures; "
-                                 "texture is for primitive objects")
-            from .world import check_object_texture
-
-            try:
-                check_object_texture(texture, w + "texture")
-            except (ValueError, cat_lib.CatalogueError) as e:
-                raise SceneError(str(e)) from None
+        texture = _object_texture(o, w, asset_id)
         objs.append(ObjectInstance(cat, colour, size, [cx, cy], [float(p) for p in pos], yaw, support, room,
                                    asset_id, texture))
+    return objs
+
+
+def validate_scene_dict(d: Any) -> Scene:
+    """Check a scene description field by field; raise :class:`SceneError` naming the first bad field.
+
+    The parts (grid, rooms, furniture, objects) are checked by functions of their own, in this order, so
+    the first bad field is the same one whichever part it is in.
+    """
+    if not isinstance(d, dict):
+        raise SceneError(f"a scene must be a JSON object, got {type(d).__name__}")
+    width, height, res, rows, gm = _grid(d)
+    cells = gm.cells
+    rooms = _rooms(d, width, height)
+    furn = _furniture(d, cells, width, height, len(rooms))
+    objs = _objects(d, gm, cells, furn)
     ld = d.get("light_dir")
     if not (isinstance(ld, list) and len(ld) == 3 and all(isinstance(c, (int, float)) for c in ld)):
         raise SceneError(f"field 'light_dir' must be three numbers, got {ld!r}")
