@@ -234,6 +234,58 @@ def expand_root(S, H, M, T, owner, w, pos):
 
 
 @njit(cache=True, nogil=True)
+def _draw_targets(H, mt_belief, targets):
+    """A simulation's root state: o_k ~ b_k for every target, independently (bisection on b_k's root CDF)."""
+    for k in range(H.n):
+        lo0, hi0 = H.cdf_off[k], H.cdf_off[k + 1]
+        u01 = _random(mt_belief)
+        lo, hi = lo0, hi0
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if u01 < H.cdf[mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        targets[k] = H.cells[lo if lo < hi0 else hi0 - 1]
+
+
+@njit(cache=True, nogil=True)
+def _find_step(S, H, k, c, targets, u, wrong, failed, n_failed):
+    """A simulated Find(c) judged for target k (the node's owner). Right: R_win, k leaves the unfound set u
+    and c becomes a cell no other target can hold. Wrong: R_lose, c a cell k cannot hold, one more wrong
+    Find. Returns (reward, observation, u, wrong, done)."""
+    if targets[k] == c:
+        r = S.r_win
+        u &= ~(1 << k)
+        for j in range(H.n):  # the targets lie in distinct cells: no other one is here
+            if u & (1 << j):
+                failed[j, n_failed[j]] = c
+                n_failed[j] += 1
+        obs = FOUND
+        done = u == 0
+    else:
+        r = S.r_lose
+        failed[k, n_failed[k]] = c
+        n_failed[k] += 1
+        wrong += 1
+        obs = NOT_FOUND
+        done = wrong >= H.wrong_left
+    return r, obs, u, wrong, done
+
+
+@njit(cache=True, nogil=True)
+def _backup(T, path_v, path_q, path_r, depth, value, gamma):
+    """Back the simulation's return up its path: each Q-node's running mean, each V-node's visit count."""
+    for k in range(depth - 1, -1, -1):
+        value = path_r[k] + gamma * value
+        T.v_visits[path_v[k]] += 1
+        i = path_q[k]
+        nn = T.q_n[i] + 1
+        T.q_n[i] = nn
+        T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / nn
+
+
+@njit(cache=True, nogil=True)
 def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w, pos):
     """Run up to ``n_todo`` simulations from the root (V-node 0); returns how many ran (see the module
     docstring; UCB1, expansion and backups as :func:`.compiled.simulate`)."""
@@ -258,17 +310,7 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
     while done_sims < n_todo:
         if T.counts[0] + 1 > T.v_visits.size or T.counts[1] + max_children > T.q_kind.size:
             break
-        for k in range(n):  # o_k ~ b_k, independently
-            lo0, hi0 = H.cdf_off[k], H.cdf_off[k + 1]
-            u01 = _random(mt_belief)
-            lo, hi = lo0, hi0
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if u01 < H.cdf[mid]:
-                    hi = mid
-                else:
-                    lo = mid + 1
-            targets[k] = H.cells[lo if lo < hi0 else hi0 - 1]
+        _draw_targets(H, mt_belief, targets)  # o_k ~ b_k, independently
         pose, u, wrong, done, repeat = S.root_pose, full, 0, False, False
         n_looked = n_looks = 0
         for k in range(n):
@@ -314,23 +356,7 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
                 if done:
                     obs = FOUND
                 else:
-                    k = owner[best_i]
-                    if targets[k] == arg:
-                        r = S.r_win
-                        u &= ~(1 << k)
-                        for j in range(n):  # the targets lie in distinct cells: no other one is here
-                            if u & (1 << j):
-                                failed[j, n_failed[j]] = arg
-                                n_failed[j] += 1
-                        obs = FOUND
-                        done = u == 0
-                    else:
-                        r = S.r_lose
-                        failed[k, n_failed[k]] = arg
-                        n_failed[k] += 1
-                        wrong += 1
-                        obs = NOT_FOUND
-                        done = wrong >= H.wrong_left
+                    r, obs, u, wrong, done = _find_step(S, H, owner[best_i], arg, targets, u, wrong, failed, n_failed)
             path_v[depth], path_q[depth], path_r[depth] = node, best_i, r
             depth += 1
             spent = track and (H.spent[pose] or _contains(looked, n_looked, pose))
@@ -350,12 +376,6 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
                 value = _leaf(M, H, pose, u, done, spent, track, looks_q, looks_z, looks_b, n_looks)
                 break
             node = child
-        for k in range(depth - 1, -1, -1):
-            value = path_r[k] + gamma * value
-            T.v_visits[path_v[k]] += 1
-            i = path_q[k]
-            nn = T.q_n[i] + 1
-            T.q_n[i] = nn
-            T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / nn
+        _backup(T, path_v, path_q, path_r, depth, value, gamma)
         done_sims += 1
     return done_sims
