@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import sys
 
+from lcom.plugin.host import get_plugin_host
+from lcom.run.app import run
+from lcom.run.cli import hydra_main
+
 
 def _run(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
-
-    from lcom.run.app import run
 
     run(cfg, output_dir=cfg.get("output_dir") or HydraConfig.get().runtime.output_dir)
 
@@ -23,12 +25,8 @@ def _run(cfg) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["plugins"]:
-        from lcom.plugin.host import get_plugin_host
-
         print(get_plugin_host().describe())
         return 0
-    from lcom.run.cli import hydra_main
-
     return hydra_main(_run, "config", argv)
 
 

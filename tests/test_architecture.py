@@ -186,3 +186,37 @@ def test_the_naming_check_sees_a_module_left_out_named_twice_or_gone():
            "\nlcom/run/new.py is mentioned outside a table: not a name")
     assert naming_problems(doc, files) == {"unnamed": ["lcom/run/new.py"], "named twice": ["lcom/model/grid.py"],
                                            "no such module": ["lcom/old.py"]}
+
+
+def function_imports(source: str) -> list[str]:
+    """Each import of lcom inside a function (or lambda) of ``source``, as ``"line: statement"``: what a module
+    depends on is read from its top. Relative imports count as lcom's; a ``TYPE_CHECKING`` block is module level."""
+    out = []
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            if in_function and isinstance(child, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in child.names] if isinstance(child, ast.Import) else [child.module or ""]
+                if getattr(child, "level", 0) or any(n == "lcom" or n.startswith("lcom.") for n in names):
+                    out.append(f"{child.lineno}: {ast.unparse(child)}")
+            visit(child, in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+    visit(ast.parse(source), False)
+    return out
+
+
+def test_no_function_in_the_core_imports_an_lcom_module():
+    files = sorted(p for p in (ROOT / "lcom").rglob("*.py") if "__pycache__" not in p.parts)
+    offenders = {p.relative_to(ROOT).as_posix(): found for p in files if (found := function_imports(p.read_text()))}
+    assert offenders == {}
+
+
+def test_the_import_check_sees_an_import_inside_a_function():
+    source = (
+        "from typing import TYPE_CHECKING\nimport numpy as np\nfrom lcom.model.grid import Pose\n"
+        "if TYPE_CHECKING:\n    from lcom.run.app import run\n"
+        "def f():\n    import torch\n    from lcom.run.cli import fail\n    return fail\n"
+        "class C:\n    def m(self):\n        def inner():\n            import lcom.model.fan\n        from . import sibling\n"
+    )
+    assert function_imports(source) == ["8: from lcom.run.cli import fail", "13: import lcom.model.fan",
+                                        "14: from . import sibling"]

@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lcom.plugin.interfaces import Detection, Detector, Frame
 from lcom.model.projection import mask_to_cell
+from lcom.model.registration import register_depth
+from lcom.plugin.interfaces import Detection, Detector, Frame
 
 if TYPE_CHECKING:  # pragma: no cover
     from lcom.model.problem import SearchProblem
@@ -55,7 +56,6 @@ def aligned_depth(frame: Frame) -> np.ndarray:
     """The frame's depth in the RGB camera's pixels (registered from a separate depth camera if it has one)."""
     if frame.depth_camera is None:
         return frame.depth
-    from lcom.model.registration import register_depth
 
     return register_depth(frame.depth, frame.depth_camera, frame.camera)
 

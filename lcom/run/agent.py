@@ -39,12 +39,13 @@ import numpy as np
 
 from lcom.model.actions import Action, Find, Look, Move
 from lcom.model.belief import Belief
+from lcom.model.correlation import CorrelatedEvidence
 from lcom.model.factored import FactoredBelief
-from lcom.model.grid import GridMap, Pose
-from lcom.plugin.interfaces import Detection, Detector, Frame, Planner, Task
+from lcom.model.grid import Direction, GridMap, Pose
 from lcom.model.noise import NoiseModel
 from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Detection, Detector, Frame, Planner, Task
 
 
 class AgentError(ValueError):
@@ -64,8 +65,6 @@ def snap_pose(grid: GridMap, x: float, y: float, yaw: float) -> Pose:
     1 = east, ... as :class:`lcom.model.grid.Direction`). A pose outside the map or
     in a wall is an :class:`AgentError` naming it.
     """
-    from lcom.model.grid import Direction
-
     if not all(math.isfinite(v) for v in (x, y, yaw)):
         raise AgentError(f"the robot's pose ({x}, {y}, yaw {yaw}) is not finite")
     cx, cy = int(math.floor(x / grid.resolution)), int(math.floor(y / grid.resolution))
@@ -246,8 +245,6 @@ class SearchAgent:
         simulated sensor reads C's true cell from
         the frame; where the room has no C it cannot simulate a look for it, and C is not looked for.
         """
-        from lcom.model.correlation import CorrelatedEvidence
-
         co, belief = self.correlated, self.belief
         many = getattr(self.detector, "detect_many", None)
         if getattr(self.detector, "needs_images", True) and callable(many):

@@ -18,21 +18,28 @@ import json
 import os
 import zlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
 
+from lcom.model.expressions import join_expressions, split_expressions
 from lcom.model.grid import GridMap, Pose
 from lcom.model.metrics import format_table, summarise
 from lcom.model.navigation import geometric_lower_bound
 from lcom.model.observation_model import LCOM
-from lcom.run.agent import SearchAgent
-from lcom.run.episode import repeats_informative, run_episode, tasks_with_targets
-from lcom.run.factory import ConfigError, build_search, noise_model, perfect_reference  # noqa: F401 (re-exported)
-from lcom.run.factory import section as _section  # noqa: F401 (re-exported)
-from lcom.plugin.interfaces import Environment, Frame, Task
 from lcom.plugin.host import PluginError
-from lcom.run.rundir import RunLock, prepare, read_episodes, resume_note, say  # noqa: F401 (read_episodes re-exported)
+from lcom.plugin.interfaces import Environment, Frame, Task
+from lcom.run.agent import SearchAgent
+from lcom.run.config import check_values, compose
+from lcom.run.episode import repeats_informative, run_episode, tasks_with_targets
+from lcom.run.extras import check_run
+from lcom.run.factory import ConfigError, build_search, perfect_reference
+from lcom.run.recording import Recorder
+from lcom.run.rundir import RunLock, prepare, resume_note, say
+from lcom.run.viz import RerunView
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 
 def episode_seed(seed: int, task_id: str, repeat: int) -> int:
@@ -47,6 +54,8 @@ _NOT_IN_FINGERPRINT = ("tasks", "repeats", "quiet", "resume", "output_dir", "tra
 
 def run_fingerprint(cfg: DictConfig) -> dict:
     """The resolved config that decides what each episode of a run is (written to run_config.json)."""
+    from omegaconf import OmegaConf
+
     d = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(d, dict)
     if d.get("targets", 1) == 1:  # one target: multi has no say, and the run's record is the one-target one
@@ -66,9 +75,6 @@ def agent_from_config(grid: GridMap, language: str | list[str], start: Pose, ove
     is a list of their N cells. ``language`` may also be a list of expressions, one per target
     (``targets`` is then their number).
     """
-    from lcom.model.expressions import join_expressions, split_expressions
-    from lcom.run.config import compose
-
     exprs = None if isinstance(language, str) else [str(e) for e in language]
     if exprs is not None and not any(str(o).lstrip("+").split("=", 1)[0] == "targets" for o in overrides):
         overrides = [*overrides, f"targets={len(exprs)}"]
@@ -101,9 +107,6 @@ def run(cfg: DictConfig, output_dir: str | None = None) -> dict:
     (lcom.run.extras); then the run directory is locked for this run alone and readied
     (lcom.run.rundir: resume=wait waits for another writer, resume=false moves the earlier run aside).
     """
-    from lcom.run.config import check_values
-    from lcom.run.extras import check_run
-
     check_values(cfg)
     check_run(cfg)
     if cfg.viz not in (None, "rerun"):
@@ -223,13 +226,9 @@ def _observers(cfg: DictConfig, out: Path, task, repeat: int) -> list:
     """The episode's observers: the MCAP recorder (record=true) and the live view (viz=rerun)."""
     obs = []
     if cfg.record:
-        from lcom.run.recording import Recorder
-
         obs.append(Recorder(out / "recordings" / f"{task.task_id}_r{repeat}.mcap", config=run_fingerprint(cfg),
                             repeat=repeat))
     if cfg.viz is not None:
-        from lcom.run.viz import RerunView
-
         obs.append(RerunView(None if cfg.viz_spawn else out / "viz" / f"{task.task_id}_r{repeat}.rrd",
                              spawn=bool(cfg.viz_spawn), name=f"lcom {task.task_id} r{repeat}"))
     return obs

@@ -22,13 +22,15 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from lcom.plugin.host import PluginError, PluginNotFoundError
+from lcom.run.config import check_sections, check_values, compose, config_dir, register_schema
+from lcom.run.extras import check_launcher, check_run
+
 HELP_FLAGS = ("--help", "-h")
 
 
 def user_errors() -> tuple[type[BaseException], ...]:
     """The exception types that mean "the input is wrong" (bad values, unknown plugins, missing files)."""
-    from lcom.plugin.host import PluginError, PluginNotFoundError
-
     return (ValueError, TypeError, PluginError, PluginNotFoundError, FileNotFoundError)
 
 
@@ -65,8 +67,6 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
     Multiruns (``-m``) and Hydra's own flags (``--help``, ``--cfg`` ...) are
     left to Hydra: their arguments are not one run's overrides.
     """
-    from lcom.run.extras import check_launcher, check_run
-
     try:
         check_launcher(argv)  # multiruns too: a launcher is what -m runs with
         for a in argv:  # a multirun's folder, when given as a plain path (Hydra creates it before any job)
@@ -79,8 +79,6 @@ def check_overrides(argv: list[str], config_name: str = "config") -> None:
         return
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
-
-    from lcom.run.config import check_sections, check_values, compose
 
     try:
         cfg = compose(argv, config_name=config_name, return_hydra_config=config_name == "config")
@@ -172,8 +170,6 @@ def hydra_main(task: Callable[[Any], Any], config_name: str, argv: list[str] | N
             return 0
         import hydra
 
-        from lcom.run.config import config_dir, register_schema
-
         register_schema()  # every installed plugin's configs (built-in and third-party) in Hydra's ConfigStore
         check_overrides(argv, config_name=config_name)
         main = hydra.main(version_base="1.3", config_path=config_dir(), config_name=config_name)(one_line_errors(task))
@@ -195,8 +191,6 @@ FITTED = "fitted by python -m lcom.stats ({keys}); --cfg job prints it"
 def config_groups() -> dict[str, list[str]]:
     """Every config group and its options: the YAML files of ``conf/`` and the plugins' registered configs."""
     from hydra.core.config_store import ConfigStore
-
-    from lcom.run.config import config_dir, register_schema
 
     register_schema()
     groups: dict[str, set[str]] = {}
@@ -244,8 +238,6 @@ def help_text(overrides: list[str], config_name: str = "config", prog: str = "py
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
-
-    from lcom.run.config import compose, config_dir
 
     own = OmegaConf.load(Path(config_dir()) / f"{config_name}.yaml")
     template = OmegaConf.select(own, "hydra.help.template", default=None) or (

@@ -13,12 +13,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from omegaconf import MISSING
-
 from lcom.model.fan import FanParams
 from lcom.model.noise import DEFAULT_NULL_POLICY
 from lcom.model.problem import DELTA, DISCOUNT, Rewards
+from lcom.plugin.host import get_plugin_host
 from lcom.run.episode import Limits
+
+#: omegaconf's MISSING (a value the config must be given), spelt out: importing this module, as every command
+#: line does through lcom.run.cli, does not import omegaconf (tests/run/test_config.py checks the two agree)
+MISSING = "???"
 
 
 def _config_of(cls: type) -> type:
@@ -210,8 +213,6 @@ def register_schema(host=None) -> None:
     cs = ConfigStore.instance()
     _store(cs, None, "lcom_schema", LcomConfig, LcomConfig)
     if host is None:
-        from lcom.plugin.host import get_plugin_host
-
         host = get_plugin_host()
     root = Path(config_dir())
     for kind, group in GROUPS.items():
@@ -286,8 +287,6 @@ def detector_calibration(name: str) -> dict:
     (z, c) from that detector's fitted statistics and g_L uses them too.
     """
     from omegaconf import OmegaConf
-
-    from lcom.plugin.host import get_plugin_host
 
     path = Path(config_dir()) / "detector" / f"{name}.yaml"
     if path.exists():

@@ -16,11 +16,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from lcom.model.actions import Look, Move
-from lcom.run.agent import SearchAgent, episode_seeds  # noqa: F401  (episode_seeds: re-exported)
-from lcom.plugin.interfaces import Detector, Environment, Planner, Task
 from lcom.model.noise import NoiseModel
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Detector, Environment, Planner, Task, group_tasks
+from lcom.run.agent import SearchAgent
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from lcom.run.config import config_dir
+
 #: the Hydra launchers of ``hydra/launcher=<name>`` (a prefix match: submitit_local, submitit_slurm)
 LAUNCHERS = {
     "joblib": "hydra_plugins.hydra_joblib_launcher",
@@ -68,8 +70,6 @@ def _launcher(argv: list[str]) -> tuple[str | None, str]:
 
 def _experiment_launcher(experiment: str) -> str | None:
     """The ``override /hydra/launcher: <name>`` in ``conf/experiment/<experiment>.yaml``'s defaults, if any."""
-    from lcom.run.config import config_dir
-
     path = Path(config_dir()) / "experiment" / f"{experiment}.yaml"
     if not path.exists():
         return None  # Hydra reports the unknown experiment itself

@@ -23,22 +23,31 @@ wired in one way only:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
-
-from omegaconf import DictConfig, OmegaConf
+from typing import TYPE_CHECKING, Any
 
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.hints import hint_prior
 from lcom.model.noise import Calibration, NoiseModel
 from lcom.model.problem import Rewards, SearchProblem
-from lcom.run.episode import Limits, repeats_informative
-from lcom.plugin.interfaces import Environment
 from lcom.plugin.host import build, get_plugin_host
+from lcom.plugin.interfaces import Environment
 from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
+from lcom.run.config import detector_calibration
+from lcom.run.episode import Limits, repeats_informative
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 
 class ConfigError(ValueError):
     """A configuration that cannot run, with what to change."""
+
+
+def _container(node, resolve: bool = False):
+    """A config node as plain dicts and lists (omegaconf is imported when a config is read, not with this module)."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(node, resolve=resolve)
 
 
 def section(cfg: DictConfig, key: str) -> tuple[str, dict]:
@@ -46,7 +55,7 @@ def section(cfg: DictConfig, key: str) -> tuple[str, dict]:
     sec = cfg.get(key)
     if sec is None or "name" not in sec:
         raise ConfigError(f"config has no {key}.name; choose one with {key}=<name> (see `python -m lcom plugins`)")
-    d = OmegaConf.to_container(sec, resolve=True)
+    d = _container(sec, resolve=True)
     assert isinstance(d, dict)
     return str(d.pop("name")), d
 
@@ -60,7 +69,6 @@ def noise_model(cfg: DictConfig, det_name: str, det_kw: dict) -> NoiseModel:
     if det_kw.get("profile") is not None:
         # a sensor that imitates another detector (detector=simulated detector.profile=vild) uses that
         # detector's fitted calibration, evidence densities included, for g_L and for its own draws
-        from lcom.run.config import detector_calibration
 
         cal_cfg = detector_calibration(str(det_kw["profile"]))
     if cal_cfg is None:
@@ -84,8 +92,8 @@ def search_problem(cfg: DictConfig, grid, noise: NoiseModel, detector, fan: FanT
     class attribute.
     """
     if fan is None:
-        fan = FanTable(grid, FanParams(**OmegaConf.to_container(cfg.fan, resolve=True)))
-    return SearchProblem(grid, fan, noise.planning_params, Rewards(**OmegaConf.to_container(cfg.rewards)),
+        fan = FanTable(grid, FanParams(**_container(cfg.fan, resolve=True)))
+    return SearchProblem(grid, fan, noise.planning_params, Rewards(**_container(cfg.rewards)),
                          float(cfg.discount), float(cfg.delta), repeats_informative(detector, str(cfg.repeat_looks)),
                          noise.evidence)
 
@@ -116,7 +124,7 @@ class Search:
         """V(r) of ``grid`` from ``cfg.fan``, tabled once per map (a suite's tasks share their maps)."""
         table = self._fans.get(grid)
         if table is None:
-            table = self._fans[grid] = FanTable(grid, FanParams(**OmegaConf.to_container(self.cfg.fan, resolve=True)))
+            table = self._fans[grid] = FanTable(grid, FanParams(**_container(self.cfg.fan, resolve=True)))
         return table
 
     @property
@@ -170,7 +178,7 @@ def build_search(cfg: DictConfig, *, env: bool = False, detector: bool = True, p
     det_reg = host.detectors.get(det_name)
     plan_reg = host.planners.get(plan_name) if planner else None
     noise = noise_model(cfg, det_name, det_kw)  # takes the calibration out of det_kw
-    limits = Limits(**OmegaConf.to_container(cfg.limits))
+    limits = Limits(**_container(cfg.limits))
     if env_reg is not None and detector and getattr(det_reg.factory, "needs_images", False) \
             and not getattr(env_reg.factory, "renders_images", False):
         raise ConfigError(

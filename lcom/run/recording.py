@@ -35,6 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lcom.model.camera import Camera, Intrinsics
+from lcom.model.grid import GridMap, Pose
+from lcom.plugin.interfaces import Frame
+
 FORMAT, VERSION = "lcom-recording", 1
 TOPICS = ("/lcom/episode", "/lcom/frame", "/lcom/step", "/camera/rgb")
 
@@ -172,17 +176,11 @@ class Log:
         return _unb64(self.steps[i]["belief"])
 
     def grid(self):
-        from lcom.model.grid import GridMap
-
         m = self.meta["map"]
         return GridMap(np.asarray(m["cells"], dtype=np.int8), float(m["resolution"]))
 
     def frame(self, t: int, target_cell=None):
         """The Look at step ``t`` as an :class:`lcom.plugin.interfaces.Frame`."""
-        from lcom.model.camera import Camera, Intrinsics
-        from lcom.model.grid import Pose
-        from lcom.plugin.interfaces import Frame
-
         z = self.frames[t]
 
         def camera(K, T, shape):

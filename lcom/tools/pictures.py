@@ -34,6 +34,15 @@ from pathlib import Path
 
 import numpy as np
 
+from lcom.model.belief import Belief
+from lcom.model.factored import FactoredBelief
+from lcom.model.grid import FURNITURE, WALL
+from lcom.model.noise import NoiseParams
+from lcom.model.observation_model import LCOM, EvidenceModel
+from lcom.run.episode import tasks_with_targets
+from lcom.run.factory import build_search
+from lcom.run.rundir import CONFIG, EPISODES, read_episodes
+
 
 class PictureError(ValueError):
     """A run directory or episode that cannot be pictured."""
@@ -41,8 +50,6 @@ class PictureError(ValueError):
 
 def _load(run_dir: Path, task_id: str | None, repeat: int):
     from omegaconf import OmegaConf
-
-    from lcom.run.rundir import CONFIG, EPISODES, read_episodes
 
     if not run_dir.is_dir():
         raise PictureError(f"{run_dir} is not a folder; pass the run directory of a `python -m lcom` run")
@@ -74,12 +81,6 @@ def _load(run_dir: Path, task_id: str | None, repeat: int):
 
 def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> dict:
     """The episode's task, fan and the belief after every step (recomputed from its trace)."""
-    from lcom.model.belief import Belief
-    from lcom.model.noise import NoiseParams
-    from lcom.model.observation_model import LCOM, EvidenceModel
-    from lcom.run.episode import tasks_with_targets
-    from lcom.run.factory import build_search
-
     run_dir = Path(run_dir)
     cfg, rec = _load(run_dir, task_id, repeat)
     n = int(rec.get("targets", 1))
@@ -129,10 +130,6 @@ def _replay_targets(task, fan, rec, prior, lcom, ev, informative: bool) -> dict:
 
     ``beliefs[t]`` is an [N, cells] array (b_i after step t), ``found[t]`` which targets were found by then.
     """
-    from lcom.model.belief import Belief
-    from lcom.model.factored import FactoredBelief
-    from lcom.model.noise import NoiseParams
-
     pairs = task.pairs
     fb = FactoredBelief([Belief(task.grid, prior) for _ in pairs])
     frames, found = [np.stack([b.probs for b in fb.beliefs])], [list(fb.found)]
@@ -186,8 +183,6 @@ def _detected(step: dict) -> bool:
 def _draw(ax, rep: dict, i: int, k: int | None = None) -> None:
     """Step i (0 = the initial belief) on one axis; of target ``k`` in an episode of several targets."""
     import matplotlib.patches as mpatches
-
-    from lcom.model.grid import FURNITURE, WALL
 
     task, fan, trace = rep["task"], rep["fan"], rep["record"]["trace"]
     g = task.grid

@@ -24,7 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from lcom.model.actions import Find, Look, Move
-from lcom.model.grid import Direction
+from lcom.model.fan import FanParams, FanTable
+from lcom.model.grid import Direction, GridMap, Pose
+from lcom.plugin.interfaces import Task
+from lcom.run.agent import ScriptedPlanner, SearchAgent
+from lcom.run.cli import check_overrides, fail, user_errors
+from lcom.run.config import compose
+from lcom.run.factory import build_search, search_problem
+from lcom.run.recording import LogError, log_paths, read_log
+from lcom.tools.rosbag import BagTopics, read_frames, replay_frames
 
 
 def parse_action(text: str):
@@ -41,12 +49,6 @@ def parse_action(text: str):
 
 def replay(log, detector, noise, cfg) -> dict:
     """Re-run ``log``'s actions with ``detector`` and ``noise``; per-step masses on the true cell and the diff."""
-    from lcom.model.fan import FanParams, FanTable
-    from lcom.model.grid import Pose
-    from lcom.run.agent import ScriptedPlanner, SearchAgent
-    from lcom.run.factory import search_problem
-    from lcom.plugin.interfaces import Task
-
     grid = log.grid()
     # the recording's own fan: its looks saw these cells, whatever cfg.fan says now
     problem = search_problem(cfg, grid, noise, detector, FanTable(grid, FanParams(**log.meta["fan"])))
@@ -88,8 +90,6 @@ def replay(log, detector, noise, cfg) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lcom.run.cli import fail, user_errors
-
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(prog="python -m lcom.replay", description=__doc__.split("\n\n")[0])
     p.add_argument("logs", nargs="*", help="recordings (.mcap) or folders of them, then key=value overrides")
@@ -102,8 +102,6 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--target", help="the true object's cell x,y (optional: then the mass on it is reported)")
     from dataclasses import fields
 
-    from lcom.tools.rosbag import BagTopics  # the topics' defaults live there
-
     for f in fields(BagTopics):
         b.add_argument(f"--{f.name.replace('_', '-')}-topic", default=f.default)
     a = p.parse_args(argv)
@@ -114,11 +112,6 @@ def main(argv: list[str] | None = None) -> int:
     if not logs:
         p.error("name recordings to replay, or a ROS 2 bag with --bag")
     try:
-        from lcom.run.cli import check_overrides
-        from lcom.run.config import compose
-        from lcom.run.factory import build_search
-        from lcom.run.recording import LogError, log_paths, read_log
-
         paths = log_paths(logs)
         if not paths:
             raise LogError(f"no .mcap recording in {logs}; record one with `python -m lcom record=true`")
@@ -151,14 +144,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _replay_bag(a, overrides: list[str]) -> int:
-    from lcom.run.cli import check_overrides, fail, user_errors
-
     try:
-        from lcom.model.grid import GridMap
-        from lcom.run.config import compose
-        from lcom.run.factory import build_search
-        from lcom.tools.rosbag import BagTopics, read_frames, replay_frames
-
         if not a.map or not a.language:
             raise ValueError("--bag needs --map FILE (the occupancy grid) and --language TEXT (what was searched for)")
         target = tuple(int(v) for v in a.target.split(",")) if a.target else None

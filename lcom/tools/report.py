@@ -25,6 +25,8 @@ import sys
 from pathlib import Path
 
 from lcom.model.metrics import mean_se, spl_terms, summarise
+from lcom.run.config import detector_calibration
+from lcom.run.rundir import CORRUPT, read_episodes
 
 KEYS = ("completion", "spl", "spl_geo", "actions")
 COLUMNS = KEYS + ("seconds",)
@@ -36,8 +38,6 @@ class ReportError(ValueError):
 
 def load_run(path: Path) -> dict:
     """A run's main and perfect-sensor records by (task_id, repeat), and its meta (detector, planner, noise)."""
-    from lcom.run.rundir import CORRUPT, read_episodes
-
     main, ref = {}, {}
     bad: list[int] = []
     try:
@@ -76,7 +76,6 @@ def detector_stats(episodes_path: Path) -> dict | None:
         return None
     cal = det.get("calibration") or {}
     if det.get("profile"):  # a simulated sensor imitating a detector uses that detector's calibration
-        from lcom.run.config import detector_calibration
 
         try:
             cal = detector_calibration(det["profile"])

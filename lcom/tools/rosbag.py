@@ -22,6 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcom.model.actions import LOOK, Move
+from lcom.model.camera import Camera, Intrinsics
+from lcom.model.grid import Pose
+from lcom.plugin.interfaces import Frame, Task
+from lcom.run.agent import ScriptedPlanner, SearchAgent, snap_pose
+from lcom.run.factory import search_problem
+
 
 @dataclass(frozen=True)
 class BagTopics:
@@ -85,8 +92,6 @@ def _image(msg) -> np.ndarray:
 
 
 def _camera(info, pose_msg):
-    from lcom.model.camera import Camera, Intrinsics
-
     K = np.asarray(info.k, dtype=np.float64).reshape(3, 3)
     p, q = pose_msg.pose.position, pose_msg.pose.orientation
     T = np.eye(4)
@@ -100,9 +105,6 @@ def read_frames(path, topics: BagTopics = BagTopics(), max_dt: float = 0.05) -> 
     """Frames of a ROS 2 bag: every RGB image with the nearest depth and pose within ``max_dt`` seconds."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
-
-    from lcom.model.grid import Pose
-    from lcom.plugin.interfaces import Frame
 
     ts = get_typestore(Stores.ROS2_HUMBLE)
     wanted = {t for t in (topics.rgb, topics.rgb_info, topics.depth, topics.depth_info, topics.pose, topics.depth_pose)
@@ -149,8 +151,6 @@ def camera_grid_pose(grid, camera):
     """The grid pose a camera stands at: its cell, and the heading nearest its forward axis."""
     import math
 
-    from lcom.run.agent import snap_pose
-
     x, y = camera.T_world_cam[0, 3], camera.T_world_cam[1, 3]
     fwd = camera.T_world_cam[:3, 2]
     return snap_pose(grid, float(x), float(y), math.atan2(fwd[1], fwd[0]))
@@ -159,11 +159,6 @@ def camera_grid_pose(grid, camera):
 def replay_frames(frames, grid, language: str, detector, noise, cfg, target=None, seed: int = 0) -> dict:
     """Each frame a Look from its camera's grid pose, through ``detector`` and ``noise``; per-look belief mass."""
     from dataclasses import replace
-
-    from lcom.model.actions import LOOK, Move
-    from lcom.run.agent import ScriptedPlanner, SearchAgent
-    from lcom.run.factory import search_problem
-    from lcom.plugin.interfaces import Task
 
     poses = [camera_grid_pose(grid, f.camera) for f in frames]
     if not poses:

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from lcom.detect import paraphrase as para
 from lcom.detect.calibration import (
     Record,
     evaluate_detector,
@@ -43,6 +44,10 @@ from lcom.detect.calibration import (
     suggest_calibration,
     summarize,
 )
+from lcom.detect.detection_data import iter_samples, load_split, manifest, shard_paths
+from lcom.detect.mask_detector import MaskDetector
+from lcom.plugin.host import build, get_plugin_host
+from lcom.run.cli import hydra_main
 
 log = logging.getLogger(__name__)
 
@@ -52,8 +57,6 @@ GROUP_KEYS = ("asset_split", "category")
 
 def sample_labels(data: str, split: str, limit: int | None = None) -> dict[str, np.ndarray]:
     """The dataset's :data:`GROUP_KEYS` arrays in sample order (the keys its shards lack are left out)."""
-    from lcom.detect.detection_data import load_split, shard_paths
-
     with np.load(shard_paths(data, split)[0]) as z:
         present = [k for k in GROUP_KEYS if k in z.files]
     return {k: load_split(data, split, keys=(k,), limit=limit)[k] for k in present}
@@ -91,9 +94,6 @@ def paraphrase_summary(detector, data: str, cfg, records: list[Record], resoluti
     expression replaced by its paraphrase (:meth:`~lcom.detect.paraphrase.Paraphrases.phrase`).
     """
     import dataclasses
-
-    from lcom.detect import paraphrase as para
-    from lcom.detect.detection_data import iter_samples, load_split, shard_paths
 
     path = str(para.SHIPPED) if str(cfg.paraphrases) == "shipped" else _absolute(str(cfg.paraphrases))
     table_ = para.load_paraphrases(path)
@@ -237,9 +237,6 @@ def load_records(path: str) -> list[Record]:
 
 def build_detector(det_cfg):
     """The detector of a ``detector:`` config section (name and calibration removed)."""
-    from lcom.detect.mask_detector import MaskDetector
-    from lcom.plugin.host import build, get_plugin_host
-
     d = OmegaConf.to_container(det_cfg, resolve=True) if isinstance(det_cfg, DictConfig) else dict(det_cfg)
     name = d.pop("name")
     d.pop("calibration", None)
@@ -251,8 +248,6 @@ def build_detector(det_cfg):
 
 def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
     """Evaluate, write stats.json / stats.md / calibration.yaml / confidence.png into ``out_dir``."""
-    from lcom.detect.detection_data import iter_samples, manifest
-
     if out_dir is None:
         if cfg.get("out"):
             out_dir = cfg.out
@@ -297,8 +292,6 @@ def run(cfg: DictConfig, out_dir: str | None = None, detector=None) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lcom.run.cli import hydra_main
-
     return hydra_main(run, "stats", argv, prog="python -m lcom.stats")
 
 

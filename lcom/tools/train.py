@@ -18,6 +18,9 @@ import os
 
 from omegaconf import DictConfig, OmegaConf
 
+from lcom.plugin.host import get_plugin_host
+from lcom.run.cli import hydra_main
+
 log = logging.getLogger(__name__)
 
 
@@ -28,8 +31,6 @@ class NotTrainableError(ValueError):
 
 def trainer_for(name: str):
     """The ``train_from_config`` function of detector ``name``."""
-    from lcom.plugin.host import get_plugin_host
-
     reg = get_plugin_host().detectors.get(name)
     fn = getattr(reg.factory, "train_from_config", None)  # Detector.train_from_config: an optional extension
     if fn is None:
@@ -71,8 +72,6 @@ def run(cfg: DictConfig, out_dir: str | None = None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lcom.run.cli import hydra_main
-
     return hydra_main(run, "train", argv, prog="python -m lcom.train")
 
 

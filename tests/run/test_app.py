@@ -6,7 +6,8 @@ import sys
 
 import pytest
 
-from lcom.run.app import ConfigError, run
+from lcom.run.app import run
+from lcom.run.factory import ConfigError
 from lcom.run.config import compose
 from lcom.plugin.host import PluginNotFoundError
 from lcom.run.rundir import RunDirError
@@ -378,15 +379,15 @@ def test_agent_from_config_seed_fixes_the_detectors_draws():
 def test_section_and_noise_model_by_hand():
     from omegaconf import OmegaConf
 
-    from lcom.run.app import _section, noise_model
+    from lcom.run.factory import noise_model, section
 
     cfg = OmegaConf.create({"planner": {"num": 3}, "detector": {"name": "x", "k": "${v}"}, "v": 5,
                             "noise": {"mode": "auto", "null_policy": "static"}})
     with pytest.raises(ConfigError, match=r"no planner\.name; choose one with planner=<name>"):
-        _section(cfg, "planner")
+        section(cfg, "planner")
     with pytest.raises(ConfigError, match=r"no env\.name"):
-        _section(cfg, "env")
-    assert _section(cfg, "detector") == ("x", {"k": 5})  # resolved, name popped
+        section(cfg, "env")
+    assert section(cfg, "detector") == ("x", {"k": 5})  # resolved, name popped
     with pytest.raises(ConfigError, match="detector 'x' has no calibration section"):
         noise_model(cfg, "x", {"k": 5})
     kw = {"calibration": {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4,
@@ -688,7 +689,7 @@ def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
 def test_noise_model_names_the_detector_whose_evidence_densities_are_incomplete():
     from omegaconf import OmegaConf
 
-    from lcom.run.app import noise_model
+    from lcom.run.factory import noise_model
     from lcom.model.evidence import EvidenceError
 
     cfg = OmegaConf.create({"noise": {"mode": "auto", "null_policy": "reported"}})

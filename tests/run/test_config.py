@@ -451,3 +451,12 @@ def test_a_multiruns_sweep_dir_that_cannot_be_created_is_one_line(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.splitlines() == ["error: hydra.sweep.dir=/proc/x/y cannot be created or written (No such file or "
                                      "directory in /proc); pick a writable hydra.sweep.dir"]
+
+
+def test_the_schemas_missing_marker_is_omegaconfs():
+    import omegaconf
+
+    from lcom.run import config
+
+    assert config.MISSING == omegaconf.MISSING
+    assert omegaconf.OmegaConf.is_missing(omegaconf.OmegaConf.structured(config.LcomConfig), "env")

@@ -292,7 +292,8 @@ def test_targets_and_multi_are_checked_at_compose_time():
 def test_a_run_of_two_targets_reports_them_and_refuses_one_target_viewers(tmp_path):
     import json
 
-    from lcom.run.app import ConfigError, run
+    from lcom.run.app import run
+    from lcom.run.factory import ConfigError
     from lcom.run.config import compose
 
     base = ["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "quiet=true", "targets=2"]

@@ -24,12 +24,12 @@ def _run(out, *args):
 
 
 def _replay(paths, *overrides):
-    from lcom.run.app import _section, noise_model
+    from lcom.run.factory import noise_model, section
     from lcom.run.config import compose
     from lcom.plugin.host import build, get_plugin_host
 
     cfg = compose(list(overrides))
-    name, kw = _section(cfg, "detector")
+    name, kw = section(cfg, "detector")
     noise = noise_model(cfg, name, kw)
     det = build(get_plugin_host().detectors.get(name), kw)
     if callable(getattr(det, "set_calibration", None)):

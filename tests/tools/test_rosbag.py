@@ -83,7 +83,7 @@ def household_looks():
 
 @pytest.mark.render
 def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(household_looks, tmp_path):
-    from lcom.run.app import _section, noise_model
+    from lcom.run.factory import noise_model, section
     from lcom.run.config import compose
     from lcom.model.fan import FanParams, FanTable
     from lcom.plugin.host import build, get_plugin_host
@@ -99,7 +99,7 @@ def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(househo
         np.testing.assert_allclose(g.camera.T_world_cam, f.camera.T_world_cam, atol=1e-9)
         assert camera_grid_pose(task.grid, g.camera) == p  # the camera's cell and heading
     cfg = compose(["detector=vild"])
-    name, kw = _section(cfg, "detector")
+    name, kw = section(cfg, "detector")
     noise = noise_model(cfg, name, kw)
     det = build(get_plugin_host().detectors.get(name), kw)
     r = replay_frames(got, task.grid, task.language, det, noise, cfg, tuple(task.target_cell))

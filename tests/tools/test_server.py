@@ -64,7 +64,7 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.problem import Rewards, SearchProblem
     from lcom.plugin.host import build, get_plugin_host
-    from lcom.run.app import _section, noise_model
+    from lcom.run.factory import noise_model, section
     from lcom.run.config import compose
     from lcom.run.episode import repeats_informative, run_episode
 
@@ -75,7 +75,7 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
         overrides = ["detector=vild", "planner=greedy"]
         # in process
         cfg = compose(["env=grid", *overrides])
-        name, kw = _section(cfg, "detector")
+        name, kw = section(cfg, "detector")
         noise = noise_model(cfg, name, kw)
         det = build(get_plugin_host().detectors.get(name), kw)
         problem = SearchProblem(task.grid, FanTable(task.grid, FanParams(**cfg.fan)), noise.planning_params,

@@ -334,10 +334,10 @@ def test_summary_without_positives_negatives_or_looks_is_nan_not_an_error():
 
 
 def test_binary_entropy_in_bits():
-    assert stats._entropy(0.5) == 1.0
-    assert stats._entropy(0.25) == pytest.approx(-(0.25 * math.log2(0.25) + 0.75 * math.log2(0.75)))
-    assert stats._entropy(0.0) == stats._entropy(1.0) == 0.0
-    assert stats._entropy(-0.1) == stats._entropy(1.1) == 0.0
+    assert calibration._entropy(0.5) == 1.0
+    assert calibration._entropy(0.25) == pytest.approx(-(0.25 * math.log2(0.25) + 0.75 * math.log2(0.75)))
+    assert calibration._entropy(0.0) == calibration._entropy(1.0) == 0.0
+    assert calibration._entropy(-0.1) == calibration._entropy(1.1) == 0.0
 
 
 # ----------------------------------------------------------------------------------------------------------
