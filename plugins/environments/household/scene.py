@@ -359,10 +359,8 @@ def _rooms(d: dict, width: int, height: int) -> list[Room]:
 
 
 def _furniture(d: dict, cells: np.ndarray, width: int, height: int, n_rooms: int) -> list[Furniture]:
-    """The ``furniture`` list: each piece a known kind of its size, facing a wall direction, in a room, on
-    '=' cells no other piece holds, with a mesh made for its kind; and no '=' cell without a piece."""
-    furn = []
-    owned = np.zeros_like(cells, dtype=bool)
+    """The ``furniture``: known kinds of their size and facing, in a room, on '=' cells of their own; no stray '='."""
+    furn, owned = [], np.zeros_like(cells, dtype=bool)
     for i, f in enumerate(_need(d, "furniture", list, "")):
         w = f"furniture[{i}]."
         kind = _need(f, "kind", str, w)
@@ -400,9 +398,7 @@ def _furniture(d: dict, cells: np.ndarray, width: int, height: int, n_rooms: int
 
 def _object_kind(o: dict, w: str) -> tuple[str, str, str, str]:
     """An object's (category, colour, size, asset): words of the library, or a catalogued asset's category."""
-    cat = _need(o, "category", str, w)
-    colour = _need(o, "colour", str, w)
-    size = _need(o, "size", str, w)
+    cat, colour, size = (_need(o, k, str, w) for k in ("category", "colour", "size"))
     asset_id = o.get("asset", "") or ""
     if not isinstance(asset_id, str):
         raise SceneError(f"field '{w}asset' must be a catalogued asset id (a string), got {asset_id!r}")
@@ -422,8 +418,7 @@ def _object_kind(o: dict, w: str) -> tuple[str, str, str, str]:
 
 
 def _object_place(o: dict, w: str, gm: GridMap, cells: np.ndarray, furn: list[Furniture], used: set):
-    """An object's (cell, pos, support): a cell in the grid, not a wall, that no other object holds (added to
-    ``used``), a position inside it, resting on the floor of a free cell or on a furniture piece over it."""
+    """An object's (cell, pos, support): a free or furniture cell of its own (added to ``used``), on its support."""
     cell = _need(o, "cell", list, w)
     pos = _need(o, "pos", list, w)
     if len(cell) != 2 or not all(isinstance(c, int) for c in cell):
@@ -470,14 +465,12 @@ def _object_texture(o: dict, w: str, asset_id: str) -> str:
 
 def _objects(d: dict, gm: GridMap, cells: np.ndarray, furn: list[Furniture]) -> list[ObjectInstance]:
     """The ``objects`` list, each checked field by field in the order the error of the first bad one names."""
-    objs = []
-    used: set = set()
+    objs, used = [], set()
     for i, o in enumerate(_need(d, "objects", list, "")):
         w = f"objects[{i}]."
         cat, colour, size, asset_id = _object_kind(o, w)
         (cx, cy), pos, support = _object_place(o, w, gm, cells, furn, used)
-        yaw = _need(o, "yaw", float, w)
-        room = _need(o, "room", int, w)
+        yaw, room = _need(o, "yaw", float, w), _need(o, "room", int, w)
         texture = _object_texture(o, w, asset_id)
         objs.append(ObjectInstance(cat, colour, size, [cx, cy], [float(p) for p in pos], yaw, support, room,
                                    asset_id, texture))
@@ -485,11 +478,8 @@ def _objects(d: dict, gm: GridMap, cells: np.ndarray, furn: list[Furniture]) -> 
 
 
 def validate_scene_dict(d: Any) -> Scene:
-    """Check a scene description field by field; raise :class:`SceneError` naming the first bad field.
-
-    The parts (grid, rooms, furniture, objects) are checked by functions of their own, in this order, so
-    the first bad field is the same one whichever part it is in.
-    """
+    """Check a scene description field by field; raise :class:`SceneError` naming the first bad field (the
+    grid, the rooms, the furniture and the objects are checked in that order, each by a function of its own)."""
     if not isinstance(d, dict):
         raise SceneError(f"a scene must be a JSON object, got {type(d).__name__}")
     width, height, res, rows, gm = _grid(d)
