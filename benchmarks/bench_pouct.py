@@ -49,9 +49,9 @@ from lcom.model.metrics import summarise  # noqa: E402
 from lcom.model.navigation import geometric_lower_bound  # noqa: E402
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams  # noqa: E402
 from lcom.model.problem import SearchProblem  # noqa: E402
+from lcom.plugin.reference import PERFECT_NOISE  # noqa: E402
 from lcom.run.app import episode_seed  # noqa: E402
 from lcom.run.episode import Limits, run_episode  # noqa: E402
-from lcom.plugin.reference import PERFECT_NOISE  # noqa: E402
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector  # noqa: E402
 from lcom_plugins.environments.grid import GridEnvironment, generate_room  # noqa: E402
 from lcom_plugins.planners.greedy import GreedyPlanner  # noqa: E402

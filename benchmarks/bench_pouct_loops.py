@@ -31,9 +31,9 @@ from lcom.model.metrics import summarise
 from lcom.model.navigation import geometric_lower_bound
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.plugin.reference import PERFECT_NOISE
 from lcom.run.app import episode_seed
 from lcom.run.episode import Limits, run_episode
-from lcom.plugin.reference import PERFECT_NOISE
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment, generate_room
 from lcom_plugins.planners.pouct import PouctPlanner

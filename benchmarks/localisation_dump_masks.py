@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 
-from lcom.run.config import compose
 from lcom.detect.detection_data import iter_samples
+from lcom.run.config import compose
 from lcom.tools.stats import build_detector
 
 name, split = sys.argv[1], sys.argv[2]

@@ -65,6 +65,14 @@ TESTS: dict[str, list[str]] = {
                     "tests/detectors/test_vild_backends.py"],
     "__main__": ["tests/run/test_main.py"],  # tests/run/test_app.py runs `python -m lcom` in subprocesses only
     "tools/replay": ["tests/run/test_recording.py", "tests/tools/test_rosbag.py"],  # tested with the logs it reads
+    # the evidence model's likelihood sits beside the LCOM; correlated looks are its own file's subject
+    "model/observation_model": ["tests/model/test_observation_model.py", "tests/model/test_evidence.py",
+                                "tests/model/test_correlated_observation.py"],
+    # repeated looks and several targets are episodes too
+    "run/episode": ["tests/run/test_episode.py", "tests/run/test_repeat_looks.py", "tests/run/test_multi_target.py"],
+    "run/agent": ["tests/run/test_agent.py", "tests/run/test_multi_target.py"],
+    "model/factored": ["tests/run/test_multi_target.py"],
+    "model/expressions": ["tests/run/test_multi_target.py"],
 }
 ALWAYS = ["tests/model/test_mutations.py"]
 SKIP = {"__init__"}

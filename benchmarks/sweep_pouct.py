@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 
-from lcom.run.app import episode_seed
-from lcom.run.episode import Limits, run_episode
 from lcom.model.fan import FanTable
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.run.app import episode_seed
+from lcom.run.episode import Limits, run_episode
 from lcom_plugins.detectors.simulated import SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner

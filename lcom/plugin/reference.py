@@ -9,8 +9,8 @@ for direct use.
 
 from __future__ import annotations
 
-from lcom.plugin.interfaces import Detection, Detector, Frame
 from lcom.model.noise import NoiseParams
+from lcom.plugin.interfaces import Detection, Detector, Frame
 
 #: the perfect sensor's g_L (static): σ small, no false positives or misses
 PERFECT_NOISE = NoiseParams(0.05, 1.0, 1.0)

@@ -17,9 +17,11 @@ from lcom.model.actions import Find, Look, Move
 from lcom.model.belief import Belief
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.plugin.interfaces import Detection, Detector, Environment, Planner, Task
+from lcom.model.navigation import bfs, poses_seeing
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.plugin.host import build, get_plugin_host
+from lcom.plugin.interfaces import Detection, Detector, Environment, Planner, Task
 
 _ROOM = """
 ##########
@@ -87,15 +89,11 @@ def check_detector(
     if env is None:
         if detector.needs_images:
             _fail("this detector needs images: pass an image environment, e.g. check_detector(det, env=HouseholdEnv())")
-        from lcom.plugin.host import build, get_plugin_host
-
         env = build(get_plugin_host().environments.get("grid"), {"n_tasks": 1})  # through the registry
     if detector.needs_images and not env.renders_images:
         _fail("detector.needs_images is True but the environment renders no images")
     task = list(env.tasks(1, seed))[0]
     problem = SearchProblem(task.grid, FanTable(task.grid), NoiseParams(0.827, 0.6, 0.9))
-    from lcom.model.navigation import bfs, poses_seeing
-
     heading = [Pose(task.start.x, task.start.y, t) for t in range(4)]
     dist, _ = bfs(task.grid, task.start)
     seeing = [int(i) for i in poses_seeing(problem.fan, task.target_cell) if dist[int(i)] >= 0]

@@ -29,12 +29,19 @@ from typing import Any
 
 import numpy as np
 
-from lcom.api import hookimpl
-from lcom.api import Detection, Detector, Frame, Task
-from lcom.api import Calibration, NoiseModel
-from lcom.api import LCOM, EvidenceModel
-from lcom.api import yaml_default
-from lcom.api import PerfectDetector
+from lcom.api import (
+    LCOM,
+    Calibration,
+    Detection,
+    Detector,
+    EvidenceModel,
+    Frame,
+    NoiseModel,
+    PerfectDetector,
+    Task,
+    hookimpl,
+    yaml_default,
+)
 
 from ..checks import number, number_list
 

@@ -14,12 +14,23 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from lcom.api import hookimpl
-from lcom.api import join_expressions
-from lcom.api import FanParams, FanTable
-from lcom.api import FREE, FURNITURE, WALL, GridMap, MapError, Pose
-from lcom.api import Environment, Frame, Task
-from lcom.api import bfs, poses_seeing
+from lcom.api import (
+    FREE,
+    FURNITURE,
+    WALL,
+    Environment,
+    FanParams,
+    FanTable,
+    Frame,
+    GridMap,
+    MapError,
+    Pose,
+    Task,
+    bfs,
+    hookimpl,
+    join_expressions,
+    poses_seeing,
+)
 
 from ..checks import RUN_FAN, fan_option, integer
 

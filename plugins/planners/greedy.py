@@ -33,10 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.api import hookimpl
-from lcom.api import LOOK, Find, Move
-from lcom.api import Planner
-from lcom.api import bfs
+from lcom.api import LOOK, Find, Move, Planner, bfs, hookimpl
 
 
 @dataclass

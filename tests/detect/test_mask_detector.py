@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
+from lcom.detect.mask_detector import FrameError, MaskDetector, aligned_depth, check_frame
 from lcom.model.camera import Camera, Intrinsics, robot_camera_pose
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.plugin.interfaces import Frame
-from lcom.detect.mask_detector import FrameError, MaskDetector, aligned_depth, check_frame
 from lcom.model.noise import NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Frame
 
 GRID = GridMap(np.zeros((12, 12), dtype=np.int8), 0.25)
 POSE = Pose(2, 0, 0)  # facing north; the camera at (0.625, 0.125, 1.0) (tests/test_projection.py's level case)

@@ -11,8 +11,8 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import lcom_plugins.detectors as detectors_pkg
-from lcom.run.config import check_sections, compose
 from lcom.plugin.host import load_config
+from lcom.run.config import check_sections, compose
 from lcom_plugins.detectors.hu.settings import HuConfig
 from lcom_plugins.detectors.simulated import PerfectConfig, SimulatedConfig, SimulatedDetector
 from lcom_plugins.detectors.vild.proposals import ProposalConfig

@@ -12,9 +12,9 @@ household = pytest.importorskip("lcom_plugins.environments.household")
 from lcom.model.camera import Camera, robot_camera_pose  # noqa: E402
 from lcom.model.fan import FanParams, FanTable  # noqa: E402
 from lcom.model.grid import FREE, Direction, Pose  # noqa: E402
-from lcom.plugin.interfaces import Frame  # noqa: E402
 from lcom.model.noise import NoiseParams  # noqa: E402
 from lcom.model.problem import SearchProblem  # noqa: E402
+from lcom.plugin.interfaces import Frame  # noqa: E402
 from lcom_plugins.detectors.hu import HuDetector  # noqa: E402
 from lcom_plugins.detectors.hu import checkpoint as ck  # noqa: E402
 

@@ -211,8 +211,8 @@ def test_training_on_the_gpu_gives_a_cpu_checkpoint_that_resumes_anywhere(data, 
 
 
 def test_lcom_train_app_dispatches_by_detector_name(data, tmp_path):
-    from lcom.tools import train as app
     from lcom.run.config import compose
+    from lcom.tools import train as app
 
     cfg = compose(config_name="train", overrides=["detector=hu", f"train.data={data}", "train.epochs=1",
                                                   "train.batch_size=8", "train.num_threads=1", "train.limit_val=8",

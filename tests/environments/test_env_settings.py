@@ -7,8 +7,8 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from lcom.run.config import check_sections, compose
 from lcom.model.fan import FanParams
+from lcom.run.config import check_sections, compose
 from lcom_plugins.environments.grid import GridConfig, GridEnvironment
 from lcom_plugins.environments.household import HouseholdEnv
 from lcom_plugins.environments.household.settings import DepthCameraConfig, HouseholdConfig

@@ -189,8 +189,8 @@ class _TwoExpressionDetector:
 def test_the_agent_asks_for_t_and_c_on_one_frame_and_applies_both_updates():
     from lcom.model.actions import Look
     from lcom.model.noise import Calibration, NoiseModel, NoiseParams
-    from lcom.run.agent import SearchAgent
     from lcom.plugin.interfaces import Detection, Frame, Task
+    from lcom.run.agent import SearchAgent
 
     problem = small_problem()
     grid = problem.grid

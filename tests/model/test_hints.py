@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from lcom.run.app import run
-from lcom.run.config import compose
 from lcom.model.grid import GridMap
 from lcom.model.hints import Hint, hint_prior
+from lcom.run.app import run
+from lcom.run.config import compose
 
 ROOM = """
 ######

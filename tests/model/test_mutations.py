@@ -70,9 +70,9 @@ def test_an_errored_episode_counts_as_a_failure():
 def test_discounted_return_by_hand():
     """Bug: the discounted return off by one factor of γ (no test read it)."""
     from lcom.model.actions import LOOK, Find
-    from lcom.run.episode import run_episode
-    from lcom.plugin.interfaces import Detection, Detector, Environment, Frame, Planner, Task
     from lcom.model.problem import SearchProblem
+    from lcom.plugin.interfaces import Detection, Detector, Environment, Frame, Planner, Task
+    from lcom.run.episode import run_episode
 
     g = GridMap.from_text(ROOM)
     task = Task("t", g, Pose(1, 1, 1), (3, 1), "the cup")

@@ -83,8 +83,8 @@ def test_a_separate_depth_camera_registers_onto_the_single_camera_render():
 
 
 def test_mismatched_sizes_without_a_depth_camera_name_the_fix():
-    from lcom.plugin.interfaces import Frame
     from lcom.detect.mask_detector import FrameError, check_frame
+    from lcom.plugin.interfaces import Frame
 
     cam = _cam(64, 48, 90)
     f = Frame(pose=(0, 0, 0), rgb=np.zeros((48, 64, 3), np.uint8), depth=np.ones((24, 32), np.float32), camera=cam)

@@ -15,9 +15,9 @@ from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
-from lcom.run.episode import Limits, run_episode
 from lcom.plugin.interfaces import Detection
 from lcom.plugin.testing import small_problem
+from lcom.run.episode import Limits, run_episode
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.pouct import PouctPlanner

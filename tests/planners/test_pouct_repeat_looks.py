@@ -19,8 +19,8 @@ from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
-from lcom.run.episode import Limits, run_episode
 from lcom.plugin.interfaces import Detection, Detector
+from lcom.run.episode import Limits, run_episode
 from lcom_plugins.planners.pouct import PouctPlanner
 
 ROOM = """

@@ -3,7 +3,13 @@
 import pytest
 
 from lcom.plugin.host import build, get_plugin_host
-from lcom.plugin.testing import ConformanceError, check_detector, check_environment, check_planner, small_problem
+from lcom.plugin.testing import (
+    ConformanceError,
+    check_detector,
+    check_environment,
+    check_planner,
+    small_problem,
+)
 
 HOST = get_plugin_host()
 

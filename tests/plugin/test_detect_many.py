@@ -9,10 +9,10 @@ from lcom.model.belief import Belief
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
-from lcom.run.agent import ScriptedPlanner, SearchAgent
 from lcom.plugin.interfaces import Detection, Detector, Frame
 from lcom.plugin.reference import PerfectDetector
 from lcom.plugin.testing import small_problem
+from lcom.run.agent import ScriptedPlanner, SearchAgent
 from lcom_plugins.environments.grid import GridEnvironment
 
 PERFECT = NoiseParams(0.05, 1.0, 1.0)

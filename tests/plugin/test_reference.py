@@ -5,8 +5,8 @@ import pytest
 
 from lcom.model.fan import FanParams, FanTable
 from lcom.model.grid import GridMap, Pose
-from lcom.plugin.interfaces import Frame
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Frame
 from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
 
 # 6 x 3 cells of 1 m; a fan of 90° from 0.5 m to 2.5 m

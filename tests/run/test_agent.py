@@ -9,11 +9,11 @@ import pytest
 from test_episode import CAL, setup  # noqa: E402
 
 from lcom.model.actions import Find, Look, Move
+from lcom.model.grid import WALL, GridMap, Pose
+from lcom.model.noise import NoiseModel
+from lcom.plugin.interfaces import Task
 from lcom.run.agent import AgentError, SearchAgent, snap_pose
 from lcom.run.episode import run_episode
-from lcom.model.grid import WALL, GridMap, Pose
-from lcom.plugin.interfaces import Task
-from lcom.model.noise import NoiseModel
 from lcom_plugins.planners.greedy import GreedyPlanner
 
 
@@ -126,8 +126,8 @@ class _Rec(GreedyPlanner):
 
 def test_each_report_updates_the_belief_and_tells_the_planner():
     from lcom.model.belief import Belief
-    from lcom.plugin.interfaces import Detection, Frame
     from lcom.model.observation_model import LCOM
+    from lcom.plugin.interfaces import Detection, Frame
 
     env, task, problem, det = setup()
     noise = NoiseModel(CAL, "dynamic_both", "low_bin")
@@ -183,9 +183,9 @@ def test_a_repeat_look_is_skipped_when_repeats_carry_nothing():
 def test_evidence_mode_updates_with_the_evidence_model():
     from lcom.model.belief import Belief
     from lcom.model.evidence import ConfidenceDensities, EvidenceParams
-    from lcom.plugin.interfaces import Detection, Frame
     from lcom.model.noise import Calibration
     from lcom.model.observation_model import EvidenceModel
+    from lcom.plugin.interfaces import Detection, Frame
 
     env, task, problem, det = setup()
     ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, ConfidenceDensities([0.0, 1.0], np.array([[1, 3], [2, 2], [3, 1],

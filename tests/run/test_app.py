@@ -6,10 +6,10 @@ import sys
 
 import pytest
 
-from lcom.run.app import run
-from lcom.run.factory import ConfigError
-from lcom.run.config import compose
 from lcom.plugin.host import PluginNotFoundError
+from lcom.run.app import run
+from lcom.run.config import compose
+from lcom.run.factory import ConfigError
 from lcom.run.rundir import RunDirError
 
 
@@ -328,12 +328,12 @@ def _lines(path):
 
 
 def test_agent_from_config_builds_the_agent_the_overrides_describe():
-    from lcom.run.app import agent_from_config
     from lcom.model.fan import FanParams
     from lcom.model.grid import GridMap, Pose
-    from lcom.plugin.interfaces import Frame
     from lcom.model.noise import NoiseParams
     from lcom.model.problem import Rewards
+    from lcom.plugin.interfaces import Frame
+    from lcom.run.app import agent_from_config
 
     grid = GridMap.from_text(ROOM, 0.5)
     a = agent_from_config(grid, "the red mug", (1, 1, 1),
@@ -361,9 +361,9 @@ def test_agent_from_config_builds_the_agent_the_overrides_describe():
 
 
 def test_agent_from_config_seed_fixes_the_detectors_draws():
-    from lcom.run.app import agent_from_config
     from lcom.model.grid import GridMap
     from lcom.plugin.interfaces import Frame
+    from lcom.run.app import agent_from_config
 
     grid = GridMap.from_text(ROOM, 0.5)
 
@@ -443,10 +443,10 @@ def test_run_fingerprint_leaves_out_what_only_chooses_episodes_and_check_resume_
 
 
 def test_run_records_what_each_episode_is_and_summarises_it(tmp_path):
-    from lcom.run.app import episode_seed
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.navigation import geometric_lower_bound
     from lcom.plugin.host import build, get_plugin_host
+    from lcom.run.app import episode_seed
 
     s = run(tiny("repeats=2", "seed=5", "noise=static"), output_dir=str(tmp_path))
     recs = _lines(tmp_path / "episodes.jsonl")
@@ -574,8 +574,8 @@ def test_hints_are_the_initial_belief_of_both_roles_only_when_trusted(tmp_path, 
 
 
 def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_error():
-    from lcom.run.app import _one
     from lcom.plugin.host import PluginError
+    from lcom.run.app import _one
 
     class Boom:
         needs_images = False
@@ -586,13 +586,13 @@ def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_err
         def reset(self, task, seed):
             raise self.exc
 
-    from lcom.run.episode import Limits
     from lcom.model.fan import FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.plugin.interfaces import Task
     from lcom.model.noise import Calibration, NoiseModel
     from lcom.model.problem import SearchProblem
+    from lcom.plugin.interfaces import Task
     from lcom.plugin.reference import PERFECT_NOISE
+    from lcom.run.episode import Limits
     from lcom_plugins.environments.grid import GridEnvironment
     from lcom_plugins.planners.greedy import GreedyPlanner
 
@@ -609,14 +609,14 @@ def test_one_turns_a_plugins_exception_into_a_failed_record_but_not_a_config_err
 
 
 def test_a_detector_without_images_never_makes_the_environment_render():
-    from lcom.run.app import _GroundTruthView, _one
-    from lcom.run.episode import Limits
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.plugin.interfaces import Environment, Frame, Task
     from lcom.model.noise import Calibration, NoiseModel
     from lcom.model.problem import SearchProblem
+    from lcom.plugin.interfaces import Environment, Frame, Task
     from lcom.plugin.reference import PERFECT_NOISE, PerfectDetector
+    from lcom.run.app import _GroundTruthView, _one
+    from lcom.run.episode import Limits
     from lcom_plugins.planners.greedy import GreedyPlanner
 
     grid = GridMap.from_text(ROOM, 0.5)
@@ -689,8 +689,8 @@ def test_record_and_viz_write_one_file_per_main_episode(tmp_path):
 def test_noise_model_names_the_detector_whose_evidence_densities_are_incomplete():
     from omegaconf import OmegaConf
 
-    from lcom.run.factory import noise_model
     from lcom.model.evidence import EvidenceError
+    from lcom.run.factory import noise_model
 
     cfg = OmegaConf.create({"noise": {"mode": "auto", "null_policy": "reported"}})
     cal = {"static": {"sigma": 0.5, "tpr": 0.7, "tnr": 0.8}, "threshold": 0.4, "high": {}, "low": {},

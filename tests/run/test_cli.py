@@ -3,8 +3,8 @@ tests/test_app.py and tests/test_config.py, run them as subprocesses)."""
 
 import pytest
 
-from lcom.run import cli
 from lcom.plugin.host import PluginNotFoundError
+from lcom.run import cli
 
 
 def exits_with(capsys, fn, *args):

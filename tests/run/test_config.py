@@ -8,10 +8,17 @@ from pathlib import Path
 
 import pytest
 
-from lcom.run.config import FanConfig, LimitsConfig, RewardsConfig, check_sections, compose, detector_calibration
-from lcom.run.episode import Limits
 from lcom.model.fan import FanParams
 from lcom.model.problem import Rewards
+from lcom.run.config import (
+    FanConfig,
+    LimitsConfig,
+    RewardsConfig,
+    check_sections,
+    compose,
+    detector_calibration,
+)
+from lcom.run.episode import Limits
 
 
 @pytest.mark.parametrize("schema,core", [(FanConfig, FanParams), (LimitsConfig, Limits), (RewardsConfig, Rewards)])
@@ -187,7 +194,6 @@ def test_register_schema_stores_the_schema_and_every_plugins_config(store, only,
     from omegaconf import OmegaConf
 
     from lcom.api import hookimpl
-
     from lcom.run import config
 
     @dataclasses.dataclass
@@ -235,7 +241,6 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
     from omegaconf import OmegaConf
 
     from lcom.api import hookimpl
-
     from lcom.run import config
 
     cfg_a, cfg_b = {"threshold": 1}, {"threshold": 2}
@@ -262,8 +267,8 @@ def test_register_schema_stores_an_entry_again_only_when_its_source_changed(stor
 
 def test_register_schema_uses_the_process_wide_host_by_default(store, only, monkeypatch):
     from lcom.api import hookimpl
-    from lcom.run import config
     from lcom.plugin import host as plugins_mod
+    from lcom.run import config
 
     class Plugin:
         @hookimpl

@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from lcom.run.episode import Limits, run_episode
 from lcom.model.fan import FanParams, FanTable
-from lcom.plugin.interfaces import Detection, Detector, Task
 from lcom.model.noise import Calibration, ConfidenceError, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Detection, Detector, Task
+from lcom.run.episode import Limits, run_episode
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner

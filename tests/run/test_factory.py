@@ -3,9 +3,9 @@
 import pytest
 
 from lcom.model.grid import GridMap
+from lcom.plugin.reference import PERFECT_NOISE
 from lcom.run.config import compose
 from lcom.run.factory import ConfigError, build_search, perfect_reference, search_problem
-from lcom.plugin.reference import PERFECT_NOISE
 
 
 def room(w, h):

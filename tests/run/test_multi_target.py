@@ -13,9 +13,9 @@ from lcom.model.metrics import summarise
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
-from lcom.run.episode import Limits, run_episode, tasks_with_targets
 from lcom.plugin.interfaces import Environment, Frame, Planner, Task
 from lcom.plugin.testing import small_problem
+from lcom.run.episode import Limits, run_episode, tasks_with_targets
 from lcom_plugins.detectors.simulated import PerfectDetector, SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 from lcom_plugins.planners.greedy import GreedyPlanner
@@ -293,8 +293,8 @@ def test_a_run_of_two_targets_reports_them_and_refuses_one_target_viewers(tmp_pa
     import json
 
     from lcom.run.app import run
-    from lcom.run.factory import ConfigError
     from lcom.run.config import compose
+    from lcom.run.factory import ConfigError
 
     base = ["env=grid", "detector=simulated", "planner=greedy", "tasks=2", "quiet=true", "targets=2"]
     s = run(compose(base), output_dir=str(tmp_path / "joint"))

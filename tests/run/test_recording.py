@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from lcom.run import recording
-
 from lcom.tools import replay
 
 
@@ -24,9 +23,9 @@ def _run(out, *args):
 
 
 def _replay(paths, *overrides):
-    from lcom.run.factory import noise_model, section
-    from lcom.run.config import compose
     from lcom.plugin.host import build, get_plugin_host
+    from lcom.run.config import compose
+    from lcom.run.factory import noise_model, section
 
     cfg = compose(list(overrides))
     name, kw = section(cfg, "detector")

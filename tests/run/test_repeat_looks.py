@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from lcom.model.actions import LOOK
-from lcom.run.episode import Limits, repeats_informative, run_episode
 from lcom.model.fan import FanTable
-from lcom.plugin.interfaces import Detection, Detector, Planner
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.problem import SearchProblem
+from lcom.plugin.interfaces import Detection, Detector, Planner
+from lcom.run.episode import Limits, repeats_informative, run_episode
 from lcom_plugins.detectors.simulated import SimulatedDetector
 from lcom_plugins.environments.grid import GridEnvironment
 

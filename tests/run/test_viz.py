@@ -48,9 +48,9 @@ class FakeRerun:
 def test_the_view_logs_the_map_belief_robot_fan_and_images_by_hand():
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.grid import GridMap, Pose
-    from lcom.plugin.interfaces import Detection, Frame, Task
     from lcom.model.noise import NoiseParams
     from lcom.model.problem import SearchProblem
+    from lcom.plugin.interfaces import Detection, Frame, Task
 
     cells = np.zeros((4, 5), np.int8)
     cells[0, 4] = 2  # a wall at (4, 0)

@@ -83,11 +83,11 @@ def household_looks():
 
 @pytest.mark.render
 def test_a_bag_of_household_looks_replays_with_the_frames_own_detections(household_looks, tmp_path):
-    from lcom.run.factory import noise_model, section
-    from lcom.run.config import compose
     from lcom.model.fan import FanParams, FanTable
-    from lcom.plugin.host import build, get_plugin_host
     from lcom.model.problem import SearchProblem
+    from lcom.plugin.host import build, get_plugin_host
+    from lcom.run.config import compose
+    from lcom.run.factory import noise_model, section
     from lcom.tools.rosbag import camera_grid_pose, read_frames, replay_frames
 
     task, poses, frames = household_looks

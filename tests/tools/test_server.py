@@ -64,9 +64,9 @@ def test_a_mock_robot_drives_a_household_search_with_the_in_process_trace(served
     from lcom.model.fan import FanParams, FanTable
     from lcom.model.problem import Rewards, SearchProblem
     from lcom.plugin.host import build, get_plugin_host
-    from lcom.run.factory import noise_model, section
     from lcom.run.config import compose
     from lcom.run.episode import repeats_informative, run_episode
+    from lcom.run.factory import noise_model, section
 
     addr, _ = served
     env = household.HouseholdEnv(suite="smoke")

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from lcom.detect import calibration
-from lcom.tools import stats
 from lcom.detect.detection_data import iter_samples
 from lcom.detect.mask_detector import MaskDetector
+from lcom.tools import stats
 from lcom_plugins.detectors.hu import synthetic
 
 

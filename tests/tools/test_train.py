@@ -7,8 +7,8 @@ import sys
 import pytest
 from omegaconf import OmegaConf
 
-from lcom.tools import train as app
 from lcom.plugin.host import PluginNotFoundError, get_plugin_host
+from lcom.tools import train as app
 
 
 @pytest.fixture

@@ -19,9 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.api import hookimpl
-from lcom.api import Detection, Detector
-from lcom.api import load_config
+from lcom.api import Detection, Detector, hookimpl, load_config
 
 from .colour_blob import ColourBlobDetector
 

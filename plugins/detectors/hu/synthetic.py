@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.api import Camera, Intrinsics, robot_camera_pose
-from lcom.api import GridMap, Pose
+from lcom.api import Camera, GridMap, Intrinsics, Pose, robot_camera_pose
 
 COLOURS = {"red": (200, 30, 30), "green": (30, 170, 40), "blue": (40, 60, 210), "yellow": (220, 200, 30)}
 SHAPES = ("block", "ball")

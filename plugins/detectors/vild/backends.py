@@ -29,7 +29,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from lcom.api import hide_triton, load_minilm, minilm_encode
+from lcom.api import hide_triton, minilm_encode
 
 from .proposals import Region
 

@@ -66,8 +66,7 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
              paraphrases: str | None = None) -> dict:
     """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file (lcom.detect.paraphrase),
     adding the condition ``paraphrase`` and the canonical expressions of the same looks (``canonical``)."""
-    from lcom.api import load_paraphrases, paraphrase_eligible
-    from lcom.api import shard_paths
+    from lcom.api import load_paraphrases, paraphrase_eligible, shard_paths
 
     from .proposals import propose
 
@@ -144,8 +143,7 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
 
 def records(detector, data: str, split: str, limit: int | None = None) -> list:
     """``lcom.tools.stats`` records of ``detector`` (run with ``threshold: null``) on a split."""
-    from lcom.api import iter_samples, manifest
-    from lcom.api import evaluate_detector
+    from lcom.api import evaluate_detector, iter_samples, manifest
 
     res = manifest(data).get("resolution") or 0.25
     exprs = sorted({s.expression for s in iter_samples(data, split, limit=limit)})

@@ -18,8 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lcom.api import PHRASINGS
-from lcom.api import yaml_default
+from lcom.api import PHRASINGS, yaml_default
 
 from ...checks import choice, integer, number, number_list, optional_integer
 from .proposals import ProposalConfig

@@ -85,8 +85,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from lcom.api import robot_camera_pose
-from lcom.api import FREE, Direction, Pose
+from lcom.api import FREE, Direction, Pose, robot_camera_pose
 
 from . import assets as cat_lib
 from . import language

@@ -8,10 +8,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from lcom.api import Camera, robot_camera_pose
-from lcom.api import Pose
-from lcom.api import group_tasks
-from lcom.api import Environment, Frame, Task
+from lcom.api import Camera, Environment, Frame, Pose, Task, group_tasks, robot_camera_pose
 
 from ...checks import fan_option
 from .scene import Scene, SceneError

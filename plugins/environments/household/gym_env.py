@@ -34,8 +34,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lcom.api import Pose
-from lcom.api import Rewards
+from lcom.api import Pose, Rewards
 
 from . import language
 from .env import HouseholdEnv

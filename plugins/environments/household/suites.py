@@ -18,9 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.api import FREE, Pose
-from lcom.api import group_tasks
-from lcom.api import Task
+from lcom.api import FREE, Pose, Task, group_tasks
 
 from . import assets as cat_lib
 from . import language

@@ -41,8 +41,7 @@ import random
 
 import numpy as np
 
-from lcom.api import EVENTS, EvidenceParams
-from lcom.api import NoiseParams
+from lcom.api import EVENTS, EvidenceParams, NoiseParams
 
 from .actions import LOOK
 from .observation import FOUND, NONE, NOT_FOUND, NULL, FanObservation, FanObservationModel

@@ -27,8 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lcom.api import LOOK, Find, Move
-from lcom.api import Planner
+from lcom.api import LOOK, Find, Move, Planner
 
 from .search import MacroSearch, Node, find_cell
 from .sensor import PlanningSensor

@@ -20,8 +20,7 @@ import math
 
 import numpy as np
 
-from lcom.api import Pose
-from lcom.api import LCOM, EvidenceModel
+from lcom.api import LCOM, EvidenceModel, Pose
 
 NULL = -1
 
