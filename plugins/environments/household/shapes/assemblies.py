@@ -140,13 +140,15 @@ def _foliage(rng: np.random.Generator, kind: str, r_pot: float, z0: float, H: fl
         for i in range(int(rng.integers(8, 16))):
             az = i * 137.5 + rng.uniform(-10, 10)
             parts.append(_leaf(rng, np.array([0.0, 0.0, z0]), az, rng.uniform(20, 70), H * rng.uniform(0.6, 1.0)))
-    elif kind == "bush":
+    elif kind == "bush":  # a trunk and a crown of blobs
+        zc = z0 + H * rng.uniform(0.45, 0.6)
+        parts.append(Part(cylinder(r_pot * 0.06, zc - z0 + 0.01, 8).transformed(t=(0, 0, z0 - 0.01)), "stem"))
         for _ in range(int(rng.integers(3, 7))):
             a = rng.uniform(0, 2 * np.pi)
             rr = r_pot * rng.uniform(0.0, 0.6)
             e = r_pot * rng.uniform(0.6, 1.1)
             parts.append(Part(ellipsoid(e, e, e * rng.uniform(0.8, 1.3), 16, 8).transformed(
-                t=(rr * np.cos(a), rr * np.sin(a), z0 + H * rng.uniform(0.35, 0.65))),
+                t=(rr * np.cos(a), rr * np.sin(a), zc + H * rng.uniform(-0.12, 0.15))),
                 "leaf" if rng.random() < 0.5 else "leaf2"))
     else:  # cactus: a column and arms
         rc = r_pot * rng.uniform(0.35, 0.6)

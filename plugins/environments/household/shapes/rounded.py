@@ -12,6 +12,7 @@ from .mesh import Part, Shape
 from .surfaces import (
     circle_ring,
     cylinder,
+    dome,
     ellipsoid,
     loft,
     revolve,
@@ -132,13 +133,15 @@ def shoe(rng: np.random.Generator) -> Shape:
     H = rng.uniform(0.07, 0.1) if not boot else rng.uniform(0.15, 0.22)
     st = rng.uniform(0.008, 0.02)
     parts = [Part(superellipsoid(L / 2, W / 2, st / 2, 2.6, 6.0, 32, 6).transformed(t=(0, 0, st / 2)), "sole")]
-    toe = ellipsoid(L * 0.36, W * 0.47, min(H, 0.09) * 0.62, 24, 10)
-    parts.append(Part(toe.transformed(t=(L * 0.1, 0, st))))
-    heel = superellipsoid(L * 0.2, W * 0.46, H / 2, 3.0, 3.0, 24, 10)
-    parts.append(Part(heel.transformed(t=(-L * 0.26, 0, H / 2 + st * 0.5))))
-    collar = loft(torus_profile(1.0, 0.0, 0.12, 8), circle_ring(24), 1.0, 1.0)
-    parts.append(Part(collar.transformed(scale=(L * 0.16, W * 0.36, W * 0.36), t=(-L * 0.2, 0, H + st * 0.5)),
-                      "lining"))
+    hu = rng.uniform(0.45, 0.65) * min(H, 0.1)  # the upper over the whole foot, lower at the toe
+    parts.append(Part(dome(L * 0.46, W * 0.46, hu, rng.uniform(2.2, 3.0), rng.uniform(1.6, 2.4)).transformed(
+        t=(L * 0.02, 0, st * 0.6))))
+    ha, xa = H - st * 0.6, -L * rng.uniform(0.2, 0.26)
+    parts.append(Part(dome(L * 0.24, W * 0.45, ha, 2.4, 2.2).transformed(t=(xa, 0, st * 0.6))))
+    collar = loft(torus_profile(1.0, 0.0, 0.1, 8), circle_ring(24), 1.0, 1.0)
+    rim = 0.45  # the opening where the heel's dome stands 0.89 of its height
+    parts.append(Part(collar.transformed(scale=(L * 0.24 * rim, W * 0.45 * rim, W * 0.45 * rim),
+                                         t=(xa, 0, st * 0.6 + ha * 0.88)), "lining"))
     sole = shade(rng, str(pick(rng, ("white", "black", "brown", "grey"))))
     names = ("boot", "shoe") if boot else pick(rng, (("shoe",), ("sneaker", "shoe"), ("trainer", "shoe")))
     return Shape(parts, {"sole": tuple(sole), "lining": DARK}, list(names), "shoe/boot" if boot else "shoe/low")

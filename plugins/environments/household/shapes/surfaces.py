@@ -145,6 +145,15 @@ def superellipsoid(a: float, b: float, c: float, p_xy: float, p_z: float, n: int
     return loft(prof, superellipse_ring(n, p_xy), sharp_deg=179.0).transformed(scale=(a, b, c))
 
 
+def dome(a: float, b: float, c: float, p_xy: float, p_z: float, n: int = 32, k: int = 10) -> TriMesh:
+    """The upper half of :func:`superellipsoid` closed by a flat base on z = 0 (a shoe's upper, a heel)."""
+    phi = np.linspace(0.0, np.pi / 2, k + 1)
+    s, co = np.sin(phi), np.cos(phi)
+    prof = np.stack([np.abs(co) ** (2.0 / p_z), np.abs(s) ** (2.0 / p_z)], 1)
+    prof[-1, 0] = 0.0
+    return loft(np.concatenate([[[0.0, 0.0]], prof]), superellipse_ring(n, p_xy)).transformed(scale=(a, b, c))
+
+
 def box(sx: float, sy: float, sz: float) -> TriMesh:
     """A box centred on the origin; the four sides wrap the texture once round (u by perimeter, v up), the top
     and the bottom each show the whole texture."""
