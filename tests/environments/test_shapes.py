@@ -228,3 +228,54 @@ def test_a_generated_object_in_a_household_room_compiles_and_renders(tmp_path, m
     finally:
         r.close()
     assert best >= 12  # seen and segmented as object i
+
+
+# ---------------------------------------------------------------- training data from generated objects
+@pytest.fixture()
+def generated(tmp_path_factory, monkeypatch):
+    """A small generated catalogue registered the way the dataset command registers it (undone afterwards)."""
+    pytest.importorskip("mujoco")
+    out = tmp_path_factory.mktemp("gen")
+    B.build(str(out), 2, seed=4, categories=["box", "ball", "mug", "bottle"], progress=False)
+    monkeypatch.setattr(C, "_extra", [])
+    return str(out / "catalogue.json")
+
+
+def test_scenes_draw_their_mesh_objects_from_the_generated_share(generated):
+    from lcom_plugins.environments.household.generate import generate_scene
+
+    C.use_catalogue(generated)
+    before = generate_scene(3, 16, 16, objects="assets", split="train")
+    assert before.to_dict() == generate_scene(3, 16, 16, objects="assets", split="train",
+                                              generated_share=None).to_dict()  # no share: as before
+    for share in (1.0, 0.0):
+        kinds = {o.asset.startswith("generated/") for seed in range(3)
+                 for o in generate_scene(seed, 16, 16, objects="assets", split="train",
+                                         generated_share=share).objects}
+        assert kinds == ({share == 1.0} if C.packs_installed() or share == 1.0 else {True})
+
+
+@pytest.mark.render
+def test_the_dataset_command_trains_on_primitives_and_generated_objects(generated, tmp_path, capsys):
+    from lcom_plugins.environments.household import dataset
+
+    out = tmp_path / "data"
+    common = ["--out", str(out), "--scenes", "1", "--samples-per-scene", "3", "--width", "64", "--height", "48",
+              "--val-frac", "0", "--test-frac", "0", "--no-progress"]
+    assert dataset.main(common + ["--objects", "mixed", "--asset-split", "train", "--generated", generated,
+                                  "--generated-share", "1"]) == 0
+    m = json.load(open(out / "manifest.json"))
+    assert m["generated_share"] == 1.0 and m["objects"] == "mixed"
+    (scene,) = [json.load(open(out / "scenes" / f)) for f in os.listdir(out / "scenes")]
+    meshes = [o["asset"] for o in scene["objects"] if o.get("asset")]
+    assert meshes and all(a.startswith("generated/") for a in meshes)
+    assert any(not o.get("asset") for o in scene["objects"])  # and primitives
+    for bad, says in ((["--objects", "primitives"], "needs --objects assets or mixed"),
+                      (["--objects", "mixed", "--asset-split", "heldout"], "--asset-split train"),
+                      (["--objects", "mixed", "--asset-split", "train", "--generated-share", "2"], "[0, 1]")):
+        with pytest.raises(SystemExit) as e:
+            dataset.main(common + bad + ["--generated", generated])
+        assert e.value.code == 2 and says in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # the shipped catalogue is not one of generated objects
+        dataset.main(common + ["--objects", "mixed", "--asset-split", "train", "--generated", C.CATALOGUE_FILE])
+    assert "must hold generated train objects only" in capsys.readouterr().err

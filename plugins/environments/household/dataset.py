@@ -5,7 +5,8 @@ Command::
     python -m lcom_plugins.environments.household.dataset --out DIR --scenes N \\
         --samples-per-scene K --seed S [--width 320 --height 240 --hfov 90 \\
         --camera-height 1.1 --pitch 20 --room-size 16 --val-frac 0.1 --test-frac 0.1 \\
-        --negative-frac 0.5 --shard-size 128 --min-pixels 12]
+        --negative-frac 0.5 --shard-size 128 --min-pixels 12] [--objects mixed --asset-split train \\
+        --generated DIR/catalogue.json --generated-share 0.5]
 
 Scenes are generated from ``derive_seed("dataset", S, i)`` (never a task-suite
 scene) and split **by scene** into train / val / test. Robot poses are grid
@@ -296,7 +297,8 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
           val_frac: float = 0.1, test_frac: float = 0.1, negative_frac: float = 0.5, shard_size: int = 128,
           min_pixels: int = 12, progress: bool = True, command: Sequence[str] | None = None,
           looks: str = "detector", splits: Sequence[str] = SPLITS, fan_params=None, objects: str = "primitives",
-          asset_split: str = "all", world: str = "procedural", textures: float = 0.0) -> dict:
+          asset_split: str = "all", world: str = "procedural", textures: float = 0.0,
+          generated_share: float | None = None) -> dict:
     """Build the dataset into ``out``; returns the manifest (also written to ``out/manifest.json``).
 
     ``objects`` / ``asset_split`` / ``world`` / ``textures``: as the suites' (:func:`.generate.generate_scene`),
@@ -304,6 +306,8 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     with ``assets`` the named objects are the catalogued assets of ``asset_split``, with ``mixed``
     those and the primitive objects
     and every sample carries ``asset`` and ``asset_split`` (for ``python -m lcom.stats``'s per-split rows).
+    ``generated_share``: the share of mesh objects drawn from generated objects (:mod:`.shapes`, a catalogue
+    registered with ``use_catalogue``), the rest from the other catalogued assets.
     """
     from tqdm import tqdm
 
@@ -354,7 +358,7 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
             continue
         scene = generate_scene(sseed, room_size, room_size, room_type=types[i % 4] if room_size <= 22 else None,
                                name=f"dataset-{seed}-{i:04d}", objects=objects, split=asset_split,
-                               world=scene_world(world, sseed), textures=textures)
+                               world=scene_world(world, sseed), textures=textures, generated_share=generated_share)
         scene.save(os.path.join(out, "scenes", f"{sseed}.json"))
         info[split]["scenes"].append(sseed)
         renderer.load(scene)
@@ -391,6 +395,8 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
     }
     if textures:
         manifest.update(textures=textures)
+    if generated_share is not None:
+        manifest.update(generated_share=generated_share)
     if labelled or world != "procedural":
         manifest.update(objects=objects, asset_split=asset_split, world=world,
                         assets=sorted({e["id"] for e in asset_pool(asset_split)}) if labelled else [])
@@ -447,6 +453,24 @@ def load_split(root: str, split: str, keys: Sequence[str] | None = None) -> dict
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
+def _use_generated(p: argparse.ArgumentParser, a) -> None:
+    """Register ``--generated`` catalogues after checking they hold generated train objects only."""
+    if a.objects == "primitives" or a.asset_split != "train":
+        p.error("--generated is for training data: it needs --objects assets or mixed and --asset-split train")
+    if not 0.0 <= a.generated_share <= 1.0:
+        p.error(f"--generated-share must be a share in [0, 1], got {a.generated_share}")
+    for f in a.generated:
+        try:
+            entries = cat_lib.read_catalogue(f)
+        except cat_lib.CatalogueError as e:
+            p.error(str(e))
+        bad = [e["id"] for e in entries if e.get("source") != "generated" or e["split"] != "train"]
+        if bad or not entries:
+            p.error(f"--generated {f!r} must hold generated train objects only"
+                    + (f" ({bad[0]!r} is not one)" if bad else " (it is empty)"))
+    cat_lib.use_catalogue(*a.generated)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lcom_plugins.environments.household.dataset",
                                 description="Build a detector-training dataset from household scenes.")
@@ -480,12 +504,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="share of primitive objects wearing a pack image tinted by their colour "
                         "(domain randomisation, docs/household.md)")
     p.add_argument("--catalogue", action="append", help="your own catalogue file (repeatable)")
+    p.add_argument("--generated", action="append", metavar="FILE",
+                   help="a catalogue of generated training objects (python -m lcom_plugins.environments.household."
+                        "shapes build; repeatable); needs --objects assets/mixed --asset-split train")
+    p.add_argument("--generated-share", type=float, default=0.5,
+                   help="with --generated: the share of mesh objects that are generated ones (default 0.5)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     if not 0.0 <= a.textures <= 1.0:
         p.error(f"--textures must be a share in [0, 1], got {a.textures}")
     if a.catalogue:
         cat_lib.use_catalogue(*a.catalogue)
+    if a.generated:
+        _use_generated(p, a)
     from lcom.api import FanParams
 
     fan = FanParams(max_range=a.fan_max_range) if a.fan_max_range else FanParams()
@@ -493,7 +524,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               a.room_size, a.val_frac, a.test_frac, a.negative_frac, a.shard_size, a.min_pixels,
               progress=not a.no_progress, command=sys.argv if argv is None else ["dataset", *argv],
               looks=a.looks, splits=[x for x in a.splits.split(",") if x], fan_params=fan, objects=a.objects,
-              asset_split=a.asset_split, world=a.world, textures=a.textures)
+              asset_split=a.asset_split, world=a.world, textures=a.textures,
+              generated_share=a.generated_share if a.generated else None)
     for s in SPLITS:
         d = m["splits"][s]
         print(f"{s}: {len(d['scenes'])} scenes, {d['samples']} samples ({d['positives']} positive), "

@@ -268,8 +268,15 @@ def asset_pool(split: str) -> list[dict]:
     return sorted(usable, key=lambda e: e["id"])
 
 
-def _pick_asset(rng: random.Random, pool: list[dict], room_type: str, prev: list[ObjectInstance]) -> dict | None:
-    """An asset for the next object: distractors as for primitives (same category, or same colour), else any."""
+def _pick_asset(rng: random.Random, pool: list[dict], room_type: str, prev: list[ObjectInstance],
+                generated: tuple[list[dict], list[dict], float] | None = None) -> dict | None:
+    """An asset for the next object: distractors as for primitives (same category, or same colour), else any.
+
+    ``generated``: (generated entries, the others, share): the pool is the generated entries with
+    probability ``share`` (when both kinds are there), else the others.
+    """
+    if generated is not None and generated[0] and generated[1]:
+        pool = generated[0] if rng.random() < generated[2] else generated[1]
     here = [e for e in pool if room_type in cat_lib.category_supports(e["category"])[1]] or pool
     used = {o.asset for o in prev}
     r = rng.random()
@@ -286,7 +293,8 @@ def _pick_asset(rng: random.Random, pool: list[dict], room_type: str, prev: list
 
 def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str | None = None,
                    objects_per_room: int | None = None, name: str = "", objects: str = "primitives",
-                   split: str = "all", world: str = "procedural", textures: float = 0.0) -> Scene:
+                   split: str = "all", world: str = "procedural", textures: float = 0.0,
+                   generated_share: float | None = None) -> Scene:
     """Generate a scene from ``seed``.
 
     ``room_type``: one of :data:`ROOM_TYPES` for every room (None: drawn by seed).
@@ -299,11 +307,17 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
     ``world``: ``procedural`` looks, or ``assets`` (the packs' textures: :func:`.world.dress`).
     ``textures``: the share of primitive objects that wear a pack image tinted by
     their colour (domain randomisation for training: :func:`.world.randomise_textures`).
+    ``generated_share``: the share of mesh objects drawn from the generated entries of the pool
+    (``source: generated``, :mod:`.shapes`), the rest from the other catalogued assets (None: one pool).
     """
     if room_type is not None:
         check_room_type(room_type)
     check_objects(objects)
     pool = asset_pool(split) if objects != "primitives" else []
+    generated = None
+    if generated_share is not None:
+        generated = ([e for e in pool if e.get("source") == "generated"],
+                     [e for e in pool if e.get("source") != "generated"], generated_share)
     if width < 8 or height < 8:
         raise SceneError(f"a household scene needs at least 8x8 cells, got {width}x{height}")
     if width > 256 or height > 256:
@@ -350,7 +364,7 @@ def generate_scene(seed: int, width: int = 16, height: int = 16, room_type: str 
             tries += 1
             prev = [o for o in placer.placed if o.room == ri]
             if objects == "assets" or (objects == "mixed" and rng.random() < 0.5):
-                e = _pick_asset(rng, pool, room.type, [o for o in prev if o.asset])
+                e = _pick_asset(rng, pool, room.type, [o for o in prev if o.asset], generated)
                 if e is not None and placer.place(ri, e["category"], e["colour"], "medium", e["id"]) is not None:
                     made += 1
                 continue
