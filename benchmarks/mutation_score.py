@@ -70,7 +70,9 @@ TESTS: dict[str, list[str]] = {
                                 "tests/model/test_correlated_observation.py"],
     # repeated looks and several targets are episodes too
     "run/episode": ["tests/run/test_episode.py", "tests/run/test_repeat_looks.py", "tests/run/test_multi_target.py"],
-    "run/agent": ["tests/run/test_agent.py", "tests/run/test_multi_target.py"],
+    # one image, several expressions (detect_many), a correlated object's looks, the scripted planner of replays
+    "run/agent": ["tests/run/test_agent.py", "tests/run/test_multi_target.py", "tests/plugin/test_detect_many.py",
+                  "tests/model/test_correlated_observation.py"],
     "model/factored": ["tests/run/test_multi_target.py"],
     "model/expressions": ["tests/run/test_multi_target.py"],
 }
