@@ -1,6 +1,6 @@
 """lcom's public API: everything a plugin author imports, from one place (docs/plugin_guide.md).
 
-A plugin imports ``from lcom.api import ...`` and nothing else of lcom; ``tests/test_public_api.py``
+A plugin imports ``from lcom.api import ...`` and nothing else of lcom; ``tests/plugin/test_public_api.py``
 fails if a built-in plugin or the example plugin reaches past this module. Each name below is listed
 with the contract it stands for; the objects carry the full docstrings (``help(lcom.api.Detector)``).
 

@@ -8,7 +8,7 @@ an object's attributes with :data:`TEMPLATES` and, for its noun, the category's 
     variants(("mug", "red", "small", None, None)) → ["a small red mug", "the small red travel mug please", …]
 
 The phrasings here are for training only. They are kept apart from the two places that measure how a
-detector reads words it never trained on (tested in tests/test_phrasing.py):
+detector reads words it never trained on (tested in tests/detect/test_phrasing.py):
 
 * the hand-written paraphrase set ``lcom/data/paraphrases.yaml`` (``lcom.stats paraphrases=…``): no
   template here is one of its templates, and no noun here is one of its nouns other than the canonical one;

@@ -12,7 +12,7 @@ from lcom.model.problem import SearchProblem
 from lcom.plugin.interfaces import Frame
 
 GRID = GridMap(np.zeros((12, 12), dtype=np.int8), 0.25)
-POSE = Pose(2, 0, 0)  # facing north; the camera at (0.625, 0.125, 1.0) (tests/test_projection.py's level case)
+POSE = Pose(2, 0, 0)  # facing north; the camera at (0.625, 0.125, 1.0) (tests/model/test_projection.py's level case)
 K4 = Intrinsics.from_fov(4, 4, 90.0)  # f = 2, cx = cy = 1.5
 
 
@@ -86,7 +86,7 @@ def test_aligned_depth_is_the_frames_own_without_a_depth_camera_and_registered_w
 
 
 def test_detect_projects_the_mask_through_the_aligned_depth():
-    # tests/test_projection.py's level case: pixels (3, 1) and (3, 2) at 2 m from the pose's camera → cell (8, 8)
+    # tests/model/test_projection.py's level case: pixels (3, 1) and (3, 2) at 2 m from the pose's camera → cell (8, 8)
     mask = np.zeros((4, 4), int)
     mask[1, 3] = mask[2, 3] = 1  # any truthy mask
     depth = np.full((4, 4), 9.0, np.float32)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-# the episode tests' grid task, calibration and simulated sensor (tests/test_episode.py)
+# the episode tests' grid task, calibration and simulated sensor (tests/run/test_episode.py)
 from test_episode import CAL, setup  # noqa: E402
 
 from lcom.model.actions import Find, Look, Move

@@ -1,5 +1,5 @@
 """lcom.run.cli in process: a user error is one line on stderr and exit code 2 (the commands' own tests, in
-tests/test_app.py and tests/test_config.py, run them as subprocesses)."""
+tests/run/test_app.py and tests/run/test_config.py, run them as subprocesses)."""
 
 import pytest
 

@@ -1,6 +1,6 @@
 """lcom/__main__.py in process: ``plugins``, a run from sys.argv, and a bad override (one line, exit 2).
 
-tests/test_app.py runs the same command lines in subprocesses, where a change to ``main`` is
+tests/run/test_app.py runs the same command lines in subprocesses, where a change to ``main`` is
 invisible to coverage and mutation tools; these call ``main`` itself.
 """
 
