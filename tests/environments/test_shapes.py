@@ -116,16 +116,24 @@ def test_a_flat_red_object_measures_red_and_a_flat_blue_one_blue(tmp_path):
 
 
 def test_swatches_are_measured_by_their_share_of_the_surface(tmp_path):
-    """A book: boards and spine (main) round a page block (the paper swatch). The shares are the areas'."""
+    """A book: boards and spine (main) round a page block whose sides are the paper swatch (its top and bottom,
+    hidden under the boards, the cover's). The shares are the areas'."""
     pytest.importorskip("mujoco")
     g = B.make_object("book", 0, 4)
     g.image = T.atlas(T.fill(T.MAIN_SHAPE, (0.1, 0.2, 0.85)), [(0.95, 0.95, 0.95)])
     e = B.write_object(g, str(tmp_path))
-    boards = sum(M.area(p.mesh) for p in g.shape.parts if p.slot == "main")
-    paper = sum(M.area(p.mesh) for p in g.shape.parts if p.slot == "paper")
-    shares = dict(map(tuple, e["colours"]))
+    total = sum(M.area(p.mesh) for p in g.shape.parts)
+    (pages,) = [p for p in g.shape.parts if p.slot == "paper"]
+    sides = ~pages.main_where[pages.mesh.faces].any(1)
+    paper = M.area(M.TriMesh(pages.mesh.vertices, pages.mesh.faces[sides], pages.mesh.uv, pages.mesh.normals))
+    assert 0 < paper < 0.5 * M.area(pages.mesh)
+    assert e["colour"] == "blue"
+    from lcom_plugins.environments.household.meshes import read_asset
+
+    stem = tmp_path / "book" / "book_s0_00004"
+    shares = dict(C.measure_colours(read_asset(f"{stem}.obj", texture=f"{stem}.png").colours, min_share=0.0))
     assert set(shares) == {"blue", "white"}
-    assert shares["white"] == pytest.approx(paper / (paper + boards), abs=0.03)
+    assert shares["white"] == pytest.approx(paper / total, abs=0.01)
 
 
 def _png(path, rgb) -> str:

@@ -57,8 +57,9 @@ def book(rng: np.random.Generator) -> Shape:
     c = rng.uniform(0.0015, 0.003)
     inset = rng.uniform(0.002, 0.005)
     paper = tuple(shade(rng, "white") * np.array([1.0, 0.98, rng.uniform(0.85, 0.98)]))
-    parts = [_box_at(w, l_, c), _box_at(w, l_, c, z0=t - c), _box_at(c, l_, t, x=-w / 2 + c / 2),
-             _box_at(w - c - inset, l_ - 2 * inset, t - 1.5 * c, x=(c - inset) / 2, z0=0.75 * c, slot="paper")]
+    pages = _box_at(w - c - inset, l_ - 2 * inset, t - 1.5 * c, x=(c - inset) / 2, z0=0.75 * c, slot="paper")
+    pages.main_where = np.arange(len(pages.mesh.vertices)) >= 16  # box(): the sides' 16 vertices, then the ends'
+    parts = [_box_at(w, l_, c), _box_at(w, l_, c, z0=t - c), _box_at(c, l_, t, x=-w / 2 + c / 2), pages]
     names = pick(rng, (("book",), ("hardcover book", "book"), ("notebook", "book"), ("paperback", "book")))
     return Shape(parts, {"paper": paper}, list(names), "book/thick" if t > 0.035 else "book/thin")
 

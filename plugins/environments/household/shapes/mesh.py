@@ -42,10 +42,20 @@ class TriMesh:
 
 @dataclass
 class Part:
-    """One closed piece of an object and the texture slot it wears (``main`` or a swatch name)."""
+    """One closed piece of an object and the texture slot it wears (``main`` or a swatch name).
+
+    ``main_where``: for a swatch part, the vertices that wear the main texture instead (a book's page
+    block: its sides are paper, its top and bottom, hidden under the boards, the cover's), so that hidden
+    faces do not weigh the measured colours towards a swatch.
+    """
 
     mesh: TriMesh
     slot: str = "main"
+    main_where: np.ndarray | None = None
+
+    def moved(self, R=None, t=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0)) -> Part:
+        """The part transformed (:meth:`TriMesh.transformed`), its slot kept."""
+        return Part(self.mesh.transformed(R, t, scale), self.slot, self.main_where)
 
 
 @dataclass
@@ -127,12 +137,15 @@ def is_closed(m: TriMesh) -> bool:
 # ---------------------------------------------------------------- the atlas and the file
 def atlas_uv(part: Part, swatches: list[str]) -> np.ndarray:
     """The part's texture coordinates in the atlas: the main region, or the centre of its swatch's cell."""
+    main = part.mesh.uv.copy()
+    main[:, 1] = MAIN_V0 + np.clip(main[:, 1], 0.0, 1.0) * (1.0 - MAIN_V0)
     if part.slot == "main":
-        uv = part.mesh.uv.copy()
-        uv[:, 1] = MAIN_V0 + np.clip(uv[:, 1], 0.0, 1.0) * (1.0 - MAIN_V0)
-        return uv
+        return main
     k = swatches.index(part.slot)
-    return np.tile([(k + 0.5) / len(swatches), STRIP / 2], (len(part.mesh.uv), 1))
+    uv = np.tile([(k + 0.5) / len(swatches), STRIP / 2], (len(part.mesh.uv), 1))
+    if part.main_where is not None:
+        uv[part.main_where] = main[part.main_where]
+    return uv
 
 
 def assemble(parts: list[Part], swatches: list[str]) -> TriMesh:
@@ -169,4 +182,4 @@ def rescaled(parts: list[Part], longest: float) -> list[Part]:
     lo, hi = extent(parts)
     s = longest / float((hi - lo).max())
     t = -s * np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
-    return [Part(p.mesh.transformed(t=t, scale=(s, s, s)), p.slot) for p in parts]
+    return [p.moved(t=t, scale=(s, s, s)) for p in parts]

@@ -82,7 +82,7 @@ def banana(rng: np.random.Generator) -> Shape:
     for i in range(k):
         R = rotation("z", rng.uniform(-12, 12))
         y = (i - (k - 1) / 2) * L * 0.2
-        parts += [Part(p.mesh.transformed(R=R, t=(0, y, 0)), p.slot) for p in _banana(rng, L * rng.uniform(0.9, 1.1))]
+        parts += [p.moved(R=R, t=(0, y, 0)) for p in _banana(rng, L * rng.uniform(0.9, 1.1))]
     swatches = {"stem": tuple(shade(rng, "brown") * 0.9), "tip": DARK}
     names = ("banana",) if k == 1 else ("bananas", "bunch of bananas", "banana")
     return Shape(parts, swatches, list(names), "banana/single" if k == 1 else "banana/bunch")

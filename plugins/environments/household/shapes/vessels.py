@@ -120,7 +120,7 @@ def bowl(rng: np.random.Generator) -> Shape:
         parts.append(Part(revolve(torus_profile(R - w / 2, H, w * rng.uniform(0.8, 1.3)), 36)))
     if rng.random() < 0.4:  # a foot ring
         parts.append(Part(revolve(solid(np.array([[r0 * 0.95, 0.0], [r0 * 0.95, 0.006]])), 36)))
-        parts = [Part(p.mesh.transformed(t=(0, 0, 0.004))) if i < len(parts) - 1 else p for i, p in enumerate(parts)]
+        parts = [p.moved(t=(0, 0, 0.004)) if i < len(parts) - 1 else p for i, p in enumerate(parts)]
     names = pick(rng, (("bowl",), ("soup bowl", "bowl"), ("cereal bowl", "bowl"), ("serving bowl", "bowl")))
     return Shape(parts, {}, list(names), f"bowl/g{gamma:.1f}")
 
@@ -184,15 +184,15 @@ def can(rng: np.random.Generator) -> Shape:
     H = R * rng.uniform(1.2, 3.6)
     e = min(0.006, 0.08 * H)
     metal = {"rim": tuple(shade(rng, "grey") * 1.35)}
-    parts = [Part(cylinder(R, H - 2 * e, 36).transformed(t=(0, 0, e))),
-             Part(cylinder(R * 0.97, e * 1.2, 36), "rim"),
+    # the label runs round the side and under the bottom (its colour is the can's); the lid is metal
+    parts = [Part(cylinder(R, H - e, 36)),
              Part(cylinder(R * 0.97, e * 1.2, 36).transformed(t=(0, 0, H - 1.2 * e)), "rim"),
              Part(revolve(torus_profile(R * 0.97, H - 0.3 * e, 0.35 * e), 36), "rim")]
     if H > 2.6 * R and rng.random() < 0.6:  # a drinks can: the shoulder narrows to the lid
-        body = solid(np.array([[R, e], [R, H - 4 * e], [R * 0.85, H - e]]))
+        body = solid(np.array([[R * 0.9, 0.0], [R, e], [R, H - 4 * e], [R * 0.85, H - e]]))
         parts[0] = Part(revolve(body, 36))
-        parts[2] = Part(cylinder(R * 0.83, e * 1.2, 36).transformed(t=(0, 0, H - 1.2 * e)), "rim")
-        parts[3] = Part(revolve(torus_profile(R * 0.83, H - 0.3 * e, 0.35 * e), 36), "rim")
+        parts[1] = Part(cylinder(R * 0.83, e * 1.2, 36).transformed(t=(0, 0, H - 1.2 * e)), "rim")
+        parts[2] = Part(revolve(torus_profile(R * 0.83, H - 0.3 * e, 0.35 * e), 36), "rim")
         return Shape(parts, metal, ["soda can", "drink can", "can"], "can/drink")
     return Shape(parts, metal, list(pick(rng, (("tin can", "can"), ("soup can", "can"), ("can",)))), "can/tin")
 
