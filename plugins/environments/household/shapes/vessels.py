@@ -109,7 +109,7 @@ def cup(rng: np.random.Generator) -> Shape:
 
 def bowl(rng: np.random.Generator) -> Shape:
     R = 0.08
-    H = R * rng.uniform(0.35, 0.75)
+    H = R * rng.uniform(0.45, 0.8)  # never as flat as a plate (a held-out category)
     r0 = R * rng.uniform(0.35, 0.6)
     gamma = rng.uniform(0.35, 1.4)
     z = np.linspace(0.0, H, 14)
