@@ -9,10 +9,12 @@ import pytest
 from test_episode import CAL, setup  # noqa: E402
 
 from lcom.model.actions import Find, Look, Move
+from lcom.model.correlation import CorrelatedObject, CorrelationKernel
 from lcom.model.grid import WALL, GridMap, Pose
 from lcom.model.noise import NoiseModel
-from lcom.plugin.interfaces import Task
-from lcom.run.agent import AgentError, SearchAgent, snap_pose
+from lcom.plugin.interfaces import Detection, Frame, Task
+from lcom.plugin.testing import small_problem
+from lcom.run.agent import AgentError, ScriptedPlanner, SearchAgent, episode_seeds, snap_pose
 from lcom.run.episode import run_episode
 from lcom_plugins.planners.greedy import GreedyPlanner
 
@@ -224,3 +226,138 @@ def test_agent_from_config_passes_the_config_to_the_problem():
     assert p.planning_noise == agent.noise.planning_params and p.evidence is None
     assert agent.detector._true_noise.calibration is agent.noise.calibration  # set_calibration was called
     assert agent.task.target_cell is None and agent.task.task_id == "robot" and agent.task.language == "a cup"
+
+
+# ------------------------------------------------------------ construction, seeds, the correlated path
+class _Recorder:
+    """A detector and planner in one that records its resets and calls, and answers with fixed detections."""
+
+    def __init__(self, needs_images=False, max_targets=None, many_returns=None):
+        self.needs_images, self.resets, self.calls = needs_images, [], []
+        self.many_returns = many_returns
+        if max_targets is not None:
+            self.max_targets = max_targets
+
+    def reset(self, arg, seed):
+        self.resets.append((arg, seed))
+
+    def plan(self, belief, pose):
+        return Look()
+
+    def update(self, *args):
+        pass
+
+    def detect(self, frame, language, problem):
+        self.calls.append((language, frame.target_cell))
+        return Detection(None, 0.25)
+
+    def detect_many(self, frame, expressions, problem):
+        self.calls.append(list(expressions))
+        n = len(expressions) if self.many_returns is None else self.many_returns
+        return [Detection(None, 0.25)] * n
+
+
+def _two_cells(problem):
+    cand = np.flatnonzero(problem.grid.candidate_mask)
+    return tuple(problem.grid.unflat(int(cand[3]))), tuple(problem.grid.unflat(int(cand[-4])))
+
+
+def _two_target_task(problem, cells=None):
+    a, b = cells or _two_cells(problem)
+    return Task("two", problem.grid, Pose(1, 1, 1), a, "the red mug and the blue book",
+                targets=(("the red mug", a), ("the blue book", b)))
+
+
+def test_priors_become_each_targets_belief_and_bad_counts_or_shared_cells_are_refused():
+    problem = small_problem()
+    noise = NoiseModel(CAL, "static")
+    n = problem.grid.n_cells
+    p1 = np.arange(n, dtype=float) * problem.grid.candidate_mask
+    p2 = np.ones(n) * problem.grid.candidate_mask
+    one = Task("one", problem.grid, Pose(1, 1, 1), _two_cells(problem)[0], "the red mug")
+    agent = SearchAgent(problem, one, _Recorder(), _Recorder(), noise, prior=p1)
+    np.testing.assert_allclose(agent.belief.probs, p1 / p1.sum())
+    task = _two_target_task(problem)
+    agent = SearchAgent(problem, task, _Recorder(), _Recorder(), noise, prior=[p1, p2])
+    np.testing.assert_allclose(agent.beliefs.beliefs[0].probs, p1 / p1.sum())
+    np.testing.assert_allclose(agent.beliefs.beliefs[1].probs, p2 / p2.sum())
+    shared = SearchAgent(problem, task, _Recorder(), _Recorder(), noise, prior=p1)  # one array for every target
+    for b in shared.beliefs.beliefs:
+        np.testing.assert_allclose(b.probs, p1 / p1.sum())
+    with pytest.raises(ValueError, match="task two has 2 targets but 3 priors"):
+        SearchAgent(problem, task, _Recorder(), _Recorder(), noise, prior=[p1, p2, p2])
+    a, _ = _two_cells(problem)
+    with pytest.raises(ValueError, match=r"two targets share a cell"):
+        SearchAgent(problem, _two_target_task(problem, (a, a)), _Recorder(), _Recorder(), noise)
+    with pytest.raises(ValueError, match="multi must be one of joint, sequential, got 'both'"):
+        SearchAgent(problem, task, _Recorder(), _Recorder(), noise, multi="both")
+    with pytest.raises(ValueError, match="2 targets; a correlated object goes with one"):
+        SearchAgent(problem, task, _Recorder(), _Recorder(), noise, correlated=object())
+
+
+@pytest.mark.parametrize("n_targets, multi, max_targets, joint", [
+    (2, "joint", 2, True), (2, "joint", 4, True), (2, "sequential", 4, False), (2, "joint", None, False),
+    (2, "joint", 1, False), (1, "joint", 4, False),
+])
+def test_a_planner_plans_over_every_target_only_when_it_takes_that_many(n_targets, multi, max_targets, joint):
+    problem = small_problem()
+    task = (_two_target_task(problem) if n_targets == 2 else
+            Task("one", problem.grid, Pose(1, 1, 1), _two_cells(problem)[0], "the red mug"))
+    agent = SearchAgent(problem, task, _Recorder(), _Recorder(max_targets=max_targets), NoiseModel(CAL, "static"),
+                        multi=multi)
+    assert agent.joint_planner is joint
+
+
+def test_the_detector_and_the_planner_get_the_episodes_two_seeds():
+    problem = small_problem()
+    task = Task("one", problem.grid, Pose(1, 1, 1), _two_cells(problem)[0], "the red mug")
+    det, planner = _Recorder(), _Recorder()
+    agent = SearchAgent(problem, task, det, planner, NoiseModel(CAL, "static"), seed=11)
+    d_seed, p_seed = episode_seeds(11)
+    assert d_seed != p_seed
+    assert det.resets == [(task, d_seed)] and planner.resets == [(problem, p_seed)]
+    assert agent.found is False and agent.last_detection is None and agent.finds == 0
+
+
+def test_a_simulated_sensor_is_asked_for_the_correlated_object_at_its_own_cell():
+    problem = small_problem()
+    t_cell, c_cell = _two_cells(problem)
+    task = Task("one", problem.grid, Pose(1, 1, 1), t_cell, "the soap")
+    kernel = CorrelationKernel(0.8, np.array([0.5, 0.3, 0.2]))
+    det = _Recorder(needs_images=False)
+    agent = SearchAgent(problem, task, det, _Recorder(), NoiseModel(CAL, "static"),
+                        correlated=CorrelatedObject("box", "the box", kernel, c_cell))
+    agent.act()
+    rec = agent.observe(Frame(pose=agent.pose, target_cell=t_cell))
+    # one detect per object, the correlated one with its own true cell in the frame (a simulated sensor)
+    assert det.calls == [("the soap", t_cell), ("the box", c_cell)]
+    assert rec["correlated"] == {"category": "box", "z": None, "c": 0.25}
+    nowhere = SearchAgent(problem, task, _Recorder(), _Recorder(), NoiseModel(CAL, "static"),
+                          correlated=CorrelatedObject("box", "the box", kernel, None))
+    nowhere.act()
+    assert nowhere.observe(Frame(pose=nowhere.pose, target_cell=t_cell))["correlated"] is None
+
+
+def test_detect_many_must_answer_every_expression():
+    problem = small_problem()
+    t_cell, c_cell = _two_cells(problem)
+    kernel = CorrelationKernel(0.8, np.array([0.5, 0.3, 0.2]))
+    one = Task("one", problem.grid, Pose(1, 1, 1), t_cell, "the soap")
+    agent = SearchAgent(problem, one, _Recorder(needs_images=True, many_returns=1), _Recorder(),
+                        NoiseModel(CAL, "static"), correlated=CorrelatedObject("box", "the box", kernel, c_cell))
+    agent.act()
+    with pytest.raises(TypeError, match="_Recorder.detect_many returned 1 detections for 2 expressions"):
+        agent.observe(Frame(pose=agent.pose))
+    agent = SearchAgent(problem, _two_target_task(problem), _Recorder(needs_images=True, many_returns=3),
+                        _Recorder(), NoiseModel(CAL, "static"))
+    agent.act()
+    with pytest.raises(TypeError, match="returned 3 detections for 2 expressions"):
+        agent.observe(Frame(pose=agent.pose))
+
+
+def test_the_scripted_planner_replays_its_actions_from_the_start_after_a_reset():
+    actions = [Move(0), Look(), Find(2, 3)]
+    planner = ScriptedPlanner(actions)
+    assert [planner.plan(None, None) for _ in range(3)] == actions
+    planner.reset(None, 0)
+    assert planner.plan(None, None) == Move(0)
