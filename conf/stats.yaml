@@ -13,7 +13,7 @@ hit_radius: 1.5          # a detection within this many cells of the target is a
 null_policy: reported    # how suggested bins treat nulls: reported | low_bin (as noise.null_policy)
 curve_bins: 5            # knots of the fitted calibration.curve (noise=calibrated)
 evidence_knots: 96       # knots of the fitted confidence densities p(c | e) (noise=evidence)
-paraphrases: null        # a paraphrase file, or "shipped" (lcom/data/paraphrases.yaml): also score the looks with its phrasings
+paraphrases: null        # a paraphrase file, or a shipped one: shipped (lcom/data/paraphrases.yaml), other_words (lcom/data/other_words.yaml): also score the looks with its phrasings
 progress: true
 out: null                # null → the Hydra run directory
 

@@ -87,7 +87,10 @@ def _absolute(path: str) -> str:
 
 
 def paraphrase_summary(detector, data: str, cfg, records: list[Record], resolution: float) -> dict:
-    """The looks a paraphrase can name (:func:`lcom.detect.paraphrase.paraphrase_eligible`), scored with both phrasings.
+    """The looks a paraphrase can name (:meth:`lcom.detect.paraphrase.Paraphrases.rewrite`), scored with both phrasings.
+
+    ``cfg.paraphrases``: a paraphrase file, or a shipped one by its name (``shipped``, ``other_words``:
+    :data:`lcom.detect.paraphrase.NAMED`).
 
     ``canonical``: those looks' records with the dataset's own expressions (a subset
     of ``records``); ``paraphrased``: the same looks, the same detector, each
@@ -95,7 +98,8 @@ def paraphrase_summary(detector, data: str, cfg, records: list[Record], resoluti
     """
     import dataclasses
 
-    path = str(para.SHIPPED) if str(cfg.paraphrases) == "shipped" else _absolute(str(cfg.paraphrases))
+    name = str(cfg.paraphrases)
+    path = para.resolve(name) if name in para.NAMED else _absolute(name)
     table_ = para.load_paraphrases(path)
     keys = ("category", "colour", "objects", "target_id")
     with np.load(shard_paths(data, cfg.split)[0]) as z:
@@ -107,8 +111,8 @@ def paraphrase_summary(detector, data: str, cfg, records: list[Record], resoluti
     new = {}
     for i in range(len(lab["category"])):
         cat, col = str(lab["category"][i]), str(lab["colour"][i])
-        text = table_.phrase(cat, col, i)
-        if text and para.paraphrase_eligible(cat, col, int(lab["target_id"][i]), str(lab["objects"][i])):
+        text = table_.rewrite(cat, col, i, int(lab["target_id"][i]), str(lab["objects"][i]))
+        if text:
             new[i] = text
     looks = (dataclasses.replace(s, expression=new[s.index]) for s in iter_samples(data, cfg.split, cfg.get("limit"))
              if s.index in new)

@@ -72,14 +72,17 @@ def test_a_malformed_file_names_its_field(tmp_path):
 
 
 class WordBound(MaskDetector):
-    """Finds the red pixels, but only when the expression says 'red block' (a detector bound to its templates)."""
+    """Finds the red pixels, but only when the expression says 'red <category>' (a detector bound to its words)."""
+
+    def __init__(self, category: str = "block"):
+        self.words = f"red {category}"
 
     def segment(self, rgb, depth, language):
-        mask = np.all(rgb == synthetic.COLOURS["red"], axis=-1) & ("red block" in language)
+        mask = np.all(rgb == synthetic.COLOURS["red"], axis=-1) & (self.words in language)
         return mask, (2.0 if mask.any() else -1.0)
 
 
-def _write(root):
+def _write(root, category: str = "block"):
     cam = synthetic.camera(64, 48)
     rng = np.random.default_rng(0)
 
@@ -87,14 +90,15 @@ def _write(root):
         return {"xyz": np.array([x, 2.125, 0.5]), "colour": colour, "shape": "block", "radius_px": 3}
 
     def seen(*pairs):
-        return json.dumps([{"id": i, "category": "block", "colour": c} for i, c in pairs])
+        return json.dumps([{"id": i, "category": category, "colour": c} for i, c in pairs])
 
     # (objects drawn, expression, positive, target id, visible objects)
+    noun = category.replace("_", " ")
     cases = [
-        ([obj(2.125, "red")], "the red block", True, 0, seen((0, "red"))),  # hit; its paraphrase: a miss
-        ([obj(2.375, "red")], "find the red block", True, 0, seen((0, "red"))),  # the same
-        ([obj(2.125, "red")], "the small red block", True, 0, seen((0, "red"), (1, "red"))),  # not rewritten
-        ([obj(2.125, "green")], "the red block", False, -1, seen((0, "green"))),  # a true negative both ways
+        ([obj(2.125, "red")], f"the red {noun}", True, 0, seen((0, "red"))),  # hit; its paraphrase: a miss
+        ([obj(2.375, "red")], f"find the red {noun}", True, 0, seen((0, "red"))),  # the same
+        ([obj(2.125, "red")], f"the small red {noun}", True, 0, seen((0, "red"), (1, "red"))),  # not rewritten
+        ([obj(2.125, "green")], f"the red {noun}", False, -1, seen((0, "green"))),  # a true negative both ways
     ]
     out = {k: [] for k in ("rgb", "depth", "mask", "positive", "expression", "K", "T_world_cam", "target_xyz",
                            "category", "colour", "objects", "target_id")}
@@ -108,7 +112,7 @@ def _write(root):
         out["K"].append(cam.intrinsics.K)
         out["T_world_cam"].append(cam.T_world_cam)
         out["target_xyz"].append([2.125, 2.125, 0.5] if pos else [np.nan] * 3)
-        out["category"].append("block")
+        out["category"].append(category)
         out["colour"].append("red")
         out["objects"].append(vis)
         out["target_id"].append(tid)
@@ -118,17 +122,20 @@ def _write(root):
     return root
 
 
-def test_stats_scores_the_rewritable_looks_with_both_phrasings(tmp_path, capsys):
+def _cfg(data, out, paraphrases):
     from omegaconf import OmegaConf
 
+    return OmegaConf.create({"detector": {"name": "wordbound"}, "data": str(data), "split": "test", "limit": None,
+                             "resolution": None, "hit_radius": 1.5, "null_policy": "reported", "curve_bins": 5,
+                             "evidence_knots": 16, "progress": False, "out": str(out), "paraphrases": paraphrases})
+
+
+def test_stats_scores_the_rewritable_looks_with_both_phrasings(tmp_path, capsys):
     data = _write(tmp_path / "d")
     f = tmp_path / "p.yaml"
     f.write_text("templates: ['my {colour} {noun}', '{noun} that is {colour}']\ncolours: {red: [red]}\n"
                  "nouns: {block: [cube]}\n")
-    cfg = OmegaConf.create({"detector": {"name": "wordbound"}, "data": str(data), "split": "test", "limit": None,
-                            "resolution": None, "hit_radius": 1.5, "null_policy": "reported", "curve_bins": 5,
-                            "evidence_knots": 16, "progress": False, "out": str(tmp_path / "out"),
-                            "paraphrases": str(f)})
+    cfg = _cfg(data, tmp_path / "out", str(f))
     result = stats.run(cfg, out_dir=str(tmp_path / "out"), detector=WordBound())
     p = result["summary"]["paraphrase"]
     assert p["looks"] == 3  # the look beside a second red block keeps its canonical expression only
@@ -137,3 +144,16 @@ def test_stats_scores_the_rewritable_looks_with_both_phrasings(tmp_path, capsys)
     assert p["examples"] == ["my red cube", "cube that is red", "cube that is red"]
     assert "paraphrases (3 looks): TPR 0.000 vs canonical 1.000" in capsys.readouterr().out
     assert result["summary"]["tpr"] == 1.0  # the canonical scores of every look are as before
+
+
+@pytest.mark.parametrize("name", ["other_words", "shipped"])
+def test_stats_reads_a_shipped_set_by_its_name(tmp_path, name):
+    data = _write(tmp_path / "d", "mug")
+    result = stats.run(_cfg(data, tmp_path / "out", name), out_dir=str(tmp_path / "out"), detector=WordBound("mug"))
+    p = result["summary"]["paraphrase"]
+    assert p["file"] == str(para.NAMED[name]) and p["looks"] == 3
+    table = para.load_paraphrases(name)
+    assert p["examples"] == [table.phrase("mug", "red", k) for k in (0, 1, 3)]
+    if name == "other_words":  # no "red mug" left in what it says: the word-bound detector finds nothing
+        assert p["canonical"]["tpr"] == 1.0 and p["paraphrased"]["tpr"] == 0.0
+        assert not any("red" in e.split() or "mug" in e.split() for e in p["examples"])

@@ -258,6 +258,7 @@ def test_attribute_swaps_name_a_visible_category_in_another_colour(data, monkeyp
 
 
 def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, monkeypatch):
+    from lcom.detect import phrasing
     from lcom.detect.detection_data import load_split
     from lcom_plugins.detectors.hu.batches import Batches, reworded
     from lcom_plugins.shared.vocabulary import parse
@@ -282,8 +283,9 @@ def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, m
         if a != b:
             changed += 1
             assert b in reworded(a, 4, seed=0)
-            words = b.split()
-            assert all(parse(a)[k] in words for k in ("colour", "size") if k in parse(a))  # the same attributes
+            said_b, spec = f" {b} ", parse(a)  # the same attributes, the colour maybe in a shade of it
+            assert "size" not in spec or f" {spec['size']} " in said_b
+            assert "colour" not in spec or any(f" {w} " in said_b for w in phrasing.colour_words(spec["colour"]))
     assert changed > 0
     # a canonical run draws the captions it always drew: the option adds its own RNG
     again = Batches(d, 8, **kw).batch(0, 1)
@@ -291,10 +293,12 @@ def test_varied_phrasing_says_a_caption_another_way_with_the_same_target(data, m
 
 
 def test_reworded_keeps_the_viewpoint_relation_and_names():
+    from lcom.detect import phrasing
     from lcom_plugins.detectors.hu.batches import reworded
 
     out = reworded("where is the small red mug on the desk on your left", 50)
-    assert out and all("small red " in o and " on the desk on your left" in o for o in out)
-    assert "the small red mug on the desk on your left please" in out
+    red = phrasing.colour_words("red")
+    assert out and all(any(f"small {w} " in o for w in red) and " on the desk on your left" in o for o in out)
+    assert "a small red mug on the desk on your left" in out
     assert len(reworded("the red mug", 3)) == 3 and reworded("the red mug", 3) == reworded("the red mug", 3)
     assert reworded("a thing over there", 3) == []

@@ -104,6 +104,17 @@ def test_paraphrases_rank_exactly_the_looks_a_paraphrase_can_name(tmp_path):
     if len(same) == out["canonical"]["n"]:  # every paraphrase spells its canonical expression
         assert out["canonical"]["object_rank"] == out["paraphrase"]["object_rank"]
     json.dumps(out)  # the report is plain JSON
+    # the other-words set by its name, from the command line: the looks its phrasings can name
+    from lcom_plugins.detectors.vild.evaluate import main
+
+    other = para.load_paraphrases("other_words")
+    expect = sum(bool(z["positive"][i]) and other.rewrite(str(z["category"][i]), str(z["colour"][i]), i,
+                                                          int(z["target_id"][i]), str(z["objects"][i])) is not None
+                 for i in range(len(z["positive"])))
+    assert main(["--data", str(tmp_path / "d"), "--paraphrases", "other_words", "--json", str(tmp_path / "o.json")]) == 0
+    got = json.loads((tmp_path / "o.json").read_text())
+    assert got["canonical"]["n"] == got["paraphrase"]["n"] == expect > 0
+    assert main(["--data", str(tmp_path / "d"), "--paraphrases", "other_wordz"]) == 2  # one line, not a traceback
 
 
 def test_object_rank_is_also_reported_per_asset_split(tmp_path):

@@ -37,11 +37,12 @@ def test_own_name_is_read_from_the_objects_expression():
 
 def test_variant_table_lists_each_specs_phrasings_but_its_canonical_one():
     from lcom.detect import phrasing
-    from lcom_plugins.detectors.vild.captions import variant_table
+    from lcom_plugins.detectors.vild.captions import phrase, variant_table
 
     specs = [("mug", "red", None, None, None), ("pot", None, None, None, "moka pot")]
     emb, first, count = variant_table(specs, lambda rows: np.arange(len(rows), dtype=np.float32)[:, None])
-    assert count.tolist() == [len(phrasing.TEMPLATES) * (1 + len(phrasing.NOUNS["mug"])), len(phrasing.TEMPLATES)]
+    assert count.tolist() == [len(set(phrasing.variants(sp)) - {phrase(sp)}) for sp in specs]
+    assert count[1] == len(phrasing.TEMPLATES) and count[0] > count[1]
     assert first.tolist() == [0, count[0]] and len(emb) == count.sum()
 
 

@@ -64,9 +64,10 @@ def _on(mask: np.ndarray, target: np.ndarray) -> bool:
 
 def evaluate(detector, data: str, split: str = "test", limit: int | None = None, progress: bool = True,
              paraphrases: str | None = None) -> dict:
-    """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file (lcom.detect.paraphrase),
-    adding the condition ``paraphrase`` and the canonical expressions of the same looks (``canonical``)."""
-    from lcom.api import load_paraphrases, paraphrase_eligible, shard_paths
+    """Top-1 and object ranking per condition; ``paraphrases``: a paraphrase file or a shipped one's name
+    (``shipped``, ``other_words``; lcom.detect.paraphrase), adding the condition ``paraphrase`` and the
+    canonical expressions of the same looks (``canonical``)."""
+    from lcom.api import load_paraphrases, shard_paths
 
     from .proposals import propose
 
@@ -108,9 +109,8 @@ def evaluate(detector, data: str, split: str = "test", limit: int | None = None,
             both = variants["colour"] and rewrite(variants["colour"], cat, col, "category", n_seen)
             variants["both"] = both or None
             if phrasings is not None:  # the look's own index in the split: the phrasing lcom.stats gives it
-                text = phrasings.phrase(cat, col, base + int(i))
-                ok = text and paraphrase_eligible(cat, col, tid, str(z["objects"][i]))
-                variants["canonical"], variants["paraphrase"] = (expr, text) if ok else (None, None)
+                text = phrasings.rewrite(cat, col, base + int(i), tid, str(z["objects"][i]))
+                variants["canonical"], variants["paraphrase"] = (expr, text) if text else (None, None)
             for c, e in variants.items():
                 if not e:
                     continue
@@ -179,7 +179,8 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--json", default=None, help="also write the results here")
     ap.add_argument("--paraphrases", default=None,
-                    help="a paraphrase file, or shipped (lcom/data/paraphrases.yaml): also rank with its phrasings")
+                    help="a paraphrase file, or a shipped one by name: shipped (lcom/data/paraphrases.yaml), "
+                         "other_words (lcom/data/other_words.yaml): also rank with its phrasings")
     ap.add_argument("--thresholds", action="store_true",
                     help="instead: fit a NULL threshold on val (Youden) and report TPR/TNR/σ on --split with and "
                          "without it")
