@@ -8,7 +8,7 @@ module before the first mutant; a module's mirror test file is where its tests b
 the package), so a mutant that only a far-away integration test notices counts here as a survivor.
 Within the subset mutmut runs, for each mutant, only the tests that call the mutated function.
 
-Each module runs in its own scratch copy, ``--workdir``/<module>/ (lcom/ and tests/ copied, and the
+Each module runs in its own scratch copy, ``--workdir``/<module>/ (lcom/, tests/ and the tree the tests read copied, and the
 project's pyproject.toml with a generated ``[tool.mutmut]`` table), so the checkout is never touched:
 mutmut writes its mutated tree under that folder's mutants/; ``lcom_plugins`` and ``lcom_conf`` come
 from the editable install as usual. The script checks that lcom/ is byte-identical after the run.
@@ -78,6 +78,7 @@ TESTS: dict[str, list[str]] = {
     "model/expressions": ["tests/run/test_multi_target.py"],
 }
 ALWAYS = ["tests/model/test_mutations.py"]
+TREE = ["plugins", "examples", "docs", "conf"]  # copied beside lcom/ and tests/, never mutated
 SKIP = {"__init__"}
 
 KILLED = {"killed", "timeout", "segfault", "suspicious"}  # the tests noticed (failed, hung or crashed)
@@ -146,6 +147,8 @@ def prepare(work: Path, module: str, tests: list[str], timeout: float) -> None:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(ROOT / "lcom", work / "lcom", ignore=ignore)
     shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
+    for folder in TREE:  # read by tests that check the source tree (the public API's importers, the docs)
+        shutil.copytree(ROOT / folder, work / folder, ignore=ignore)
     text = (ROOT / "pyproject.toml").read_text()
     if "[tool.mutmut]" in text:
         raise SystemExit("pyproject.toml has its own [tool.mutmut] table; this script writes one per module")
@@ -163,6 +166,7 @@ pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]
 timeout_multiplier = 2.0
 timeout_constant = {float(timeout)}
 use_git_change_detection = false
+also_copy = {_toml_list(TREE)}
 """
     (work / "pyproject.toml").write_text(text)
 
