@@ -73,7 +73,7 @@ TESTS: dict[str, list[str]] = {
     # one image, several expressions (detect_many), a correlated object's looks, the scripted planner of replays
     "run/agent": ["tests/run/test_agent.py", "tests/run/test_multi_target.py", "tests/plugin/test_detect_many.py",
                   "tests/model/test_correlated_observation.py"],
-    "model/factored": ["tests/run/test_multi_target.py"],
+    "model/factored": ["tests/model/test_factored.py", "tests/run/test_multi_target.py"],
     "model/correlation": ["tests/model/test_correlation.py", "tests/model/test_correlated_observation.py"],
     "model/expressions": ["tests/run/test_multi_target.py"],
 }
