@@ -232,7 +232,7 @@ def test_compiled_refuses_what_it_does_not_support(kw):
 
 
 def test_compiled_random_matches_cpython_across_a_state_refill():
-    from lcom_plugins.planners.pouct import compiled as K
+    from lcom_plugins.planners.pouct import compiled_exact as K
 
     rng, ref = random.Random(123), random.Random(123)
     mt = K.mt_state(rng)
@@ -243,12 +243,70 @@ def test_compiled_random_matches_cpython_across_a_state_refill():
 
 
 def test_compiled_pairwise_sum_is_numpys_sum():
-    from lcom_plugins.planners.pouct import compiled as K
+    from lcom_plugins.planners.pouct import compiled_exact as K
 
     rng = np.random.default_rng(0)
     for n in list(range(0, 140)) + [255, 256, 257, 600, 1031]:
         a = rng.random(n) * rng.random(n) ** 6  # spread magnitudes, so that the order of additions shows
         assert K.pairwise_sum(a, 0, n) == float(a.sum()), n
+
+
+@pytest.mark.parametrize("size", [12, 48])
+def test_view_masses_are_numpys_cumsum_differences(size):
+    """values.view_masses (compiled_exact.view_mass_rows) gives the numbers of numpy's formula bit for bit:
+    cs = cumsum(b[fan.indices]) with a 0 in front, m(q) = cs[indptr[q + 1]] − cs[indptr[q]], row by row."""
+    from lcom_plugins.environments.grid import generate_room
+    from lcom_plugins.planners.pouct.values import view_masses
+
+    grid = generate_room(size, size, np.random.default_rng(size), furniture=size // 4)
+    fan = FanTable(grid, FanParams())
+    rng = np.random.default_rng(1)
+    probs = rng.random((3, grid.n_cells)) ** 8 * grid.candidate_mask  # spread magnitudes, exact zeros
+    probs /= probs.sum(axis=1, keepdims=True)
+    cs = np.concatenate([np.zeros((3, 1)), np.cumsum(probs[:, fan.indices], axis=1)], axis=1)
+    expect = cs[:, fan.indptr[1:]] - cs[:, fan.indptr[:-1]]
+    assert np.array_equal(view_masses(fan, probs), expect)  # several beliefs at once (several targets)
+    got = view_masses(fan, probs[1])
+    assert got.shape == (fan.indptr.size - 1,) and np.array_equal(got, expect[1])  # one belief
+
+
+def _numpy_view_values(policy, mass, S):
+    """values.view_values as numpy computes it: all rows at once until every row stays the same."""
+    t, g, rm, rl = policy.t, policy.gamma, policy.r_move, policy.r_look
+    L = rl + g * mass * t.tpr * S
+    if policy.spent_views:
+        L[..., np.fromiter(policy.spent_views, np.int64)] = -np.inf
+    nxt = t.next_pose_array
+    V = L.copy()
+    for _ in range(t.n_poses + 1):
+        nv = np.maximum(L, (rm + g * V[..., nxt]).max(axis=-1))
+        if np.array_equal(nv, V):
+            break
+        V = nv
+    if policy.spent_views and np.isneginf(V).any():
+        V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
+    return V, (rm + g * V[..., nxt]).max(axis=-1)
+
+
+@pytest.mark.parametrize("spent", [0, 3, 1], ids=["fresh", "spent_views", "all_spent"])
+def test_view_values_are_numpys_value_iteration(problem, spent):
+    """values.view_values (compiled_exact.value_rows) ends where numpy's loop ends, bit for bit, for one
+    belief and for rows of several (the unfound sets of several targets), spent views included."""
+    from lcom_plugins.planners.pouct.values import view_masses, view_values
+
+    planner = PouctPlanner(num_sims=2)
+    planner.reset(problem, 0)
+    policy, grid = planner._policy, problem.grid
+    rng = np.random.default_rng(2)
+    probs = rng.random((4, grid.n_cells)) ** 12 * grid.candidate_mask  # peaked: long walks to the best view
+    probs /= probs.sum(axis=1, keepdims=True)
+    mass = view_masses(problem.fan, probs)
+    policy.spent_views = frozenset(range(0, policy.t.n_poses, spent)) if spent else frozenset()  # 1: nothing left
+    S = 731.5
+    for m in (mass, mass[2]):
+        got, expect = view_values(policy, m.copy(), S), _numpy_view_values(policy, m.copy(), S)
+        assert all(np.array_equal(a, b) for a, b in zip(got, expect))
+        assert got[0].shape == m.shape
 
 
 @pytest.mark.parametrize("model", ["static", "evidence"])

@@ -2,37 +2,31 @@
 
 pomdp_py 1.3.5's POUCT step for step, as :class:`.search.LeanPOUCT` runs it
 through pomdp_py's own loop (tests/planners/test_pouct_search.py checks that
-the two grow the same tree, bit for bit): UCB1
-``Q + c·√(ln(N + 1) / n)`` with pomdp_py's float32 running best, unvisited
-actions first, ties to the first child; the generative step of the search
-POMDP (docs/design.md §2) with the planning sensor model of :mod:`.sensor`
-(the paper's static fan sensor, §4, or the evidence model with binned
-confidence, §4b); node expansion with the HeuristicPrior; the belief-based
-leaf value; the backups ``Q ← Q + (G − Q) / n`` stored as pomdp_py stores
-them (C float).
+the two grow the same tree, bit for bit): UCB1 ``Q + c·√(ln(N + 1) / n)``
+with pomdp_py's float32 running best, unvisited actions first, ties to the
+first child; the generative step of the search POMDP (docs/design.md §2)
+with the planning sensor model of :mod:`.sensor` (the static fan sensor,
+§4, or the evidence model with binned confidence, §4b); node expansion
+with the HeuristicPrior; the belief-based leaf value; the backups
+``Q ← Q + (G − Q) / n`` stored as pomdp_py stores them (C float).
 
-The kernel's inputs are named structures, not positional vectors:
-:class:`SearchConsts` (the tree search's settings and R),
-:class:`BeliefTables` (the policy's values of one plan),
-:class:`.sensor.PlanningSensor` (everything about the sensor) and
-:class:`Tree` (the arrays the tree lives in).
+The kernel's inputs are named structures: :class:`SearchConsts`
+(settings and R), :class:`BeliefTables` (the policy's values of one plan),
+:class:`.sensor.PlanningSensor` (the sensor) and :class:`Tree` (the tree's
+arrays). The tree lives in flat numpy arrays instead of pomdp_py
+``VNode``/``QNode`` objects, so that one simulation is a few microseconds of
+machine code:
 
-What it changes is where the tree lives: flat numpy arrays instead of
-pomdp_py ``VNode``/``QNode`` objects, so that one simulation is a few
-microseconds of machine code instead of tens of Python calls.
-
-* Tree: a V-node holds its visits, its observation key and a contiguous
-  block of Q-nodes (its actions, in pomdp_py's ``_expand_vnode`` order); a
-  Q-node holds its action (kind, arg), visits, value (float32, as pomdp_py's
+* a V-node holds its visits, its observation key and a contiguous block of
+  Q-nodes (its actions, in pomdp_py's ``_expand_vnode`` order); a Q-node
+  holds its action (kind, arg), visits, value (float32, as pomdp_py's
   ``cdef float``) and the head of its list of child V-nodes (one per
-  observation seen, searched linearly: a Look has a handful).
-* Random draws: the two ``random.Random`` streams the Python models draw
-  from (the root belief's and the observation model's) are copied in, as
-  MT19937 states, advanced here with CPython's own generator
-  (``genrand_uint32``, ``random()`` = 53-bit ``(a·2²⁶ + b) / 2⁵³``) and copied
-  back, so a compiled plan draws exactly the numbers the Python loop would
-  and leaves the streams where the Python loop would.
-* Sums follow numpy's and Python's orders (numpy's pairwise ``sum`` for the
+  observation seen, searched linearly: a Look has a handful);
+* the two ``random.Random`` streams the Python models draw from (the root
+  belief's and the observation model's) are copied in as MT19937 states,
+  advanced with CPython's own generator (:mod:`.compiled_exact`) and copied
+  back: a compiled plan draws the numbers the Python loop would;
+* sums follow numpy's and Python's orders (numpy's pairwise ``sum`` for the
   multi-look posterior weights, left-to-right elsewhere), and every table
   (fan views, ``exp(−d²/2σ)``, the Gaussian row sums, the value tables of
   :meth:`.policy.SearchPolicyModel.set_root`) is the very array the Python
@@ -42,13 +36,18 @@ Supported: ``leaf="value"``, with or without the action prior (any
 ``prior_bonus``: the root is expanded in Python), simulated or deterministic
 detectors (``track_looks``), the static and the evidence planning model
 (futile Looks pruned as :class:`.evidence.EvidencePolicyModel` prunes them),
-budget by simulations or time. Not supported:
-rollouts (``leaf="rollout"``) and tree reuse; the planner refuses them with
-``search=compiled`` and names ``search=pomdp_py``.
+budget by simulations or time. Rollouts and tree reuse are refused with
+``search=compiled`` (the planner names ``search=pomdp_py``).
 
-numba is imported here, and this module only when a compiled plan runs, so
-listing plugins stays fast. The first plan of a process compiles the kernel
-(or loads it from numba's on-disk cache).
+What a simulation calls every time (UCB1, a Look, the leaf value, a node's
+expansion) and a cell's place in a view are inlined (numba IR,
+``inline="always"``): a call increfs and decrefs every array of the
+structures it passes (``M`` alone holds 16), an atomic operation each
+(docs/planners/pouct.md, "Speed").
+
+numba is imported here and in :mod:`.compiled_exact` (every plan's view
+masses) when a plan runs, not when the plugins are listed. The first plan of
+a process compiles the kernel (or loads it from numba's on-disk cache).
 """
 
 from __future__ import annotations
@@ -59,12 +58,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .compiled_exact import _random, pairwise_sum
+
 MOVE, LOOK, FIND = 0, 1, 2
 NULL, NONE, NOT_FOUND, FOUND = -1, -2, -3, -4
 
 
-# ---------------------------------------------------------------- CPython's Mersenne Twister
-@njit(cache=True, nogil=True)
+# ---------------------------------------------------------------- UCB1
+@njit(cache=True, nogil=True, inline="always")
 def ucb_child(T, node, c):
     """The Q node UCB1 picks under V node ``node``: exactly pomdp_py's _ucb, with its float32 running best
     (an unvisited child first, in order)."""
@@ -81,122 +82,6 @@ def ucb_child(T, node, c):
             best_i = i
             best = np.float64(np.float32(val))
     return best_i
-
-
-@njit(cache=True, nogil=True)
-def _genrand_uint32(mt):
-    """CPython's ``genrand_uint32`` (Modules/_randommodule.c) on ``mt`` = 624 words + the index."""
-    idx = mt[624]
-    if idx >= 624:
-        for kk in range(227):
-            y = (mt[kk] & 0x80000000) | (mt[kk + 1] & 0x7FFFFFFF)
-            mt[kk] = mt[kk + 397] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
-        for kk in range(227, 623):
-            y = (mt[kk] & 0x80000000) | (mt[kk + 1] & 0x7FFFFFFF)
-            mt[kk] = mt[kk - 227] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
-        y = (mt[623] & 0x80000000) | (mt[0] & 0x7FFFFFFF)
-        mt[623] = mt[396] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
-        idx = 0
-    y = mt[idx]
-    mt[624] = idx + 1
-    y ^= y >> 11
-    y ^= (y << 7) & 0x9D2C5680
-    y ^= (y << 15) & 0xEFC60000
-    y ^= y >> 18
-    return y
-
-
-@njit(cache=True, nogil=True)
-def _random(mt):
-    """``random.Random.random()``: 53 random bits as a float in [0, 1)."""
-    a = _genrand_uint32(mt) >> 5
-    b = _genrand_uint32(mt) >> 6
-    return (a * 67108864.0 + b) * (1.0 / 9007199254740992.0)
-
-
-def mt_state(rng) -> np.ndarray:
-    """The state of a ``random.Random`` as the kernel's int64[625] (624 words, then the index)."""
-    version, internal, _ = rng.getstate()
-    if version != 3 or len(internal) != 625:
-        raise RuntimeError(f"unexpected random.Random state layout (version {version}, {len(internal)} words)")
-    return np.array(internal, dtype=np.int64)
-
-
-def set_mt_state(rng, mt: np.ndarray) -> None:
-    """Put the kernel's advanced state back into ``rng`` (its gauss_next is kept)."""
-    version, _, gauss_next = rng.getstate()
-    rng.setstate((version, tuple(int(x) for x in mt), gauss_next))
-
-
-# ---------------------------------------------------------------- sums in numpy's order
-@njit(cache=True, nogil=True)
-def _pairwise_block(a, lo, n):
-    """numpy's pairwise_sum base case (n ≤ 128): 8 running sums, combined as a tree, then the tail."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    m = n - n % 8
-    while i < m:
-        r0 += a[lo + i]
-        r1 += a[lo + i + 1]
-        r2 += a[lo + i + 2]
-        r3 += a[lo + i + 3]
-        r4 += a[lo + i + 4]
-        r5 += a[lo + i + 5]
-        r6 += a[lo + i + 6]
-        r7 += a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
-@njit(cache=True, nogil=True)
-def pairwise_sum(a, lo, n):
-    """numpy's ``pairwise_sum`` for float64 (what ``ndarray.sum()`` computes): bit-identical results.
-
-    Above 128 numpy splits at n/2 rounded down to a multiple of 8 and adds
-    the halves; that recursion runs here on an explicit stack (numba cannot
-    cache a recursive function called from another).
-    """
-    if n <= 128:
-        return _pairwise_block(a, lo, n)
-    st_lo = np.empty(64, np.int64)
-    st_n = np.empty(64, np.int64)
-    st_stage = np.empty(64, np.int64)
-    st_left = np.empty(64, np.float64)
-    top = 0
-    st_lo[0], st_n[0], st_stage[0] = lo, n, 0
-    ret = 0.0
-    while top >= 0:
-        start, m = st_lo[top], st_n[top]
-        if m <= 128:
-            ret = _pairwise_block(a, start, m)
-            top -= 1
-            continue
-        n2 = m // 2
-        n2 -= n2 % 8
-        stage = st_stage[top]
-        if stage == 0:  # the left half first
-            st_stage[top] = 1
-            top += 1
-            st_lo[top], st_n[top], st_stage[top] = start, n2, 0
-        elif stage == 1:  # then the right half
-            st_left[top] = ret
-            st_stage[top] = 2
-            top += 1
-            st_lo[top], st_n[top], st_stage[top] = start + n2, m - n2, 0
-        else:
-            ret = st_left[top] + ret
-            top -= 1
-    return ret
 
 
 # ---------------------------------------------------------------- the plan's constants, by name
@@ -288,7 +173,7 @@ def _gauss(M, lo, j, k):
     return M.exp_d2[dx * dx + dy * dy]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _sample_look(M, p, target, mt):
     """(z, b) of a Look from pose p with the object at ``target``: FanObservationModel.sample_look (static,
     b = 0) or EvidenceObservationModel.sample_look (binned), drawing the same numbers in the same order."""
@@ -302,7 +187,7 @@ def _sample_look(M, p, target, mt):
     return _sample_look_at(M, p, j, mt)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def view_index(M, p, c):
     """The position of cell c in V(p), or −1: bisection (the fan table keeps each view's cells ascending)."""
     lo, hi = M.indptr[p], M.indptr[p + 1]
@@ -316,7 +201,7 @@ def view_index(M, p, c):
     return a - lo if a < hi and M.indices[a] == c else -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _sample_look_at(M, p, j, mt):
     """:func:`_sample_look` given the object's position j in V(p) (−1: not in view)."""
     lo = M.indptr[p]
@@ -395,7 +280,7 @@ def _look_value(M, H, p, track, looks_q, looks_z, looks_b, n_looks):
     return H.look + H.gamma * m * M.tpr * H.S
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _leaf_value(M, H, p, found, spent, track, looks_q, looks_z, looks_b, n_looks):
     """SearchPolicyModel.leaf_value_from: max(look here, walk on); 0 once found."""
     if found:
@@ -526,7 +411,7 @@ def _add_q(T, kind, arg, n, val):
     T.counts[1] = i + 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _expand(S, H, M, T, v, p, spent, looks_q, looks_z, looks_b, n_looks, failed, n_failed, w, pos):
     """_expand_vnode for a new node at pose p: its actions (SearchPolicyModel.actions_from, the evidence
     model's futile Looks left out) at their prior values (prior_values_from) or at (visits_init, value_init)."""

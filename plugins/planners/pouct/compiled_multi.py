@@ -57,13 +57,13 @@ from .compiled import (
     _contains,
     _find_prob,
     _posterior,
-    _random,
     _sample_look_at,
     _view_mass,
     obs_key,
     ucb_child,
     view_index,
 )
+from .compiled_exact import _random
 
 
 class MultiTables(NamedTuple):

@@ -81,6 +81,7 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
     """
     from . import compiled as K
     from . import compiled_multi as KM
+    from .compiled_exact import mt_state, set_mt_state
     from .search import _ArrayTree
 
     clock = time.perf_counter
@@ -135,7 +136,7 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
     w = np.empty((n, max(t.max_view, 1)))
     pos = np.full(t.n_cells, -1, dtype=np.int64)
     KM.expand_root(S, H, M, tree.arrays(), owner, w, pos)
-    mt_b, mt_o = K.mt_state(planner._root.rng), K.mt_state(pouct._O.rng)
+    mt_b, mt_o = mt_state(planner._root.rng), mt_state(pouct._O.rng)
     count, elapsed = 1, clock() - start
     while todo > 0 and (by_sims or elapsed <= budget):
         if tree.counts[0] + 1 > tree.v_visits.size or tree.counts[1] + max_children > tree.q_kind.size:
@@ -147,8 +148,8 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
         count += ran
         todo -= ran
         elapsed = clock() - start
-    K.set_mt_state(planner._root.rng, mt_b)
-    K.set_mt_state(pouct._O.rng, mt_o)
+    set_mt_state(planner._root.rng, mt_b)
+    set_mt_state(pouct._O.rng, mt_o)
     acts = planner._actions
     nq = int(tree.v_nq[0])
 

@@ -111,6 +111,7 @@ class LeanPOUCT(pomdp_py.POUCT):
         random streams, which are put back afterwards.
         """
         from . import compiled as K
+        from .compiled_exact import mt_state, set_mt_state
 
         agent = self._agent_
         if agent.tree is not None:
@@ -159,7 +160,7 @@ class LeanPOUCT(pomdp_py.POUCT):
             probs=policy.root_probs, base_cells=policy.find_cells, spent=spent,
         )
         M = self._sensor(t)
-        mt_b, mt_o = K.mt_state(belief.rng), K.mt_state(obs_model.rng)
+        mt_b, mt_o = mt_state(belief.rng), mt_state(obs_model.rng)
         w = np.empty(max(t.max_view, 1))
         pos = np.full(t.n_cells, -1, dtype=np.int64)
         count, elapsed = 1, clock() - start
@@ -173,8 +174,8 @@ class LeanPOUCT(pomdp_py.POUCT):
             count += ran
             todo -= ran
             elapsed = clock() - start
-        K.set_mt_state(belief.rng, mt_b)
-        K.set_mt_state(obs_model.rng, mt_o)
+        set_mt_state(belief.rng, mt_b)
+        set_mt_state(obs_model.rng, mt_o)
         tree.root_actions = [a for a, _, _ in root]
         tree.history = history
         tree.binned, tree.n_bins = bool(M.binned), int(M.n_bins)

@@ -22,9 +22,16 @@ from .actions import LOOK, MOVE
 
 
 def view_masses(fan, probs: np.ndarray) -> np.ndarray:
-    """m(q) = b(V(q)) for every pose q (``probs`` 1-D), or one row per belief (``probs`` 2-D)."""
-    cs = np.concatenate([np.zeros(probs.shape[:-1] + (1,)), np.cumsum(probs[..., fan.indices], axis=-1)], axis=-1)
-    return cs[..., fan.indptr[1:]] - cs[..., fan.indptr[:-1]]
+    """m(q) = b(V(q)) for every pose q (``probs`` 1-D), or one row per belief (``probs`` 2-D).
+
+    The numbers of ``cs = cumsum(probs[..., fan.indices])`` (a 0 in front),
+    ``cs[..., indptr[1:]] − cs[..., indptr[:-1]]``, bit for bit, summed by
+    :func:`.compiled_exact.view_mass_rows` without the gathered array.
+    """
+    from .compiled_exact import view_mass_rows
+
+    rows = np.ascontiguousarray(probs, dtype=np.float64).reshape(-1, probs.shape[-1])
+    return view_mass_rows(rows, fan.indptr, fan.indices).reshape(probs.shape[:-1] + (fan.indptr.size - 1,))
 
 
 def view_values(policy, mass: np.ndarray, S: float) -> tuple[np.ndarray, np.ndarray]:
@@ -34,24 +41,23 @@ def view_values(policy, mass: np.ndarray, S: float) -> tuple[np.ndarray, np.ndar
     S = γ R_look + γ² R_find (times ``leaf_scale``) the value of a true
     detection (one confirming look, then Find). V solves
     V(p) = max(L(p), max_d R_move + γ V(T(p, d))) on the deterministic pose
-    graph (value iteration, numpy, once per plan): the discounted value of
-    walking to the best view and looking there. Rows iterate together until
-    all have converged (a converged row is a fixed point: it stays as it is).
-    A spent view (``policy.spent_views``, deterministic detectors) gives
-    nothing: V walks to the unspent ones.
+    graph (value iteration once per plan, :func:`.compiled_exact.value_rows`:
+    the numbers of the numpy loop ``V = maximum(L, (R_move + γ V[..., nxt]).max(-1))``
+    until V stays the same, at most n_poses + 1 times): the discounted value
+    of walking to the best view and looking there. A spent view
+    (``policy.spent_views``, deterministic detectors) gives nothing: V walks
+    to the unspent ones.
     """
+    from .compiled_exact import value_rows
+
     t = policy.t
     g, rm, rl = policy.gamma, policy.r_move, policy.r_look
     L = rl + g * mass * t.tpr * S
     if policy.spent_views:
         L[..., np.fromiter(policy.spent_views, np.int64)] = -np.inf
     nxt = t.next_pose_array
-    V = L.copy()
-    for _ in range(t.n_poses + 1):
-        nv = np.maximum(L, (rm + g * V[..., nxt]).max(axis=-1))
-        if np.array_equal(nv, V):
-            break
-        V = nv
+    rows = np.ascontiguousarray(L, dtype=np.float64).reshape(-1, L.shape[-1])
+    V = value_rows(rows, nxt, float(rm), float(g), t.n_poses + 1).reshape(L.shape)
     if policy.spent_views and np.isneginf(V).any():  # no unspent view reachable: useless looks forever
         V[np.isneginf(V)] = rl / (1.0 - g) if g < 1.0 else rl * t.n_poses
     return V, (rm + g * V[..., nxt]).max(axis=-1)
