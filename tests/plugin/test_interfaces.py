@@ -80,12 +80,15 @@ def test_group_tasks_joins_consecutive_tasks_of_one_scene_with_distinct_cells():
     walled = grid.cells.copy()
     walled[tuple(reversed(cand[5]))] = WALL
     other = GridMap(walled)  # another map: the same size, one cell walled
+    walled = grid.cells.copy()
+    walled[tuple(reversed(cand[4]))] = WALL
+    third = GridMap(walled)
     s1, s2 = object(), object()
     tasks = [_task("a", cand[0], s1, start=Pose(2, 1, 1)), _task("b", cand[0], s1), _task("c", cand[1], s1),
-             _task("d", cand[2], s1), _task("e", cand[3], s2), _task("f", cand[4], s2), _task("g", cand[0]),
-             _task("h", cand[1]), _task("i", cand[2], grid=other)]
+             _task("d", cand[2], s1), _task("e", cand[3], s2), _task("f", cand[4], s2), _task("g", cand[0], grid=third),
+             _task("h", cand[1], grid=GridMap(third.cells)), _task("i", cand[2], grid=other)]
     out = group_tasks(tasks, 2)
-    # b repeats a's cell (skipped); d is left alone in its scene; g and h share a map; i is on another map
+    # b repeats a's cell (skipped); d is left alone in its scene; g and h have no scene but equal maps; i another map
     assert [t.task_id for t in out] == ["a-n2", "e-n2", "g-n2"]
     first = out[0]
     assert first.pairs == ((f"the thing at {cand[0]}", cand[0]), (f"the thing at {cand[1]}", cand[1]))
