@@ -114,7 +114,7 @@ def test_no_substitute_word_is_ever_trained_on(other):
                 if isinstance(n, (ast.Tuple, ast.List)) for e in n.elts
                 if isinstance(e, ast.Constant) and isinstance(e.value, str)}
     named = set().union(*map(words, literals))
-    assert {"tumbler", "sneaker", "skillet"} <= named  # (the scan reads the names)
+    assert {"skillet", "saucepan", "trainer"} <= named  # (the scan reads the names)
     assert not subs & named, sorted(subs & named)
 
 
@@ -142,3 +142,47 @@ def test_vild_and_hu_caption_builders_never_say_its_words(other):
         said += reworded(phrase((cat, col, size, sup, None)) + " on your left", 1000)
     hits = {w for s in said for w in words(s) & subs}
     assert not hits, sorted(hits)
+
+
+def _phrase_spans(phrase: str, text: str) -> list[tuple[int, int]]:
+    return [m.span() for m in re.finditer(rf"\b{re.escape(phrase)}\b", text)]
+
+
+def test_the_shape_generator_names_nothing_by_another_name_an_evaluation_set_uses(other):
+    """Generated objects' names become training captions (vild names a catalogued object by its names;
+    the household dataset trains on ``--generated`` catalogues): no name the shape generator produces holds,
+    as a whole-word phrase, a phrase that an evaluation set puts in place of a category's noun or a colour
+    word: the shipped paraphrases, this file's, and vild's open-vocabulary rewrites. A canonical noun (a
+    built-in category's, a catalogue category's name) or colour word is never such a leak, nor is a held-out
+    phrase inside one ("teddy" in "teddy bear"). Kind and family labels ("cup/teacup") are metadata, not
+    names: the names are read off the shapes each family makes, over many objects of every category."""
+    from lcom_plugins.detectors.vild import evaluate
+    from lcom_plugins.environments.household import assets as C
+    from lcom_plugins.environments.household import objects as lib
+    from lcom_plugins.environments.household.shapes import build as B
+    from lcom_plugins.environments.household.shapes import families as F
+
+    canonical = ({c.noun.lower() for c in lib.CATEGORIES.values()} | {c.replace("_", " ") for c in C.all_categories()}
+                 | {w.lower() for w in lib.COLOURS})
+    held_out = {x for p in (para.load_paraphrases("shipped"), other) for table in (p.nouns, p.colours)
+                for xs in table.values() for x in xs}
+    held_out |= {x for table in (evaluate.CATEGORY_SYNONYMS, evaluate.COLOUR_SYNONYMS) for xs in table.values()
+                 for x in xs}
+    held_out = {x.lower().strip() for x in held_out} - canonical
+    assert {"tumbler", "sneaker", "frying pan"} <= held_out  # (the sets are read)
+    names: dict[str, set[str]] = {}
+    for category, family in F.FAMILIES.items():
+        for seed in (0, 1):
+            for i in range(32):
+                for n in family(B.object_rng(seed, category, i)).names:
+                    names.setdefault(n.lower(), set()).add(category)
+    assert {"skillet", "saucepan", "cactus"} <= set(names)  # (the families' names are read)
+    assert all(c.replace("_", " ") in names for c in F.FAMILIES)
+    said = []
+    for name in sorted(names):
+        inside = [s for c in canonical for s in _phrase_spans(c, name)]
+        for x in sorted(held_out):
+            for a, b in _phrase_spans(x, name):
+                if not any(lo <= a and b <= hi for lo, hi in inside):
+                    said.append((x, name, sorted(names[name])))
+    assert said == [], said

@@ -110,7 +110,7 @@ def clock(rng: np.random.Generator) -> Shape:
             Rb = rotation("y", side * 35.0)
             parts.append(Part(bell.transformed(R=Rb, t=c + Rb @ np.array([0, 0, r * 0.9])), "hands"))
         family = "clock/alarm"
-    names = {"clock/alarm": ("alarm clock", "clock")}.get(family) or pick(rng, (("clock",), ("desk clock", "clock")))
+    names = {"clock/alarm": ("bedside clock", "clock")}.get(family) or pick(rng, (("clock",), ("desk clock", "clock")))
     dial = tuple(shade(rng, str(pick(rng, ("white", "white", "yellow", "black")))))
     hands = DARK if sum(dial) > 1.2 else (0.93, 0.93, 0.93)
     return Shape(parts, {"dial": dial, "hands": hands}, list(names), family)
@@ -178,8 +178,8 @@ def plant(rng: np.random.Generator) -> Shape:
     leaf = shade(rng, "green") * rng.uniform(0.5, 0.85)
     swatches = {"soil": tuple(shade(rng, "brown") * 0.55), "leaf": tuple(leaf),
                 "leaf2": tuple(np.clip(leaf * rng.uniform(1.05, 1.35), 0, 1)), "stem": tuple(leaf * 0.8)}
-    names = pick(rng, (("plant",), ("potted plant", "plant"), ("house plant", "plant")))
-    names = ("cactus", "potted plant", "plant") if kind == "cactus" else names
+    names = pick(rng, (("plant",), ("indoor plant", "plant"), ("house plant", "plant")))
+    names = ("cactus", "cactus plant", "plant") if kind == "cactus" else names
     return Shape(parts, swatches, list(names), f"plant/{kind}")
 
 
@@ -199,5 +199,5 @@ def basket(rng: np.random.Generator) -> Shape:
         loop = arc((0.0, 0.0, H - 0.01), top - w / 2, 0.0, 180.0, "xz", 20)
         loop[:, 2] = H - 0.01 + (loop[:, 2] - H + 0.01) * rng.uniform(0.6, 1.2)
         parts.append(Part(tube(loop, w * 1.3, 8)))
-    names = pick(rng, (("basket",), ("wicker basket", "basket"), ("storage basket", "basket")))
+    names = pick(rng, (("basket",), ("woven basket", "basket"), ("storage basket", "basket")))
     return Shape(parts, {}, list(names), "basket/square" if square else "basket/round")

@@ -60,7 +60,7 @@ def book(rng: np.random.Generator) -> Shape:
     pages = _box_at(w - c - inset, l_ - 2 * inset, t - 1.5 * c, x=(c - inset) / 2, z0=0.75 * c, slot="paper")
     pages.main_where = np.arange(len(pages.mesh.vertices)) >= 16  # box(): the sides' 16 vertices, then the ends'
     parts = [_box_at(w, l_, c), _box_at(w, l_, c, z0=t - c), _box_at(c, l_, t, x=-w / 2 + c / 2), pages]
-    names = pick(rng, (("book",), ("hardcover book", "book"), ("notebook", "book"), ("paperback", "book")))
+    names = pick(rng, (("book",), ("hardcover book", "book"), ("notebook", "book"), ("softcover book", "book")))
     return Shape(parts, {"paper": paper}, list(names), "book/thick" if t > 0.035 else "book/thin")
 
 
@@ -79,7 +79,7 @@ def laptop(rng: np.random.Generator) -> Shape:
     parts += [Part(lid.transformed(R=R, t=hinge)), Part(screen.transformed(R=R, t=hinge), "screen")]
     screen_rgb = DARK if rng.random() < 0.7 else tuple(shade(rng, str(pick(rng, ("blue", "white", "grey")))))
     return Shape(parts, {"keys": DARK, "screen": screen_rgb},
-                 list(pick(rng, (("laptop",), ("notebook computer", "laptop"), ("computer", "laptop")))),
+                 list(pick(rng, (("laptop",), ("open laptop", "laptop"), ("work laptop", "laptop")))),
                  "laptop/closed" if angle == 0 else "laptop/open")
 
 
@@ -98,7 +98,7 @@ def remote(rng: np.random.Generator) -> Shape:
     parts.append(Part(cylinder(rb * 1.1, T * 0.35, 10).transformed(t=(L * 0.36, 0, T * 0.8)), "power"))
     buttons = DARK if rng.random() < 0.3 else tuple(shade(rng, str(pick(rng, ("grey", "white", "black")))))
     return Shape(parts, {"buttons": buttons, "power": tuple(shade(rng, "red"))},
-                 list(pick(rng, (("remote control", "remote"), ("tv remote", "remote"), ("remote",)))), "remote")
+                 list(pick(rng, (("handheld remote", "remote"), ("button remote", "remote"), ("remote",)))), "remote")
 
 
 def _open_box(W, D, H, t, floor_slot="main") -> list[Part]:
@@ -120,7 +120,7 @@ def tray(rng: np.random.Generator) -> Shape:
                              [x + side * 0.005, 0.0, H * 0.85], [x, D * 0.18, H * 0.8],
                              [side * (W / 2 - t / 2), D * 0.2, H * 0.6]])
             parts.append(Part(tube(path, rng.uniform(0.004, 0.007), 8), "grip"))
-    names = pick(rng, (("tray",), ("serving tray", "tray"), ("wooden tray", "tray")))
+    names = pick(rng, (("tray",), ("tea tray", "tray"), ("wooden tray", "tray")))
     return Shape(parts, swatches, list(names), "tray/handles" if swatches else "tray")
 
 

@@ -28,8 +28,8 @@ from .vessels import DARK, pick
 
 def ball(rng: np.random.Generator) -> Shape:
     r = 0.11
-    names = pick(rng, (("ball",), ("beach ball", "ball"), ("football", "ball"), ("rubber ball", "ball"),
-                       ("basketball", "ball"), ("toy ball", "ball")))
+    names = pick(rng, (("ball",), ("beach ball", "ball"), ("soccer ball", "ball"), ("rubber ball", "ball"),
+                       ("basketball", "ball"), ("bouncy ball", "ball")))
     return Shape([Part(ellipsoid(r, r, r, 32, 16))], {}, list(names), "ball")
 
 
@@ -55,7 +55,7 @@ def apple(rng: np.random.Generator) -> Shape:
         parts.append(Part(leaf.transformed(R=R_leaf, t=R_leaf @ np.array([R * 0.3, 0, 0]) + (0, 0, top + 0.008)),
                           "leaf"))
         swatches["leaf"] = tuple(shade(rng, "green") * 0.8)
-    return Shape(parts, swatches, list(pick(rng, (("apple",), ("fruit", "apple")))), "apple")
+    return Shape(parts, swatches, list(pick(rng, (("apple",), ("eating apple", "apple")))), "apple")
 
 
 def _banana(rng: np.random.Generator, L: float) -> list[Part]:
@@ -95,14 +95,14 @@ def pillow(rng: np.random.Generator) -> Shape:
     c = rng.uniform(0.04, 0.075)
     p_xy, p_z = rng.uniform(2.5, 8.0), rng.uniform(1.6, 4.0)
     body = superellipsoid(a, b, c, p_xy, p_z, 36, 16).transformed(t=(0, 0, c))
-    names = pick(rng, (("pillow",), ("cushion", "pillow"), ("throw pillow", "pillow")))
+    names = pick(rng, (("pillow",), ("square pillow", "pillow"), ("throw pillow", "pillow")))
     return Shape([Part(body)], {}, list(names), "pillow/cushion" if p_z > 3 else "pillow/puffy")
 
 
 def soap(rng: np.random.Generator) -> Shape:
     a, b, c = 0.05 * rng.uniform(0.8, 1.2), 0.032 * rng.uniform(0.8, 1.2), 0.022 * rng.uniform(0.7, 1.2)
     body = superellipsoid(a, b, c, rng.uniform(2.2, 5.0), rng.uniform(2.5, 5.0), 28, 12).transformed(t=(0, 0, c))
-    return Shape([Part(body)], {}, list(pick(rng, (("soap",), ("bar of soap", "soap"), ("soap bar", "soap")))),
+    return Shape([Part(body)], {}, list(pick(rng, (("soap",), ("hand soap", "soap"), ("soap bar", "soap")))),
                  "soap")
 
 
@@ -122,7 +122,7 @@ def towel(rng: np.random.Generator) -> Shape:
         layer = superellipsoid(a * rng.uniform(0.97, 1.03), b * rng.uniform(0.97, 1.03), t / 2,
                                rng.uniform(6, 12), rng.uniform(3, 6), 32, 8)
         parts.append(Part(layer.transformed(t=(rng.uniform(-0.004, 0.004), 0, t / 2 + i * t * 0.92))))
-    names = pick(rng, (("towel",), ("bath towel", "towel"), ("hand towel", "towel"), ("folded towel", "towel")))
+    names = pick(rng, (("towel",), ("bath towel", "towel"), ("tea towel", "towel"), ("folded towel", "towel")))
     return Shape(parts, {}, list(names), f"towel/folded{k}")
 
 
@@ -143,7 +143,7 @@ def shoe(rng: np.random.Generator) -> Shape:
     parts.append(Part(collar.transformed(scale=(L * 0.24 * rim, W * 0.45 * rim, W * 0.45 * rim),
                                          t=(xa, 0, st * 0.6 + ha * 0.88)), "lining"))
     sole = shade(rng, str(pick(rng, ("white", "black", "brown", "grey"))))
-    names = ("boot", "shoe") if boot else pick(rng, (("shoe",), ("sneaker", "shoe"), ("trainer", "shoe")))
+    names = ("high top shoe", "shoe") if boot else pick(rng, (("shoe",), ("running shoe", "shoe"), ("trainer", "shoe")))
     return Shape(parts, {"sole": tuple(sole), "lining": DARK}, list(names), "shoe/boot" if boot else "shoe/low")
 
 
@@ -170,6 +170,6 @@ def teddy_bear(rng: np.random.Generator) -> Shape:
     parts.append(Part(ellipsoid(hr * 0.13, hr * 0.08, hr * 0.09, 8, 4).transformed(t=(0, -hr * 1.1, zh - hr * 0.1)),
                       "eyes"))
     muzzle = tuple(np.clip(shade(rng, str(pick(rng, ("white", "brown", "yellow", "pink")))) * 1.1, 0, 1))
-    names = pick(rng, (("teddy bear",), ("teddy", "teddy bear"), ("stuffed bear", "teddy bear"),
+    names = pick(rng, (("teddy bear",), ("plush bear", "teddy bear"), ("stuffed toy", "teddy bear"),
                        ("toy bear", "teddy bear")))
     return Shape(parts, {"eyes": DARK, "muzzle": muzzle}, list(names), "teddy_bear")

@@ -82,7 +82,7 @@ def mug(rng: np.random.Generator) -> Shape:
     outer = wall(r, h, rng.uniform(-0.12, 0.18), barrel)
     w = rng.uniform(0.0025, 0.005)
     parts = [Part(revolve(vessel(outer, w, 1.5 * w))), _mug_handle(rng, outer, h, r, w)]
-    return Shape(parts, {}, list(pick(rng, (("coffee mug", "mug"), ("tea mug", "mug"), ("mug",)))),
+    return Shape(parts, {}, list(pick(rng, (("ceramic mug", "mug"), ("tea mug", "mug"), ("mug",)))),
                  "mug/barrel" if barrel else "mug/straight")
 
 
@@ -96,7 +96,7 @@ def cup(rng: np.random.Generator) -> Shape:
         z = np.linspace(0.0, h, 12)
         outer = np.stack([r + (R - r) * np.sqrt(z / h), z], 1)
         parts = [Part(revolve(vessel(outer, w, 1.5 * w))), _mug_handle(rng, outer, h, r, w, (0.35, 0.6))]
-        return Shape(parts, {}, ["teacup", "cup"], "cup/teacup")
+        return Shape(parts, {}, ["china cup", "cup"], "cup/teacup")
     h = r * rng.uniform(2.2, 3.4)
     taper = rng.uniform(0.15, 0.45)
     outer = wall(r, h, taper, k=8)
@@ -104,7 +104,7 @@ def cup(rng: np.random.Generator) -> Shape:
     if kind == "paper":
         parts.append(Part(revolve(torus_profile(outer[-1, 0] - w / 2, h, rng.uniform(1.0, 1.8) * w))))
         return Shape(parts, {}, ["paper cup", "cup"], "cup/paper")
-    return Shape(parts, {}, list(pick(rng, (("tumbler", "cup"), ("cup",)))), "cup/tumbler")
+    return Shape(parts, {}, list(pick(rng, (("plastic cup", "cup"), ("cup",)))), "cup/tumbler")
 
 
 def bowl(rng: np.random.Generator) -> Shape:
@@ -121,7 +121,7 @@ def bowl(rng: np.random.Generator) -> Shape:
     if rng.random() < 0.4:  # a foot ring
         parts.append(Part(revolve(solid(np.array([[r0 * 0.95, 0.0], [r0 * 0.95, 0.006]])), 36)))
         parts = [p.moved(t=(0, 0, 0.004)) if i < len(parts) - 1 else p for i, p in enumerate(parts)]
-    names = pick(rng, (("bowl",), ("soup bowl", "bowl"), ("cereal bowl", "bowl"), ("serving bowl", "bowl")))
+    names = pick(rng, (("bowl",), ("soup bowl", "bowl"), ("salad bowl", "bowl"), ("serving bowl", "bowl")))
     return Shape(parts, {}, list(names), f"bowl/g{gamma:.1f}")
 
 
@@ -153,7 +153,7 @@ def bottle(rng: np.random.Generator) -> Shape:
         hc = R * (rng.uniform(0.5, 1.1) if kind == "sauce" else rng.uniform(0.3, 0.6))
         rc = rn * rng.uniform(1.15, 1.35)
         parts.append(Part(cylinder(rc, hc, 24).transformed(t=(0, 0, top - 0.05 * R)), "cap"))
-    names = {"wine": ("wine bottle", "bottle"), "water": ("water bottle", "bottle"),
+    names = {"wine": ("wine bottle", "bottle"), "water": ("sports bottle", "bottle"),
              "sauce": ("sauce bottle", "bottle"), "beer": ("beer bottle", "bottle")}[kind]
     return Shape(parts, {"cap": cap_rgb}, list(names), f"bottle/{kind}")
 
@@ -176,7 +176,7 @@ def vase(rng: np.random.Generator) -> Shape:
         family = "vase/round"
     w = rng.uniform(0.004, 0.006)
     parts = [Part(loft(vessel(outer, w, 2 * w), ring, sharp_deg=40.0))]
-    return Shape(parts, {}, list(pick(rng, (("vase",), ("flower vase", "vase")))), family)
+    return Shape(parts, {}, list(pick(rng, (("vase",), ("ceramic vase", "vase")))), family)
 
 
 def can(rng: np.random.Generator) -> Shape:
@@ -194,7 +194,7 @@ def can(rng: np.random.Generator) -> Shape:
         parts[1] = Part(cylinder(R * 0.83, e * 1.2, 36).transformed(t=(0, 0, H - 1.2 * e)), "rim")
         parts[2] = Part(revolve(torus_profile(R * 0.83, H - 0.3 * e, 0.35 * e), 36), "rim")
         return Shape(parts, metal, ["soda can", "drink can", "can"], "can/drink")
-    return Shape(parts, metal, list(pick(rng, (("tin can", "can"), ("soup can", "can"), ("can",)))), "can/tin")
+    return Shape(parts, metal, list(pick(rng, (("food can", "can"), ("soup can", "can"), ("can",)))), "can/tin")
 
 
 def jar(rng: np.random.Generator) -> Shape:
@@ -210,7 +210,7 @@ def jar(rng: np.random.Generator) -> Shape:
     parts = [Part(loft(solid(prof), ring, 1.0, sy, sharp_deg=30.0)),
              Part(loft(solid(np.array([[rn * 1.07, 0.0], [rn * 1.07, lid_h]])), ring, 1.0, sy)
                   .transformed(t=(0, 0, top - 0.1 * R)), "lid")]
-    names = pick(rng, (("jar",), ("jam jar", "jar"), ("glass jar", "jar"), ("honey jar", "jar")))
+    names = pick(rng, (("jar",), ("jam jar", "jar"), ("storage jar", "jar"), ("honey jar", "jar")))
     return Shape(parts, {"lid": tuple(shade(rng, lid))}, list(names), "jar/square" if square else "jar/round")
 
 
@@ -232,7 +232,7 @@ def pot(rng: np.random.Generator) -> Shape:
         cap = np.stack([R * 1.03 * np.cos(phi), H + 0.004 + dome * np.sin(phi)], 1)
         parts.append(Part(revolve(np.concatenate([[[0.0, H], [R * 1.03, H]], cap]), 36)))
         parts.append(Part(ellipsoid(R * 0.12, R * 0.12, R * 0.07).transformed(t=(0, 0, H + dome + 0.004)), "grip"))
-    return Shape(parts, grip, list(pick(rng, (("cooking pot", "pot"), ("saucepan", "pot"), ("pot",)))), "pot")
+    return Shape(parts, grip, list(pick(rng, (("stock pot", "pot"), ("saucepan", "pot"), ("pot",)))), "pot")
 
 
 def pan(rng: np.random.Generator) -> Shape:
@@ -248,4 +248,4 @@ def pan(rng: np.random.Generator) -> Shape:
     path = np.stack([x, np.zeros_like(x), H * 0.75 + rise * ((x - x[0]) / (x[-1] - x[0])) ** 1.5], 1)
     parts.append(Part(tube(path, R * rng.uniform(0.05, 0.08), 10, sy=rng.uniform(0.4, 0.8)), "grip"))
     grip = {"grip": DARK if rng.random() < 0.7 else shade(rng, str(pick(rng, ("brown", "red", "black"))))}
-    return Shape(parts, grip, list(pick(rng, (("frying pan", "pan"), ("skillet", "pan"), ("pan",)))), "pan")
+    return Shape(parts, grip, list(pick(rng, (("saute pan", "pan"), ("skillet", "pan"), ("pan",)))), "pan")
