@@ -75,6 +75,9 @@ TESTS: dict[str, list[str]] = {
     "run/agent": ["tests/run/test_agent.py", "tests/run/test_multi_target.py", "tests/plugin/test_detect_many.py",
                   "tests/model/test_correlated_observation.py"],
     "model/factored": ["tests/model/test_factored.py", "tests/run/test_multi_target.py"],
+    # the server's parts are tested together, through SearchServer and a socket
+    **{f"tools/server/{m}": ["tests/tools/test_server.py"]
+       for m in ("address", "cli", "client", "loop", "protocol", "schema", "session")},
     "model/correlation": ["tests/model/test_correlation.py", "tests/model/test_correlated_observation.py"],
     "model/expressions": ["tests/run/test_multi_target.py"],
 }
