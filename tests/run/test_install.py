@@ -18,14 +18,20 @@ def test_non_editable_install_runs_from_another_directory(tmp_path):
     # Build from a copy: an in-tree build would leave an lcom.egg-info in the
     # checkout whose entry points shadow the editable install's.
     src = tmp_path / "src"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv*", "data", "*.egg-info", "__pycache__",
-                                                             "outputs", "multirun", "build"))
+    skip = shutil.ignore_patterns(".git", ".venv*", "*.egg-info", "__pycache__", "outputs", "multirun", "build")
+
+    def ignore(folder, names):  # the checkout's own data/ (datasets) stays behind; lcom/data/ ships
+        return set(skip(folder, names)) | ({"data"} if Path(folder) == ROOT else set())
+
+    shutil.copytree(ROOT, src, ignore=ignore)
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
          "--target", str(target), str(src)],
         check=True, capture_output=True, timeout=600,
     )
     assert (target / "lcom_conf" / "config.yaml").exists()
+    assert (target / "lcom" / "data" / "paraphrases.yaml").exists()  # paraphrases=shipped reads it
+    assert (target / "lcom" / "data" / "other_words.yaml").exists()
     assert (target / "lcom_conf" / "noise" / "static.yaml").exists()
     # each built-in plugin ships its config beside its code, as a third-party plugin would
     assert (target / "lcom_plugins" / "detectors" / "simulated.yaml").exists()
