@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import pomdp_py_references  # noqa: E402
 from mos_style_baseline import build_baseline  # noqa: E402
+from pouct_cases import peaked_belief  # noqa: E402
 
 from lcom.model.actions import LOOK, MOVES  # noqa: E402
 from lcom.model.belief import Belief  # noqa: E402
@@ -96,15 +97,8 @@ def speed(size: int, reps: int, sims: int, base_sims: int) -> dict:
     for k, kw in SPEED_VARIANTS.items():
         c, w = ours(**kw)
         out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw}
-    # A belief peaked in and around the robot's view (Finds on offer, detections, multi-look posteriors at new
-    # nodes): the uniform belief above is the cheap case for node expansion.
-    fan = problem.fan
-    p = grid.flat(pose.x, pose.y) * 4 + pose.theta
-    view = fan.indices[fan.indptr[p] : fan.indptr[p + 1]]
-    prior = np.full(grid.n_cells, 0.2 / grid.candidate_mask.sum()) * grid.candidate_mask
-    prior[view[::5]] += 0.8 / view[::5].size
-    prior[view[3]] += 0.5
-    peaked = Belief(grid, prior / prior.sum())
+    # A belief peaked in and around the robot's view: the uniform belief above is the cheap case for node expansion.
+    peaked = peaked_belief(problem, pose)
     for k, kw in (("pouct_peaked", {}), ("pouct_pomdp_py_loop_peaked", dict(search="pomdp_py"))):
         c, w = ours(peaked, **kw)
         out[k] = {"cpu": c, "wall": w, "ratio_cpu": c / out["baseline"]["cpu"], "kwargs": kw,

@@ -24,6 +24,7 @@ import json
 import time
 
 import numpy as np
+from pouct_cases import peaked_belief  # benchmarks/, beside this script
 
 from lcom.model.belief import Belief
 from lcom.model.fan import FanParams, FanTable
@@ -52,13 +53,7 @@ def speed(size: int, reps: int, sims: int) -> dict:
     grid = generate_room(size, size, np.random.default_rng(size), furniture=size // 4)
     problem = SearchProblem(grid, FanTable(grid, FanParams()), STATIC)
     pose = next(iter(grid.free_poses()))
-    fan = problem.fan
-    p = grid.flat(pose.x, pose.y) * 4 + pose.theta
-    view = fan.indices[fan.indptr[p]: fan.indptr[p + 1]]
-    prior = np.full(grid.n_cells, 0.2 / grid.candidate_mask.sum()) * grid.candidate_mask
-    prior[view[::5]] += 0.8 / view[::5].size
-    prior[view[3]] += 0.5
-    beliefs = {"uniform": Belief(grid), "peaked": Belief(grid, prior / prior.sum())}
+    beliefs = {"uniform": Belief(grid), "peaked": peaked_belief(problem, pose)}
     out: dict = {}
     for cname, kw in CONFIGS.items():
         for bname, belief in beliefs.items():

@@ -44,6 +44,7 @@ PACKAGES = {"lcom": "lcom", "lcom_plugins": "plugins", "lcom_conf": "conf"}  # i
 # ---------------------------------------------------------------- in the subprocess: one tree
 def _problems(sizes: list[int], beliefs: list[str]):
     import numpy as np
+    from pouct_cases import peaked_belief  # benchmarks/, beside this script
 
     from lcom.model.belief import Belief
     from lcom.model.fan import FanParams, FanTable
@@ -59,14 +60,8 @@ def _problems(sizes: list[int], beliefs: list[str]):
         for kind in beliefs:
             if kind == "uniform":
                 belief = Belief(grid)
-            else:  # bench_pouct.py's peaked belief: Finds on offer, detections, multi-look posteriors
-                fan = problem.fan
-                p = grid.flat(pose.x, pose.y) * 4 + pose.theta
-                view = fan.indices[fan.indptr[p]: fan.indptr[p + 1]]
-                prior = np.full(grid.n_cells, 0.2 / grid.candidate_mask.sum()) * grid.candidate_mask
-                prior[view[::5]] += 0.8 / view[::5].size
-                prior[view[3]] += 0.5
-                belief = Belief(grid, prior / prior.sum())
+            else:  # Finds on offer, detections, multi-look posteriors
+                belief = peaked_belief(problem, pose)
             yield f"{size}x{size} {kind}", problem, belief, pose
 
 
