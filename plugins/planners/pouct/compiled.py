@@ -465,6 +465,18 @@ def _expand(S, H, M, T, v, p, spent, looks_q, looks_z, looks_b, n_looks, failed,
 
 
 # ---------------------------------------------------------------- the simulations
+@njit(cache=True, nogil=True, inline="always")
+def _backup(T, path_v, path_q, path_r, depth, value, gamma):
+    """Back the simulation's return up its path: each Q-node's running mean, each V-node's visit count."""
+    for k in range(depth - 1, -1, -1):
+        value = path_r[k] + gamma * value
+        T.v_visits[path_v[k]] += 1
+        i = path_q[k]
+        nn = T.q_n[i] + 1
+        T.q_n[i] = nn
+        T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / nn
+
+
 @njit(cache=True, nogil=True)
 def simulate(n_todo, max_children, S, H, M, T, belief_cdf, belief_cells, mt_belief, mt_obs, w, pos):
     """Run up to ``n_todo`` simulations from the root (V-node 0); returns how many ran.
@@ -569,12 +581,6 @@ def simulate(n_todo, max_children, S, H, M, T, belief_cdf, belief_cells, mt_beli
                 value = _leaf_value(M, H, pose, found, spent, track, looks_q, looks_z, looks_b, n_looks)
                 break
             node = child
-        for k in range(depth - 1, -1, -1):
-            value = path_r[k] + gamma * value
-            T.v_visits[path_v[k]] += 1
-            i = path_q[k]
-            n = T.q_n[i] + 1
-            T.q_n[i] = n
-            T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / n
+        _backup(T, path_v, path_q, path_r, depth, value, gamma)
         done += 1
     return done

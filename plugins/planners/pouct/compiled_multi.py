@@ -54,6 +54,7 @@ from .compiled import (
     NONE,
     NOT_FOUND,
     _add_q,
+    _backup,
     _contains,
     _find_prob,
     _posterior,
@@ -271,18 +272,6 @@ def _find_step(S, H, k, c, targets, u, wrong, failed, n_failed):
         obs = NOT_FOUND
         done = wrong >= H.wrong_left
     return r, obs, u, wrong, done
-
-
-@njit(cache=True, nogil=True)
-def _backup(T, path_v, path_q, path_r, depth, value, gamma):
-    """Back the simulation's return up its path: each Q-node's running mean, each V-node's visit count."""
-    for k in range(depth - 1, -1, -1):
-        value = path_r[k] + gamma * value
-        T.v_visits[path_v[k]] += 1
-        i = path_q[k]
-        nn = T.q_n[i] + 1
-        T.q_n[i] = nn
-        T.q_val[i] = T.q_val[i] + (value - T.q_val[i]) / nn
 
 
 @njit(cache=True, nogil=True)
