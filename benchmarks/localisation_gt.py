@@ -1,4 +1,10 @@
-"""Ground-truth masks of a split's positives: exact-cell rate, old projection (centroid pixel at mean depth) vs new.
+"""Ground-truth masks and boxes of a split's positives: where the projection puts them.
+
+For each positive look, the target's ground-truth mask is projected three ways: ``centroid`` (the centroid
+pixel at the mean depth, the projection lcom replaced), ``mask`` (lcom.model.projection, every mask
+detector's), and ``box`` (the mask's bounding box cut to its object's depth mode by lcom.api.box_mask, then
+the same projection: what a box detector such as detector=owl gives when its box is exact). It prints the
+share of hits (within 1.5 cells) that land in the target's own cell.
 
 Usage: python benchmarks/localisation_gt.py SPLIT [DATA]   (DATA defaults to data/household_large)
 """
@@ -7,6 +13,7 @@ import sys
 
 import numpy as np
 
+from lcom.api import box_mask
 from lcom.detect.detection_data import camera_of, load_split
 from lcom.model.projection import RESOLUTION, mask_to_point
 
@@ -16,13 +23,22 @@ d = load_split(data, split, ("depth", "mask", "positive", "K", "T_world_cam", "t
 H, W = d["mask"].shape[1:]
 
 
-def old(m, dep, cam):
+def centroid(m, dep, cam):
     valid = m & np.isfinite(dep) & (dep > 0)
+    if not valid.any():
+        return None
     vs, us = np.nonzero(valid)
     return cam.backproject(us.mean(), vs.mean(), dep[valid].mean())
 
 
-for name, f in (("old", old), ("new", mask_to_point)):
+def box(m, dep, cam):
+    vs, us = np.nonzero(m)
+    if not len(vs):
+        return None
+    return mask_to_point(box_mask((us.min(), vs.min(), us.max() + 1, vs.max() + 1), dep), dep, cam)
+
+
+for name, f in (("centroid", centroid), ("mask", mask_to_point), ("box", box)):
     n = h = e = 0
     for i in np.flatnonzero(d["positive"]):
         cam = camera_of(d["K"][i], d["T_world_cam"][i], H, W)
@@ -35,4 +51,5 @@ for name, f in (("old", old), ("new", mask_to_point)):
         hit = np.hypot(dx, dy) <= 1.5
         h += hit
         e += hit and dx == 0 and dy == 0
-    print(f"{split} GT masks {name}: positives {n} hits {h} exact/hit {e / h:.3f}")
+    print(f"{split} ground truth, {name:8s}: positives {n} hits {h} in the target's own cell {e} "
+          f"({e / h:.3f} of hits, {e / n:.3f} of positives)")

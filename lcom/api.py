@@ -10,6 +10,7 @@ with the contract it stands for; the objects carry the full docstrings (``help(l
   ``lcom_register_planners``, ``lcom_register_environments``).
 - ``Register``: the signature of the ``register`` callback each hook receives.
 - ``PluginError``: raise it for a plugin that cannot load or registers something invalid.
+- ``ModelUnavailable``: raise it when the model or weights a setting names are not here and cannot be fetched.
 - ``load_config``: a plugin's YAML config as a dict, to pass as ``register(..., config=...)``.
 - ``yaml_default``: a dataclass field whose default is a section (``calibration``) of a YAML file.
 
@@ -28,7 +29,13 @@ with the contract it stands for; the objects carry the full docstrings (``help(l
 - ``MaskDetector``: the base for segmenters: ``segment(frame, expression) -> (mask, confidence)``; the
   base projects mask + depth to the cell.
 - ``FrameError``: a frame a detector cannot read (wrong shape, no depth).
+- ``keep_component``, ``MASK_COMPONENTS``: one connected component of a mask (the highest total score, the
+  peak's, or all), so the projected cell is one object's.
+- ``BoxDetector``, ``box_mask``, ``Box``: the base for box detectors (``boxes(rgb, expressions)`` -> the best
+  box and a confidence each); a box becomes the mask of its pixels at the depth of the object it frames.
 - ``mask_to_point``: a mask's depth pixels projected to a world point (the h_L projection).
+- ``resolve_device``: a ``device`` setting (``auto`` | ``cpu`` | ``cuda``) as a torch device, refusing ``cuda``
+  without a GPU.
 - ``PerfectDetector``: the noise-free reference detector (``detector=perfect``).
 
 **The model** (docs/design.md §3-§5)
@@ -69,9 +76,11 @@ with the contract it stands for; the objects carry the full docstrings (``help(l
   component must pass (``tests/`` runs them on each installed plugin).
 """
 
+from lcom.detect.box_detector import Box, BoxDetector, box_mask
 from lcom.detect.calibration import evaluate_detector
 from lcom.detect.detection_data import iter_pooled, iter_samples, load_split, manifest, shard_paths
-from lcom.detect.mask_detector import FrameError, MaskDetector
+from lcom.detect.device import resolve_device
+from lcom.detect.mask_detector import MASK_COMPONENTS, FrameError, MaskDetector, keep_component
 from lcom.detect.paraphrase import Paraphrases, load_paraphrases, paraphrase_eligible
 from lcom.detect.phrasing import PHRASINGS, variants
 from lcom.detect.text import hide_triton, load_minilm, minilm_encode
@@ -90,7 +99,7 @@ from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.model.problem import Rewards, SearchProblem
 from lcom.model.projection import mask_to_point
 from lcom.plugin.hookspecs import Register, hookimpl
-from lcom.plugin.host import PluginError, load_config, yaml_default
+from lcom.plugin.host import ModelUnavailable, PluginError, load_config, yaml_default
 from lcom.plugin.interfaces import Detection, Detector, Environment, Frame, Planner, Task, group_tasks
 from lcom.plugin.reference import PerfectDetector
 from lcom.plugin.testing import ConformanceError, check_detector, check_environment, check_planner
@@ -98,11 +107,12 @@ from lcom.run.cli import one_line_errors
 
 __all__ = [
     # registering
-    "hookimpl", "Register", "PluginError", "load_config", "yaml_default",
+    "hookimpl", "Register", "PluginError", "ModelUnavailable", "load_config", "yaml_default",
     # the interfaces
     "Task", "Frame", "Detection", "Detector", "Planner", "Environment", "group_tasks",
     # detectors
-    "MaskDetector", "FrameError", "mask_to_point", "PerfectDetector",
+    "MaskDetector", "FrameError", "keep_component", "MASK_COMPONENTS", "BoxDetector", "box_mask", "Box",
+    "mask_to_point", "resolve_device", "PerfectDetector",
     # the model
     "GridMap", "Pose", "Direction", "MapError", "FREE", "FURNITURE", "WALL",
     "Move", "Look", "Find", "MOVES", "LOOK", "Action",

@@ -52,6 +52,36 @@ def check_frame(frame: Frame) -> None:
         raise FrameError(f"camera intrinsics are {k.width}x{k.height} but the image is {rgb.shape[1]}x{rgb.shape[0]}")
 
 
+#: :func:`keep_component`'s choices of the connected component to keep.
+MASK_COMPONENTS = ("total", "peak", "all")
+
+
+def keep_component(mask: np.ndarray, scores: np.ndarray, component: str = "total") -> np.ndarray:
+    """One connected component (8-connected) of ``mask``, so that the cell the core projects is one object's
+    and not the midpoint of two blobs.
+
+    ``component``: ``total``, the component with the highest total of max(score, 0); ``peak``, the one
+    holding the mask's highest score; ``all``, the mask as it is.
+    """
+    if component not in MASK_COMPONENTS:
+        raise ValueError(f"component must be one of {', '.join(MASK_COMPONENTS)}, got {component!r}")
+    mask = np.asarray(mask, dtype=bool)
+    if component == "all" or not mask.any():
+        return mask
+    import cv2
+
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    if n <= 2:
+        return mask
+    if component == "peak":
+        keep = int(labels.flat[int(np.argmax(np.where(mask, scores, -np.inf)))])
+    else:
+        totals = np.bincount(labels.ravel(), weights=np.maximum(scores, 0).ravel(), minlength=n)
+        totals[0] = -np.inf
+        keep = int(np.argmax(totals))
+    return labels == keep
+
+
 def aligned_depth(frame: Frame) -> np.ndarray:
     """The frame's depth in the RGB camera's pixels (registered from a separate depth camera if it has one)."""
     if frame.depth_camera is None:

@@ -30,6 +30,12 @@ class PluginError(RuntimeError):
     """A plugin failed to load or registered something invalid."""
 
 
+class ModelUnavailable(FileNotFoundError):
+    """The model or weights a detector's settings name are not on this machine and cannot be fetched (offline,
+    not in the cache, no such folder). The message names the setting to change and how to fetch them; the
+    command line prints it as one line with exit code 2."""
+
+
 class PluginNotFoundError(KeyError):
     """A name that no installed plugin registered."""
 

@@ -127,3 +127,22 @@ def test_detect_refuses_an_empty_expression_and_a_bad_frame(language):
     with pytest.raises(FrameError):
         det.detect(_frame(rgb=None), "mug", _problem())
     assert det.calls == []
+
+
+def test_keep_component_keeps_the_blob_with_the_highest_total_or_the_peak():
+    from lcom.detect.mask_detector import keep_component
+
+    s = np.zeros((5, 9))
+    s[1:4, 0:3] = 1.0  # a 3×3 blob of total 9
+    s[2, 6] = 5.0  # a one-pixel blob holding the peak, total 5
+    mask = s > 0
+    total = keep_component(mask, s, "total")
+    assert total.sum() == 9 and total[2, 1] and not total[2, 6]
+    peak = keep_component(mask, s, "peak")
+    assert peak.sum() == 1 and peak[2, 6]
+    assert np.array_equal(keep_component(mask, s, "all"), mask)
+    one = np.zeros_like(mask)
+    one[0, 0] = True
+    assert np.array_equal(keep_component(one, s, "total"), one)  # a single component stays as it is
+    with pytest.raises(ValueError, match="component must be one of total, peak, all"):
+        keep_component(mask, s, "biggest")

@@ -50,18 +50,29 @@ def image_env():
     env.close()
 
 
+#: Detectors whose default model comes from the Hugging Face hub: checked with a tiny random model of the same
+#: class written offline (their random scores may find nothing, so a detection is not required of them).
+HUB_MODELS = {"clipseg": "clipseg", "owl": "owlv2"}
+
+
 @pytest.mark.parametrize("name", HOST.detectors.names())
-def test_detector(name, image_env):
+def test_detector(name, image_env, tmp_path):
     reg = HOST.detectors.get(name)
     kw = default_kwargs(reg, "detector")
     cal = kw.pop("calibration")
+    if name in HUB_MODELS:
+        pytest.importorskip("transformers")
+        from lcom_plugins.detectors.pretrained import random_model
+
+        kw["model"] = str(random_model.write(HUB_MODELS[name], tmp_path / name))
     det = build(reg, kw)
     if hasattr(det, "set_calibration"):
         from lcom.model.noise import Calibration
 
         det.set_calibration(Calibration.from_config(cal))
     # two dozen looks: the weak shipped Hu-style segmenter (TPR 0.13) detects nothing in the first 12 of seed 0
-    check_detector(det, env=image_env if det.needs_images else None, looks=24)
+    check_detector(det, env=image_env if det.needs_images else None, looks=24,
+                   require_detection=name not in HUB_MODELS)
 
 
 def test_checker_catches_a_detector_outside_v():

@@ -80,3 +80,34 @@ def test_the_guides_trainable_detector_registers_its_training_options(guide_pack
     reg = PluginHost(autoload=False, extra=[("guide", module)]).detectors.get("colour")
     assert reg.factory is module.TrainableColour and reg.train_config is module.ColourTrainConfig
     assert callable(reg.factory.train_from_config)
+
+
+def test_the_guides_box_detector_asks_its_model_once_and_projects_the_box(tmp_path, monkeypatch):
+    from lcom.api import ModelUnavailable, box_mask
+
+    (tmp_path / "guide_boxes.py").write_text(block_starting("python", "# my_package/boxes.py"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("guide_boxes")
+    try:
+        calls = []
+
+        def net(rgb, expressions):
+            calls.append(expressions)
+            boxes = np.array([[4.0, 4.0, 16.0, 16.0], [0.0, 0.0, 20.0, 20.0]])
+            return boxes, np.array([[0.9, 0.1], [0.2, 0.2]])[:, : len(expressions)]
+
+        module.load_my_model = lambda model, device: net
+        reg = PluginHost(autoload=False, extra=[("guide", module)]).detectors.get("my_boxes")
+        det = build(reg, {"model": "here", "device": "cpu"})
+        depth = np.full((20, 20), 3.0, np.float32)
+        depth[6:16, 6:14] = 1.0
+        rgb = np.zeros((20, 20, 3), np.uint8)
+        (mug, c), (none, c2) = det.segment_many(rgb, depth, ["the mug", "the cat"])
+        assert calls == [["the mug", "the cat"]] and c == 0.9 and c2 == 0.2
+        assert np.array_equal(mug, box_mask((4.0, 4.0, 16.0, 16.0), depth)) and mug.sum() == 80
+        assert not none.any()  # 0.2 < threshold 0.3
+        module.load_my_model = lambda model, device: None
+        with pytest.raises(ModelUnavailable, match="detector.model=gone is not here"):
+            build(reg, {"model": "gone", "device": "cpu"})
+    finally:
+        del sys.modules["guide_boxes"]

@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from lcom.api import FrameError, MaskDetector
+from lcom.api import FrameError, MaskDetector, keep_component
 
 from .settings import HuConfig
 
@@ -189,19 +189,7 @@ class HuDetector(MaskDetector):
 
     def mask_from_scores(self, s: np.ndarray) -> tuple[np.ndarray, float]:
         """(mask, raw confidence) from raw scores: threshold, strongest component, min size, min mean score."""
-        mask = s > self.threshold
-        if mask.any() and self.component != "all":
-            import cv2
-
-            n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
-            if n > 2:
-                if self.component == "peak":
-                    keep = int(labels.flat[int(np.argmax(np.where(mask, s, -np.inf)))])
-                else:
-                    totals = np.bincount(labels.ravel(), weights=np.maximum(s, 0).ravel(), minlength=n)
-                    totals[0] = -np.inf
-                    keep = int(np.argmax(totals))
-                mask = labels == keep
+        mask = keep_component(s > self.threshold, s, self.component)
         if mask.sum() < self.min_pixels:
             mask = np.zeros_like(mask)
         if mask.any():

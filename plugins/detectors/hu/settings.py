@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lcom.api import PHRASINGS, yaml_default
+from lcom.api import MASK_COMPONENTS, PHRASINGS, yaml_default
 
 from ...checks import choice, integer, number, optional_integer
 
-COMPONENTS = ("total", "peak", "all")
+COMPONENTS = MASK_COMPONENTS
 CONFIDENCES = ("head", "raw")
 
 

@@ -22,6 +22,7 @@ Heavy imports (torch, open_clip, sentence-transformers) happen inside methods.
 from __future__ import annotations
 
 import abc
+import logging
 import os
 from pathlib import Path
 from typing import Sequence
@@ -29,7 +30,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from lcom.api import hide_triton, minilm_encode
+from lcom.api import ModelUnavailable, hide_triton, minilm_encode
 
 from .proposals import Region
 
@@ -222,10 +223,23 @@ class OpenClipBackend(EmbeddingBackend):
                     )
         if not templates or any("{}" not in t for t in templates):
             raise ValueError("every prompt template must contain '{}' for the expression")
+        quiet = logging.getLogger("open_clip")  # its own log lines would repeat the one-line error below
+        level = quiet.level
+        quiet.setLevel(logging.CRITICAL)
         try:
             self.model = open_clip.create_model(name, pretrained=pretrained, device=device)
         except Exception as e:  # a corrupt file, a tag that needs network: say which and why
+            if pretrained is not None and not _looks_like_path(pretrained):
+                raise ModelUnavailable(
+                    f"detector.pretrained={pretrained} of open_clip model {name} is not in the cache and could not "
+                    f"be downloaded{' (HF_HUB_OFFLINE)' if os.environ.get('HF_HUB_OFFLINE') else ''}; set "
+                    f"detector.pretrained to a local "
+                    f"checkpoint file, or pre-fetch it on a machine with a network (python -c \"import open_clip; "
+                    f"open_clip.create_model('{name}', pretrained='{pretrained}')\") and copy the cache "
+                    f"(~/.cache/huggingface, or HF_HOME) here") from e
             raise RuntimeError(f"could not load open_clip model {name} with pretrained={pretrained!r}: {e}") from e
+        finally:
+            quiet.setLevel(level)
         self.model.eval()
         self.tokenizer = open_clip.get_tokenizer(name)
         self.device, self.templates = device, tuple(templates)

@@ -23,7 +23,7 @@ import dataclasses
 
 import numpy as np
 
-from lcom.api import MaskDetector
+from lcom.api import MaskDetector, resolve_device
 
 from .proposals import ProposalConfig, Region, propose
 from .settings import VildConfig
@@ -58,7 +58,7 @@ class VildDetector(MaskDetector):
             pretrained=cfg.pretrained,
             templates=tuple(cfg.templates) if cfg.templates else DEFAULT_TEMPLATES,
             crop_scales=tuple(cfg.crop_scales),
-            device=cfg.device,
+            device=resolve_device(cfg.device),
             num_threads=cfg.num_threads,
         )
         self.calibration = cfg.calibration

@@ -70,7 +70,7 @@ class VildConfig:
     pretrained: str | None = None  # open_clip: local checkpoint path, a pretrained tag (needs network), null = random
     templates: list[str] | None = None  # open_clip: prompt templates with {} (null → ViLD-style ensemble)
     crop_scales: list[float] = field(default_factory=lambda: [1.0, 1.5])  # open_clip: crops per region, averaged
-    device: str = "cpu"
+    device: str = "cpu"  # cpu | cuda | auto (cuda when torch sees one)
     num_threads: int = 1  # torch threads (1: fastest on a shared 2-core box, measured; 0 → torch default)
     proposals: ProposalOptions = field(default_factory=ProposalOptions)  # proposals.py ProposalConfig
     calibration: Any = yaml_default(Path(__file__).resolve().parent / "config.yaml")
