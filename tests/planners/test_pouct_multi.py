@@ -313,3 +313,59 @@ def test_joint_pouct_runs_a_grid_suite_beside_the_sequential_baseline(tmp_path, 
         assert 0.0 <= s["targets_found"] <= 1.0
         assert (len(joint_plans) > 0) == (multi == "joint")  # the joint run planned both targets at once
     assert out["joint"].keys() == out["sequential"].keys()  # paired: the same tasks and seeds
+
+
+# ------------------------------------------------------------------ the Look edges' index
+def _three_target_plan(seed: int = 0, sims: int = 1500):
+    problem = _problem()
+    pl = PouctPlanner(num_sims=sims)
+    pl.reset(problem, seed)
+    action = pl.plan(FactoredBelief([Belief(problem.grid) for _ in range(3)]), START)
+    return action, pl
+
+
+def _look_children(tree):
+    """(Q-node, observation key, child V-node) of every Look edge, by the sibling lists."""
+    from lcom_plugins.planners.pouct.compiled import LOOK
+
+    out = []
+    for q in range(int(tree.counts[1])):
+        if tree.q_kind[q] == LOOK:
+            child = int(tree.q_child[q])
+            while child >= 0:
+                out.append((q, int(tree.v_obs[child]), child))
+                child = int(tree.v_next[child])
+    return out
+
+
+def test_the_edge_index_finds_every_child_of_every_look():
+    from lcom_plugins.planners.pouct.compiled_multi import _edge_slot, new_edge_index
+
+    _, pl = _three_target_plan()
+    tree, _ = pl.last_tree
+    edges = new_edge_index(tree.arrays())
+    looks = _look_children(tree)
+    root_look = [e for e in looks if e[0] == int(tree.v_nq[0]) - 1]
+    assert len(root_look) > 20  # a tuple of three observations: many children, so the index's rows collide
+    assert len({(q, obs) for q, obs, _ in looks}) == len(looks)  # the kernel made one child per observation
+    for q, obs, child in looks:
+        assert tuple(edges[_edge_slot(edges, q, obs)]) == (q, obs, child)
+    assert int((edges[:, 0] >= 0).sum()) == len(looks)
+    assert edges[_edge_slot(edges, 0, 123456789), 0] == -1  # an edge the tree lacks: an empty row
+
+
+def test_a_tree_that_grows_is_the_tree_planned_at_full_size(monkeypatch):
+    from lcom_plugins.planners.pouct import multi
+
+    a_full, full = _three_target_plan()
+    monkeypatch.setattr(multi, "NODES_COUNTED", 50)  # the arrays and the edge index are rebuilt many times
+    a_grown, grown = _three_target_plan()
+    (t1, o1), (t2, o2) = full.last_tree, grown.last_tree
+    nv, nq = (int(x) for x in t1.counts)
+    assert nv > 51 and a_full == a_grown  # more nodes than the 51 it started with: it grew
+    assert t2.counts.tolist() == [nv, nq]
+    for name in ("v_visits", "v_obs", "v_next", "v_firstq", "v_nq"):
+        np.testing.assert_array_equal(getattr(t1, name)[:nv], getattr(t2, name)[:nv])
+    for name in ("q_kind", "q_arg", "q_n", "q_val", "q_child"):
+        np.testing.assert_array_equal(getattr(t1, name)[:nq], getattr(t2, name)[:nq])
+    np.testing.assert_array_equal(o1[:nq], o2[:nq])

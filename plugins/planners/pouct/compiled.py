@@ -45,6 +45,19 @@ expansion) and a cell's place in a view are inlined (numba IR,
 structures it passes (``M`` alone holds 16), an atomic operation each
 (docs/planners/pouct.md, "Speed").
 
+Reference counts. The helpers that are called rather than inlined (the
+posteriors, the Find probabilities, the view masses, the TP Gaussian) are
+compiled without numba's reference counting (``_nrt=False``): they allocate
+nothing and keep no array past their return, so the counts did nothing but
+cost. With them, every call increfs and decrefs each array of the
+structures it is passed, and so does every read of a structure's array
+inside a loop (``M.indices[i]``): ``view_index`` ran 250 ns a call that
+way, 20 ns with the array bound once, and the several-target loop
+(:mod:`.compiled_multi`, compiled the same way throughout) ran at a third
+of its present speed. A function that allocates (the ``simulate`` loops'
+scratch arrays, ``pairwise_sum``) keeps the counts; one without the flag
+inherits its first caller's.
+
 numba is imported here and in :mod:`.compiled_exact` (every plan's view
 masses) when a plan runs, not when the plugins are listed. The first plan of
 a process compiles the kernel (or loads it from numba's on-disk cache).
@@ -143,7 +156,7 @@ class Tree(NamedTuple):
 NULL_BIN0 = -5
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def obs_key(z, b, binned, n_bins):
     if not binned or z < NULL:
         return z
@@ -164,12 +177,12 @@ def decode_obs(key: int, binned: bool, n_bins: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------- the fan sensor
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _gauss(M, lo, j, k):
-    """exp(−|V[k] − V[j]|² / 2σ): the unnormalised true-positive Gaussian (tables.gauss_block's G[j, k])."""
-    a, b = M.indices[lo + j], M.indices[lo + k]
-    dx = a % M.width - b % M.width
-    dy = a // M.width - b // M.width
+    """exp(−|V[k] − V[j]|² / 2σ): the unnormalised true-positive Gaussian (tables.gauss_block's G[j, k]),
+    from the view cells' coordinates (no integer division)."""
+    dx = M.fan_x[lo + j] - M.fan_x[lo + k]
+    dy = M.fan_y[lo + j] - M.fan_y[lo + k]
     return M.exp_d2[dx * dx + dy * dy]
 
 
@@ -247,7 +260,7 @@ def _sample_look_at(M, p, j, mt):
 
 
 # ---------------------------------------------------------------- the policy's values
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _view_mass(M, p, mass, looks_q, looks_z, looks_b, n_looks):
     """m(p) after the looks from p since the root (values.py / evidence.py ``_view_mass_from``)."""
     m = mass[p]
@@ -265,7 +278,7 @@ def _view_mass(M, p, mass, looks_q, looks_z, looks_b, n_looks):
     return m
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _contains(arr, n, x):
     for i in range(n):
         if arr[i] == x:
@@ -273,7 +286,7 @@ def _contains(arr, n, x):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _look_value(M, H, p, track, looks_q, looks_z, looks_b, n_looks):
     """R_look + γ m'(p) ε_TPR S: the value of looking from p (track: the root's m(p), the view being unspent)."""
     m = H.mass[p] if track else _view_mass(M, p, H.mass, looks_q, looks_z, looks_b, n_looks)
@@ -292,7 +305,7 @@ def _leaf_value(M, H, p, found, spent, track, looks_q, looks_z, looks_b, n_looks
     return look if look > walk else walk
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _posterior(M, looks_q, looks_z, looks_b, n_looks, probs, mass, w, pos):
     """SearchPolicyModel._looks_posterior: (mode, q0, rest likelihood, normaliser).
 
@@ -366,7 +379,7 @@ def _posterior(M, looks_q, looks_z, looks_b, n_looks, probs, mass, w, pos):
     return 2, q0, rest_lik, tot
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _looks_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs, w):
     """SearchPolicyModel._looks_prob: b(c | the looks since the root), from :func:`_posterior`."""
     bc = probs[c]
@@ -388,7 +401,7 @@ def _looks_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, probs,
     return bc * rest_lik / tot
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _find_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, failed, n_failed, probs, w):
     """SearchPolicyModel._find_prob: b(c) after the looks and the failed Finds since the root."""
     if _contains(failed, n_failed, c):
@@ -404,7 +417,7 @@ def _find_prob(M, c, mode, q0, rest_lik, tot, looks_q, looks_z, looks_b, failed,
 
 
 # ---------------------------------------------------------------- node expansion
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _add_q(T, kind, arg, n, val):
     i = T.counts[1]
     T.q_kind[i], T.q_arg[i], T.q_n[i], T.q_val[i], T.q_child[i] = kind, arg, n, val, -1

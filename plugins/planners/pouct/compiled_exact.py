@@ -13,6 +13,11 @@
   (numpy's loop over whole arrays, one pass per step of the walk): about a
   tenth of numpy's time there, the same numbers.
 
+The generator is compiled without reference counts (``_nrt=False``, as the
+kernels' helpers are: :mod:`.compiled`, "Reference counts"); ``pairwise_sum``
+allocates, so it says ``_nrt=True`` (a callee inherits an unset flag from the
+caller that compiles it first).
+
 The kernels inline or link these functions into their own machine code, and
 numba's on-disk cache of a kernel is checked against the kernel's file only:
 after an edit here, clear the cache (the ``*.nbi`` and ``*.nbc`` files under
@@ -26,7 +31,7 @@ from numba import njit
 
 
 # ---------------------------------------------------------------- CPython's Mersenne Twister
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _genrand_uint32(mt):
     """CPython's ``genrand_uint32`` (Modules/_randommodule.c) on ``mt`` = 624 words + the index."""
     idx = mt[624]
@@ -49,7 +54,7 @@ def _genrand_uint32(mt):
     return y
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _random(mt):
     """``random.Random.random()``: 53 random bits as a float in [0, 1)."""
     a = _genrand_uint32(mt) >> 5
@@ -101,7 +106,7 @@ def _pairwise_block(a, lo, n):
     return res
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=True)  # it allocates its stack: reference-counted even when the caller is not
 def pairwise_sum(a, lo, n):
     """numpy's ``pairwise_sum`` for float64 (what ``ndarray.sum()`` computes): bit-identical results.
 

@@ -37,6 +37,17 @@ the one-target numbers replaced by sums over the unfound set u:
 With n = 1 every formula is the single-target one. The planner uses
 :mod:`.compiled` itself when one target is left (the same tree as a
 search for one target, bit for bit).
+
+Speed. Everything a simulation runs is compiled without reference counts
+(``_nrt=False``, :mod:`.compiled`'s "Reference counts"; only
+:func:`simulate_multi`, which allocates the scratch arrays, keeps them), and
+a Look's children are found through an open-addressing index of the
+(Q-node, observation key) edges (:func:`new_edge_index`) rather than by
+walking the sibling list: a Look's observation is a tuple of n
+observations, so the root's Look has hundreds of children (662 in 2,000
+simulations of benchmarks/bench_multi_target_pouct.py, a walk of 325 nodes
+a simulation). Neither changes the tree: the same nodes, visits, values and
+random draws as the sibling walk with reference counts.
 """
 
 from __future__ import annotations
@@ -92,7 +103,7 @@ class MultiTables(NamedTuple):
     code_off: int  # added to a target's obs_key to make its code non-negative
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def look_key(H, M, zs, bs, u):
     """The tree key of a Look's observation tuple: Σ_k code_k · base^k, code_k = obs_key(z_k, b_k) + offset
     (a target already found contributes the code of NONE)."""
@@ -108,7 +119,7 @@ def look_key(H, M, zs, bs, u):
     return key
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _unfound_mass(M, H, p, u, track, looks_q, looks_z, looks_b, n_looks):
     """m_u(p) = Σ_{k ∈ u} m_k(p), each after target k's looks from p since the root (track: the root's)."""
     m = 0.0
@@ -121,7 +132,7 @@ def _unfound_mass(M, H, p, u, track, looks_q, looks_z, looks_b, n_looks):
     return m
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _leaf(M, H, p, u, done, spent, track, looks_q, looks_z, looks_b, n_looks):
     """max(look here, walk on) under the unfound set u; 0 once the simulated episode has ended."""
     if done:
@@ -134,7 +145,7 @@ def _leaf(M, H, p, u, done, spent, track, looks_q, looks_z, looks_b, n_looks):
     return look if look > walk else walk
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _posteriors(M, H, u, looks_q, looks_z, looks_b, n_looks, w, pos, post):
     """Each unfound target's posterior after its own looks (:func:`.compiled._posterior`: mode, q0, the
     lumped likelihood, the normaliser, as rows of ``post``; its weights in row k of ``w``)."""
@@ -145,7 +156,7 @@ def _posteriors(M, H, u, looks_q, looks_z, looks_b, n_looks, w, pos, post):
             post[k, 0], post[k, 1], post[k, 2], post[k, 3] = mode, q0, rest_lik, tot
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _owner(M, H, c, u, looks_q, looks_z, looks_b, failed, n_failed, w, post):
     """(k*, b_{k*}(c)): the unfound target most likely at c after the simulated history (lowest k on ties),
     from the posteriors :func:`_posteriors` left in ``post`` and ``w``."""
@@ -160,7 +171,7 @@ def _owner(M, H, c, u, looks_q, looks_z, looks_b, failed, n_failed, w, post):
     return best_k, best_b
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _expand_multi(S, H, M, T, owner, v, p, u, done, spent, looks_q, looks_z, looks_b, n_looks, failed, n_failed,
                   w, pos, post):
     """A new node's actions at their prior values (or at visits_init, value_init): Moves, Look, Find at the
@@ -234,7 +245,7 @@ def expand_root(S, H, M, T, owner, w, pos):
                   failed, n_failed, w, pos, np.zeros((n, 4)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _draw_targets(H, mt_belief, targets):
     """A simulation's root state: o_k ~ b_k for every target, independently (bisection on b_k's root CDF)."""
     for k in range(H.n):
@@ -250,7 +261,7 @@ def _draw_targets(H, mt_belief, targets):
         targets[k] = H.cells[lo if lo < hi0 else hi0 - 1]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _find_step(S, H, k, c, targets, u, wrong, failed, n_failed):
     """A simulated Find(c) judged for target k (the node's owner). Right: R_win, k leaves the unfound set u
     and c becomes a cell no other target can hold. Wrong: R_lose, c a cell k cannot hold, one more wrong
@@ -274,14 +285,50 @@ def _find_step(S, H, k, c, targets, u, wrong, failed, n_failed):
     return r, obs, u, wrong, done
 
 
+@njit(cache=True, nogil=True, _nrt=False)
+def _edge_slot(edges, q, obs):
+    """The row of edge (Q-node q, observation key obs) in the open-addressing table ``edges`` (rows: q, obs,
+    child V-node; q = −1 an empty row): the row holding it, or the empty row where it goes. The table has
+    at least twice as many rows as the tree has V-nodes, so it always has an empty row."""
+    mask = edges.shape[0] - 1
+    h = q * 1000003 + obs  # int64 arithmetic wraps: only the bits matter
+    h = (h ^ (h >> 29)) * -7046029254386353131  # × 0x9E3779B97F4A7C15 (as int64)
+    i = (h ^ (h >> 32)) & mask
+    while True:
+        eq = edges[i, 0]
+        if eq < 0 or (eq == q and edges[i, 1] == obs):
+            return i
+        i = (i + 1) & mask
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def edge_index(T, edges):
+    """Fill ``edges`` (every row −1 on entry; rows a power of two ≥ 2 · V-node capacity) with every Look's
+    children: after the tree's arrays grew, the index of the grown tree."""
+    for q in range(T.counts[1]):
+        if T.q_kind[q] == LOOK:
+            child = T.q_child[q]
+            while child >= 0:
+                i = _edge_slot(edges, q, T.v_obs[child])
+                edges[i, 0], edges[i, 1], edges[i, 2] = q, T.v_obs[child], child
+                child = T.v_next[child]
+
+
+def new_edge_index(T):
+    """An index of the Look edges of tree ``T`` (:class:`.compiled.Tree`), sized for its V-node capacity."""
+    rows = 1 << int(2 * T.v_visits.size - 1).bit_length()
+    edges = np.full((rows, 3), -1, dtype=np.int64)
+    edge_index(T, edges)
+    return edges
+
+
 @njit(cache=True, nogil=True)
-def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w, pos):
+def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w, pos, edges):
     """Run up to ``n_todo`` simulations from the root (V-node 0); returns how many ran (see the module
-    docstring; UCB1, expansion and backups as :func:`.compiled.simulate`)."""
-    max_depth, track, c, gamma = S.max_depth, S.track, S.c, S.gamma_tree
+    docstring; UCB1, expansion and backups as :func:`.compiled.simulate`). ``edges`` indexes the Looks'
+    children (:func:`new_edge_index`). This allocates the scratch arrays; :func:`_simulations` runs."""
     n = H.n
-    full = (1 << n) - 1
-    L = max_depth + 2
+    L = S.max_depth + 2
     path_v = np.empty(L, np.int64)
     path_q = np.empty(L, np.int64)
     path_r = np.empty(L, np.float64)
@@ -295,6 +342,18 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
     zs = np.empty(n, np.int64)
     bs = np.empty(n, np.int64)
     post = np.zeros((n, 4))  # per target: its posterior's (mode, q0, lumped likelihood, normaliser)
+    return _simulations(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w, pos, edges, path_v, path_q,
+                        path_r, looks_q, looks_z, looks_b, failed, n_failed, looked, targets, zs, bs, post)
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _simulations(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w, pos, edges, path_v, path_q, path_r,
+                 looks_q, looks_z, looks_b, failed, n_failed, looked, targets, zs, bs, post):
+    """The simulations of :func:`simulate_multi`, over its scratch arrays (no reference counts: this and
+    everything it calls allocate nothing; docs/planners/pouct.md, "Speed")."""
+    max_depth, track, c, gamma = S.max_depth, S.track, S.c, S.gamma_tree
+    n = H.n
+    full = (1 << n) - 1
     done_sims = 0
     while done_sims < n_todo:
         if T.counts[0] + 1 > T.v_visits.size or T.counts[1] + max_children > T.q_kind.size:
@@ -352,14 +411,21 @@ def simulate_multi(n_todo, max_children, S, H, M, T, owner, mt_belief, mt_obs, w
             if depth > max_depth:
                 value = _leaf(M, H, pose, u, done, spent, track, looks_q, looks_z, looks_b, n_looks)
                 break
-            child = T.q_child[best_i]
-            while child >= 0 and T.v_obs[child] != obs:
-                child = T.v_next[child]
+            if kind == LOOK:  # a Look has up to (|V| + 1)ⁿ children (hundreds): found through the index
+                slot = _edge_slot(edges, best_i, obs)
+                child = edges[slot, 2]
+            else:
+                slot = -1
+                child = T.q_child[best_i]
+                while child >= 0 and T.v_obs[child] != obs:
+                    child = T.v_next[child]
             if child < 0:
                 child = T.counts[0]
                 T.counts[0] = child + 1
                 T.v_visits[child], T.v_obs[child], T.v_next[child] = S.visits_init, obs, T.q_child[best_i]
                 T.q_child[best_i] = child
+                if slot >= 0:
+                    edges[slot, 0], edges[slot, 1], edges[slot, 2] = best_i, obs, child
                 _expand_multi(S, H, M, T, owner, child, pose, u, done, spent, looks_q, looks_z, looks_b, n_looks, failed,
                               n_failed, w, pos, post)
                 value = _leaf(M, H, pose, u, done, spent, track, looks_q, looks_z, looks_b, n_looks)

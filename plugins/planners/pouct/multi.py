@@ -29,6 +29,9 @@ from .actions import FIND, LOOK, MOVE
 from .settings import MAX_TARGETS
 from .values import view_masses, view_values
 
+#: the V-nodes a tree starts with under a time budget and under a simulation budget (it grows as needed)
+NODES_TIMED, NODES_COUNTED = 4096, 1 << 16
+
 
 def unfound_sets(n: int) -> np.ndarray:
     """(2ⁿ, n) 0/1: row u says which of the n targets the bit mask u holds."""
@@ -130,19 +133,21 @@ def plan_multi(planner, belief, pose_index: int, wrong_so_far: int):
     todo = n_sims - 1 if by_sims else 1 << 62  # the root's expansion is the first simulation (as pomdp_py counts)
     chunk = todo if by_sims else 256
     max_children = 5 + len(base) + (pouct._max_depth_ + 1) * n
-    cap_v = min(todo, 4096 if not by_sims else 1 << 16) + 1
+    cap_v = min(todo, NODES_TIMED if not by_sims else NODES_COUNTED) + 1
     tree = _ArrayTree(cap_v, max_children * cap_v)
     owner = np.full(tree.q_kind.size, -1, dtype=np.int64)  # per Q-node: the target its Find is judged for
     w = np.empty((n, max(t.max_view, 1)))
     pos = np.full(t.n_cells, -1, dtype=np.int64)
     KM.expand_root(S, H, M, tree.arrays(), owner, w, pos)
+    edges = KM.new_edge_index(tree.arrays())
     mt_b, mt_o = mt_state(planner._root.rng), mt_state(pouct._O.rng)
     count, elapsed = 1, clock() - start
     while todo > 0 and (by_sims or elapsed <= budget):
         if tree.counts[0] + 1 > tree.v_visits.size or tree.counts[1] + max_children > tree.q_kind.size:
             tree.grow(max_children)
             owner = np.concatenate([owner, np.full(tree.q_kind.size - owner.size, -1, dtype=np.int64)])
-        ran = KM.simulate_multi(min(chunk, todo), max_children, S, H, M, tree.arrays(), owner, mt_b, mt_o, w, pos)
+            edges = KM.new_edge_index(tree.arrays())
+        ran = KM.simulate_multi(min(chunk, todo), max_children, S, H, M, tree.arrays(), owner, mt_b, mt_o, w, pos, edges)
         if ran <= 0:
             raise RuntimeError(f"the compiled search made no progress (tree counts {tree.counts.tolist()})")
         count += ran

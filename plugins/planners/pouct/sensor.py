@@ -51,6 +51,8 @@ class PlanningSensor(NamedTuple):
     width: int  # grid width: flat cell = y · width + x
     indptr: np.ndarray  # int64 (n_poses + 1,): the fan table's CSR row pointers, V(p) = indices[indptr[p]:indptr[p+1]]
     indices: np.ndarray  # int64: the cells of every view, in the fan table's order
+    fan_x: np.ndarray  # int64: the x of each of those cells (indices % width), and its y
+    fan_y: np.ndarray
     rs_off: np.ndarray  # int64 (n_poses,): where pose p's Gaussian row sums start in rs_pool
     rs_pool: np.ndarray  # float64: Σ_k exp(−d²(V[j], V[k]) / 2σ) for each j of V(p)
     exp_d2: np.ndarray  # float64: exp(−d² / 2σ) by squared cell distance d²
@@ -79,8 +81,8 @@ def _f64(values) -> np.ndarray:
 
 def _fan_arrays(t) -> dict:
     fan = t.problem.fan
-    return dict(width=int(t.width), indptr=fan.indptr, indices=fan.indices, rs_off=t.rowsum_off,
-                rs_pool=t.rowsum_pool, exp_d2=t.exp_d2)
+    return dict(width=int(t.width), indptr=fan.indptr, indices=fan.indices, fan_x=t.fan_x, fan_y=t.fan_y,
+                rs_off=t.rowsum_off, rs_pool=t.rowsum_pool, exp_d2=t.exp_d2)
 
 
 def static_sensor(t) -> PlanningSensor:

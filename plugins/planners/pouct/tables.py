@@ -40,6 +40,7 @@ class SearchTables:
         self._indptr = fan.indptr.tolist()
         self.max_view = int(np.diff(fan.indptr).max(initial=0))  # the largest |V(p)|
         self._indices = fan.indices
+        self.fan_x, self.fan_y = fan.indices % grid.width, fan.indices // grid.width  # each view cell's x, y
         self.views_cache: dict[int, tuple[int, ...]] = {}
         self.pos_cache: dict[int, dict[int, int]] = {}
         self.cdf_cache: dict[tuple[int, int], list[float]] = {}
