@@ -71,10 +71,14 @@ def volume(table: FrustumTable, pose: Pose3) -> set:
     return {tuple(v) for v in table.vmap.coords(table.voxels(pose)).tolist()}
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_matches_the_brute_force_ray_caster_on_random_rooms(seed):
-    vmap = random_room(seed, width=9, height=8, levels=8)
-    params = FrustumParams(max_range=1.75, min_range=0.3)
+@pytest.mark.parametrize("seed, levels, level_height, heights", [
+    (0, 8, 0.25, (0.6, 1.1)), (1, 8, 0.25, (0.6, 1.1)), (2, 8, 0.25, (0.6, 1.1)), (3, 8, 0.25, (0.6, 1.1)),
+    (4, 16, 0.125, (0.5, 0.75)),  # cameras exactly on level boundaries, thin levels
+    (5, 4, 0.5, (0.25, 2.5)),  # a camera at a level's centre, one above the top of the map
+])
+def test_matches_the_brute_force_ray_caster_on_random_rooms(seed, levels, level_height, heights):
+    vmap = random_room(seed, width=9, height=8, levels=levels, level_height=level_height)
+    params = FrustumParams(max_range=1.75, min_range=0.3, heights=heights)
     table = FrustumTable(vmap, params)
     cache, seen = {}, 0
     rng = np.random.default_rng(seed)
