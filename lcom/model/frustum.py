@@ -196,13 +196,17 @@ class FrustumTable:
         for hi in range(self.n_heights):
             offsets, masks, z0 = _offsets(self.params, g.resolution, vmap.level_height, vmap.levels, hi)
             seg, valid = segment_voxels(offsets, z0)
+            # longest segments first: step i of the walk then concerns a prefix of the rows (half the work)
+            by_length = np.argsort(-valid.sum(axis=1), kind="stable")
+            offsets, masks, seg, valid = offsets[by_length], masks[:, :, by_length], seg[by_length], valid[by_length]
+            longer = valid.sum(axis=0)  # longer[i]: how many segments have an (i + 1)-th voxel
             # padding, and the camera's own voxel when it stands above the top level, → the all-free level
             seg = np.where((valid & (seg[..., 2] < vmap.levels))[..., None], seg, [0, 0, vmap.levels])
             # blocked[m] = OR over the segment's voxels of "occupied", for every camera cell (bits along x)
             blocked = np.zeros((len(offsets), h, free_bits.shape[1]), dtype=np.uint64)
             for i in range(seg.shape[1]):
-                sx, sy, sk = seg[:, i, 0], seg[:, i, 1], seg[:, i, 2]
-                blocked |= occ_bits[sk[:, None], (sx + r)[:, None], r + sy[:, None] + rows]
+                sx, sy, sk = (seg[: longer[i], i, a] for a in range(3))
+                blocked[: longer[i]] |= occ_bits[sk[:, None], (sx + r)[:, None], r + sy[:, None] + rows]
             visible = hold_bits[offsets[:, 2, None], (offsets[:, 0] + r)[:, None], r + offsets[:, 1, None] + rows]
             visible &= ~blocked
             visible &= free_bits[None]
