@@ -75,6 +75,9 @@ class Calibration:
     low: Mapping[str, float] = field(default_factory=dict)
     curve: Mapping[str, Sequence[float]] | None = None  # confidence knots + sigma/tpr/tnr per knot
     evidence: EvidenceParams | None = None  # noise=evidence: event rates and p(c | e) (lcom.model.evidence)
+    #: noise=evidence, a correlated object's looks (``correlated=``): the same detector's rates and densities
+    #: fitted on *its* looks (``calibration.correlated.evidence``, docs/design.md §10); None → ``evidence``
+    correlated_evidence: EvidenceParams | None = None
 
     @classmethod
     def from_config(cls, cfg: Mapping, detector: str = "<name>") -> Calibration:
@@ -86,7 +89,14 @@ class Calibration:
                 _check_curve(curve)
             ev = cfg.get("evidence")
             ev = EvidenceParams.from_config(ev, detector) if ev is not None else None
-            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})), curve, ev)
+            corr = cfg.get("correlated") or {}
+            if not isinstance(corr, Mapping) or set(corr) - {"evidence"}:
+                raise ValueError("calibration.correlated may hold only evidence: the densities python -m lcom.stats "
+                                 "fits on a correlated object's looks (--looks correlated)")
+            corr_ev = corr.get("evidence")
+            corr_ev = EvidenceParams.from_config(corr_ev, detector) if corr_ev is not None else None
+            cal = cls(static, float(cfg["threshold"]), dict(cfg.get("high", {})), dict(cfg.get("low", {})), curve, ev,
+                      corr_ev)
         except KeyError as e:
             raise ValueError(
                 f"detector calibration is missing {e.args[0]!r}; it needs static: {{sigma, tpr, tnr}}, "
@@ -160,6 +170,14 @@ class NoiseModel:
     def evidence(self) -> EvidenceParams | None:
         """The evidence model's parameters when mode is ``evidence`` (else None)."""
         return self.calibration.evidence if self.mode == "evidence" else None
+
+    @property
+    def correlated_evidence(self) -> EvidenceParams | None:
+        """The evidence model's parameters for a correlated object's looks when mode is ``evidence``: those fitted
+        on its own looks where the calibration has them, else the target's (else None)."""
+        if self.mode != "evidence":
+            return None
+        return self.calibration.correlated_evidence or self.calibration.evidence
 
 
 def make_noise_model(calibration: Mapping, mode: str, null_policy: str | None = None) -> NoiseModel:

@@ -120,6 +120,10 @@ class SearchAgent:
         self.lcom = lcom or LCOM(problem)
         # noise=evidence: the look is the pair (z, c), explained by p(z, c | o) (docs/design.md §4b)
         self.evidence = EvidenceModel(problem, noise.evidence, self.lcom) if noise.evidence is not None else None
+        # a correlated object's looks: its own fitted densities where the detector's calibration has them
+        corr = getattr(noise, "correlated_evidence", None)
+        self.c_evidence = (self.evidence if corr is None or corr is noise.evidence
+                           else EvidenceModel(problem, corr, self.lcom))
         if self.n_targets == 1:
             self.belief: Belief | FactoredBelief = Belief(problem.grid, prior)
             self.beliefs: FactoredBelief | None = None
@@ -238,7 +242,8 @@ class SearchAgent:
     def _look_correlated(self, frame: Frame) -> tuple[dict[str, Any], Detection]:
         """The target's and the correlated object's detections on one frame, and both updates of the belief.
 
-        C's detection (z_C, c_C) goes through the same observation model as the target's, ℓ(y) =
+        C's detection (z_C, c_C) goes through the same observation model as the target's (with noise=evidence,
+        the densities fitted on C's own looks where the calibration has them), ℓ(y) =
         Pr(z_C, c_C | x_C = y), and multiplies b by L(x) = Σ_y ℓ(y) Pr(x_C = y | x_T = x) (COS-POMDP,
         :func:`lcom.model.correlation.correlated_likelihood`) at C's first look; later looks condition on
         all of C's looks at once (C is static: :class:`lcom.model.correlation.CorrelatedEvidence`). A
@@ -262,7 +267,7 @@ class SearchAgent:
             c = float(det_c.confidence)
             params = self.noise(c, is_null=det_c.cell is None)
             if self.pose not in belief.looked or self.problem.repeat_looks_informative:
-                ell = (self.evidence.likelihood(self.pose, det_c.cell, c) if self.evidence is not None
+                ell = (self.c_evidence.likelihood(self.pose, det_c.cell, c) if self.c_evidence is not None
                        else self.lcom.likelihood(self.pose, det_c.cell, params))
                 outside = np.ones(ell.size, dtype=bool)
                 outside[self.problem.view(self.pose)] = False

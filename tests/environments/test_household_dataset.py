@@ -12,6 +12,7 @@ pytestmark = pytest.mark.render
 
 from lcom.model.grid import Pose  # noqa: E402
 from lcom_plugins.environments.household import dataset, language  # noqa: E402
+from lcom_plugins.environments.household import objects as lib  # noqa: E402
 from lcom_plugins.environments.household.scene import Scene  # noqa: E402
 
 
@@ -114,3 +115,40 @@ def test_search_looks_label_the_fan_not_the_pixels(tmp_path):
         # the mask is the target's visible pixels when in view (possibly none), empty otherwise
         seg = s["segmentation"]
         assert np.array_equal(s["mask"], (seg == int(s["target_id"])) if s["positive"] else np.zeros_like(s["mask"]))
+
+
+def test_correlated_looks_name_the_correlated_object_nearest_some_target_and_label_its_fan(tmp_path):
+    """--looks correlated: C's bare noun; positive iff C's cell (its object nearest a target, in the target's
+    room) is in V(pose); a room without C gives an absent negative."""
+    from lcom.model.fan import FanParams, FanTable
+    from lcom_plugins.environments.household.cooccurrence import load_table
+    from lcom_plugins.environments.household.correlated_looks import correlated_object_index
+
+    out = tmp_path / "corr"
+    dataset.main(["--out", str(out), "--scenes", "4", "--samples-per-scene", "10", "--seed", "2", "--width", "64",
+                  "--height", "48", "--looks", "correlated", "--val-frac", "1", "--test-frac", "0", "--splits",
+                  "val", "--no-progress"])
+    assert json.load(open(f"{out}/manifest.json"))["looks"] == "correlated"
+    samples = list(dataset.iter_samples(str(out), "val"))
+    kinds = {str(s["negative_kind"]) for s in samples}
+    assert any(s["positive"] for s in samples) and {"hidden", "absent"} <= kinds
+    table = load_table()
+    choices = {c for c in lib.CATEGORIES if table.choose_correlated(c)}
+    chosen = {table.choose_correlated(c) for c in choices}
+    for s in samples:
+        assert s["expression"] == language.phrase({"category": str(s["category"])})
+        assert str(s["category"]) in chosen
+        scene = Scene.load(f"{out}/scenes/{int(s['scene_seed'])}.json")
+        tid = int(s["target_id"])
+        if s["negative_kind"] == "absent":
+            assert tid == -1 and not s["mask"].any()
+            continue
+        o = scene.objects[tid]
+        assert o.category == s["category"]
+        # C is the nearest of its category to some object whose correlated category it is, in that object's room
+        assert any(correlated_object_index(scene, i, o.category) == tid for i, t in enumerate(scene.objects)
+                   if table.choose_correlated(t.category) == o.category)
+        pose = Pose(*(int(v) for v in s["pose"]))
+        assert bool(s["positive"]) == FanTable(scene.gridmap, FanParams()).contains(pose, tuple(o.cell))
+        seg = s["segmentation"]
+        assert np.array_equal(s["mask"], (seg == tid) if s["positive"] else np.zeros_like(s["mask"]))

@@ -181,3 +181,22 @@ def test_make_noise_model_defaults_to_the_reported_null_policy():
     assert g.null_policy == DEFAULT_NULL_POLICY == "reported" and g.mode == "dynamic_both"
     assert g(5.0, is_null=True) == NoiseParams(0.6, 0.7, 0.918)
     assert make_noise_model(HU, "static", "low_bin").null_policy == "low_bin"
+
+
+def test_the_correlated_objects_densities_are_read_and_fall_back_to_the_targets():
+    from lcom.model.evidence import EvidenceParams
+    from lcom.model.noise import Calibration, NoiseModel
+
+    ev = {"sigma": 0.1, "rates": {"tpr": 0.8, "wrong_place": 0.1, "tnr": 0.9},
+          "confidence": [0.0, 1.0], "density": {k: [1.0, 1.0] for k in ("tp", "wp", "miss", "fp", "tn")}}
+    base = {"static": {"sigma": 0.5, "tpr": 0.6, "tnr": 0.9}, "threshold": 0.5, "evidence": ev}
+    own = {**ev, "rates": {"tpr": 0.5, "wrong_place": 0.3, "tnr": 0.2}}
+    cal = Calibration.from_config({**base, "correlated": {"evidence": own}})
+    assert isinstance(cal.correlated_evidence, EvidenceParams) and cal.correlated_evidence.tnr == 0.2
+    assert NoiseModel(cal, "evidence").correlated_evidence is cal.correlated_evidence
+    assert NoiseModel(cal, "static").correlated_evidence is None
+    shared = Calibration.from_config(base)
+    assert shared.correlated_evidence is None
+    assert NoiseModel(shared, "evidence").correlated_evidence is shared.evidence
+    with pytest.raises(ValueError, match="calibration.correlated may hold only evidence"):
+        Calibration.from_config({**base, "correlated": {"static": {}}})

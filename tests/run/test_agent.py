@@ -361,3 +361,41 @@ def test_the_scripted_planner_replays_its_actions_from_the_start_after_a_reset()
     assert [planner.plan(None, None) for _ in range(3)] == actions
     planner.reset(None, 0)
     assert planner.plan(None, None) == Move(0)
+
+
+def test_a_correlated_objects_looks_use_its_own_fitted_densities():
+    from lcom.model.belief import Belief
+    from lcom.model.correlation import CorrelatedEvidence
+    from lcom.model.evidence import ConfidenceDensities, EvidenceParams
+    from lcom.model.noise import Calibration
+    from lcom.model.observation_model import EvidenceModel
+
+    problem = small_problem()
+    t_cell, c_cell = _two_cells(problem)
+    task = Task("one", problem.grid, Pose(1, 1, 1), t_cell, "the soap")
+    kernel = CorrelationKernel(0.8, np.array([0.5, 0.3, 0.2]))
+    dens = ConfidenceDensities([0.0, 1.0], np.array([[1, 3], [2, 2], [3, 1], [2, 1], [1, 2]], float))
+    target_ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, dens)
+    c_ev = EvidenceParams(0.5, 0.3, 0.4, 0.3, dens)  # C's looks: an answer even where no C is (TNR 0.3)
+    co = CorrelatedObject("box", "the box", kernel, c_cell)
+    beliefs = {}
+    for name, cal in (("own", Calibration(CAL.static, 1.0, evidence=target_ev, correlated_evidence=c_ev)),
+                      ("shared", Calibration(CAL.static, 1.0, evidence=target_ev))):
+        agent = SearchAgent(problem, task, _Recorder(), _Recorder(), NoiseModel(cal, "evidence"), correlated=co)
+        assert (agent.c_evidence.params is c_ev) == (name == "own")
+        assert name == "own" or agent.c_evidence is agent.evidence
+        agent.act()
+        agent.observe(Frame(pose=agent.pose, target_cell=t_cell))
+        beliefs[name] = agent.belief.probs.copy()
+        # the reference: b ∝ b₀ · M₁ (C's likelihood through the kernel) · p(z_T, c_T | x)
+        model = EvidenceModel(problem, c_ev if name == "own" else target_ev)
+        ell = model.likelihood(agent.pose, None, 0.25)
+        outside = np.ones(ell.size, bool)
+        outside[problem.view(agent.pose)] = False
+        ref = Belief(problem.grid)
+        g = problem.grid
+        ref.update(CorrelatedEvidence(kernel, g.candidate_mask, g.width, g.height).update(
+            ell, float(ell[np.argmax(outside)])))
+        ref.update(EvidenceModel(problem, target_ev).likelihood(agent.pose, None, 0.25))
+        assert np.allclose(agent.belief.probs, ref.probs)
+    assert not np.allclose(beliefs["own"], beliefs["shared"])

@@ -293,7 +293,7 @@ def test_help_shows_examples_plugins_resume_and_experiment_syntax(tmp_path):
     out = subprocess.run([sys.executable, "-m", "lcom", "--help"], cwd=tmp_path, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    for needle in ("Examples:", "python -m lcom plugins", "+experiment=", "resume=false", "detector: hu, hu_mixed, perfect"):
+    for needle in ("Examples:", "python -m lcom plugins", "+experiment=", "resume=false", "detector: clipseg, hu, hu_mixed, owl, perfect"):
         assert needle in out.stdout, needle
 
 

@@ -62,6 +62,8 @@ other half). The target may then be occluded or a few pixels wide while
 "in view": exactly the looks the observation model has to explain, which a
 detector dataset's positives (≥ min-pixels visible, spread over distance
 bins) over-represent the easy side of (docs/results.md measured the gap).
+``--looks correlated`` builds the same kind of looks for the object a search asks for beside its target
+(``correlated=``): :mod:`.correlated_looks`.
 
 A negative is a sample whose expression's object is not visible from the pose
 (80 % of them from views that show other objects):
@@ -91,6 +93,8 @@ from lcom.api import FREE, Direction, Pose, robot_camera_pose
 from . import assets as cat_lib
 from . import language
 from . import objects as lib
+from .cooccurrence import load_table
+from .correlated_looks import correlated_look
 from .generate import OBJECT_KINDS, asset_pool, check_objects, generate_scene
 from .scene import ROOM_TYPES, Scene
 from .suites import derive_seed, target_filter
@@ -99,6 +103,8 @@ FORMAT = "lcom-household-dataset"
 VERSION = 1
 DIST_BINS = ((0.5, 1.5), (1.5, 2.5), (2.5, 3.5), (3.5, 5.0))
 SPLITS = ("train", "val", "test")
+#: ``--looks``: training samples, a target's search looks, a correlated object's search looks (correlated_looks.py)
+LOOKS = ("detector", "search", "correlated")
 
 
 def split_scenes(n: int, seed: int, val_frac: float, test_frac: float) -> dict[str, list[int]]:
@@ -315,8 +321,9 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
 
     if scenes < 1 or samples_per_scene < 1:
         raise ValueError("need at least one scene and one sample per scene")
-    if looks not in ("detector", "search"):
-        raise ValueError(f"looks must be 'detector' (training samples) or 'search' (calibration looks), got {looks!r}")
+    if looks not in LOOKS:
+        raise ValueError(f"looks must be 'detector' (training samples), 'search' (calibration looks) or "
+                         f"'correlated' (looks for a correlated object), got {looks!r}")
     bad = sorted(set(splits) - set(SPLITS))
     if bad:
         raise ValueError(f"unknown splits {bad}; valid: {', '.join(SPLITS)}")
@@ -334,6 +341,7 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
         for i in idx:
             split_of[i] = split
     renderer = SceneRenderer(width, height, hfov_deg)
+    table = load_table() if looks == "correlated" else None
     types = list(ROOM_TYPES)
     buffers: dict[str, list[dict]] = {s: [] for s in SPLITS}
     info = {s: {"scenes": [], "shards": [], "samples": 0, "positives": 0} for s in SPLITS}
@@ -365,11 +373,13 @@ def build(out: str, scenes: int, samples_per_scene: int, seed: int = 0, width: i
         rng = random.Random(derive_seed("samples" if looks == "detector" else "search-looks", seed, i))
         sampler = SceneSampler(scene, renderer, rng, camera_height, pitch_deg, min_pixels,
                                split=asset_split if labelled else None, primitives_named=objects == "mixed")
-        fan = FanTable(scene.gridmap, fan_params) if looks == "search" else None
+        fan = FanTable(scene.gridmap, fan_params) if looks != "detector" else None
         for _ in range(samples_per_scene):
             want_neg = rng.random() < negative_frac
             if looks == "search":
                 s = sampler.search_look(fan, not want_neg)
+            elif looks == "correlated":
+                s = correlated_look(sampler, fan, table, not want_neg)
             else:
                 s = sampler.negative() if want_neg else sampler.positive()
                 if s is None:
@@ -489,9 +499,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--negative-frac", type=float, default=0.5)
     p.add_argument("--shard-size", type=int, default=128)
     p.add_argument("--min-pixels", type=int, default=12, help="fewest visible target pixels for a positive")
-    p.add_argument("--looks", choices=("detector", "search"), default="detector",
+    p.add_argument("--looks", choices=LOOKS, default="detector",
                    help="detector: training samples; search: looks as a search takes them (o in V or not), "
-                        "to calibrate g_L and the evidence densities")
+                        "to calibrate g_L and the evidence densities; correlated: a correlated object's looks "
+                        "beside a search for a target (its own evidence densities, calibration.correlated)")
     p.add_argument("--splits", default="train,val,test", help="comma-separated splits to build (others skipped)")
     p.add_argument("--fan-max-range", type=float, default=None, help="--looks search: the fan's max range (m)")
     p.add_argument("--objects", choices=OBJECT_KINDS, default="primitives",
