@@ -54,21 +54,30 @@ def detector(preset: str, models: Path, device: str):
     return OwlDetector(model=str(folder), variant=preset, device=device)
 
 
-def timed(fn, reps: int, device: str) -> float:
-    """Median seconds of ``fn`` over ``reps`` calls, after one warm-up call."""
+def timed(fn, device: str) -> float:
+    """Seconds of one call of ``fn`` (CUDA synchronised)."""
     import torch
 
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+    t = time.perf_counter()
     fn()
-    out = []
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+    return time.perf_counter() - t
+
+
+def measure(det, frame, problem, language, reps: int, device: str) -> tuple[float, float, float, float]:
+    """Medians of (one detect, three single detects, one detect_many of three) and of the ratio many / singles,
+    each rep timing the three one after another, so that a ratio compares calls under the same load."""
+    one, singles, many, ratio = [], [], [], []
+    det.detect_many(frame, EXPRESSIONS, problem)  # warm-up
     for _ in range(reps):
-        if device.startswith("cuda"):
-            torch.cuda.synchronize()
-        t = time.perf_counter()
-        fn()
-        if device.startswith("cuda"):
-            torch.cuda.synchronize()
-        out.append(time.perf_counter() - t)
-    return statistics.median(out)
+        one.append(timed(lambda: det.detect(frame, language, problem), device))
+        singles.append(timed(lambda: [det.detect(frame, e, problem) for e in EXPRESSIONS], device))
+        many.append(timed(lambda: det.detect_many(frame, EXPRESSIONS, problem), device))
+        ratio.append(many[-1] / singles[-1])
+    return tuple(statistics.median(x) for x in (one, singles, many, ratio))
 
 
 def main(argv=None) -> None:
@@ -87,20 +96,18 @@ def main(argv=None) -> None:
     torch.set_num_threads(a.threads)
     device = resolve_device(a.device)
     where = torch.cuda.get_device_name() if device.startswith("cuda") else f"CPU, {a.threads} threads"
-    print(f"device: {where}; frame 320x240; median of {a.reps} after a warm-up")
+    print(f"device: {where}; frame 320x240; medians of {a.reps} reps after a warm-up (ratio: per rep)")
     print(f"{'preset':10s} {'params':>8s} {'1 expr ms':>10s} {'3 singles ms':>13s} {'detect_many(3) ms':>18s} "
           f"{'ratio':>6s}")
     for preset in a.presets.split(","):
         det = detector(preset, Path(a.models), device)
         net = det.model if hasattr(det, "model") else det.backend.model
         params = sum(p.numel() for p in net.parameters()) / 1e6
-        one = timed(lambda: det.detect(frame, language, problem), a.reps, device)
-        singles = timed(lambda: [det.detect(frame, e, problem) for e in EXPRESSIONS], a.reps, device)
-        many = timed(lambda: det.detect_many(frame, EXPRESSIONS, problem), a.reps, device)
+        one, singles, many, ratio = measure(det, frame, problem, language, a.reps, device)
         got = det.detect_many(frame, EXPRESSIONS, problem)
         assert all(np.isfinite(d.confidence) for d in got)
         print(f"{preset:10s} {params:7.1f}M {one * 1e3:10.1f} {singles * 1e3:13.1f} {many * 1e3:18.1f} "
-              f"{many / singles:6.2f}", flush=True)
+              f"{ratio:6.2f}", flush=True)
 
 
 if __name__ == "__main__":
