@@ -13,7 +13,9 @@ and standard error of those differences — the comparison that resolves a
 gain of a few points, where two independent means' error bars overlap.
 
 The baseline is ``--baseline DIR``, or by default, for each run, the run
-with the same detector and planner whose noise is ``static``.
+with the same detector and planner whose noise is ``static``. ``--paper`` adds a column with the seed
+paper's own completion / SPL (AI2-THOR) beside the runs whose detector family and g_L it reported
+(``lcom/data/paper_results.yaml``).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from lcom.run.config import detector_calibration
 from lcom.run.rundir import CORRUPT, read_episodes
 
 KEYS = ("completion", "spl", "spl_geo", "actions")
+PAPER_RESULTS = Path(__file__).resolve().parents[1] / "data" / "paper_results.yaml"
 COLUMNS = KEYS + ("seconds",)
 
 
@@ -177,15 +180,35 @@ def _stats(st: dict | None) -> str:
     return "–" if not st else "/".join(f"{st[k]:.3f}" if k in st else "?" for k in ("tpr", "tnr", "sigma"))
 
 
-def report(runs: list[dict], baseline: dict | None = None) -> str:
-    """The Markdown table: each run's means, the detector's statistics, and its paired differences."""
-    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
-    for r in rows(runs, baseline):
+def paper_results() -> dict:
+    """{detector family: {noise: {completion, spl}}}: the seed paper's Table 1 (``lcom/data/paper_results.yaml``)."""
+    import yaml
+
+    return yaml.safe_load(PAPER_RESULTS.read_text(encoding="utf-8"))
+
+
+def paper_cell(run: dict, paper: dict) -> str:
+    """The paper's completion / SPL for ``run``'s detector family and g_L, or – where the paper has none."""
+    m = run["meta"]
+    family = next((f for f in paper if str(m["detector"]) == f or str(m["detector"]).startswith(f + "_")), None)
+    got = paper.get(family, {}).get(str(m["noise"])) if family else None
+    return f"{got['completion']:.3f} / {got['spl']:.3f}" if got else "–"
+
+
+def report(runs: list[dict], baseline: dict | None = None, paper: bool = False) -> str:
+    """The Markdown table: each run's means, the detector's statistics, and its paired differences (and with
+    ``paper``, the seed paper's completion / SPL for the same detector family and g_L)."""
+    header = HEADER + (["paper (AI2-THOR) completion / SPL"] if paper else [])
+    table = paper_results() if paper else {}
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for run, r in zip(runs, rows(runs, baseline)):
         cells = [r["run"], str(r["episodes"])] + [_pm(r[k], r[k + "_se"]) for k in COLUMNS] + [_stats(r["detector_stats"])]
         if r["vs"]:
             cells += [r["vs"]] + [_pm(r["d_" + k], r["d_" + k + "_se"]) for k in KEYS]
         else:
             cells += ["–"] * 5
+        if paper:
+            cells.append(paper_cell(run, table))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -258,6 +281,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--markdown", help="also write the table to this file")
     p.add_argument("--csv", help="also write the table as CSV to this file")
     p.add_argument("--plot", help="write bar charts of completion and SPL (mean ± SE) to this PNG")
+    p.add_argument("--paper", action="store_true", help="add the seed paper's completion / SPL (AI2-THOR) beside "
+                                                        "the runs of the detector family and g_L it reported")
     a = p.parse_args(argv)
     outputs = [(opt, path) for opt, path in (("--markdown", a.markdown), ("--csv", a.csv), ("--plot", a.plot))
                if path]
@@ -266,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             check_writable(path, opt)
         runs = find_runs(a.dirs)
         base = find_runs([a.baseline])[0] if a.baseline else None
-        text = report(runs, base)
+        text = report(runs, base, a.paper)
         print(text, end="")
         for opt, path in outputs:
             try:

@@ -276,3 +276,22 @@ def test_runs_of_several_targets_are_labelled_with_their_count_and_mode(tmp_path
     assert report.label(joint) == "simulated/greedy/evidence/2 targets joint"
     assert report.label(seq) == "simulated/greedy/evidence/2 targets sequential"
     assert report.label(one) == "simulated/greedy/evidence"
+
+
+def test_paper_puts_the_seed_papers_numbers_beside_the_runs_it_reported(tmp_path, capsys):
+    runs = []
+    for i, (det, noise) in enumerate((("hu", "static"), ("hu", "dynamic_tpr"), ("vild", "dynamic_tnr"),
+                                      ("vild", "evidence"), ("simulated", "static"))):
+        p = write_run(tmp_path / "runs" / str(i), noise, [True, False], [10, 20])
+        text = (p / "episodes.jsonl").read_text().replace('"detector": "simulated"', f'"detector": "{det}"')
+        (p / "episodes.jsonl").write_text(text)
+        runs.append(p)
+    assert report.main([str(tmp_path / "runs"), "--paper"]) == 0
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("| ")]
+    assert lines[0].endswith("| paper (AI2-THOR) completion / SPL |")
+    cells = {x.split(" | ")[0][2:].split(" (")[0]: x.rsplit(" | ", 1)[1].rstrip(" |") for x in lines[1:]}
+    assert cells == {"hu/greedy/static": "0.460 / 0.300", "hu/greedy/dynamic_tpr": "0.660 / 0.450",
+                     "vild/greedy/dynamic_tnr": "0.578 / 0.340", "vild/greedy/evidence": "–",
+                     "simulated/greedy/static": "–"}
+    assert report.main([str(tmp_path / "runs")]) == 0
+    assert "AI2-THOR" not in capsys.readouterr().out  # only when asked
