@@ -48,18 +48,10 @@ class ClipSegDetector(MaskDetector):
         import torch
         import torch.nn.functional as F
 
-        rgb = np.asarray(rgb)
-        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-            raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
-        if not expressions or any(not isinstance(e, str) or not e.strip() for e in expressions):
-            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
-        pixels = self.processor.image_processor(images=[rgb], return_tensors="pt")["pixel_values"]
-        text = self.processor.tokenizer(list(expressions), padding=True, truncation=True, return_tensors="pt")
+        pixels, ids, mask = hub.inputs(self.processor, rgb, expressions, self.device)
         with torch.inference_mode():
-            logits = self._logits(pixels.to(self.device), text["input_ids"].to(self.device),
-                                  text["attention_mask"].to(self.device))
-            p = torch.sigmoid(logits.float())[:, None]
-            p = F.interpolate(p, size=rgb.shape[:2], mode="bilinear", align_corners=False)[:, 0]
+            p = torch.sigmoid(self._logits(pixels, ids, mask).float())[:, None]
+            p = F.interpolate(p, size=np.shape(rgb)[:2], mode="bilinear", align_corners=False)[:, 0]
         return p.cpu().numpy()
 
     def _logits(self, pixels, input_ids, attention_mask):

@@ -15,7 +15,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from lcom.api import ModelUnavailable, PluginError, hide_triton
+import numpy as np
+
+from lcom.api import FrameError, ModelUnavailable, PluginError, hide_triton
 
 
 def is_local(model: str) -> bool:
@@ -88,3 +90,16 @@ def set_threads(num_threads: int | None) -> None:
         import torch
 
         torch.set_num_threads(int(num_threads))
+
+
+def inputs(processor, rgb, expressions, device: str):
+    """(pixel values, input ids, attention mask) on ``device`` for one image and its expressions, checked:
+    the processor's own resizing and normalisation, and the tokenizer padded across the expressions."""
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
+    if not expressions or any(not isinstance(e, str) or not e.strip() for e in expressions):
+        raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
+    pixels = processor.image_processor(images=[rgb], return_tensors="pt")["pixel_values"]
+    text = processor.tokenizer(list(expressions), padding=True, truncation=True, return_tensors="pt")
+    return pixels.to(device), text["input_ids"].to(device), text["attention_mask"].to(device)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lcom.api import BoxDetector, FrameError, resolve_device
+from lcom.api import BoxDetector, resolve_device
 
 from . import hub
 from .settings import OWL_VARIANTS, OwlConfig
@@ -67,18 +67,11 @@ class OwlDetector(BoxDetector):
         """(pixel boxes [P, 4] as x0, y0, x1, y1; scores s(b, q) [P, N]) of one pass over the image."""
         import torch
 
-        rgb = np.asarray(rgb)
-        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-            raise FrameError(f"rgb must be uint8 HxWx3, got {rgb.dtype} {rgb.shape}")
-        if not expressions or any(not isinstance(e, str) or not e.strip() for e in expressions):
-            raise ValueError("the language expression is empty; say what to find, e.g. 'the red mug'")
-        pixels = self.processor.image_processor(images=[rgb], return_tensors="pt")["pixel_values"]
-        text = self.processor.tokenizer(list(expressions), padding=True, truncation=True, return_tensors="pt")
+        pixels, ids, mask = hub.inputs(self.processor, rgb, expressions, self.device)
         with torch.inference_mode():
-            out = self.model(input_ids=text["input_ids"].to(self.device), pixel_values=pixels.to(self.device),
-                             attention_mask=text["attention_mask"].to(self.device))
+            out = self.model(input_ids=ids, pixel_values=pixels, attention_mask=mask)
         s = torch.sigmoid(out.logits[0].float()).cpu().numpy().reshape(-1, len(expressions))
-        return pixel_boxes(out.pred_boxes[0].float().cpu().numpy(), rgb.shape[:2], self.variant), s
+        return pixel_boxes(out.pred_boxes[0].float().cpu().numpy(), np.shape(rgb)[:2], self.variant), s
 
     def boxes(self, rgb: np.ndarray, expressions) -> list[tuple[tuple[float, float, float, float] | None, float]]:
         boxes, s = self.scores(rgb, list(expressions))
