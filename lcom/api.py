@@ -54,6 +54,13 @@ with the contract it stands for; the objects carry the full docstrings (``help(l
 - ``EVENTS``, ``EvidenceParams``, ``FIT_COMMAND``: the evidence model's event names, its fitted densities,
   and the command that fits them.
 - ``SearchProblem``, ``Rewards``: everything a planner needs (map, fan, observation model, rewards).
+- ``VoxelMap``, ``FrustumParams``, ``FrustumTable``, ``Pose3``: search in 3D (docs/design.md §11): the voxel
+  map (heights, shelf boards, the voxels that can hold the object), the tilting camera, its visible volume V
+  for every pose (x, y, θ, pitch, height).
+- ``SearchProblem3D``, ``Rewards3``, ``frustum_params``: the 3D POMDP (V, the voxel LCOM, R, path costs over
+  3D poses), its rewards, and the 3D camera of a run's ``fan`` section.
+- ``Tilt``, ``Height``, ``Find3``: the 3D actions beside ``Move`` and ``Look``: tilt up/down, stand/crouch,
+  Find(X, Y, Z) of a voxel.
 - ``Hint``: a prior over cells from the expression (a room, a side).
 - ``join_expressions``: several targets' expressions as one line.
 - ``CooccurrenceTable``, ``CorrelatedObject``, ``CooccurrenceError``, ``near_mask``: correlated objects'
@@ -91,13 +98,16 @@ from lcom.model.correlation import CooccurrenceError, CooccurrenceTable, Correla
 from lcom.model.evidence import EVENTS, FIT_COMMAND, EvidenceParams
 from lcom.model.expressions import join_expressions
 from lcom.model.fan import FanParams, FanTable
+from lcom.model.frustum import FrustumParams, FrustumTable, Pose3
 from lcom.model.grid import FREE, FURNITURE, WALL, Direction, GridMap, MapError, Pose
 from lcom.model.hints import Hint
 from lcom.model.navigation import bfs, poses_seeing
 from lcom.model.noise import Calibration, NoiseModel, NoiseParams
 from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.model.problem import Rewards, SearchProblem
+from lcom.model.problem3d import Find3, Height, Rewards3, SearchProblem3D, Tilt, frustum_params
 from lcom.model.projection import mask_to_point
+from lcom.model.voxels import VoxelMap
 from lcom.plugin.hookspecs import Register, hookimpl
 from lcom.plugin.host import ModelUnavailable, PluginError, load_config, yaml_default
 from lcom.plugin.interfaces import Detection, Detector, Environment, Frame, Planner, Task, group_tasks
@@ -119,6 +129,8 @@ __all__ = [
     "Camera", "Intrinsics", "robot_camera_pose", "FanParams", "FanTable", "bfs", "poses_seeing", "Belief",
     "NoiseParams", "NoiseModel", "Calibration", "LCOM", "EvidenceModel", "EVENTS", "EvidenceParams",
     "FIT_COMMAND", "SearchProblem", "Rewards", "Hint", "join_expressions",
+    "VoxelMap", "FrustumParams", "FrustumTable", "Pose3", "SearchProblem3D", "Rewards3", "frustum_params",
+    "Tilt", "Height", "Find3",
     "CooccurrenceTable", "CorrelatedObject", "CooccurrenceError", "near_mask",
     # training
     "shard_paths", "manifest", "load_split", "iter_samples", "iter_pooled", "PHRASINGS", "variants",

@@ -42,6 +42,7 @@ class VoxelBelief:
         if s <= 0:
             raise BeliefError("the prior puts no mass on any voxel that can hold the object")
         self._p = p / s
+        self.looked: dict = {}  # Pose3 → number of looks taken from it (as lcom.model.belief.Belief's)
 
     def update(self, likelihood: np.ndarray) -> None:
         """Bayes' rule with a per-voxel likelihood p(z | o)."""
@@ -98,5 +99,5 @@ class VoxelBelief:
 
     def copy(self) -> VoxelBelief:
         b = VoxelBelief.__new__(VoxelBelief)
-        b.vmap, b._p = self.vmap, self._p.copy()
+        b.vmap, b._p, b.looked = self.vmap, self._p.copy(), dict(self.looked)
         return b

@@ -66,7 +66,8 @@ class Frame:
     projection (:func:`lcom.model.registration.register_depth`); pixels without a
     measurement (0, NaN) are ignored. ``segmentation`` (H×W int32 instance ids, −1 background) and
     ``target_id`` are ground truth for training and debugging only.
-    ``target_cell`` is privileged ground truth for simulated sensors.
+    ``target_cell`` is privileged ground truth for simulated sensors; in a search in 3D
+    (docs/design.md §11) ``target_voxel`` is the target's voxel (x, y, k) too.
     """
 
     pose: Pose
@@ -77,11 +78,14 @@ class Frame:
     segmentation: np.ndarray | None = None
     target_id: int | None = None
     target_cell: Cell | None = None
+    target_voxel: tuple[int, int, int] | None = None
 
 
 @dataclass(frozen=True)
 class Detection:
     """Output of h_L: z (a cell of V, or None for NULL) and the confidence c.
+
+    In a search in 3D (docs/design.md §11) ``cell`` is a voxel (x, y, k) of the visible volume V.
 
     ``confidence`` is reported for every look, nulls included (docs/design.md §6);
     g_L decides how a null's confidence is used.

@@ -32,6 +32,7 @@ from lcom.plugin.interfaces import Environment, Frame, Task
 from lcom.run.agent import SearchAgent
 from lcom.run.config import check_values, compose
 from lcom.run.episode import repeats_informative, run_episode, tasks_with_targets
+from lcom.run.episode3d import check_search3d, episode_record
 from lcom.run.extras import check_run
 from lcom.run.factory import ConfigError, build_search, perfect_reference
 from lcom.run.recording import Recorder
@@ -121,6 +122,9 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
     """:func:`run` in its locked run directory ``out``, whose finished episodes are ``done``."""
     search = build_search(cfg, env=True)
     env, detector, planner, noise, limits = search.env, search.detector, search.planner, search.noise, search.limits
+    dims = int(getattr(env, "dims", 2))  # 3: the search over voxels of lcom.run.episode3d (docs/design.md §11)
+    if dims == 3:
+        check_search3d(cfg, search)
     perfect, perfect_noise = perfect_reference() if cfg.spl_reference else (None, None)
 
     jsonl = out / "episodes.jsonl"
@@ -146,7 +150,7 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
         with jsonl.open("a", encoding="utf-8") as f:
             for repeat in range(cfg.repeats):
                 for task in tasks:
-                    fan = search.fan(task.grid)
+                    fan = search.fan(task.grid) if dims == 2 else None
                     seed = episode_seed(cfg.seed, task.task_id, repeat)
                     roles = [("main", detector, noise)]
                     if perfect is not None:
@@ -154,6 +158,12 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
                     for role, det, nm in roles:
                         key = (role, task.task_id, repeat)
                         if key in done:
+                            continue
+                        if dims == 3:
+                            rec = episode_record(search, task, det, nm, seed)
+                            rec.update(meta, role=role, repeat=repeat)
+                            _write(f, rec)
+                            done[key] = rec
                             continue
                         problem = search.problem(task.grid, fan, detector=det, noise=nm)
                         hints, prior = search.hints(task)
@@ -167,9 +177,7 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
                                 o.close()
                         rec["hints"] = [h.text for h in hints]
                         rec.update(meta, role=role, repeat=repeat, lower_bound=_lower_bound(fan, task))
-                        f.write(json.dumps(rec) + "\n")
-                        f.flush()
-                        os.fsync(f.fileno())
+                        _write(f, rec)
                         done[key] = rec
                     progress.update(1)
     finally:
@@ -194,6 +202,13 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
             print(f"episode {r['task_id']} (repeat {r['repeat']}) failed: {r['error']}")
         print(f"episodes: {jsonl}\nsummary:  {out / 'summary.csv'}")
     return summary
+
+
+def _write(f, rec: dict) -> None:
+    """One episode's line, on disk before the next episode starts."""
+    f.write(json.dumps(rec) + "\n")
+    f.flush()
+    os.fsync(f.fileno())
 
 
 class _GroundTruthView(Environment):

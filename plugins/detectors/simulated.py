@@ -93,6 +93,7 @@ class SimulatedDetector(Detector):
 
     needs_images = False
     independent_repeats = True  # every look is a fresh sample
+    dims = (2, 3)  # 2D, and 3D over voxels (docs/design.md §11; the paper's two bins only, no profile)
 
     def __init__(self, **options):
         """Keyword options: the fields of :class:`SimulatedConfig` (their defaults and checks live there)."""
@@ -141,6 +142,8 @@ class SimulatedDetector(Detector):
             raise ValueError("the simulated sensor needs the true target cell in the frame (Frame.target_cell)")
         if self._true_noise is None:
             raise ValueError("the simulated sensor has no calibration; set detector.calibration in the config")
+        if getattr(problem, "table", None) is not None:  # a search in 3D (a SearchProblem3D)
+            return self._detect_voxel(frame, problem)
         if self._lcom is None or self._lcom.problem is not problem:
             self._lcom = LCOM(problem)
         if self._evidence is not None:
@@ -153,6 +156,21 @@ class SimulatedDetector(Detector):
         c = float(self._rng.uniform(lo, hi))
         noise = self._true_noise(c)
         z = self._lcom.sample(frame.pose, frame.target_cell, noise, self._rng)
+        return Detection(z, c, info={"true_sigma": noise.sigma, "true_tpr": noise.tpr, "true_tnr": noise.tnr})
+
+
+    def _detect_voxel(self, frame: Frame, problem) -> Detection:
+        """(z, c) in 3D: c drawn as in 2D, z ~ the voxel LCOM p(z | o = the true voxel, r) with c's noise."""
+        if frame.target_voxel is None:
+            raise ValueError("the simulated sensor in 3D needs the true target voxel in the frame (Frame.target_voxel)")
+        if self._evidence is not None:
+            raise ValueError(f"detector.profile={self.profile} draws from fitted densities over cells; a search in 3D "
+                             "(env.dims=3) uses the two-bin sensor: drop detector.profile")
+        good = self._rng.random() < self.p_high
+        lo, hi = self.high_range if good else self.low_range
+        c = float(self._rng.uniform(lo, hi))
+        noise = self._true_noise(c)
+        z = problem.lcom.sample(frame.pose, frame.target_voxel, noise, self._rng)
         return Detection(z, c, info={"true_sigma": noise.sigma, "true_tpr": noise.tpr, "true_tnr": noise.tnr})
 
 

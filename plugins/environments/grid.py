@@ -5,6 +5,11 @@ Maps come from text files (``maps: [path, ...]``, the format of
 interior wall with a doorway, and furniture blocks. Frames carry only the
 pose and the privileged target cell, so it pairs with ``detector=simulated``
 or ``detector=perfect``: the core runs end to end without a renderer.
+
+``env.dims=3`` (docs/design.md §11) gives the same rooms and starts heights, seeded: each furniture
+block is a table or cabinet of one height (0.45–1.5 m) or a shelf with 2–3 boards, and the target
+stands on a voxel that can hold it (on the floor, on a surface up to 1.4 m, or higher: a third each
+where the room has one a reachable pose can see); frames then carry the target's voxel too.
 """
 
 from __future__ import annotations
@@ -22,11 +27,14 @@ from lcom.api import (
     FanParams,
     FanTable,
     Frame,
+    FrustumTable,
     GridMap,
     MapError,
     Pose,
     Task,
+    VoxelMap,
     bfs,
+    frustum_params,
     hookimpl,
     join_expressions,
     poses_seeing,
@@ -67,6 +75,7 @@ class GridConfig:
     n_tasks: int = 30  # tasks in the suite (tasks=null runs them all)
     furniture: int = 4  # furniture blocks per generated room
     fan: Any = RUN_FAN  # the fan the core plans with, to pick targets some reachable pose can see
+    dims: int = 2  # 2: the paper's search over cells; 3: heights, shelves and a target voxel (docs/design.md §11)
 
     def __post_init__(self) -> None:
         if isinstance(self.maps, str):
@@ -75,6 +84,8 @@ class GridConfig:
         integer("env.height", self.height, 6, " (cells of a generated room)")
         integer("env.n_tasks", self.n_tasks, 1, " (tasks in the suite)")
         integer("env.furniture", self.furniture, 0, " (furniture blocks per room)")
+        if self.dims not in (2, 3) or isinstance(self.dims, bool):
+            raise ValueError(f"env.dims must be 2 (cells) or 3 (voxels: heights and shelves), got {self.dims!r}")
 
 
 class GridEnvironment(Environment):
@@ -90,6 +101,7 @@ class GridEnvironment(Environment):
         self.width, self.height, self.n_tasks, self.furniture = int(cfg.width), int(cfg.height), int(cfg.n_tasks), \
             int(cfg.furniture)
         self.fan_params = fan_option("env.fan", cfg.fan) or FanParams()
+        self.dims = int(cfg.dims)
         self._task: Task | None = None
         for path in self.map_files:
             GridMap.from_file(path)  # fail at construction, naming the file
@@ -108,6 +120,10 @@ class GridEnvironment(Environment):
         """
         n = self.n_tasks if n is None else int(n)
         targets = int(targets)
+        if self.dims == 3:
+            if targets != 1:
+                raise ValueError(f"env.dims=3 searches for one target; use targets=1, got targets={targets}")
+            return [self._task3d(i, seed) for i in range(n)]
         if not 1 <= targets <= len(_OBJECTS):
             raise ValueError(f"env=grid draws 1 to {len(_OBJECTS)} targets per task, got targets={targets}")
         out = []
@@ -162,13 +178,92 @@ class GridEnvironment(Environment):
             raise MapError(f"map {i} has fewer than {k + 1} cells a reachable pose can see; use fewer targets")
         return out
 
+    def _task3d(self, i: int, seed: int) -> Task:
+        """Task i of the 3D suite: the 2D suite's room and start, seeded heights and a target voxel
+        (task.scene the VoxelMap; task.info the voxel and the FrustumTable it was chosen with)."""
+        rng = np.random.default_rng([seed, 7001, i])
+        grid = self._map(i, rng)
+        free = np.argwhere(grid.cells == FREE)
+        y, x = free[int(rng.integers(len(free)))]
+        start = Pose(int(x), int(y), int(rng.integers(4)))
+        vrng = np.random.default_rng([seed, 7003, i])
+        vmap = furnish(grid, vrng)
+        table = FrustumTable(vmap, frustum_params(self.fan_params))
+        voxel = _visible_target(table, start, vrng)
+        if voxel is None:
+            raise MapError(f"map {i} has no voxel that a pose reachable from {tuple(start)} can see")
+        return Task(f"grid3-{seed}-{i:03d}", grid, start, voxel[:2], str(_OBJECTS[i % len(_OBJECTS)]), scene=vmap,
+                    info={"target_voxel": voxel, "frustum": table})
+
     def reset(self, task: Task) -> None:
         self._task = task
 
     def observe(self, pose: Pose) -> Frame:
         if self._task is None:
             raise RuntimeError("call reset(task) before observe()")
-        return Frame(pose=pose, target_cell=self._task.target_cell)
+        return Frame(pose=pose, target_cell=self._task.target_cell, target_voxel=self._task.info.get("target_voxel"))
+
+
+#: heights (metres) of a furnished block's top, and of the boards a shelf may have
+_TOPS = (0.45, 0.75, 1.0, 1.5)
+_BOARDS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
+HIGH = 1.4  # a target above this (metres, its voxel's centre) is "high": a level camera misses it nearby
+
+
+def _blocks(grid: GridMap) -> list[list[tuple[int, int]]]:
+    """The furniture cells in 4-connected blocks, in row-major order of their first cell."""
+    seen = np.zeros(grid.cells.shape, dtype=bool)
+    out = []
+    for y0, x0 in np.argwhere(grid.cells == FURNITURE):
+        if seen[y0, x0]:
+            continue
+        seen[y0, x0] = True
+        stack, block = [(int(x0), int(y0))], []
+        while stack:
+            x, y = stack.pop()
+            block.append((x, y))
+            for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+                if grid.in_bounds(nx, ny) and not seen[ny, nx] and grid.cells[ny, nx] == FURNITURE:
+                    seen[ny, nx] = True
+                    stack.append((nx, ny))
+        out.append(sorted(block))
+    return out
+
+
+def furnish(grid: GridMap, rng: np.random.Generator, p_shelf: float = 0.35) -> VoxelMap:
+    """The grid's furniture given heights: each block a top of one of _TOPS, or (probability ``p_shelf``) a
+    shelf whose cells have 2–3 boards from _BOARDS (VoxelMap.from_grid; 8 levels of 0.25 m)."""
+    tops = np.full(grid.cells.shape, 0.75)
+    shelves = {}
+    for block in _blocks(grid):
+        if rng.random() < p_shelf:
+            boards = sorted(float(b) for b in rng.choice(_BOARDS, size=int(rng.integers(2, 4)), replace=False))
+            shelves.update({cell: boards for cell in block})
+        else:
+            top = float(rng.choice(_TOPS))
+            for x, y in block:
+                tops[y, x] = top
+    return VoxelMap.from_grid(grid, tops, shelves=shelves)
+
+
+def _visible_target(table: FrustumTable, start: Pose, rng: np.random.Generator) -> tuple[int, int, int] | None:
+    """A holdable voxel some pose reachable from ``start`` sees, off the start's cell: on the floor, on a
+    surface up to HIGH, or above it, each kind with equal probability among the kinds the room has."""
+    vmap = table.vmap
+    n = vmap.n_cells
+    dist, _ = bfs(vmap.grid, start)
+    idx = np.arange(table.n_poses)
+    cell, theta = idx % n, (idx // n // table.n_pitches) % 4
+    reach = dist[cell * 4 + theta] >= 0
+    seen = np.unique(table.indices[np.repeat(reach, np.diff(table.indptr))])
+    seen = seen[seen % n != vmap.grid.flat(start.x, start.y)]
+    if not seen.size:
+        return None
+    z = vmap.centers(seen)[:, 2]
+    k = seen // n
+    kinds = [s for s in (seen[k == 0], seen[(k > 0) & (z <= HIGH)], seen[z > HIGH]) if s.size]
+    pool = kinds[int(rng.integers(len(kinds)))]
+    return vmap.unflat(int(pool[int(rng.integers(pool.size))]))
 
 
 @hookimpl

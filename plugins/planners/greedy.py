@@ -24,6 +24,12 @@ Find the cell of the largest b_i(o) once it reaches ``find_threshold``, else
 score the poses by the expected number of unfound targets in view,
 b(V(p)) = Σ_{i unfound} b_i(V(p)), per path cost.
 
+In 3D (a :class:`lcom.model.problem3d.SearchProblem3D`, docs/design.md §11) the rule is the same over
+voxels and poses (x, y, θ, pitch, height): Find(X, Y, Z) of the MAP voxel once it reaches
+``find_threshold``, else the pose whose visible volume holds the most belief mass per path cost,
+d = moves·|R_move| + tilts·|R_tilt| + height changes·|R_height| (BFS over the 2D Moves plus the tilt and
+height steps), approached Moves first, then tilts, then the height.
+
 Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 """
 
@@ -33,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.api import LOOK, Find, Move, Planner, bfs, hookimpl
+from lcom.api import LOOK, Find, Find3, Move, Planner, bfs, hookimpl
 
 
 @dataclass
@@ -56,6 +62,7 @@ class GreedyConfig:
 
 class GreedyPlanner(Planner):
     max_targets = 1 << 30  # any number: the utility sums the unfound targets' beliefs
+    dims = (2, 3)  # 2D, and 3D over voxels (one target)
 
     def __init__(self, **options):
         """Keyword options: the fields of :class:`GreedyConfig` (their defaults and checks live there)."""
@@ -71,6 +78,8 @@ class GreedyPlanner(Planner):
         self._last_pose = None
 
     def plan(self, belief, pose):
+        if getattr(self.problem, "table", None) is not None:  # a search in 3D
+            return self._plan_voxels(belief, pose)
         if hasattr(belief, "beliefs"):  # several targets: the best Find over them, the summed mass
             _, (x, y), p_best = belief.best()
             if p_best >= self.find_threshold:
@@ -103,6 +112,35 @@ class GreedyPlanner(Planner):
         if target == here or first[target] < 0:
             return LOOK
         return Move(int(first[target]))
+
+    def _plan_voxels(self, belief, pose):
+        """The rule in 3D: Find the MAP voxel, else walk, turn, tilt and crouch to the best view and Look."""
+        p = belief.probs
+        best = int(np.argmax(p))
+        if p[best] >= self.find_threshold:
+            return Find3(*belief.vmap.unflat(best))
+        problem = self.problem
+        table = problem.table
+        cs = np.concatenate([[0.0], np.cumsum(p[table.indices])])
+        mass = cs[table.indptr[1:]] - cs[table.indptr[:-1]]
+        cost, _, first = problem.path_costs(pose)
+        reachable = np.isfinite(cost)
+        cost = np.where(reachable, cost, 0.0)
+        if self.utility == "rate":
+            gain = mass / (cost + 1.0)
+        else:
+            gain = mass * problem.planning_noise.tpr * problem.rewards.find_success - cost
+        gain[~reachable] = -np.inf
+        here = table.pose_index(pose)
+        if not problem.repeat_looks_informative:
+            for p_ in belief.looked:
+                gain[table.pose_index(p_)] = -np.inf
+        elif self._last_pose == pose and self._looks_here >= self.max_look_repeats:
+            gain[here] = -np.inf
+        target = int(np.argmax(gain))
+        if target == here or first[target] < 0:
+            return LOOK
+        return problem.action_of(int(first[target]))
 
     def update(self, action, detection, belief, pose) -> None:
         if action == LOOK:

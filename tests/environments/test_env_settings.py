@@ -16,7 +16,8 @@ from lcom_plugins.environments.household.settings import DepthCameraConfig, Hous
 FAN = {"fov_deg": 90.0, "min_range": 0.5, "max_range": 4.0}  # conf's fan section (FanParams' defaults)
 
 # the documented defaults of env=grid and env=household, written out: the composed defaults must be these
-PINNED_GRID = {"name": "grid", "maps": [], "width": 16, "height": 16, "n_tasks": 30, "furniture": 4, "fan": FAN}
+PINNED_GRID = {"name": "grid", "maps": [], "width": 16, "height": 16, "n_tasks": 30, "furniture": 4, "fan": FAN,
+               "dims": 2}
 PINNED_HOUSEHOLD = {"name": "household", "suite": "paper", "scene_files": None, "targets_per_scene": 2, "width": 320,
                  "height": 240, "hfov_deg": 90.0, "camera_height": 1.1, "pitch_deg": 20.0, "depth_noise": 0.0,
                  "rgb_noise": 0.0, "segmentation": True, "fan": FAN, "depth_camera": None, "objects": "primitives",
@@ -50,6 +51,7 @@ def test_a_wrong_type_fails_at_compose_time_naming_the_key(env, override, key):
     ("grid", "env.width=4", "env.width must be an integer >= 6"),
     ("grid", "env.n_tasks=0", "env.n_tasks must be an integer >= 1"),
     ("grid", "env.furniture=-1", "env.furniture must be an integer >= 0"),
+    ("grid", "env.dims=4", "env.dims must be 2 (cells) or 3 (voxels"),
     ("household", "env.width=-5", "env.width must be an integer >= 1 (image width in pixels), got -5"),
     ("household", "env.suite=nope", "unknown env.suite 'nope'; choose one of paper, large, big, smoke"),
     ("household", "env.hfov_deg=180", "env.hfov_deg must be a horizontal field of view in (0, 180)"),
