@@ -21,3 +21,4 @@ calibration:
   low: {sigma: 0.25, tpr: 0.5, tnr: 0.2}
   curve: null
   evidence: null
+  correlated: null

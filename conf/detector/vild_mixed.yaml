@@ -8,6 +8,7 @@ defaults:
   - _self_
 weights: region_encoder_mixed
 calibration:
+  correlated: null  # vild's looks for a correlated object were fitted to the other weights: not these
   static:
     sigma: 0.11
     tpr: 0.754

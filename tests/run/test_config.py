@@ -69,7 +69,7 @@ def test_a_detector_without_calibration_cannot_be_borrowed(monkeypatch):
 
 @pytest.mark.parametrize("module,args,needle", [
     ("lcom", ["tasks=abc"], "full_key: tasks"),
-    ("lcom", ["detector=nope"], "Available options in 'detector': hu, hu_mixed, perfect, simulated, vild, vild_mixed"),
+    ("lcom", ["detector=nope"], "Available options in 'detector': clipseg, hu, hu_mixed, owl, perfect, simulated, vild, vild_clip, vild_mixed"),
     ("lcom", ["env=grid", "planner.bogus=1"], "planner.bogus"),
     ("lcom.tools.stats", ["detector=nope"], "Available options in 'detector'"),
     ("lcom.tools.train", ["train.nokey=1"], "train.nokey"),

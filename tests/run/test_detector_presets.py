@@ -10,13 +10,15 @@ from lcom.model.noise import Calibration
 from lcom.run.config import compose, config_dir, detector_calibration
 
 PRESETS = sorted(p.stem for p in (Path(config_dir()) / "detector").glob("*.yaml"))
+#: presets of models trained elsewhere: no weights ship, the weights come from a tag or a folder
+PRETRAINED = {"vild_clip"}
 
 
 def test_there_are_presets():
     assert {"hu_mixed", "vild_mixed"} <= set(PRESETS)
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", sorted(set(PRESETS) - PRETRAINED))
 def test_a_preset_is_its_base_detector_with_shipped_weights_and_their_own_calibration(name):
     cfg = compose([f"detector={name}"])
     base = name.split("_")[0]
@@ -50,3 +52,13 @@ def test_a_preset_is_what_the_search_builds(tmp_path):
     cfg = compose(["detector=vild_mixed", "env=grid", "tasks=1"])
     search = build_search(cfg)
     assert str(search.detector.backend.weights).endswith("region_encoder_mixed.pt")
+
+
+@pytest.mark.parametrize("name", sorted(PRETRAINED))
+def test_a_pretrained_preset_names_its_weights_and_inherits_no_fitted_calibration(name):
+    cfg = compose([f"detector={name}"])
+    assert cfg.detector.name == name.split("_")[0] and cfg.detector.backend == "open_clip"
+    assert cfg.detector.pretrained and cfg.detector.device == "auto"
+    cal = Calibration.from_config(OmegaConf.to_container(cfg.detector.calibration))
+    # nothing fitted to another model's looks: no curve, no evidence, no correlated object's densities
+    assert cal.curve is None and cal.evidence is None and cal.correlated_evidence is None
