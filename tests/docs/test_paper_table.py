@@ -96,3 +96,13 @@ def test_a_row_without_a_measurement_says_so():
             cell = row.get(k, "")
             assert re.search(r"\d", cell) or "not measured" in cell, \
                 f"{row['variant']}: its {k} cell holds neither a number nor 'not measured': {cell!r}"
+
+
+def test_the_held_out_asset_rows_name_variants_the_paper_assets_sweep_runs():
+    cfg = yaml.safe_load((ROOT / "conf" / "experiment" / "paper_assets.yaml").read_text(encoding="utf-8"))
+    swept = [v.strip() for v in str(cfg["hydra"]["sweeper"]["params"]["+paper_assets_variant"]).split(",")]
+    for v in swept:
+        assert (ROOT / "conf" / "paper_assets_variant" / f"{v}.yaml").is_file(), v
+    named = re.findall(r"^\| `([a-z_]+)` \|", TABLE.read_text(encoding="utf-8").split("+experiment=paper_assets_large`:")[1]
+                       .split("\n## ")[0], flags=re.M)
+    assert len(named) >= 6 and set(named) <= set(swept) and len(set(named)) == len(named)
