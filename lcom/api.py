@@ -61,6 +61,7 @@ with the contract it stands for; the objects carry the full docstrings (``help(l
   3D poses), its rewards, and the 3D camera of a run's ``fan`` section.
 - ``Tilt``, ``Height``, ``Find3``: the 3D actions beside ``Move`` and ``Look``: tilt up/down, stand/crouch,
   Find(X, Y, Z) of a voxel.
+- ``VoxelEvidenceModel``: the evidence model (§4b) over voxels: p(z, c | o, r) and its sampler.
 - ``Hint``: a prior over cells from the expression (a room, a side).
 - ``join_expressions``: several targets' expressions as one line.
 - ``CooccurrenceTable``, ``CorrelatedObject``, ``CooccurrenceError``, ``near_mask``: correlated objects'
@@ -107,6 +108,7 @@ from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.model.problem import Rewards, SearchProblem
 from lcom.model.problem3d import Find3, Height, Rewards3, SearchProblem3D, Tilt, frustum_params
 from lcom.model.projection import mask_to_point
+from lcom.model.voxel_observation import VoxelEvidenceModel
 from lcom.model.voxels import VoxelMap
 from lcom.plugin.hookspecs import Register, hookimpl
 from lcom.plugin.host import ModelUnavailable, PluginError, load_config, yaml_default
@@ -130,6 +132,7 @@ __all__ = [
     "NoiseParams", "NoiseModel", "Calibration", "LCOM", "EvidenceModel", "EVENTS", "EvidenceParams",
     "FIT_COMMAND", "SearchProblem", "Rewards", "Hint", "join_expressions",
     "VoxelMap", "FrustumParams", "FrustumTable", "Pose3", "SearchProblem3D", "Rewards3", "frustum_params",
+    "VoxelEvidenceModel",
     "Tilt", "Height", "Find3",
     "CooccurrenceTable", "CorrelatedObject", "CooccurrenceError", "near_mask",
     # training

@@ -21,6 +21,15 @@ variance as in 2D (the paper's "covariance 0.827") and a level of h_ℓ = res is
 
 For every o the probabilities over z ∈ V ∪ {NULL} sum to one. With one level and the 2D fan's V
 (:mod:`lcom.model.frustum` says when they coincide) this is :class:`lcom.model.observation_model.LCOM`.
+
+:class:`VoxelEvidenceModel` is the evidence model of docs/design.md §4b over voxels, the look the pair
+(z, c): p(z, c | o, r) = Σ_e P(e | o) p(z | e, o) p(c | e), with the event rates and confidence densities
+of :class:`lcom.model.evidence.EvidenceParams` and the true positive's Gaussian the one above::
+
+    z = NULL, o ∈ V:  miss (1 − δ) q_miss(c)
+    z = NULL, o ∉ V:  ε_TNR (1 − δ) q_tn(c)
+    z ∈ V,    o ∈ V:  tpr q_tp(c) η'(o) exp(−‖z−o‖²/2σ)  +  (wrong_place q_wp(c) + miss δ q_miss(c)) / |V|
+    z ∈ V,    o ∉ V:  ((1 − ε_TNR) q_fp(c) + ε_TNR δ q_tn(c)) / |V|
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from lcom.model.evidence import ConfidenceError, EvidenceParams
 from lcom.model.frustum import FrustumTable, Pose3
 from lcom.model.noise import NoiseParams
 from lcom.model.observation_model import ObservationError
@@ -111,3 +121,54 @@ class VoxelLCOM:
         if rng.random() < self.delta:  # event C: null, or with probability δ a uniform voxel of V
             return self.vmap.unflat(view[int(rng.integers(view.size))])
         return None
+
+
+class VoxelEvidenceModel:
+    """p(z, c | o, r) over every voxel at once (module docstring): the 2D evidence model's events over voxels,
+    sharing a :class:`VoxelLCOM`'s Gaussian normalisers."""
+
+    def __init__(self, lcom: VoxelLCOM, params: EvidenceParams):
+        self.lcom, self.params, self.delta = lcom, params, lcom.delta
+
+    def likelihood(self, pose: Pose3, z: Voxel | None, c: float) -> np.ndarray:
+        """p(z, c | o, r) for every voxel o (flat over the voxel map), up to one common factor."""
+        c = float(c)
+        if not np.isfinite(c):
+            raise ConfidenceError(f"detector confidence must be a finite number, got {c!r}; fix the detector's scoring")
+        ev, d, vm = self.params, self.delta, self.lcom.vmap
+        q_tp, q_wp, q_miss, q_fp, q_tn = ev.densities.at(c)
+        view = self.lcom.table.voxels(pose)
+        if z is None:
+            out = np.full(vm.n_voxels, ev.tnr * (1.0 - d) * q_tn)
+            out[view] = ev.miss * (1.0 - d) * q_miss
+            return out
+        view, j = self.lcom.position(pose, z)
+        nv = view.size
+        _, pts, eta = self.lcom.normalisers(pose, ev.sigma)
+        gauss = np.exp(-((pts - pts[j]) ** 2).sum(axis=1) / (2.0 * ev.sigma))
+        out = np.full(vm.n_voxels, ((1.0 - ev.tnr) * q_fp + ev.tnr * d * q_tn) / nv)
+        out[view] = ev.tpr * q_tp * gauss * eta + (ev.wrong_place * q_wp + ev.miss * d * q_miss) / nv
+        return out
+
+    def sample(self, pose: Pose3, target: Voxel, rng: np.random.Generator) -> tuple[Voxel | None, float, str]:
+        """Draw (z, c, event) ~ p(z, c | o = target, r): the event by its rate, then c and z given it."""
+        ev, vm = self.params, self.lcom.vmap
+        view = self.lcom.table.voxels(pose)
+        ti = vm.flat(*target)
+        j = int(np.searchsorted(view, ti)) if view.size else 0
+        in_view = view.size > 0 and j < view.size and view[j] == ti
+        u = rng.random()
+        if in_view:
+            event = "tp" if u < ev.tpr else ("wp" if u < ev.tpr + ev.wrong_place else "miss")
+        else:
+            event = "fp" if u < 1.0 - ev.tnr else "tn"
+        c = ev.densities.sample(event, rng)
+        z = None
+        if view.size:
+            if event == "tp":
+                _, pts, eta = self.lcom.normalisers(pose, ev.sigma)
+                g = np.exp(-((pts - pts[j]) ** 2).sum(axis=1) / (2.0 * ev.sigma)) * eta[j]
+                z = vm.unflat(view[int(rng.choice(view.size, p=g / g.sum()))])
+            elif event in ("wp", "fp") or rng.random() < self.delta:  # the null events' δ smoothing
+                z = vm.unflat(view[int(rng.integers(view.size))])
+        return z, c, event

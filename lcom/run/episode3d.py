@@ -28,6 +28,7 @@ from lcom.model.frustum import FrustumTable, Pose3
 from lcom.model.noise import NoiseModel
 from lcom.model.problem3d import Find3, Height, Rewards3, SearchProblem3D, Tilt, frustum_params
 from lcom.model.voxel_belief import VoxelBelief
+from lcom.model.voxel_observation import VoxelEvidenceModel
 from lcom.plugin.host import PluginError
 from lcom.plugin.interfaces import Detection, Detector, Environment, Planner, Task
 from lcom.run.agent import AgentError, episode_seeds
@@ -45,10 +46,9 @@ class SearchAgent3D:
                  noise: NoiseModel, seed: int = 0, prior: np.ndarray | None = None):
         if not task.language or not task.language.strip():
             raise ValueError(f"task {task.task_id} has an empty language expression; say what to find")
-        if noise.evidence is not None:
-            raise ValueError("noise=evidence has no voxel model; a search in 3D uses the paper's g_L "
-                             "(noise=dynamic_both, static, ...)")
         self.problem, self.task, self.detector, self.planner, self.noise = problem, task, detector, planner, noise
+        # noise=evidence: the look is the pair (z, c) over voxels (docs/design.md §4b, §11)
+        self.evidence = (VoxelEvidenceModel(problem.lcom, noise.evidence) if noise.evidence is not None else None)
         self.pose = problem.table.check_pose(task.info.get("start3") or problem.start_pose(task.start))
         voxel = task.info.get("target_voxel")
         self.target_voxel = tuple(int(v) for v in voxel) if voxel is not None else None
@@ -99,7 +99,8 @@ class SearchAgent3D:
         repeat = self.pose in self.belief.looked
         if not repeat or self.problem.repeat_looks_informative:
             z = tuple(int(v) for v in det.cell) if det.cell is not None else None
-            self.belief.update(self.problem.lcom.likelihood(self.pose, z, params))
+            self.belief.update(self.evidence.likelihood(self.pose, z, c) if self.evidence is not None
+                               else self.problem.lcom.likelihood(self.pose, z, params))
         self.belief.looked[self.pose] = self.belief.looked.get(self.pose, 0) + 1
         self.last_detection = det
         self.planner.update(action, det, self.belief, self.pose)
@@ -186,12 +187,6 @@ def check_search3d(cfg, search: Search) -> None:
     for key, name, cls in parts:
         if 3 not in tuple(getattr(cls, "dims", (2,))):
             raise ConfigError(f"{key}={name} has no search in 3D; {WORKS_3D}")
-    if search.detector_options.get("profile") is not None:
-        raise ConfigError(f"detector.profile={search.detector_options['profile']} draws over cells; {WORKS_3D} "
-                          "without detector.profile")
-    if search.noise.evidence is not None:
-        raise ConfigError(f"noise={search.noise.mode} has no voxel model; with env.dims=3 use noise=auto, "
-                          "dynamic_both or static")
     checks = [(int(cfg.get("targets", 1)) != 1, "targets=1"), (float(cfg.hint_confidence) > 0, "hint_confidence=0"),
               (str(cfg.get("correlated", "none")) != "none", "correlated=none"),
               (bool(cfg.record) or cfg.viz is not None, "record=false viz=null")]

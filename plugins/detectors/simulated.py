@@ -39,6 +39,7 @@ from lcom.api import (
     NoiseModel,
     PerfectDetector,
     Task,
+    VoxelEvidenceModel,
     hookimpl,
     yaml_default,
 )
@@ -93,7 +94,7 @@ class SimulatedDetector(Detector):
 
     needs_images = False
     independent_repeats = True  # every look is a fresh sample
-    dims = (2, 3)  # 2D, and 3D over voxels (docs/design.md §11; the paper's two bins only, no profile)
+    dims = (2, 3)  # 2D, and 3D over voxels (docs/design.md §11)
 
     def __init__(self, **options):
         """Keyword options: the fields of :class:`SimulatedConfig` (their defaults and checks live there)."""
@@ -105,6 +106,7 @@ class SimulatedDetector(Detector):
         self.profile = cfg.profile
         self._evidence = None  # EvidenceParams when imitating a detector's fitted statistics
         self._ev_model: EvidenceModel | None = None
+        self._voxel_ev: VoxelEvidenceModel | None = None
         self._true_noise: NoiseModel | None = None
         self._rng = np.random.default_rng(0)
         self._lcom: LCOM | None = None
@@ -163,9 +165,11 @@ class SimulatedDetector(Detector):
         """(z, c) in 3D: c drawn as in 2D, z ~ the voxel LCOM p(z | o = the true voxel, r) with c's noise."""
         if frame.target_voxel is None:
             raise ValueError("the simulated sensor in 3D needs the true target voxel in the frame (Frame.target_voxel)")
-        if self._evidence is not None:
-            raise ValueError(f"detector.profile={self.profile} draws from fitted densities over cells; a search in 3D "
-                             "(env.dims=3) uses the two-bin sensor: drop detector.profile")
+        if self._evidence is not None:  # a profile: (z, c) from its fitted evidence model, over voxels
+            if self._voxel_ev is None or self._voxel_ev.lcom is not problem.lcom:
+                self._voxel_ev = VoxelEvidenceModel(problem.lcom, self._evidence)
+            z, c, event = self._voxel_ev.sample(frame.pose, frame.target_voxel, self._rng)
+            return Detection(z, c, info={"event": event})
         good = self._rng.random() < self.p_high
         lo, hi = self.high_range if good else self.low_range
         c = float(self._rng.uniform(lo, hi))

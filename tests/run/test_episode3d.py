@@ -161,7 +161,7 @@ def test_a_run_with_env_dims_3_writes_episodes_with_voxels_and_a_3d_lower_bound(
 
 
 @pytest.mark.parametrize("bad, says", [
-    ("planner=pouct", "planner=pouct has no search in 3D"), ("detector.profile=vild", "draws over cells"),
+    ("planner=pouct", "planner=pouct has no search in 3D"),
     ("targets=2", "use targets=1"), ("hint_confidence=0.5", "use hint_confidence=0"),
 ])
 def test_combinations_without_3d_support_are_refused(tmp_path, bad, says):
@@ -179,3 +179,62 @@ def test_the_cli_refuses_a_planner_without_3d_in_one_line_with_exit_2(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: planner=pouct has no search in 3D")
     assert "detector=simulated or detector=perfect and planner=greedy" in lines[0]
     assert "Traceback" not in out.stderr
+
+
+def test_a_profiled_sensor_with_noise_evidence_searches_in_3d_through_the_voxel_evidence_model(tmp_path):
+    """detector.profile=vild noise=evidence in 3D: (z, c) drawn from vild's fitted evidence model over voxels,
+    and the belief updated with the same model; the trace records each look's event."""
+    s = run(small3d("seed=2", "detector.profile=vild", "noise=evidence"), output_dir=str(tmp_path))
+    lines = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    main = [r for r in lines if r["role"] == "main"]
+    assert len(main) == 2 and all(r["noise"] == "evidence" and r["dims"] == 3 for r in main)
+    looks = [st for r in main for st in r["trace"] if st["action"] == "Look"]
+    # vild's confidences are cosine scores drawn from its fitted densities (its knots span about −1.1 to 0.6)
+    assert looks and all(-1.2 <= st["c"] <= 0.7 for st in looks) and len({st["c"] for st in looks}) > 1
+    assert s["episodes"] == 2
+
+
+def test_the_3d_agent_updates_with_the_voxel_evidence_model_under_noise_evidence():
+    from lcom.model.evidence import ConfidenceDensities, EvidenceParams
+    from lcom.model.voxel_belief import VoxelBelief
+    from lcom.model.voxel_observation import VoxelEvidenceModel
+    from lcom.plugin.interfaces import Detection
+    from lcom.run.episode3d import SearchAgent3D
+
+    ev = EvidenceParams(0.8, 0.6, 0.1, 0.85, ConfidenceDensities([0.0, 1.0], np.array(
+        [[1, 3], [2, 2], [3, 1], [2, 1], [1, 2]], float)))
+    cells = np.zeros((6, 6), np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = WALL
+    grid = GridMap(cells)
+    table = FrustumTable(VoxelMap.from_grid(grid, levels=2), FrustumParams(max_range=2.0))
+    problem = SearchProblem3D(table, NoiseParams(0.5, 0.6, 0.9))
+    cal = Calibration(NoiseParams(0.5, 0.6, 0.9), 1.0, evidence=ev)
+    task = Task("t", grid, Pose(2, 2, 0), (3, 3), "the mug", info={"target_voxel": (3, 3, 0)})
+
+    class Fixed:
+        dims = (2, 3)
+
+        def reset(self, task, seed):
+            pass
+
+        def detect(self, frame, language, problem):
+            return Detection(None, 0.3)
+
+    class LookOnce:
+        def reset(self, problem, seed):
+            pass
+
+        def plan(self, belief, pose):
+            from lcom.model.actions import Look
+
+            return Look()
+
+        def update(self, *args):
+            pass
+
+    agent = SearchAgent3D(problem, task, Fixed(), LookOnce(), NoiseModel(cal, "evidence"))
+    agent.act()
+    agent.observe(Frame(pose=agent.pose))
+    ref = VoxelBelief(table.vmap)
+    ref.update(VoxelEvidenceModel(problem.lcom, ev).likelihood(agent.pose, None, 0.3))
+    assert np.allclose(agent.belief.probs, ref.probs)
