@@ -12,7 +12,8 @@ Writes ``<task>-r<repeat>.png`` (a strip of up to ``--frames`` steps: every
 detection, the first and the last step, evenly spread otherwise) and
 ``<task>-r<repeat>.gif`` (every step): the belief as a heatmap over the
 top-down map (walls black, furniture hatched), the robot and its fan V, the
-detection z (a cross) and the true object (a star).
+detection z (a cross) and the true object (a star). A search in 3D (``env.dims=3``) is drawn as its voxel
+belief's 2D marginal with the pitch and height in each title (:mod:`lcom.tools.pictures3d`).
 
 An episode of N targets (``targets=N``, docs/design.md §9) is drawn one
 panel per target: each target's own belief b_i, its detection z_i, its true
@@ -42,6 +43,7 @@ from lcom.model.observation_model import LCOM, EvidenceModel
 from lcom.run.episode import tasks_with_targets
 from lcom.run.factory import build_search
 from lcom.run.rundir import CONFIG, EPISODES, read_episodes
+from lcom.tools.pictures3d import replay3d
 
 
 class PictureError(ValueError):
@@ -83,6 +85,8 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     """The episode's task, fan and the belief after every step (recomputed from its trace)."""
     run_dir = Path(run_dir)
     cfg, rec = _load(run_dir, task_id, repeat)
+    if int(rec.get("dims", 2)) == 3:  # a search in 3D: the voxel belief's 2D marginal (pictures3d.py)
+        return replay3d(cfg, rec, PictureError)
     n = int(rec.get("targets", 1))
     # the trace holds every detection: no detector or planner is built, only the tasks' environment
     search = build_search(cfg, env=True, detector=False, planner=False)
@@ -212,6 +216,8 @@ def _draw(ax, rep: dict, i: int, k: int | None = None) -> None:
     found = several and rep["found"][i][k]
     ax.scatter([tx], [ty], marker="*", s=120, c="#2e2" if found else "white", edgecolors="k", linewidths=0.7)
     what = "start" if step is None else step["action"] + (f"  c={look[1]:.2f}" if look is not None else "")
+    if rep.get("dims") == 3 and step is not None:  # where the camera points: Σ_k b shown, pitch and height named
+        what += f"  {step['pitch']:+.0f}° {step['height']:.1f} m"
     ax.set_title(f"t={i}: {what}", fontsize=7)
     if several:  # which target this panel is, and whether it is found
         ax.set_ylabel(rep["targets"][k][0], fontsize=6)

@@ -468,3 +468,24 @@ def test_write_draws_a_row_per_target_in_the_png_and_side_by_side_panels_in_the_
         im.seek(im.n_frames - 1)
         t = _found_green(im.convert("RGB"))
     assert b[h:, 2 * third:].sum() > 20 and t[:, w:].sum() > 5
+
+
+@pytest.mark.parametrize("extra", [[], ["detector.profile=vild", "noise=evidence"]])
+def test_a_3d_search_is_replayed_over_voxels_and_drawn_as_its_marginal(tmp_path, extra):
+    out = tmp_path / "run3d"
+    run(compose(["env=grid", "env.dims=3", "detector=simulated", "planner=greedy", "tasks=1", "seed=3",
+                 "quiet=true", *extra]), output_dir=str(out))
+    rep = pictures.replay(out)
+    rec = rep["record"]
+    assert rec["dims"] == 3 and rep["dims"] == 3
+    # the replay over voxels is the run's belief: the same entropy after every step
+    assert len(rep["entropy_logged"]) == len(rec["trace"]) and rep["entropy_replayed"]
+    assert np.allclose(rep["entropy_replayed"], rep["entropy_logged"], atol=1e-5)
+    g = rep["task"].grid
+    assert all(b.shape == (g.n_cells,) and b.sum() == pytest.approx(1.0) for b in rep["beliefs"])
+    # a panel's view footprint is the cells under the pose's visible voxels
+    pose = tuple(rec["trace"][0]["pose"])
+    cells = rep["fan"].cells(pose)
+    assert cells.size and cells.max() < g.n_cells and len(set(cells.tolist())) == cells.size
+    paths = pictures.write(rep, tmp_path / "pics", frames=4, gif=False)
+    assert [p.suffix for p in paths] == [".png"] and paths[0].stat().st_size > 1000
