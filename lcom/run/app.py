@@ -125,6 +125,9 @@ def _run_locked(cfg: DictConfig, out: Path, done: dict) -> dict:
     dims = int(getattr(env, "dims", 2))  # 3: the search over voxels of lcom.run.episode3d (docs/design.md §11)
     if dims == 3:
         check_search3d(cfg, search)
+    elif 2 not in tuple(getattr(planner, "dims", (2,))):  # e.g. planner=greedy planner.sweep=true
+        raise ConfigError(getattr(planner, "why_3d", f"planner={search.planner_name} searches only in 3D; "
+                                                     "use env.dims=3"))
     perfect, perfect_noise = perfect_reference() if cfg.spl_reference else (None, None)
 
     jsonl = out / "episodes.jsonl"

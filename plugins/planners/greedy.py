@@ -30,6 +30,12 @@ voxels and poses (x, y, θ, pitch, height): Find(X, Y, Z) of the MAP voxel once 
 d = moves·|R_move| + tilts·|R_tilt| + height changes·|R_height| (BFS over the 2D Moves plus the tilt and
 height steps), approached Moves first, then tilts, then the height.
 
+``sweep: true`` (3D only) is the baseline that ignores heights when choosing where to go: it scores each
+place (x, y, θ) at the current camera height by the 2D marginal b(x, y) = Σ_k b(x, y, k) over the union of
+its pitches' footprints, U = b2(∪_φ cells(V(x, y, θ, φ))) / (d + 1) (or the ``gain`` form), d the Moves'
+cost; there it Looks at every pitch in turn (Tilt between them, the fewest tilts: first toward the nearer
+end) before choosing again; never crouches. The belief stays exact over voxels, and Find is the same rule.
+
 Deterministic given the belief (ties: lowest pose index), so it needs no seed.
 """
 
@@ -39,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcom.api import LOOK, Find, Find3, Move, Planner, bfs, hookimpl
+from lcom.api import LOOK, Find, Find3, Move, Planner, Tilt, bfs, hookimpl
 
 
 @dataclass
@@ -50,6 +56,7 @@ class GreedyConfig:
     find_threshold: float = 0.5  # Find the MAP cell once it holds at least this much of the belief
     max_look_repeats: int = 3  # looks in a row from one pose before moving on (repeat_looks informative)
     utility: str = "rate"  # rate: b(V(p)) / (d + 1); gain: b(V(p)) ε_TPR R_find + R_move d
+    sweep: bool = False  # 3D only: choose (x, y, θ) on the 2D marginal, then Look at every pitch there
 
     def __post_init__(self) -> None:
         if self.utility not in ("rate", "gain"):
@@ -71,15 +78,24 @@ class GreedyPlanner(Planner):
         self.utility = cfg.utility
         self.find_threshold = float(cfg.find_threshold)
         self.max_look_repeats = int(cfg.max_look_repeats)
+        self.sweep = bool(cfg.sweep)
+        if self.sweep:  # the pitches it sweeps exist only in 3D: a 2D run refuses it (lcom.run.app)
+            self.dims = (3,)
+            self.why_3d = ("planner.sweep=true Looks at every pitch of a camera that tilts, which only a search in 3D "
+                           "has; use env.dims=3, or planner.sweep=false in 2D")
 
     def reset(self, problem, seed: int) -> None:
         self.problem = problem
         self._looks_here = 0
         self._last_pose = None
+        self._stop = None  # the sweep's place (x, y, θ, height) and the pitches looked at there
+        self._swept: set = set()  # places swept (a deterministic sensor's spent views)
+        self._last_swept, self._in_row = None, 0  # the last sweep's place, if not moved since, and sweeps in a row
+        self._footprints: dict = {}  # camera height → (place, cell) pairs of the union of the pitches' views
 
     def plan(self, belief, pose):
         if getattr(self.problem, "table", None) is not None:  # a search in 3D
-            return self._plan_voxels(belief, pose)
+            return self._plan_sweep(belief, pose) if self.sweep else self._plan_voxels(belief, pose)
         if hasattr(belief, "beliefs"):  # several targets: the best Find over them, the summed mass
             _, (x, y), p_best = belief.best()
             if p_best >= self.find_threshold:
@@ -142,7 +158,78 @@ class GreedyPlanner(Planner):
             return LOOK
         return problem.action_of(int(first[target]))
 
+    def _plan_sweep(self, belief, pose):
+        """The sweep baseline: Find the MAP voxel, else sweep the pitches here, else walk to the best place."""
+        p = belief.probs
+        best = int(np.argmax(p))
+        if p[best] >= self.find_threshold:
+            return Find3(*belief.vmap.unflat(best))
+        place = (pose.x, pose.y, pose.theta, pose.height)
+        if self._stop is not None and self._stop[0] == place:
+            action = self._sweep_step(pose, self._stop[1])
+            if action is not None:
+                return action
+            self._in_row = self._in_row + 1 if self._last_swept == place else 1
+            self._swept.add(place)
+            self._last_swept, self._stop = place, None
+        problem = self.problem
+        n = problem.vmap.n_cells
+        places, cells = self._footprint(pose.height)
+        mass = np.bincount(places, weights=belief.marginal()[cells], minlength=4 * n)  # index cell · 4 + θ
+        dist, first = bfs(problem.grid, pose.pose2d)
+        cost = np.maximum(dist, 0) * abs(problem.rewards.move)
+        if self.utility == "rate":
+            gain = mass / (cost + 1.0)
+        else:
+            gain = mass * problem.planning_noise.tpr * problem.rewards.find_success - cost
+        gain[dist < 0] = -np.inf
+        here = problem.grid.flat(pose.x, pose.y) * 4 + pose.theta
+        if not problem.repeat_looks_informative:  # a deterministic sensor's swept places are spent
+            for x, y, t, h in self._swept:
+                if h == pose.height:
+                    gain[problem.grid.flat(x, y) * 4 + t] = -np.inf
+        elif self._last_swept == place and self._in_row >= self.max_look_repeats:
+            gain[here] = -np.inf  # swept here max_look_repeats times in a row: go elsewhere
+        target = int(np.argmax(gain))
+        if target == here or first[target] < 0:
+            self._stop = (place, set())
+            return LOOK
+        return Move(int(first[target]))
+
+    def _sweep_step(self, pose, looked: set):
+        """Look at this pitch if not yet looked at, else Tilt toward the nearest unlooked one (ties: the side
+        with fewer left, so the sweep ends at the far end); None once every pitch has been looked at."""
+        if pose.pitch not in looked:
+            return LOOK
+        ranks = self.problem._ranks(self.problem.table.params.pitches_deg)
+        rest = [j for j in range(len(ranks)) if j not in looked]
+        if not rest:
+            return None
+        here = ranks[pose.pitch]
+
+        def side(j):
+            return sum((ranks[i] > here) == (ranks[j] > here) for i in rest)
+
+        j = min(rest, key=lambda j: (abs(ranks[j] - here), side(j), ranks[j]))
+        return Tilt(bool(ranks[j] > here))
+
+    def _footprint(self, height: int) -> tuple[np.ndarray, np.ndarray]:
+        """(place, cell) pairs, place = cell · 4 + θ: the cells of ∪_φ V(x, y, θ, φ, height), each pair once."""
+        if height not in self._footprints:
+            t = self.problem.table
+            n, npitch = t.vmap.n_cells, t.n_pitches
+            lo, hi = height * 4 * npitch * n, (height + 1) * 4 * npitch * n
+            local = np.repeat(np.arange(hi - lo, dtype=np.int64), np.diff(t.indptr[lo:hi + 1]))
+            place = (local % n) * 4 + local // (npitch * n)
+            key = np.unique(place * n + t.indices[t.indptr[lo]:t.indptr[hi]].astype(np.int64) % n)
+            self._footprints[height] = (key // n, key % n)
+        return self._footprints[height]
+
     def update(self, action, detection, belief, pose) -> None:
+        if action == LOOK and self._stop is not None:
+            self._stop[1].add(pose.pitch)
+        if isinstance(action, Move):
+            self._last_swept = None
         if action == LOOK:
             self._looks_here = self._looks_here + 1 if self._last_pose == pose else 1
         else:

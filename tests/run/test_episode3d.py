@@ -238,3 +238,56 @@ def test_the_3d_agent_updates_with_the_voxel_evidence_model_under_noise_evidence
     ref = VoxelBelief(table.vmap)
     ref.update(VoxelEvidenceModel(problem.lcom, ev).likelihood(agent.pose, None, 0.3))
     assert np.allclose(agent.belief.probs, ref.probs)
+
+
+def sweep_stops(trace):
+    """The pitches Looked at in each stop of a trace: the steps between two Moves (the last stop cut off)."""
+    stops, cur = [], set()
+    for st in trace:
+        if st["action"].startswith("Move"):
+            if cur:
+                stops.append(cur)
+            cur = set()
+        elif st["action"] == "Look":
+            cur.add(st["pose"][3])
+    return stops
+
+
+def test_the_sweep_baseline_looks_at_every_pitch_at_each_stop_and_never_crouches():
+    env = GridEnvironment(dims=3, n_tasks=3)
+    noise = NoiseModel(CAL, "dynamic_both")
+    looks = 0
+    for task in env.tasks(3, 0):
+        res = run_episode3d(task, env, sensor(), GreedyPlanner(sweep=True), noise, problem_of(task), seed=1)
+        n_pitches = task.info["frustum"].n_pitches
+        stops = sweep_stops(res.trace)
+        assert stops and all(s == set(range(n_pitches)) for s in stops)
+        assert res.extra["height_changes"] == 0 and all(st["pose"][4] == res.trace[0]["pose"][4] for st in res.trace)
+        looks += res.looks
+        # no tilt is wasted against an end of the pitches
+        for i, st in enumerate(res.trace[:-1]):
+            if st["action"].startswith("Tilt"):
+                assert res.trace[i + 1]["pose"][3] != st["pose"][3]
+    assert looks > 0
+
+
+def test_the_sweep_baseline_is_reproducible_and_differs_from_greedy():
+    env = GridEnvironment(dims=3, n_tasks=2)
+    task = env.tasks(2, 4)[1]
+    noise = NoiseModel(CAL, "dynamic_both")
+    runs = [run_episode3d(task, env, sensor(), GreedyPlanner(sweep=sw), noise, problem_of(task), seed=5)
+            for sw in (True, True, False)]
+    assert runs[0].to_dict() | {"seconds": 0} == runs[1].to_dict() | {"seconds": 0}
+    assert [st["action"] for st in runs[0].trace] != [st["action"] for st in runs[2].trace]
+
+
+def test_the_sweep_baseline_is_refused_in_2d_in_one_line(tmp_path):
+    with pytest.raises(ConfigError, match="planner.sweep=true .* use env.dims=3"):
+        run(compose(["env=grid", "detector=simulated", "planner=greedy", "planner.sweep=true", "tasks=1",
+                     "quiet=true"]), output_dir=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, "-m", "lcom", "env=grid", "detector=simulated", "planner=greedy", "planner.sweep=true",
+         "tasks=1", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    lines = [x for x in out.stderr.splitlines() if x.strip()]
+    assert out.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: planner.sweep=true"), out.stderr
