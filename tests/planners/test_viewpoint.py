@@ -325,8 +325,13 @@ def test_a_stale_view_mixes_the_look_with_no_information(evidence):
     assert plain.fresh_look_value(b, v, b) == plain.look_value(b, v, b)
     stale = search(np.zeros(grid.n_cells))
     assert stale.fresh_look_value(b, v, b) == pytest.approx(stale.leaf(b, v, b))
-    # the tour's weights carry f: a cell nobody can tell anything more about is worth nothing to the tour
-    assert np.all(stale.tour_weights(v, b) == 0.0)
+    # the tour's weights carry f: a cell nobody can tell anything more about is worth nothing to the tour but
+    # its costs (the whole tour's), and without them nothing at all
+    w_stale = stale.tour_weights(v, b)
+    assert np.all(w_stale == w_stale[0]) and w_stale[0] < 0
+    stale_free = MacroSearch(problem, pose_graph(grid), sensor, np.random.default_rng(0),
+                             ViewpointConfig(tour_costs=False), 0.9, vps, False, np.zeros(grid.n_cells))
+    assert np.all(stale_free.tour_weights(v, b) == 0.0)
     w_fresh, w_plain = s.tour_weights(v, b), plain.tour_weights(v, b)
     assert w_fresh[view[0]] < w_plain[view[0]]
 
@@ -345,3 +350,78 @@ def test_stale_weight_leaves_an_informative_sensors_plan_unchanged():
         planner.reset(problem, 5)
         actions.append(planner.plan(belief, pose))
     assert actions[0] == actions[1]
+
+
+def test_the_leaf_tour_pays_its_moves_and_looks():
+    """With the mass 7 to 14 cells down a corridor and none in view, Look here (informative sensor) is a step
+    that changes nothing: a leaf whose tour walks for free values it at −1 + γ tour and looks again and again;
+    with the tour paying its own Moves and Looks the planner walks towards the mass."""
+    n = 15
+    grid = GridMap.from_text("\n".join(["#" * (n + 2), "#" + "." * n + "#", "#" * (n + 2)]))
+    fan = FanTable(grid, FanParams(fov_deg=90.0, min_range=0.0, max_range=0.55))
+    problem = SearchProblem(grid, fan, NoiseParams(0.5, 0.6, 0.9))
+    prior = np.zeros(grid.n_cells)
+    prior[[grid.flat(x, 1) for x in range(n - 7, n + 1)]] = 1.0
+    belief = Belief(grid, prior / prior.sum())
+    actions = {}
+    for costs in (False, True):
+        planner = ViewpointPlanner(tour_costs=costs)
+        planner.reset(problem, 0)
+        actions[costs] = planner.plan(belief, Pose(1, 1, 1))
+    assert actions == {False: LOOK, True: Move(1)}
+    # the cost part by hand: w(o) with costs − w(o) without = the discounted macro costs up to o's first stop
+    sensor = PlanningSensor(problem, 3)
+    vps = [fan.pose_index(Pose(x, 1, 1)) for x in (7, 11)]
+    p = fan.pose_index(Pose(1, 1, 1))
+    b = belief.probs
+
+    def weights(costs):
+        return MacroSearch(problem, pose_graph(grid), sensor, np.random.default_rng(0),
+                           ViewpointConfig(tour_costs=costs), 0.9, vps, True).tour_weights(p, b)
+
+    s = MacroSearch(problem, pose_graph(grid), sensor, np.random.default_rng(0), ViewpointConfig(), 0.9, vps, True)
+    first, _ = s.macro(6)  # (1,1) → (7,1): 6 Moves and a Look, then 4 more and a Look to (11,1)
+    second = first + 0.9 ** 7 * s.macro(4)[0]
+    rest = second + 0.9 ** 12 * s.macro(3)[0]  # a cell no stop sees pays the tour and a few steps past it
+    extra = weights(True) - weights(False)
+    assert extra[grid.flat(8, 1)] == pytest.approx(first)
+    assert extra[grid.flat(12, 1)] == pytest.approx(second)
+    assert extra[grid.flat(15, 1)] == pytest.approx(rest)
+
+
+def test_greedys_view_is_among_the_candidates():
+    """The sampled viewpoints count only mass no earlier pick sees; planner=greedy's pose, the most belief mass in
+    view per path cost, is offered too."""
+    problem = small_problem()
+    grid, fan = problem.grid, problem.fan
+    prior = np.random.default_rng(3).random(grid.n_cells) * grid.candidate_mask
+    belief = Belief(grid, prior / prior.sum())
+    pose = next(iter(grid.free_poses()))
+    planner = ViewpointPlanner()
+    planner.reset(problem, 0)
+    planner.plan(belief, pose)
+    dist = pose_graph(grid).dist(fan.pose_index(pose))
+    rate = np.where(dist >= 0, view_mass(fan, belief.probs) / (np.maximum(dist, 0) + 1.0), -1.0)
+    assert int(np.argmax(rate)) in planner.last_search.viewpoints
+
+
+def test_a_closer_view_of_cells_already_seen_is_offered():
+    """From (6,1,E) the fan holds cell 7 alone, inside the fan of (5,1,E) just looked from: with spent_overlap 1.0
+    such a pose is spent; by default (null) it is offered, and the stale-view weights value its look."""
+    problem = deterministic_corridor()
+    grid, fan = problem.grid, problem.fan
+    prior = np.ones(grid.n_cells) * grid.candidate_mask
+    prior[grid.flat(7, 1)] = 4.0
+    belief = Belief(grid, prior / prior.sum())
+    belief.looked[Pose(5, 1, 1)] = 1
+    closer = fan.pose_index(Pose(6, 1, 1))
+    offered = {}
+    for overlap in (None, 1.0):
+        planner = ViewpointPlanner(spent_overlap=overlap)
+        planner.reset(problem, 0)
+        planner.plan(belief, Pose(5, 1, 1))
+        offered[overlap] = closer in planner.last_search.viewpoints
+    assert offered == {None: True, 1.0: False}
+    assert ViewpointConfig().spent_overlap is None
+    with pytest.raises(ValueError, match="planner.spent_overlap"):
+        ViewpointConfig(spent_overlap=0.0)

@@ -90,21 +90,12 @@ class ViewpointPlanner(Planner):
         if spent:
             counts = self._look_counts(belief)
             fresh = self._freshness(belief, counts)
-            # a deterministic detector answers near-identical views alike: a pose whose fan lies mostly inside the
-            # fans already looked through is spent too (the model would count its look as fresh evidence)
-            seen = (counts > 0).astype(np.float64)
-            sizes = np.diff(fan.indptr)
-            overlap = view_mass(fan, seen) / np.maximum(sizes, 1)
-            similar = spent | frozenset(np.flatnonzero((overlap >= cfg.spent_overlap) & (sizes > 0)).tolist())
-            # while the fresh views still hold most of the belief, offer only them; once the mass sits in views
-            # already looked through, every pose not looked from itself (a rule that does not depend on the pose,
-            # so the offered set does not flip between two neighbouring poses)
-            offered = (dist >= 0) & (sizes > 0)
-            offered[np.fromiter(similar, dtype=np.int64)] = False
-            covered = np.zeros(grid.n_cells, dtype=bool)
-            covered[fan.indices[offered[self._entry_pose]]] = True
-            if probs[covered].sum() >= 0.5:
-                spent = similar
+            if cfg.spent_overlap is not None:
+                # a pose with that share of its fan inside the fans already looked through is spent too, as if a
+                # deterministic detector answered near-identical views alike. Off by default (null): it drops the
+                # closer views of cells just looked at (greedy's next view, after a miss with hu), which the
+                # stale-view weights f already value at f(o) of a fresh look
+                spent = self._similar(spent, counts, dist, probs)
             mass = probs if fresh is None else probs * fresh
             vps = sample_viewpoints(fan, mass, dist, cfg.num_viewpoints, cfg.num_far, exclude=spent)
         else:
@@ -112,6 +103,10 @@ class ViewpointPlanner(Planner):
         extra = []
         if p not in spent and fan.indptr[p + 1] > fan.indptr[p]:
             extra.append(p)  # LookFrom(here) = Look
+        if cfg.greedy_viewpoint:
+            g = self._greedy_pose(probs, dist, spent)
+            if g is not None:
+                extra.append(g)
         carry = self._carry if self._carry is not None and self._carry[4] == p else None
         if carry is not None:
             extra.append(carry[0])
@@ -151,6 +146,33 @@ class ViewpointPlanner(Planner):
         nxt = int(self.graph.next_pose[p, first])
         self._chosen = (a, p, root.children[i], float(root.n[i]), float(after), nxt, first)
         return Move(first)
+
+    def _similar(self, spent: frozenset, counts: np.ndarray, dist: np.ndarray, probs: np.ndarray) -> frozenset:
+        """``spent`` and every pose with ``spent_overlap`` of its fan already looked through, while the poses
+        not so spent still see at least half the belief (a rule that does not depend on the pose, so the offered
+        set does not flip between two neighbouring poses)."""
+        grid, fan = self.problem.grid, self.problem.fan
+        seen = (counts > 0).astype(np.float64)
+        sizes = np.diff(fan.indptr)
+        overlap = view_mass(fan, seen) / np.maximum(sizes, 1)
+        similar = spent | frozenset(np.flatnonzero((overlap >= self.config.spent_overlap) & (sizes > 0)).tolist())
+        offered = (dist >= 0) & (sizes > 0)
+        offered[np.fromiter(similar, dtype=np.int64)] = False
+        covered = np.zeros(grid.n_cells, dtype=bool)
+        covered[fan.indices[offered[self._entry_pose]]] = True
+        return similar if probs[covered].sum() >= 0.5 else spent
+
+    def _greedy_pose(self, probs: np.ndarray, dist: np.ndarray, spent) -> int | None:
+        """planner=greedy's view: the pose not looked from with the most belief mass per path cost, b(V(q)) / (d + 1).
+
+        The sampled viewpoints count only mass no earlier pick sees, so a pose one step closer to the cells just
+        looked at is rarely among them, though the belief (independent looks) counts its look in full."""
+        rate = view_mass(self.problem.fan, probs) / (np.maximum(dist, 0) + 1.0)
+        rate[dist < 0] = -1.0
+        if spent:
+            rate[np.fromiter(spent, dtype=np.int64)] = -1.0
+        q = int(np.argmax(rate))
+        return q if rate[q] > 0 else None
 
     def _look_counts(self, belief) -> np.ndarray:
         """n(o): the number of poses looked from (``belief.looked``) whose fan holds cell o."""

@@ -14,7 +14,8 @@ Actions at a belief node with the robot at pose p:
 
 A new node is valued without a rollout, from its belief (the leaf value)::
 
-    tour(b, p) = w_p · b,    w_p(o) = κ · ε_TPR · γ^{t_i(p)} · R_find   for the cells o first seen at stop i of the tour
+    tour(b, p) = w_p · b,    w_p(o) = κ · ε_TPR · γ^{t_i(p)} · R_find + C_i(p)   for the cells o first seen at stop i
+                             of the tour, C_i the discounted Moves and Looks of its stops 1..i (``tour_costs``)
     V_leaf(b, p) = max( tour(b, p),  b(c*) R_find + (1 − b(c*)) R_fail + γ (tour(b, p) − w_p(c*) b(c*)) )
 
 where the tour from p visits the plan's viewpoints greedily (p's own view again at the cost of one Look, or of a
@@ -107,6 +108,11 @@ class MacroSearch:
         todo = np.ones(k, dtype=bool)
         at, t = pose, 0
         scale = self.cfg.tour_scale * self.sensor.tpr * self.r_find
+        # the tour's own step costs (``tour_costs``): a target first seen at stop i pays the Moves and Looks of
+        # stops 1..i, one no stop sees pays the whole tour (linear in b, like the reward part)
+        costs = self.cfg.tour_costs
+        paid = 0.0  # discounted cost of the stops so far
+        cost = np.zeros(self.n_cells)
         # a second look at the cells of the view just taken: from the same pose (an informative sensor) or, for
         # a deterministic one, from a neighbouring pose (one Move; the sampled set holds no near-duplicate view)
         relook = 0 if self.repeat_informative else 1
@@ -122,16 +128,26 @@ class MacroSearch:
                 break
             score = np.where(ok, m / np.maximum(d + 1.0, 1.0), -1.0)
             j = int(np.argmax(score))
+            if costs:
+                r, _ = self.macro(int(d[j]))
+                paid += g ** t * r
             t += int(d[j]) + 1  # the Moves and the Look; the Find follows at step t
             new = unseen * self._cover[j]
             w += new * (scale * g ** t)
+            cost += new * paid
             unseen -= new
             left *= 1.0 - self._cover[j]
             todo[j] = False
             at = self.viewpoints[j]
         w += unseen * (scale * g ** (t + 4))  # cells no stop sees: found later, a few steps past the tour
+        if costs:
+            paid += g ** t * self.macro(3)[0]  # ... after a few more Moves and a Look
+        cost += unseen * paid
         if self.fresh is not None:
             w *= self.fresh  # a stale cell's target is found by the tour's looks with f(o) of the chance
+            cost = self.fresh * cost + (1.0 - self.fresh) * paid  # ... and otherwise pays the whole tour
+        if costs:
+            w += cost
         self._tours[pose] = w
         return w
 

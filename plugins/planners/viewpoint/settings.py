@@ -36,11 +36,16 @@ class ViewpointConfig:
     discount: float | None = None  # null: the problem's γ, applied per primitive step (γ^steps)
     num_viewpoints: int = 10  # LookFrom candidates by belief mass covered per path cost (deduplicated by coverage)
     num_far: int = 3  # ... plus this many far poses by uncovered mass alone (exploration)
+    greedy_viewpoint: bool = True  # ... plus planner=greedy's pose: the most belief mass in view per path cost
     find_top_k: int = 2  # Find candidates at a node: its k most probable cells ...
     find_min_prob: float = 0.2  # ... that hold at least this much of the node's belief
     prior_visits: int = 50  # root actions start at their exact one-look expectation with this many pseudo-visits
-    spent_overlap: float = 1.0  # deterministic detector: a pose with this share of its fan already looked through is spent
+    # deterministic detector: a pose with this share of its fan already looked through is spent (null: only the
+    # poses looked from; the stale-view weights value the rest)
+    spent_overlap: float | None = None
     tour_scale: float = 0.6  # leaf value: a look deferred past the tree is worth this share of seen ⇒ found
+    # leaf value: the tour pays its own Moves and Looks (false: only its discounted R_find, the costs left out)
+    tour_costs: bool = True
     # deterministic detector: a cell already seen from n poses counts stale_weight^n of its belief towards what a
     # new look there can tell (1: every look is fresh evidence, the independent-looks model)
     stale_weight: float = 0.25
@@ -74,7 +79,7 @@ class ViewpointConfig:
                                                   and float(self.find_failure) <= 0):
             raise ValueError(f"planner.find_failure must be a finite number <= 0 or null, got {self.find_failure!r}")
         _int("prior_visits", self.prior_visits, 1)
-        if not 0.0 < float(self.spent_overlap) <= 1.0:
+        if self.spent_overlap is not None and not 0.0 < float(self.spent_overlap) <= 1.0:
             raise ValueError(f"planner.spent_overlap must be in (0, 1], got {self.spent_overlap!r}")
         _prob("stale_weight", self.stale_weight)
         if not 0.0 < float(self.tour_scale) <= 1.0:
