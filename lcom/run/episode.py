@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -21,6 +22,7 @@ from lcom.model.observation_model import LCOM
 from lcom.model.problem import SearchProblem
 from lcom.plugin.interfaces import Detector, Environment, Planner, Task, group_tasks
 from lcom.run.agent import SearchAgent
+from lcom.run.rundir import read_episodes
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,21 @@ class EpisodeResult:
         if self.targets == 1:  # a one-target record keeps the one-target fields only
             del d["targets"], d["found"]
         return d
+
+
+def run_task(env: Environment, seed: int, task_id: str, episodes, targets: int = 1) -> Task | None:
+    """Task ``task_id`` as ``env`` makes it from a run's ``seed``, or None; ``episodes`` the run's episodes.jsonl.
+
+    A run's config does not hold ``tasks`` (a run may be resumed with more), so the suite's default count is
+    tried first, then as many tasks as the run finished (a run takes the suite's tasks in order).
+    """
+    tasks = tasks_with_targets(env, None, seed, targets)
+    task = next((t for t in tasks if t.task_id == task_id), None)
+    if task is None:
+        n = len({tid for (role, tid, _) in read_episodes(Path(episodes)) if role == "main"})
+        if n > len(tasks):
+            task = next((t for t in tasks_with_targets(env, n, seed, targets) if t.task_id == task_id), None)
+    return task
 
 
 def tasks_with_targets(env: Environment, n: int | None, seed: int, targets: int = 1) -> list[Task]:

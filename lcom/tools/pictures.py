@@ -40,7 +40,7 @@ from lcom.model.factored import FactoredBelief
 from lcom.model.grid import FURNITURE, WALL
 from lcom.model.noise import NoiseParams
 from lcom.model.observation_model import LCOM, EvidenceModel
-from lcom.run.episode import tasks_with_targets
+from lcom.run.episode import run_task
 from lcom.run.factory import build_search
 from lcom.run.rundir import CONFIG, EPISODES, read_episodes
 from lcom.tools.pictures3d import replay3d
@@ -86,14 +86,13 @@ def replay(run_dir: str | Path, task_id: str | None = None, repeat: int = 0) -> 
     run_dir = Path(run_dir)
     cfg, rec = _load(run_dir, task_id, repeat)
     if int(rec.get("dims", 2)) == 3:  # a search in 3D: the voxel belief's 2D marginal (pictures3d.py)
-        return replay3d(cfg, rec, PictureError)
+        return replay3d(cfg, rec, run_dir, PictureError)
     n = int(rec.get("targets", 1))
     # the trace holds every detection: no detector or planner is built, only the tasks' environment
     search = build_search(cfg, env=True, detector=False, planner=False)
     noise = search.noise
     try:
-        tasks = tasks_with_targets(search.env, None, int(cfg.seed), n)
-        task = next((t for t in tasks if t.task_id == rec["task_id"]), None)
+        task = run_task(search.env, int(cfg.seed), rec["task_id"], run_dir / EPISODES, n)
         hints, prior = search.hints(task) if task is not None else ([], None)
     finally:
         search.env.close()

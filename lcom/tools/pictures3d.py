@@ -11,15 +11,18 @@ height, and c.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from lcom.model.frustum import Pose3
 from lcom.model.noise import NoiseParams
 from lcom.model.voxel_belief import VoxelBelief
 from lcom.model.voxel_observation import VoxelEvidenceModel
-from lcom.run.episode import tasks_with_targets
+from lcom.run.episode import run_task
 from lcom.run.episode3d import problem3d
 from lcom.run.factory import build_search
+from lcom.run.rundir import EPISODES
 
 
 class Footprint:
@@ -40,13 +43,12 @@ class _Detector:
         self.independent_repeats = bool(getattr(cls, "independent_repeats", False))
 
 
-def replay3d(cfg, rec: dict, error) -> dict:
+def replay3d(cfg, rec: dict, run_dir, error) -> dict:
     """The task, the view footprints and the belief's 2D marginal after every step of a 3D episode."""
     search = build_search(cfg, env=True, detector=False, planner=False)
     noise = search.noise
     try:
-        tasks = tasks_with_targets(search.env, None, int(cfg.seed), 1)
-        task = next((t for t in tasks if t.task_id == rec["task_id"]), None)
+        task = run_task(search.env, int(cfg.seed), rec["task_id"], Path(run_dir) / EPISODES)
     finally:
         search.env.close()
     if task is None:

@@ -489,3 +489,12 @@ def test_a_3d_search_is_replayed_over_voxels_and_drawn_as_its_marginal(tmp_path,
     assert cells.size and cells.max() < g.n_cells and len(set(cells.tolist())) == cells.size
     paths = pictures.write(rep, tmp_path / "pics", frames=4, gif=False)
     assert [p.suffix for p in paths] == [".png"] and paths[0].stat().st_size > 1000
+
+
+def test_a_task_past_the_suites_default_count_is_replayed(tmp_path):
+    """A run with tasks=N beyond the grid suite's default 30 replays its own tasks, not the default suite's."""
+    run(compose(["env=grid", "detector=simulated", "planner=greedy", "tasks=32", "quiet=true", "spl_reference=false",
+                 "traces=true"]), output_dir=str(tmp_path))
+    rep = pictures.replay(tmp_path, "grid-0-031")
+    assert rep["task"].task_id == "grid-0-031"
+    assert rep["entropy_replayed"] == pytest.approx(rep["entropy_logged"], abs=1e-5)
