@@ -146,6 +146,13 @@ class EvidenceParams:
     def miss(self) -> float:
         return 1.0 - self.tpr - self.wrong_place
 
+    def draw_event(self, in_view: bool, rng: np.random.Generator) -> str:
+        """One look's event e ~ P(e | o): tp / wp / miss with the target in V, fp / tn without (one uniform draw)."""
+        u = rng.random()
+        if in_view:
+            return "tp" if u < self.tpr else ("wp" if u < self.tpr + self.wrong_place else "miss")
+        return "fp" if u < 1.0 - self.tnr else "tn"
+
     @property
     def event_rates(self) -> np.ndarray:
         """P(e | o ∈ V) for TP, WP, MISS and P(e | o ∉ V) for FP, TN, in EVENTS order."""

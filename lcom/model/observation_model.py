@@ -171,11 +171,7 @@ class EvidenceModel:
         ti = grid.flat(*target)
         j = int(np.searchsorted(view, ti)) if view.size else 0
         in_view = view.size > 0 and j < view.size and view[j] == ti
-        u = rng.random()
-        if in_view:
-            event = "tp" if u < ev.tpr else ("wp" if u < ev.tpr + ev.wrong_place else "miss")
-        else:
-            event = "fp" if u < 1.0 - ev.tnr else "tn"
+        event = ev.draw_event(in_view, rng)
         c = ev.densities.sample(event, rng)
         z = None
         if view.size:
