@@ -36,13 +36,6 @@ class Footprint:
         return np.unique(self.table.voxels(Pose3(*(int(v) for v in pose))) % vm.grid.n_cells)
 
 
-class _Detector:
-    """The run's detector class's repeat policy, without building the detector."""
-
-    def __init__(self, cls):
-        self.independent_repeats = bool(getattr(cls, "independent_repeats", False))
-
-
 def replay3d(cfg, rec: dict, run_dir, error) -> dict:
     """The task, the view footprints and the belief's 2D marginal after every step of a 3D episode."""
     search = build_search(cfg, env=True, detector=False, planner=False)
@@ -53,7 +46,7 @@ def replay3d(cfg, rec: dict, run_dir, error) -> dict:
         search.env.close()
     if task is None:
         raise error(f"the environment no longer makes task {rec['task_id']!r} from seed {cfg.seed}")
-    problem = problem3d(search, task, _Detector(search.detector_class), noise)
+    problem = problem3d(search, task, search.detector_class, noise)  # repeats_informative reads a class attribute
     ev = VoxelEvidenceModel(problem.lcom, noise.evidence) if noise.evidence is not None else None
     belief = VoxelBelief(problem.vmap)
     informative = problem.repeat_looks_informative

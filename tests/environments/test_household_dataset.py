@@ -121,8 +121,7 @@ def test_correlated_looks_name_the_correlated_object_nearest_some_target_and_lab
     """--looks correlated: C's bare noun; positive iff C's cell (its object nearest a target, in the target's
     room) is in V(pose); a room without C gives an absent negative."""
     from lcom.model.fan import FanParams, FanTable
-    from lcom_plugins.environments.household.cooccurrence import load_table
-    from lcom_plugins.environments.household.correlated_looks import correlated_object_index
+    from lcom_plugins.environments.household.cooccurrence import load_table, nearest_in_room
 
     out = tmp_path / "corr"
     dataset.main(["--out", str(out), "--scenes", "4", "--samples-per-scene", "10", "--seed", "2", "--width", "64",
@@ -146,7 +145,7 @@ def test_correlated_looks_name_the_correlated_object_nearest_some_target_and_lab
         o = scene.objects[tid]
         assert o.category == s["category"]
         # C is the nearest of its category to some object whose correlated category it is, in that object's room
-        assert any(correlated_object_index(scene, i, o.category) == tid for i, t in enumerate(scene.objects)
+        assert any(nearest_in_room(scene, i, o.category) == tid for i, t in enumerate(scene.objects)
                    if table.choose_correlated(t.category) == o.category)
         pose = Pose(*(int(v) for v in s["pose"]))
         assert bool(s["positive"]) == FanTable(scene.gridmap, FanParams()).contains(pose, tuple(o.cell))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lcom.api import FrameError, MaskDetector, keep_component, resolve_device
+from lcom.api import FrameError, MaskDetector, keep_component
 
 from . import hub
 from .settings import ClipSegConfig
@@ -29,11 +29,7 @@ class ClipSegDetector(MaskDetector):
     """
 
     def __init__(self, **options):
-        options.pop("name", None)
-        options.setdefault("calibration", None)
-        cfg = ClipSegConfig(**options)
-        hub.set_threads(cfg.num_threads)
-        self.device = resolve_device(cfg.device)
+        cfg, self.device = hub.settings(ClipSegConfig, options)
         self.model, self.processor = hub.load(cfg.model, "CLIPSegForImageSegmentation", "CLIPSegProcessor",
                                               "clipseg", device=self.device)
         self.model.to(self.device)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcom.api import FrameError, ModelUnavailable, PluginError, hide_triton
+from lcom.api import FrameError, ModelUnavailable, PluginError, hide_triton, resolve_device
 
 
 def is_local(model: str) -> bool:
@@ -85,11 +85,17 @@ def _unavailable(model: str, setting: str, error: BaseException) -> ModelUnavail
         f"(~/.cache/huggingface, or HF_HOME) here")
 
 
-def set_threads(num_threads: int | None) -> None:
-    if num_threads:
+def settings(config_class, options: dict):
+    """(the checked options as ``config_class``, the torch device): a preset's keyword options (``name`` dropped,
+    ``calibration`` the core's), torch's CPU threads set, ``device`` resolved."""
+    options = {k: v for k, v in options.items() if k != "name"}
+    options.setdefault("calibration", None)
+    cfg = config_class(**options)
+    if cfg.num_threads:
         import torch
 
-        torch.set_num_threads(int(num_threads))
+        torch.set_num_threads(int(cfg.num_threads))
+    return cfg, resolve_device(cfg.device)
 
 
 def inputs(processor, rgb, expressions, device: str):

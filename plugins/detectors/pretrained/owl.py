@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lcom.api import BoxDetector, resolve_device
+from lcom.api import BoxDetector
 
 from . import hub
 from .settings import OWL_VARIANTS, OwlConfig
@@ -44,11 +44,7 @@ class OwlDetector(BoxDetector):
     """
 
     def __init__(self, **options):
-        options.pop("name", None)
-        options.setdefault("calibration", None)
-        cfg = OwlConfig(**options)
-        hub.set_threads(cfg.num_threads)
-        self.device = resolve_device(cfg.device)
+        cfg, self.device = hub.settings(OwlConfig, options)
         model_type, default = OWL_VARIANTS[cfg.variant]
         self.variant, self.name = cfg.variant, cfg.model or default
         other = next(v for v in OWL_VARIANTS if v != cfg.variant)

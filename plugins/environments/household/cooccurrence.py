@@ -100,14 +100,21 @@ def correlated_object(scene: Scene, info: dict, choice: str, table: Cooccurrence
         return None
     cell = None
     t = info.get("target_index")
-    if t is not None:
-        target = scene.objects[int(t)]
-        near = [o for o in scene.objects if o.category == other and o.room == target.room]
-        if near:
-            o = min(near, key=lambda o: (max(abs(o.cell[0] - target.cell[0]), abs(o.cell[1] - target.cell[1])),
-                                         tuple(o.cell)))
-            cell = (int(o.cell[0]), int(o.cell[1]))
+    j = nearest_in_room(scene, int(t), other) if t is not None else None
+    if j is not None:
+        cell = (int(scene.objects[j].cell[0]), int(scene.objects[j].cell[1]))
     return CorrelatedObject(other, language.phrase({"category": other}), kernel, cell)
+
+
+def nearest_in_room(scene: Scene, target: int, category: str) -> int | None:
+    """The index of ``category``'s object nearest object ``target`` in its room (Chebyshev distance, then by
+    cell); None if the room has none. A search's correlated object C is this one."""
+    t = scene.objects[target]
+    near = [i for i, o in enumerate(scene.objects) if o.category == category and o.room == t.room]
+    if not near:
+        return None
+    return min(near, key=lambda i: (max(abs(scene.objects[i].cell[0] - t.cell[0]),
+                                        abs(scene.objects[i].cell[1] - t.cell[1])), tuple(scene.objects[i].cell)))
 
 
 def main(argv: list[str] | None = None) -> int:

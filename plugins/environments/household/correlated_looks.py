@@ -22,16 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import language
-
-
-def correlated_object_index(scene, target: int, category: str) -> int | None:
-    """The index of ``category``'s object nearest object ``target`` in its room (Chebyshev, then by cell)."""
-    t = scene.objects[target]
-    near = [i for i, o in enumerate(scene.objects) if o.category == category and o.room == t.room]
-    if not near:
-        return None
-    return min(near, key=lambda i: (max(abs(scene.objects[i].cell[0] - t.cell[0]),
-                                        abs(scene.objects[i].cell[1] - t.cell[1])), tuple(scene.objects[i].cell)))
+from .cooccurrence import nearest_in_room
 
 
 def correlated_look(sampler, fan, table, in_view: bool, tries: int = 30) -> dict | None:
@@ -45,7 +36,7 @@ def correlated_look(sampler, fan, table, in_view: bool, tries: int = 30) -> dict
         category = table.choose_correlated(scene.objects[i].category)
         if category is None or category == scene.objects[i].category:
             continue
-        j = correlated_object_index(scene, i, category)
+        j = nearest_in_room(scene, i, category)
         if j is None and in_view:
             continue
         cand = sampler.poses if j is None else [p for p in sampler.poses
